@@ -1,0 +1,85 @@
+//! Typed errors of the library. The binary formats them for people; every variant says
+//! what is wrong and, where a user file is involved, where.
+
+use std::path::PathBuf;
+
+/// Everything that can go wrong in fne. Variants carry enough context to tell a person what
+/// to change.
+#[derive(Debug, thiserror::Error)]
+pub enum FneError {
+    /// A packing file could not be read from disk.
+    #[error("{path}: cannot read the file: {source}")]
+    Io {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+
+    /// A packing file is not valid JSON or does not have the documented fields.
+    /// `place` is "line L, column C" or a field path such as `particles[3].radius`.
+    #[error("{path}: {place}: {problem}")]
+    Geometry {
+        path: PathBuf,
+        place: String,
+        problem: String,
+    },
+
+    /// The constraint system is inconsistent: A f = b has no solution at all (not even with
+    /// attractive forces), e.g. a stress target that the balance rows contradict.
+    #[error("the constraints are inconsistent: {0}")]
+    Inconsistent(String),
+
+    /// No repulsive (f >= 0) force network satisfies the constraints.
+    #[error("no repulsive force network exists for this target: {0}")]
+    Infeasible(String),
+
+    /// The set of repulsive force networks is unbounded: the force scale is not fixed.
+    #[error("the force network ensemble is unbounded: {0}")]
+    Unbounded(String),
+
+    /// A linear program (clarabel) did not end in a usable state.
+    #[error("linear program '{problem}' failed: solver status {status}")]
+    Solver { problem: String, status: String },
+
+    /// A numerical factorisation failed.
+    #[error("numerical failure in {stage}: {detail}")]
+    Numerical { stage: String, detail: String },
+
+    /// Settings or command-line values that do not make sense.
+    #[error("invalid setting '{name}': {problem}")]
+    Setting { name: String, problem: String },
+
+    /// Writing results failed.
+    #[error("{path}: cannot write: {source}")]
+    Write {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+
+    /// A checkpoint could not be used to resume.
+    #[error("cannot resume from {path}: {problem}")]
+    Resume { path: PathBuf, problem: String },
+}
+
+/// Result alias used throughout the library.
+pub type Result<T> = std::result::Result<T, FneError>;
+
+impl FneError {
+    /// Shorthand for a geometry error at a field path.
+    pub fn geometry(path: &std::path::Path, place: impl Into<String>, problem: impl Into<String>) -> Self {
+        FneError::Geometry {
+            path: path.to_path_buf(),
+            place: place.into(),
+            problem: problem.into(),
+        }
+    }
+
+    /// Shorthand for a settings error.
+    pub fn setting(name: impl Into<String>, problem: impl Into<String>) -> Self {
+        FneError::Setting {
+            name: name.into(),
+            problem: problem.into(),
+        }
+    }
+}

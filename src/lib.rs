@@ -1,0 +1,14 @@
+//! fne: the force network ensemble of static granular packings.
+//!
+//! Pipeline, one module per stage: [`geometry`] (packing files) → [`constraints`] (balance and
+//! stress rows) → [`nullspace`] (basis of the solution space) → [`interior`] (LP interior point,
+//! implicit equalities) → [`sampler`] (hit-and-run on the repulsive polytope) → [`observe`]
+//! (P(f) per force class, with errors) and [`diagnostics`] (R-hat, ESS).
+
+pub mod diagnostics;
+pub mod error;
+pub mod generate;
+pub mod geometry;
+pub mod plot;
+
+pub use error::{FneError, Result};
