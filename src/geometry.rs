@@ -532,7 +532,7 @@ pub fn detect_contacts(positions: &[Vec<f64>], radii: &[f64], lbox: Option<&[f64
     // twice; fall back to brute force on small systems.
     let brute = n <= 64 || ncell.iter().any(|&c| c < 3);
     let mut out = Vec::new();
-    let mut test = |i: usize, j: usize, out: &mut Vec<(usize, usize, Vec<i64>)>| {
+    let test = |i: usize, j: usize, out: &mut Vec<(usize, usize, Vec<i64>)>| {
         let shift = match lbox {
             Some(l) => min_image_shift(&positions[i], &positions[j], l),
             None => vec![0; d],

@@ -3,12 +3,21 @@
 //! Pipeline, one module per stage: [`geometry`] (packing files) → [`constraints`] (balance and
 //! stress rows) → [`nullspace`] (basis of the solution space) → [`interior`] (LP interior point,
 //! implicit equalities) → [`sampler`] (hit-and-run on the repulsive polytope) → [`observe`]
-//! (P(f) per force class, with errors) and [`diagnostics`] (R-hat, ESS).
+//! (P(f) per force class, with errors) and [`diagnostics`] (R-hat, ESS); [`pipeline`] runs
+//! them in order.
 
+pub mod bits;
+pub mod constraints;
 pub mod diagnostics;
 pub mod error;
 pub mod generate;
 pub mod geometry;
+pub mod interior;
+pub mod lp;
+pub mod nullspace;
+pub mod observe;
+pub mod pipeline;
 pub mod plot;
+pub mod sampler;
 
 pub use error::{FneError, Result};

@@ -1,0 +1,257 @@
+//! Interior feasible point of the repulsive force polytope, by the LP
+//! `max t  s.t.  A f = b,  f_i >= t,  g.f + t |g| <= h` (clarabel).
+//!
+//! - `t > 0`: a strictly interior start for the sampler.
+//! - `t = 0` up to tolerance: some forces vanish in every solution (implicit equalities);
+//!   [`implicit_zeros`] finds them so the face they leave can be sampled.
+//! - infeasible: no repulsive force network exists ([`FneError::Infeasible`]).
+//! - a polytope that is not bounded (no force scale) is reported as [`FneError::Unbounded`].
+
+use crate::constraints::ForceNetwork;
+use crate::error::{FneError, Result};
+use crate::lp::{LinearProgram, LpOutcome, LpSolution};
+use crate::nullspace::independent_rows;
+
+/// Settings of the interior-point search.
+#[derive(Debug, Clone, Copy, serde::Serialize)]
+pub struct InteriorSettings {
+    /// Margins `t <= margin_rtol * force_unit` count as zero (degenerate polytope). Default 1e-9.
+    pub margin_rtol: f64,
+    /// A force counts as able to be positive when it reaches `positive_rtol * force_unit`
+    /// in the implicit-equality LPs. Default 1e-7.
+    pub positive_rtol: f64,
+    /// Relative rank tolerance for choosing independent equality rows. Default 1e-10.
+    pub rank_rtol: f64,
+}
+
+impl Default for InteriorSettings {
+    fn default() -> Self {
+        InteriorSettings {
+            margin_rtol: 1e-9,
+            positive_rtol: 1e-7,
+            rank_rtol: 1e-10,
+        }
+    }
+}
+
+/// The max-min-force point.
+#[derive(Debug, Clone)]
+pub struct InteriorPoint {
+    /// The forces at the LP optimum.
+    pub forces: Vec<f64>,
+    /// The margin t = min_i f_i (and distance to extra rows) at the optimum.
+    pub margin: f64,
+    /// The LP record (status, residuals).
+    pub lp: LpSolution,
+}
+
+/// The equality rows handed to LPs: a maximal independent subset (dependent rows, e.g. the d
+/// redundant balance rows of a periodic packing, would make the KKT system singular).
+pub fn lp_equalities(net: &ForceNetwork, rank_rtol: f64) -> Result<(Vec<Vec<(usize, f64)>>, Vec<f64>)> {
+    let rows = net.rows();
+    let rhs = net.rhs();
+    let sel = independent_rows(&rows, rank_rtol)?;
+    let eq = sel
+        .iter()
+        .map(|&r| {
+            let (c, v) = rows.row(r);
+            c.iter().cloned().zip(v.iter().cloned()).collect()
+        })
+        .collect();
+    Ok((eq, sel.iter().map(|&r| rhs[r]).collect()))
+}
+
+/// Whether some equality row is strictly positive on every non-pinned force with a positive
+/// right-hand side: then `f >= 0` bounds every force and the polytope is bounded.
+fn has_positive_row(net: &ForceNetwork) -> bool {
+    let n = net.n_forces();
+    let mut pinned = vec![false; n];
+    for &p in &net.pins {
+        pinned[p] = true;
+    }
+    (0..net.scale.n_rows()).any(|r| {
+        let (c, v) = net.scale.row(r);
+        let mut covered = pinned.clone();
+        let mut ok = net.scale_rhs[r] > 0.0;
+        for (&j, &x) in c.iter().zip(v) {
+            ok &= x > 0.0;
+            covered[j] = true;
+        }
+        ok && covered.iter().all(|&b| b)
+    })
+}
+
+/// Check that the repulsive polytope is bounded: no non-zero `f >= 0` with `A f = 0` and
+/// `g.f <= 0`. One LP unless a positive row makes it evident.
+pub fn check_bounded(net: &ForceNetwork, settings: &InteriorSettings) -> Result<()> {
+    if has_positive_row(net) {
+        return Ok(());
+    }
+    let n = net.n_forces();
+    let (eq, _) = lp_equalities(net, settings.rank_rtol)?;
+    let mut lp = LinearProgram::new(n);
+    for row in eq {
+        lp.add_eq(row, 0.0);
+    }
+    for i in 0..n {
+        lp.add_le(vec![(i, -1.0)], 0.0);
+        lp.objective[i] = -1.0;
+    }
+    for g in &net.inequalities {
+        lp.add_le(g.coeffs.clone(), 0.0);
+    }
+    lp.add_le((0..n).map(|i| (i, 1.0)).collect(), 1.0);
+    let sol = lp.solve()?;
+    sol.require_optimal("boundedness check")?;
+    if -sol.objective > 1e-7 {
+        let x = &sol.x;
+        let mut idx: Vec<usize> = (0..n).filter(|&i| x[i] > 1e-6).collect();
+        idx.truncate(12);
+        return Err(FneError::Unbounded(format!(
+            "a repulsive force network with zero load exists (forces {idx:?} can grow without limit); the scale or stress rows do not fix the force scale — add a wall load, total force or pressure target"
+        )));
+    }
+    Ok(())
+}
+
+/// Solve the max-min-force LP.
+pub fn max_min_force(net: &ForceNetwork, settings: &InteriorSettings) -> Result<InteriorPoint> {
+    let n = net.n_forces();
+    let unit = net.force_unit;
+    let t = n; // index of the margin variable
+    let (eq, eq_rhs) = lp_equalities(net, settings.rank_rtol)?;
+    let mut lp = LinearProgram::new(n + 1);
+    for (row, r) in eq.into_iter().zip(eq_rhs) {
+        lp.add_eq(row, r);
+    }
+    let mut pinned = vec![false; n];
+    for &p in &net.pins {
+        pinned[p] = true;
+    }
+    for i in 0..n {
+        if pinned[i] {
+            lp.add_le(vec![(i, -1.0)], 0.0);
+        } else {
+            lp.add_le(vec![(i, -1.0), (t, 1.0)], 0.0);
+        }
+    }
+    for g in &net.inequalities {
+        let mut row = g.coeffs.clone();
+        row.push((t, g.norm()));
+        lp.add_le(row, g.upper);
+    }
+    let cap = 1e3 * unit;
+    lp.add_le(vec![(t, 1.0)], cap);
+    lp.objective[t] = -1.0 / unit;
+    let sol = lp.solve()?;
+    match sol.outcome() {
+        LpOutcome::Optimal => {}
+        LpOutcome::Infeasible => {
+            return Err(FneError::Infeasible(
+                "the LP max t s.t. A f = b, f >= t is primal infeasible: the target cannot be carried by repulsive forces on this packing".into(),
+            ))
+        }
+        LpOutcome::Unbounded => return Err(FneError::Unbounded("the max-min-force LP is unbounded".into())),
+        LpOutcome::Failed => {
+            return Err(FneError::Solver {
+                problem: "max-min-force interior point".into(),
+                status: sol.status.clone(),
+            })
+        }
+    }
+    let margin = sol.x[t];
+    if margin >= 0.999 * cap {
+        return Err(FneError::Unbounded("the smallest force can be made arbitrarily large: the force scale is not fixed".into()));
+    }
+    if margin < -1e-6 * unit {
+        return Err(FneError::Infeasible(format!(
+            "the best smallest force is {margin:.3e} < 0: some force must be attractive"
+        )));
+    }
+    Ok(InteriorPoint {
+        forces: sol.x[..n].to_vec(),
+        margin,
+        lp: sol,
+    })
+}
+
+/// Forces that vanish in every repulsive solution (implicit equalities), found by repeated
+/// LPs `max sum_u s_u, f_u >= s_u, 0 <= s_u <= force_unit` over the forces not yet shown to be
+/// able to be positive. Terminates when an LP shows no further force can be positive: then
+/// the optimum 0 proves every remaining force is zero in every solution.
+pub fn implicit_zeros(net: &ForceNetwork, settings: &InteriorSettings) -> Result<Vec<usize>> {
+    let n = net.n_forces();
+    let unit = net.force_unit;
+    let (eq, eq_rhs) = lp_equalities(net, settings.rank_rtol)?;
+    let mut pinned = vec![false; n];
+    for &p in &net.pins {
+        pinned[p] = true;
+    }
+    let mut unknown: Vec<usize> = (0..n).filter(|&i| !pinned[i]).collect();
+    loop {
+        if unknown.is_empty() {
+            return Ok(Vec::new());
+        }
+        let k = unknown.len();
+        let mut lp = LinearProgram::new(n + k);
+        for (row, r) in eq.iter().zip(&eq_rhs) {
+            lp.add_eq(row.clone(), *r);
+        }
+        for i in 0..n {
+            lp.add_le(vec![(i, -1.0)], 0.0);
+        }
+        for g in &net.inequalities {
+            lp.add_le(g.coeffs.clone(), g.upper);
+        }
+        for (s, &u) in unknown.iter().enumerate() {
+            lp.add_le(vec![(u, -1.0), (n + s, 1.0)], 0.0);
+            lp.add_le(vec![(n + s, 1.0)], unit);
+            lp.add_le(vec![(n + s, -1.0)], 0.0);
+            lp.objective[n + s] = -1.0 / unit;
+        }
+        let sol = lp.solve()?;
+        match sol.outcome() {
+            LpOutcome::Optimal => {}
+            LpOutcome::Infeasible => return Err(FneError::Infeasible("no repulsive force network exists".into())),
+            _ => {
+                return Err(FneError::Solver {
+                    problem: "implicit-equality search".into(),
+                    status: sol.status.clone(),
+                })
+            }
+        }
+        let before = unknown.len();
+        unknown = unknown
+            .iter()
+            .enumerate()
+            .filter(|(s, _)| sol.x[n + s] <= settings.positive_rtol * unit)
+            .map(|(_, &u)| u)
+            .collect();
+        if unknown.len() == before {
+            return Ok(unknown);
+        }
+    }
+}
+
+/// The largest value of `coeffs . f` over the repulsive polytope (and the maximiser), e.g.
+/// the largest possible value of one force.
+pub fn maximise(net: &ForceNetwork, coeffs: &[(usize, f64)], settings: &InteriorSettings) -> Result<LpSolution> {
+    let n = net.n_forces();
+    let (eq, eq_rhs) = lp_equalities(net, settings.rank_rtol)?;
+    let mut lp = LinearProgram::new(n);
+    for (row, r) in eq.into_iter().zip(eq_rhs) {
+        lp.add_eq(row, r);
+    }
+    for i in 0..n {
+        lp.add_le(vec![(i, -1.0)], 0.0);
+    }
+    for g in &net.inequalities {
+        lp.add_le(g.coeffs.clone(), g.upper);
+    }
+    for &(i, c) in coeffs {
+        lp.objective[i] -= c;
+    }
+    let sol = lp.solve()?;
+    sol.require_optimal("maximise a linear function of the forces")?;
+    Ok(sol)
+}

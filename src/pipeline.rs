@@ -1,0 +1,448 @@
+//! The sampling pipeline end to end: constraint system → boundedness and interior point
+//! (implicit equalities pinned) → null-space basis → polytope → chains in parallel, in
+//! segments that can be checkpointed → pooled observables.
+//!
+//! Reproducibility: chain `c` uses stream `chain_rng(seed, c)`; chains never share state and
+//! are pooled in chain order, so the same input, seed and settings give the same bytes
+//! whatever the number of threads. Checkpoints store every chain bit-exactly, and segment
+//! boundaries do not change the chains, so a resumed run equals an uninterrupted one.
+
+use crate::constraints::{ForceClasses, ForceNetwork};
+use crate::error::{FneError, Result};
+use crate::interior::{self, InteriorSettings};
+use crate::nullspace::{self, NullSpaceSettings};
+use crate::observe::{self, ChainObservations, ClassResult, HistogramSpec, SlowestForce};
+use crate::sampler::{chain_rng, ChainSettings, ChainState, Directions, MoveKind, Polytope, Scratch};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use std::time::Instant;
+
+/// Which null-space route to use.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "snake_case")]
+pub enum BasisKind {
+    /// Dense orthonormal basis from an SVD (small scenes).
+    Dense,
+}
+
+/// Settings of a sampling run. Defaults are documented on each field.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct SampleSettings {
+    /// Recorded samples per chain. Default 10000.
+    pub samples_per_chain: u64,
+    /// Independent chains. Default 4.
+    pub chains: usize,
+    /// Seed of the run. Default 1.
+    pub seed: u64,
+    /// Sweeps discarded at the start of each chain (a sweep is K moves, K the number of
+    /// directions). Default 200.
+    pub burn_in_sweeps: u64,
+    /// Sweeps between recorded samples. Default 1.
+    pub thin_sweeps: u64,
+    /// Move kind; default isotropic for orthonormal bases, coordinate otherwise.
+    pub moves: Option<MoveKind>,
+    /// Histogram bins per class. Default 40.
+    pub n_bins: usize,
+    /// Batches per chain for standard errors. Default 20.
+    pub n_batches: usize,
+    pub basis: BasisKind,
+    /// Compute each force's exact maximum by LP when the scene has at most this many forces
+    /// (histograms then span [0, f_max]). Default 400.
+    pub exact_fmax_limit: usize,
+}
+
+impl Default for SampleSettings {
+    fn default() -> Self {
+        SampleSettings {
+            samples_per_chain: 10_000,
+            chains: 4,
+            seed: 1,
+            burn_in_sweeps: 200,
+            thin_sweeps: 1,
+            moves: None,
+            n_bins: 40,
+            n_batches: 20,
+            basis: BasisKind::Dense,
+            exact_fmax_limit: 400,
+        }
+    }
+}
+
+impl SampleSettings {
+    /// Reject settings that cannot work.
+    pub fn validate(&self) -> Result<()> {
+        if self.chains == 0 {
+            return Err(FneError::setting("chains", "needs at least one chain"));
+        }
+        if self.n_bins == 0 {
+            return Err(FneError::setting("bins", "needs at least one bin"));
+        }
+        if self.n_batches < 2 {
+            return Err(FneError::setting("batches", "needs at least 2 batches for error bars"));
+        }
+        if self.samples_per_chain < self.n_batches as u64 {
+            return Err(FneError::setting(
+                "samples",
+                format!("{} samples per chain is fewer than the {} batches", self.samples_per_chain, self.n_batches),
+            ));
+        }
+        if self.thin_sweeps == 0 {
+            return Err(FneError::setting("thin", "must be at least 1 sweep"));
+        }
+        Ok(())
+    }
+}
+
+/// Everything computed before the chains start.
+#[derive(Debug, Clone)]
+pub struct Setup {
+    /// The constraint system with implicit zeros pinned.
+    pub network: ForceNetwork,
+    pub classes: ForceClasses,
+    pub nullspace: NullSpaceSummary,
+    pub interior: InteriorSummary,
+    pub implicit_zeros: Vec<usize>,
+    pub polytope: Polytope,
+    pub chain: ChainSettings,
+    /// Exact maximum of each force (LP), when computed.
+    pub force_max: Option<Vec<f64>>,
+    pub setup_seconds: f64,
+}
+
+/// Null-space facts reported in summaries.
+#[derive(Debug, Clone, Serialize)]
+pub struct NullSpaceSummary {
+    pub basis: BasisKind,
+    pub n_forces: usize,
+    pub n_equations: usize,
+    pub balance_rows: usize,
+    pub scale_rows: usize,
+    pub pinned_rows: usize,
+    pub rank: usize,
+    pub balance_rank: usize,
+    pub dimension: usize,
+    pub sigma_max: f64,
+    pub rank_tol: f64,
+    pub smallest_kept_sigma: f64,
+    pub largest_dropped_sigma: f64,
+    pub residual_basis: f64,
+    pub residual_particular: f64,
+}
+
+/// Interior-point facts reported in summaries.
+#[derive(Debug, Clone, Serialize)]
+pub struct InteriorSummary {
+    /// max-min force t of the LP on the sampled face.
+    pub margin: f64,
+    /// margin / force_unit.
+    pub margin_relative: f64,
+    /// Margin before implicit zeros were pinned (0 when there are any).
+    pub margin_full: f64,
+    pub lp_status: String,
+    pub primal_residual: f64,
+    pub dual_residual: f64,
+    pub iterations: u32,
+}
+
+/// Prepare a network for sampling.
+pub fn prepare(mut net: ForceNetwork, settings: &SampleSettings) -> Result<Setup> {
+    settings.validate()?;
+    let t0 = Instant::now();
+    let isettings = InteriorSettings::default();
+    interior::check_bounded(&net, &isettings)?;
+    let mut ip = interior::max_min_force(&net, &isettings)?;
+    let margin_full = ip.margin;
+    let mut implicit_zeros = Vec::new();
+    if ip.margin <= isettings.margin_rtol * net.force_unit {
+        implicit_zeros = interior::implicit_zeros(&net, &isettings)?;
+        net.pins.extend(implicit_zeros.iter().cloned());
+        net.pins.sort_unstable();
+        net.pins.dedup();
+        ip = interior::max_min_force(&net, &isettings)?;
+        if ip.margin <= isettings.margin_rtol * net.force_unit && net.pins.len() < net.n_forces() {
+            return Err(FneError::Numerical {
+                stage: "interior point".into(),
+                detail: format!(
+                    "after pinning {} implicit zeros the smallest free force is still {:.3e} (relative {:.3e}); the polytope is too thin to sample",
+                    implicit_zeros.len(),
+                    ip.margin,
+                    ip.margin / net.force_unit
+                ),
+            });
+        }
+    }
+    let ns = nullspace::dense(&net, &NullSpaceSettings::default())?;
+    let n = net.n_forces();
+    // Project the LP point onto A f = b exactly: f = f0 + V V^T (f_lp - f0).
+    let mut offset = ns.particular.clone();
+    let diff: Vec<f64> = ip.forces.iter().zip(&ns.particular).map(|(a, b)| a - b).collect();
+    for k in 0..ns.dimension {
+        let col = ns.column(k);
+        let c: f64 = col.iter().zip(&diff).map(|(a, b)| a * b).sum();
+        for i in 0..n {
+            offset[i] += c * col[i];
+        }
+    }
+    for &p in &net.pins {
+        offset[p] = 0.0;
+    }
+    let directions = Directions::from_dense(n, &ns.basis, 1e-14, &net.pins, true);
+    let polytope = Polytope::new(offset, directions, net.inequalities.clone(), net.force_unit);
+    let moves = settings.moves.unwrap_or(MoveKind::Isotropic);
+    if moves == MoveKind::Isotropic && !polytope.directions.orthonormal {
+        return Err(FneError::setting("moves", "isotropic moves need an orthonormal basis"));
+    }
+    let k = polytope.n_directions().max(1) as u64;
+    let chain = ChainSettings {
+        moves,
+        resync_every: (64 * k).max(1000),
+    };
+    let force_max = if n <= settings.exact_fmax_limit && ns.dimension > 0 {
+        let mut fm = vec![0.0; n];
+        let mut pinned = vec![false; n];
+        for &p in &net.pins {
+            pinned[p] = true;
+        }
+        for i in 0..n {
+            if !pinned[i] {
+                let sol = interior::maximise(&net, &[(i, 1.0)], &isettings)?;
+                fm[i] = sol.x[i].max(0.0);
+            }
+        }
+        Some(fm)
+    } else {
+        None
+    };
+    let nullspace = NullSpaceSummary {
+        basis: BasisKind::Dense,
+        n_forces: n,
+        n_equations: ns.n_rows,
+        balance_rows: net.balance.n_rows(),
+        scale_rows: net.scale.n_rows(),
+        pinned_rows: net.pins.len(),
+        rank: ns.rank,
+        balance_rank: ns.balance_rank,
+        dimension: ns.dimension,
+        sigma_max: ns.sigma_max,
+        rank_tol: ns.rank_tol,
+        smallest_kept_sigma: ns.smallest_kept_sigma,
+        largest_dropped_sigma: ns.largest_dropped_sigma,
+        residual_basis: ns.residual_basis,
+        residual_particular: ns.residual_particular,
+    };
+    let interior = InteriorSummary {
+        margin: ip.margin,
+        margin_relative: ip.margin / net.force_unit,
+        margin_full,
+        lp_status: ip.lp.status.clone(),
+        primal_residual: ip.lp.primal_residual,
+        dual_residual: ip.lp.dual_residual,
+        iterations: ip.lp.iterations,
+    };
+    Ok(Setup {
+        classes: net.classes(),
+        network: net,
+        nullspace,
+        interior,
+        implicit_zeros,
+        polytope,
+        chain,
+        force_max,
+        setup_seconds: t0.elapsed().as_secs_f64(),
+    })
+}
+
+/// A run in progress: all chains and their observations. Serialisable as a checkpoint.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct RunState {
+    pub settings: SampleSettings,
+    pub spec: Option<HistogramSpec>,
+    pub chains: Vec<ChainState>,
+    pub observations: Vec<ChainObservations>,
+    /// Whether burn-in is complete.
+    pub burned_in: bool,
+}
+
+impl RunState {
+    /// Fresh chains at the interior point.
+    pub fn new(setup: &Setup, settings: &SampleSettings) -> RunState {
+        RunState {
+            settings: settings.clone(),
+            spec: None,
+            chains: (0..settings.chains).map(|c| setup.polytope.start_chain(chain_rng(settings.seed, c))).collect(),
+            observations: Vec::new(),
+            burned_in: false,
+        }
+    }
+
+    /// Samples recorded per chain so far.
+    pub fn samples_done(&self) -> u64 {
+        self.observations.first().map_or(0, |o| o.samples)
+    }
+
+    /// Whether every chain has all its samples.
+    pub fn is_complete(&self) -> bool {
+        self.burned_in && self.samples_done() >= self.settings.samples_per_chain
+    }
+
+    /// Burn in all chains and fix the histogram ranges (exact maxima if known, else 1.25 x
+    /// the largest force seen in burn-in).
+    pub fn burn_in(&mut self, setup: &Setup) -> Result<()> {
+        if self.burned_in {
+            return Ok(());
+        }
+        let k = setup.polytope.n_directions() as u64;
+        let sweeps = self.settings.burn_in_sweeps;
+        let chain = setup.chain;
+        let p = &setup.polytope;
+        let classes = &setup.classes;
+        // Largest force of each class seen over the second half of burn-in, per chain.
+        let seen: Vec<Vec<f64>> = self
+            .chains
+            .par_iter_mut()
+            .map(|c| -> Result<Vec<f64>> {
+                let mut s = Scratch::default();
+                let mut mx = vec![0.0f64; classes.len()];
+                for sweep in 0..sweeps {
+                    c.advance(p, &chain, k, &mut s)?;
+                    if 2 * sweep >= sweeps {
+                        for (ci, m) in classes.members.iter().enumerate() {
+                            mx[ci] = m.iter().fold(mx[ci], |a, &i| a.max(c.f[i]));
+                        }
+                    }
+                }
+                Ok(mx)
+            })
+            .collect::<Result<Vec<_>>>()?;
+        let upper: Vec<f64> = (0..classes.len())
+            .map(|ci| {
+                let exact = setup
+                    .force_max
+                    .as_ref()
+                    .map(|fm| classes.members[ci].iter().map(|&i| fm[i]).fold(0.0, f64::max));
+                let seen = 1.25 * seen.iter().map(|m| m[ci]).fold(0.0, f64::max);
+                let u = match exact {
+                    Some(x) if x > 0.0 => (x * (1.0 + 1e-9)).min(if seen > 0.0 { seen } else { f64::INFINITY }),
+                    _ => seen,
+                };
+                if u > 0.0 {
+                    u
+                } else {
+                    setup.network.force_unit
+                }
+            })
+            .collect();
+        let s = &self.settings;
+        let batch_len = s.samples_per_chain / s.n_batches as u64;
+        let spec = HistogramSpec {
+            class_names: classes.names.clone(),
+            members: classes.members.clone(),
+            upper,
+            n_bins: s.n_bins,
+            n_batches: s.n_batches,
+            batch_len,
+            trace_stride: s.samples_per_chain.div_ceil(4000).max(1),
+            n_forces: setup.network.n_forces(),
+        };
+        self.observations = (0..s.chains).map(|_| ChainObservations::new(&spec)).collect();
+        self.spec = Some(spec);
+        self.burned_in = true;
+        Ok(())
+    }
+
+    /// Record up to `max_samples` more samples per chain.
+    pub fn advance(&mut self, setup: &Setup, max_samples: u64) -> Result<()> {
+        let spec = self.spec.as_ref().ok_or_else(|| FneError::setting("run", "burn in first"))?;
+        let todo = max_samples.min(self.settings.samples_per_chain - self.samples_done());
+        let k = setup.polytope.n_directions() as u64;
+        let moves = self.settings.thin_sweeps * k;
+        let chain = setup.chain;
+        let p = &setup.polytope;
+        self.chains
+            .par_iter_mut()
+            .zip(self.observations.par_iter_mut())
+            .try_for_each(|(c, o)| -> Result<()> {
+                let mut s = Scratch::default();
+                for _ in 0..todo {
+                    c.advance(p, &chain, moves, &mut s)?;
+                    o.record(spec, &c.f);
+                }
+                Ok(())
+            })
+    }
+
+    /// Pool the observations.
+    pub fn results(&self, setup: &Setup) -> Result<RunResults> {
+        let spec = self.spec.as_ref().ok_or_else(|| FneError::setting("run", "no samples yet"))?;
+        let exact: Vec<Option<f64>> = (0..setup.classes.len())
+            .map(|ci| {
+                setup
+                    .force_max
+                    .as_ref()
+                    .map(|fm| setup.classes.members[ci].iter().map(|&i| fm[i]).fold(0.0, f64::max))
+            })
+            .collect();
+        let (classes, slowest) = observe::summarise(spec, &self.observations, &exact);
+        // invariants on the final states
+        let rows = setup.network.rows();
+        let b = setup.network.rhs();
+        let bnorm = b.iter().map(|x| x * x).sum::<f64>().sqrt().max(f64::MIN_POSITIVE);
+        let mut max_residual: f64 = 0.0;
+        let mut min_force: f64 = f64::INFINITY;
+        for c in &self.chains {
+            let af = rows.mul_vec(&c.f);
+            let r = af.iter().zip(&b).map(|(x, y)| (x - y).powi(2)).sum::<f64>().sqrt() / bnorm;
+            max_residual = max_residual.max(r);
+            min_force = min_force.min(c.f.iter().cloned().fold(f64::INFINITY, f64::min));
+        }
+        let min_seen = classes.first().map_or(f64::NAN, |c| c.f_min_seen);
+        Ok(RunResults {
+            classes,
+            slowest_force: slowest,
+            chains: self
+                .chains
+                .iter()
+                .map(|c| ChainReport {
+                    moves: c.moves,
+                    zero_chords: c.zero_chords,
+                    max_drift: c.max_drift,
+                })
+                .collect(),
+            final_residual: max_residual,
+            final_min_force_relative: min_force / setup.network.force_unit,
+            min_force_seen_relative: min_seen / setup.network.force_unit,
+        })
+    }
+}
+
+/// Per-chain counters.
+#[derive(Debug, Clone, Serialize)]
+pub struct ChainReport {
+    pub moves: u64,
+    pub zero_chords: u64,
+    /// Largest |f_incremental - f_recomputed| / force_unit at a resync.
+    pub max_drift: f64,
+}
+
+/// Pooled results of a run.
+#[derive(Debug, Clone, Serialize)]
+pub struct RunResults {
+    pub classes: Vec<ClassResult>,
+    pub slowest_force: Option<SlowestForce>,
+    pub chains: Vec<ChainReport>,
+    /// max over chains of |A f - b| / |b| in the final state.
+    pub final_residual: f64,
+    pub final_min_force_relative: f64,
+    /// Smallest recorded force / force_unit.
+    pub min_force_seen_relative: f64,
+}
+
+/// Prepare and run to completion without checkpoints (library convenience).
+pub fn sample(net: ForceNetwork, settings: &SampleSettings) -> Result<(Setup, RunState, RunResults)> {
+    let setup = prepare(net, settings)?;
+    let mut run = RunState::new(&setup, settings);
+    run.burn_in(&setup)?;
+    run.advance(&setup, settings.samples_per_chain)?;
+    let res = run.results(&setup)?;
+    Ok((setup, run, res))
+}

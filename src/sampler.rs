@@ -1,0 +1,354 @@
+//! Hit-and-run on the repulsive force polytope
+//! `P = { f = f0 + W a : f >= 0, g.f <= h }`, uniform in `f` (Eq. 6.2.14).
+//!
+//! `W` is any set of directions spanning null(A), stored as sparse columns: a dense orthonormal
+//! basis (small scenes), or a local basis with O(1) non-zeros per column (lattices). Since
+//! `a -> f` is affine, uniform in `a` is uniform in `f`, and a move along any column is a valid
+//! hit-and-run step (the uniform-on-chord kernel is symmetric), so mixing over the columns
+//! leaves the uniform measure invariant.
+//!
+//! Invariants of a [`ChainState`]: `f = f0 + W a` up to round-off that is removed every
+//! `resync_every` moves by recomputing `f` (and the slacks `h - g.f`) from `a`; the ratio test
+//! treats tiny negative round-off as 0, so a chord always contains the current point and the
+//! chain never leaves the polytope by more than round-off.
+
+use crate::constraints::Inequality;
+use crate::error::{FneError, Result};
+use rand::{RngExt, SeedableRng};
+use rand_distr::StandardNormal;
+use rand_xoshiro::Xoshiro256PlusPlus;
+use serde::{Deserialize, Serialize};
+
+/// Sparse columns spanning null(A) in force space.
+#[derive(Debug, Clone, Default)]
+pub struct Directions {
+    pub n_forces: usize,
+    pub col_ptr: Vec<usize>,
+    pub rows: Vec<u32>,
+    pub vals: Vec<f64>,
+    /// Whether the columns are orthonormal (isotropic moves are then uniform on the sphere of
+    /// null(A)).
+    pub orthonormal: bool,
+}
+
+impl Directions {
+    /// Number of columns K.
+    pub fn len(&self) -> usize {
+        self.col_ptr.len() - 1
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Column k as (rows, values).
+    pub fn column(&self, k: usize) -> (&[u32], &[f64]) {
+        let (a, b) = (self.col_ptr[k], self.col_ptr[k + 1]);
+        (&self.rows[a..b], &self.vals[a..b])
+    }
+
+    /// From a dense column-major basis (n x k), dropping entries below `drop_tol` in absolute
+    /// value and zeroing the rows in `zero_rows` (pinned forces).
+    pub fn from_dense(n: usize, basis: &[f64], drop_tol: f64, zero_rows: &[usize], orthonormal: bool) -> Directions {
+        let k = basis.len().checked_div(n).unwrap_or(0);
+        let mut zero = vec![false; n];
+        for &r in zero_rows {
+            zero[r] = true;
+        }
+        let mut d = Directions {
+            n_forces: n,
+            col_ptr: vec![0],
+            rows: Vec::new(),
+            vals: Vec::new(),
+            orthonormal,
+        };
+        for c in 0..k {
+            for i in 0..n {
+                let v = basis[c * n + i];
+                if !zero[i] && v.abs() > drop_tol {
+                    d.rows.push(i as u32);
+                    d.vals.push(v);
+                }
+            }
+            d.col_ptr.push(d.rows.len());
+        }
+        d
+    }
+
+    /// y += s W a
+    pub fn add_mul(&self, a: &[f64], s: f64, y: &mut [f64]) {
+        for (k, &ak) in a.iter().enumerate() {
+            if ak == 0.0 {
+                continue;
+            }
+            let (r, v) = self.column(k);
+            for (&i, &x) in r.iter().zip(v) {
+                y[i as usize] += s * ak * x;
+            }
+        }
+    }
+
+    /// Total number of stored entries.
+    pub fn nnz(&self) -> usize {
+        self.vals.len()
+    }
+}
+
+/// How the chain picks a direction.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "snake_case")]
+pub enum MoveKind {
+    /// A uniformly random isotropic direction in null(A) (needs orthonormal columns): O(nnz W).
+    Isotropic,
+    /// A uniformly random column of W: O(nnz of one column).
+    Coordinate,
+}
+
+/// The polytope a chain samples: offset, directions, extra inequality rows.
+#[derive(Debug, Clone)]
+pub struct Polytope {
+    /// `f0`, a point with `A f0 = b` (the sampler starts at `a = 0`, so it should be interior).
+    pub offset: Vec<f64>,
+    pub directions: Directions,
+    pub inequalities: Vec<Inequality>,
+    /// `g_r . w_k`, stored per column: index `k * m + r`.
+    ineq_dir: Vec<f64>,
+    /// Typical force, the unit of tolerances.
+    pub force_unit: f64,
+}
+
+impl Polytope {
+    pub fn new(offset: Vec<f64>, directions: Directions, inequalities: Vec<Inequality>, force_unit: f64) -> Polytope {
+        let m = inequalities.len();
+        let n = offset.len();
+        let k = directions.len();
+        let mut ineq_dir = vec![0.0; k * m];
+        if m > 0 {
+            let mut dense = vec![0.0; n];
+            for (r, g) in inequalities.iter().enumerate() {
+                for &(i, c) in &g.coeffs {
+                    dense[i] += c;
+                }
+                for c in 0..k {
+                    let (rows, vals) = directions.column(c);
+                    ineq_dir[c * m + r] = rows.iter().zip(vals).map(|(&i, &v)| dense[i as usize] * v).sum();
+                }
+                for &(i, _) in &g.coeffs {
+                    dense[i] = 0.0;
+                }
+            }
+        }
+        Polytope {
+            offset,
+            directions,
+            inequalities,
+            ineq_dir,
+            force_unit,
+        }
+    }
+
+    pub fn n_forces(&self) -> usize {
+        self.offset.len()
+    }
+
+    /// Number of directions K (moves per sweep).
+    pub fn n_directions(&self) -> usize {
+        self.directions.len()
+    }
+
+    /// `f = f0 + W a`.
+    pub fn forces_of(&self, a: &[f64]) -> Vec<f64> {
+        let mut f = self.offset.clone();
+        self.directions.add_mul(a, 1.0, &mut f);
+        f
+    }
+
+    /// Slacks `h - g.f` of the extra rows.
+    pub fn slacks_of(&self, f: &[f64]) -> Vec<f64> {
+        self.inequalities.iter().map(|g| g.upper - g.eval(f)).collect()
+    }
+
+    /// A fresh chain at `a = 0` with its own random stream.
+    pub fn start_chain(&self, rng: Xoshiro256PlusPlus) -> ChainState {
+        let a = vec![0.0; self.n_directions()];
+        let f = self.forces_of(&a);
+        let slack = self.slacks_of(&f);
+        ChainState {
+            a,
+            f,
+            slack,
+            rng,
+            moves: 0,
+            zero_chords: 0,
+            max_drift: 0.0,
+        }
+    }
+}
+
+/// The random stream of chain `c` of a run with seed `seed`: chain c is `c` jumps (2^128 draws
+/// each) past the seeded stream, so chains never overlap.
+pub fn chain_rng(seed: u64, c: usize) -> Xoshiro256PlusPlus {
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
+    for _ in 0..c {
+        rng.jump();
+    }
+    rng
+}
+
+/// State of one chain; serialisable bit-exactly for checkpoints.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct ChainState {
+    #[serde(with = "crate::bits::vec")]
+    pub a: Vec<f64>,
+    #[serde(with = "crate::bits::vec")]
+    pub f: Vec<f64>,
+    #[serde(with = "crate::bits::vec")]
+    pub slack: Vec<f64>,
+    pub rng: Xoshiro256PlusPlus,
+    /// Moves made so far.
+    pub moves: u64,
+    /// Moves whose chord had zero length (the chain stayed put).
+    pub zero_chords: u64,
+    /// Largest |f_incremental - f_recomputed| / force_unit seen at a resync.
+    #[serde(with = "crate::bits::scalar")]
+    pub max_drift: f64,
+}
+
+/// Settings of the Markov chain.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq)]
+pub struct ChainSettings {
+    pub moves: MoveKind,
+    /// Recompute f from a every this many moves. Default: 64 sweeps' worth, at least 1000.
+    pub resync_every: u64,
+}
+
+/// Scratch space for isotropic moves.
+#[derive(Debug, Default)]
+pub struct Scratch {
+    d: Vec<f64>,
+    w: Vec<f64>,
+    gw: Vec<f64>,
+}
+
+impl ChainState {
+    /// Recompute f and the slacks from a, recording the drift.
+    pub fn resync(&mut self, p: &Polytope) {
+        let f = p.forces_of(&self.a);
+        let drift = f.iter().zip(&self.f).fold(0.0f64, |m, (x, y)| m.max((x - y).abs())) / p.force_unit;
+        self.max_drift = self.max_drift.max(drift);
+        self.f = f;
+        self.slack = p.slacks_of(&self.f);
+    }
+
+    /// Make `n` hit-and-run moves.
+    pub fn advance(&mut self, p: &Polytope, settings: &ChainSettings, n: u64, scratch: &mut Scratch) -> Result<()> {
+        for _ in 0..n {
+            match settings.moves {
+                MoveKind::Coordinate => self.coordinate_move(p)?,
+                MoveKind::Isotropic => self.isotropic_move(p, scratch)?,
+            }
+            self.moves += 1;
+            if self.moves % settings.resync_every == 0 {
+                self.resync(p);
+            }
+        }
+        Ok(())
+    }
+
+    #[inline]
+    fn chord_end(lo: &mut f64, hi: &mut f64, value: f64, rate: f64) {
+        // value + lambda * rate >= 0, with value clamped at 0 against round-off
+        let v = value.max(0.0);
+        if rate > 0.0 {
+            let b = -v / rate;
+            if b > *lo {
+                *lo = b;
+            }
+        } else if rate < 0.0 {
+            let b = -v / rate;
+            if b < *hi {
+                *hi = b;
+            }
+        }
+    }
+
+    fn pick(&mut self, lo: f64, hi: f64) -> Result<Option<f64>> {
+        if !(lo.is_finite() && hi.is_finite()) {
+            return Err(FneError::Unbounded(
+                "a hit-and-run chord is infinite: the polytope is unbounded along a null-space direction".into(),
+            ));
+        }
+        if hi <= lo {
+            self.zero_chords += 1;
+            return Ok(None);
+        }
+        let u: f64 = self.rng.random();
+        Ok(Some(lo + (hi - lo) * u))
+    }
+
+    fn coordinate_move(&mut self, p: &Polytope) -> Result<()> {
+        let k = p.n_directions();
+        let c = self.rng.random_range(0..k);
+        let (rows, vals) = p.directions.column(c);
+        let (mut lo, mut hi) = (f64::NEG_INFINITY, f64::INFINITY);
+        for (&i, &w) in rows.iter().zip(vals) {
+            Self::chord_end(&mut lo, &mut hi, self.f[i as usize], w);
+        }
+        let m = p.inequalities.len();
+        let gw = &p.ineq_dir[c * m..(c + 1) * m];
+        for r in 0..m {
+            // slack - lambda * gw >= 0
+            Self::chord_end(&mut lo, &mut hi, self.slack[r], -gw[r]);
+        }
+        if let Some(lambda) = self.pick(lo, hi)? {
+            for (&i, &w) in rows.iter().zip(vals) {
+                self.f[i as usize] += lambda * w;
+            }
+            for r in 0..m {
+                self.slack[r] -= lambda * gw[r];
+            }
+            self.a[c] += lambda;
+        }
+        Ok(())
+    }
+
+    fn isotropic_move(&mut self, p: &Polytope, s: &mut Scratch) -> Result<()> {
+        let k = p.n_directions();
+        let n = p.n_forces();
+        let m = p.inequalities.len();
+        s.d.resize(k, 0.0);
+        s.w.clear();
+        s.w.resize(n, 0.0);
+        s.gw.clear();
+        s.gw.resize(m, 0.0);
+        for j in 0..k {
+            s.d[j] = self.rng.sample(StandardNormal);
+        }
+        p.directions.add_mul(&s.d, 1.0, &mut s.w);
+        for j in 0..k {
+            let gwj = &p.ineq_dir[j * m..(j + 1) * m];
+            for r in 0..m {
+                s.gw[r] += s.d[j] * gwj[r];
+            }
+        }
+        let (mut lo, mut hi) = (f64::NEG_INFINITY, f64::INFINITY);
+        for i in 0..n {
+            Self::chord_end(&mut lo, &mut hi, self.f[i], s.w[i]);
+        }
+        for r in 0..m {
+            Self::chord_end(&mut lo, &mut hi, self.slack[r], -s.gw[r]);
+        }
+        if let Some(lambda) = self.pick(lo, hi)? {
+            for i in 0..n {
+                self.f[i] += lambda * s.w[i];
+            }
+            for r in 0..m {
+                self.slack[r] -= lambda * s.gw[r];
+            }
+            for j in 0..k {
+                self.a[j] += lambda * s.d[j];
+            }
+        }
+        Ok(())
+    }
+}

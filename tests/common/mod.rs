@@ -1,0 +1,27 @@
+//! Shared helpers for the statistical tests: compare a sampled histogram with an exact
+//! distribution bin by bin, in units of the bin's estimated standard error.
+#![allow(dead_code)]
+
+use fne::observe::ClassResult;
+
+/// Largest |sampled - exact| / se over bins, where `exact_cdf` is the exact cumulative
+/// distribution; bins with fewer than `min_count` counts are skipped (their batch error is
+/// unreliable). Also returns the number of bins compared.
+pub fn max_abs_z(class: &ClassResult, exact_cdf: impl Fn(f64) -> f64, min_count: u64) -> (f64, usize) {
+    let mut worst: f64 = 0.0;
+    let mut used = 0;
+    for b in &class.bins {
+        if b.count < min_count || !(b.density_se > 0.0) {
+            continue;
+        }
+        let exact = (exact_cdf(b.hi) - exact_cdf(b.lo)) / (b.hi - b.lo);
+        let z = (b.density - exact) / b.density_se;
+        worst = worst.max(z.abs());
+        used += 1;
+    }
+    (worst, used)
+}
+
+pub fn class<'a>(classes: &'a [ClassResult], name: &str) -> &'a ClassResult {
+    classes.iter().find(|c| c.name == name).unwrap_or_else(|| panic!("no class {name}"))
+}
