@@ -16,6 +16,7 @@ pub mod interior;
 pub mod lp;
 pub mod nullspace;
 pub mod observe;
+pub mod output;
 pub mod pipeline;
 pub mod plot;
 pub mod sampler;

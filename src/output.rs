@@ -1,0 +1,179 @@
+//! Result files: atomic writes, the histogram CSV, the JSON summary and the checkpoint.
+//!
+//! Every file is written to `NAME.tmp` and renamed into place, so a crash never leaves a
+//! half-written result. Summaries contain no wall-clock times (those go to `timing.json`), so
+//! the same input, seed and settings give byte-identical `summary.json` and `histograms.csv`.
+
+use crate::error::{FneError, Result};
+use crate::pipeline::{RunResults, RunState, SampleSettings, Setup};
+use serde::{Deserialize, Serialize};
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+/// Write `bytes` to `path` atomically (temporary file, fsync, rename).
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    let tmp = path.with_extension(match path.extension() {
+        Some(e) => format!("{}.tmp", e.to_string_lossy()),
+        None => "tmp".into(),
+    });
+    let werr = |source| FneError::Write {
+        path: path.to_path_buf(),
+        source,
+    };
+    {
+        let mut f = std::fs::File::create(&tmp).map_err(werr)?;
+        f.write_all(bytes).map_err(werr)?;
+        f.sync_all().map_err(werr)?;
+    }
+    std::fs::rename(&tmp, path).map_err(werr)
+}
+
+/// The histogram CSV: one row per class and bin. Columns:
+/// `class, bin, f_lo, f_hi, count, density, density_se, x_lo, x_hi, density_x, density_x_se`
+/// where x = f / <f>_class and density_x = <f> P(f) is P(x).
+pub fn histograms_csv(res: &RunResults) -> Result<Vec<u8>> {
+    let mut w = csv::Writer::from_writer(Vec::new());
+    let e = |e: csv::Error| FneError::Numerical {
+        stage: "CSV".into(),
+        detail: e.to_string(),
+    };
+    w.write_record(["class", "bin", "f_lo", "f_hi", "count", "density", "density_se", "x_lo", "x_hi", "density_x", "density_x_se"])
+        .map_err(e)?;
+    for c in &res.classes {
+        for (k, b) in c.bins.iter().enumerate() {
+            let m = c.mean;
+            w.write_record([
+                c.name.clone(),
+                k.to_string(),
+                fmt(b.lo),
+                fmt(b.hi),
+                b.count.to_string(),
+                fmt(b.density),
+                fmt(b.density_se),
+                fmt(b.lo / m),
+                fmt(b.hi / m),
+                fmt(b.density * m),
+                fmt(b.density_se * m),
+            ])
+            .map_err(e)?;
+        }
+    }
+    w.into_inner().map_err(|e| FneError::Numerical {
+        stage: "CSV".into(),
+        detail: e.to_string(),
+    })
+}
+
+fn fmt(x: f64) -> String {
+    format!("{x:.10e}")
+}
+
+/// The JSON summary of a run.
+#[derive(Debug, Serialize)]
+pub struct Summary<'a> {
+    pub fne_version: &'static str,
+    pub scene: &'a str,
+    pub geometry: &'a str,
+    pub force_unit: f64,
+    pub counts: &'a crate::pipeline::NullSpaceSummary,
+    pub implicit_zeros: &'a [usize],
+    pub interior: &'a crate::pipeline::InteriorSummary,
+    pub settings: &'a SampleSettings,
+    pub moves: crate::sampler::MoveKind,
+    pub moves_per_sweep: usize,
+    pub resync_every: u64,
+    pub results: &'a RunResults,
+    pub warnings: Vec<String>,
+}
+
+/// Warnings a user should see: R-hat above 1.01, histogram overflow, zero chords.
+pub fn warnings(res: &RunResults) -> Vec<String> {
+    let mut w = Vec::new();
+    for c in &res.classes {
+        for (what, d) in [("mean", &c.mean_diag), ("second moment", &c.second_moment_diag)] {
+            if d.rhat.is_finite() && d.rhat > 1.01 {
+                w.push(format!(
+                    "class {}: R-hat of the {what} is {:.4} > 1.01: the chains have not mixed; run longer or thin more",
+                    c.name, d.rhat
+                ));
+            }
+        }
+        if c.overflow > 0 {
+            w.push(format!(
+                "class {}: {} forces fell above the histogram range {:.4e} (counted in the normalisation, not binned)",
+                c.name, c.overflow, c.histogram_upper
+            ));
+        }
+    }
+    w
+}
+
+/// Build the summary.
+pub fn summary<'a>(setup: &'a Setup, settings: &'a SampleSettings, res: &'a RunResults, geometry: &'a str) -> Summary<'a> {
+    Summary {
+        fne_version: env!("CARGO_PKG_VERSION"),
+        scene: &setup.network.name,
+        geometry,
+        force_unit: setup.network.force_unit,
+        counts: &setup.nullspace,
+        implicit_zeros: &setup.implicit_zeros,
+        interior: &setup.interior,
+        settings,
+        moves: setup.chain.moves,
+        moves_per_sweep: setup.polytope.n_directions(),
+        resync_every: setup.chain.resync_every,
+        results: res,
+        warnings: warnings(res),
+    }
+}
+
+/// A resumable checkpoint: the input it belongs to and the full run state.
+#[derive(Debug, Serialize, Deserialize)]
+pub struct Checkpoint {
+    pub format: String,
+    pub geometry: PathBuf,
+    /// FNV-1a 64 hash of the geometry file's bytes, hex.
+    pub geometry_hash: String,
+    pub run: RunState,
+}
+
+/// The checkpoint format name.
+pub const CHECKPOINT_FORMAT: &str = "fne-checkpoint-1";
+
+/// FNV-1a 64-bit hash, hex: identifies the input a checkpoint belongs to.
+pub fn fnv1a_hex(bytes: &[u8]) -> String {
+    let mut h: u64 = 0xcbf29ce484222325;
+    for &b in bytes {
+        h ^= b as u64;
+        h = h.wrapping_mul(0x100000001b3);
+    }
+    format!("{h:016x}")
+}
+
+/// Write a checkpoint atomically.
+pub fn write_checkpoint(path: &Path, ck: &Checkpoint) -> Result<()> {
+    let bytes = serde_json::to_vec(ck).map_err(|e| FneError::Write {
+        path: path.to_path_buf(),
+        source: std::io::Error::other(e),
+    })?;
+    write_atomic(path, &bytes)
+}
+
+/// Read a checkpoint.
+pub fn read_checkpoint(path: &Path) -> Result<Checkpoint> {
+    let text = std::fs::read(path).map_err(|e| FneError::Resume {
+        path: path.to_path_buf(),
+        problem: format!("cannot read it: {e}"),
+    })?;
+    let ck: Checkpoint = serde_json::from_slice(&text).map_err(|e| FneError::Resume {
+        path: path.to_path_buf(),
+        problem: format!("it is not a valid checkpoint: {e}"),
+    })?;
+    if ck.format != CHECKPOINT_FORMAT {
+        return Err(FneError::Resume {
+            path: path.to_path_buf(),
+            problem: format!("format {} is not {CHECKPOINT_FORMAT}", ck.format),
+        });
+    }
+    Ok(ck)
+}
