@@ -146,7 +146,15 @@ impl ForceClasses {
         let n_builtin = names.len();
         for (i, l) in labels.iter().enumerate() {
             if let Some(l) = l {
-                // A user label never merges into a built-in class.
+                // A label that repeats the force's own kind adds nothing; any other label never
+                // merges into a built-in class.
+                let own = match kinds[i] {
+                    ForceKind::Wall => "wall",
+                    ForceKind::Interparticle => "interparticle",
+                };
+                if l == own || l == "all" {
+                    continue;
+                }
                 let name = if names[..n_builtin].contains(l) { format!("label:{l}") } else { l.clone() };
                 match names[n_builtin..].iter().position(|n| *n == name) {
                     Some(k) => members[n_builtin + k].push(i),

@@ -229,12 +229,28 @@ pub fn summarise(spec: &HistogramSpec, chains: &[ChainObservations], f_max_exact
             f_max_exact: f_max_exact.get(c).cloned().flatten(),
             histogram_upper: spec.upper[c],
             overflow,
-            mean_diag: diagnostics::Diagnostics::of(&tm),
-            second_moment_diag: diagnostics::Diagnostics::of(&t2),
+            mean_diag: diagnose(&tm),
+            second_moment_diag: diagnose(&t2),
             bins,
         });
     }
     (results, slowest_force(spec, chains))
+}
+
+/// R-hat and ESS of traces; a series that is constant up to round-off (e.g. the class mean
+/// when a stress row fixes it) has no fluctuation to diagnose and gets NaN.
+fn diagnose(traces: &[&[f64]]) -> diagnostics::Diagnostics {
+    let all: Vec<f64> = traces.iter().flat_map(|t| t.iter().cloned()).collect();
+    let m = all.iter().sum::<f64>() / all.len().max(1) as f64;
+    let var = all.iter().map(|x| (x - m).powi(2)).sum::<f64>() / all.len().max(1) as f64;
+    if var.sqrt() <= 1e-12 * m.abs() {
+        return diagnostics::Diagnostics {
+            rhat: f64::NAN,
+            ess_bulk: f64::NAN,
+            ess_tail: f64::NAN,
+        };
+    }
+    diagnostics::Diagnostics::of(traces)
 }
 
 fn batch_length(spec: &HistogramSpec, samples: u64, j: usize) -> u64 {
