@@ -86,7 +86,8 @@ impl SparseRows {
         let off = self.cols.len();
         self.cols.extend_from_slice(&other.cols);
         self.vals.extend_from_slice(&other.vals);
-        self.row_ptr.extend(other.row_ptr[1..].iter().map(|p| p + off));
+        self.row_ptr
+            .extend(other.row_ptr[1..].iter().map(|p| p + off));
     }
 
     /// Largest absolute entry (0 for an empty matrix).
@@ -136,7 +137,10 @@ impl ForceClasses {
     pub fn from_kinds_labels(kinds: &[ForceKind], labels: &[Option<String>]) -> ForceClasses {
         let mut names = vec!["all".to_string()];
         let mut members = vec![(0..kinds.len()).collect::<Vec<_>>()];
-        for (name, kind) in [("wall", ForceKind::Wall), ("interparticle", ForceKind::Interparticle)] {
+        for (name, kind) in [
+            ("wall", ForceKind::Wall),
+            ("interparticle", ForceKind::Interparticle),
+        ] {
             let m: Vec<usize> = (0..kinds.len()).filter(|&i| kinds[i] == kind).collect();
             if !m.is_empty() && m.len() < kinds.len() {
                 names.push(name.to_string());
@@ -155,7 +159,11 @@ impl ForceClasses {
                 if l == own || l == "all" {
                     continue;
                 }
-                let name = if names[..n_builtin].contains(l) { format!("label:{l}") } else { l.clone() };
+                let name = if names[..n_builtin].contains(l) {
+                    format!("label:{l}")
+                } else {
+                    l.clone()
+                };
                 match names[n_builtin..].iter().position(|n| *n == name) {
                     Some(k) => members[n_builtin + k].push(i),
                     None => {
@@ -308,7 +316,9 @@ impl ForceNetwork {
                     .contacts
                     .iter()
                     .enumerate()
-                    .filter(|(_, c)| matches!(&c.kind, ContactKind::Wall { wall: w, .. } if w == wall))
+                    .filter(
+                        |(_, c)| matches!(&c.kind, ContactKind::Wall { wall: w, .. } if w == wall),
+                    )
                     .map(|(k, _)| k)
                     .collect();
                 force_unit = total / members.len() as f64;
@@ -330,7 +340,12 @@ impl ForceNetwork {
                 tensor,
                 volume,
             } => {
-                let v = volume.or(p.box_volume()).ok_or_else(|| FneError::setting("target.volume", "a stress target needs a volume or a periodic box"))?;
+                let v = volume.or(p.box_volume()).ok_or_else(|| {
+                    FneError::setting(
+                        "target.volume",
+                        "a stress target needs a volume or a periodic box",
+                    )
+                })?;
                 let rsum: f64 = p.contacts.iter().map(|c| c.branch_length).sum();
                 let stress = StressRows::new(d, v, angle_deg.unwrap_or(0.0));
                 let comps: Vec<(StressComponent, f64)> = match (d, tensor) {
@@ -343,7 +358,8 @@ impl ForceNetwork {
                         (StressComponent::Tensor(1, 2), t[5]),
                     ],
                     _ => {
-                        let pr = pressure.ok_or_else(|| FneError::setting("target.pressure", "missing"))?;
+                        let pr = pressure
+                            .ok_or_else(|| FneError::setting("target.pressure", "missing"))?;
                         let mut v = vec![(StressComponent::Pressure, pr)];
                         if let Some(a) = anisotropy {
                             v.push((StressComponent::Anisotropy, a * pr));
@@ -404,7 +420,9 @@ impl StressComponent {
             StressComponent::Pressure => "pressure".into(),
             StressComponent::Anisotropy => "anisotropy*pressure".into(),
             StressComponent::Shear => "shear".into(),
-            StressComponent::Tensor(a, b) => format!("sigma_{}{}", ["x", "y", "z"][*a], ["x", "y", "z"][*b]),
+            StressComponent::Tensor(a, b) => {
+                format!("sigma_{}{}", ["x", "y", "z"][*a], ["x", "y", "z"][*b])
+            }
         }
     }
 }
@@ -430,7 +448,10 @@ impl StressRows {
     /// Coefficient of force c in the given component.
     pub fn coefficient(&self, comp: StressComponent, u: &[f64], r: f64) -> f64 {
         let d = self.dimension;
-        let (c, s) = (self.angle_deg.to_radians().cos(), self.angle_deg.to_radians().sin());
+        let (c, s) = (
+            self.angle_deg.to_radians().cos(),
+            self.angle_deg.to_radians().sin(),
+        );
         let rot = |u: &[f64]| -> (f64, f64) { (c * u[0] + s * u[1], -s * u[0] + c * u[1]) };
         let w = r / self.volume;
         match comp {

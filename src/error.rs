@@ -67,7 +67,11 @@ pub type Result<T> = std::result::Result<T, FneError>;
 
 impl FneError {
     /// Shorthand for a geometry error at a field path.
-    pub fn geometry(path: &std::path::Path, place: impl Into<String>, problem: impl Into<String>) -> Self {
+    pub fn geometry(
+        path: &std::path::Path,
+        place: impl Into<String>,
+        problem: impl Into<String>,
+    ) -> Self {
         FneError::Geometry {
             path: path.to_path_buf(),
             place: place.into(),

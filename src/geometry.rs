@@ -223,25 +223,40 @@ impl Packing {
         if file.version != FORMAT_VERSION {
             return Err(err(
                 "version".into(),
-                format!("this fne reads version {FORMAT_VERSION}, the file says {}", file.version),
+                format!(
+                    "this fne reads version {FORMAT_VERSION}, the file says {}",
+                    file.version
+                ),
             ));
         }
         let d = file.dimension;
         if d != 2 && d != 3 {
-            return Err(err("dimension".into(), format!("must be 2 or 3, found {d}")));
+            return Err(err(
+                "dimension".into(),
+                format!("must be 2 or 3, found {d}"),
+            ));
         }
         if file.particles.is_empty() {
-            return Err(err("particles".into(), "the packing has no particles".into()));
+            return Err(err(
+                "particles".into(),
+                "the packing has no particles".into(),
+            ));
         }
         if file.particles.len() > MAX_PARTICLES {
             return Err(err(
                 "particles".into(),
-                format!("{} particles exceeds the limit of {MAX_PARTICLES}", file.particles.len()),
+                format!(
+                    "{} particles exceeds the limit of {MAX_PARTICLES}",
+                    file.particles.len()
+                ),
             ));
         }
         let tol = file.contact_tolerance.unwrap_or(1e-6);
         if !(tol.is_finite() && tol >= 0.0 && tol < 1.0) {
-            return Err(err("contact_tolerance".into(), format!("must be in [0, 1), found {tol}")));
+            return Err(err(
+                "contact_tolerance".into(),
+                format!("must be in [0, 1), found {tol}"),
+            ));
         }
         let lbox = match &file.periodic_box {
             None => None,
@@ -254,7 +269,10 @@ impl Packing {
                 }
                 for (k, &x) in l.iter().enumerate() {
                     if !(x.is_finite() && x > 0.0) {
-                        return Err(err(format!("periodic_box[{k}]"), format!("must be a positive finite length, found {x}")));
+                        return Err(err(
+                            format!("periodic_box[{k}]"),
+                            format!("must be a positive finite length, found {x}"),
+                        ));
                     }
                 }
                 Some(l.clone())
@@ -270,7 +288,10 @@ impl Packing {
                 ));
             }
             if let Some(k) = spec.position.iter().position(|x| !x.is_finite()) {
-                return Err(err(format!("particles[{p}].position[{k}]"), "must be finite".into()));
+                return Err(err(
+                    format!("particles[{p}].position[{k}]"),
+                    "must be finite".into(),
+                ));
             }
             if !(spec.radius.is_finite() && spec.radius > 0.0) {
                 return Err(err(
@@ -284,7 +305,8 @@ impl Packing {
         let n = radii.len();
 
         // Interparticle contacts: declared or detected.
-        let mut declared: Vec<(usize, usize, Option<Vec<i64>>, Option<String>, String)> = Vec::new();
+        let mut declared: Vec<(usize, usize, Option<Vec<i64>>, Option<String>, String)> =
+            Vec::new();
         match (&file.detect_contacts, file.contacts.is_empty()) {
             (Some(_), false) => {
                 return Err(err(
@@ -294,15 +316,32 @@ impl Packing {
             }
             (Some(det), true) => {
                 if !(det.tolerance.is_finite() && det.tolerance >= 0.0 && det.tolerance < 1.0) {
-                    return Err(err("detect_contacts.tolerance".into(), format!("must be in [0, 1), found {}", det.tolerance)));
+                    return Err(err(
+                        "detect_contacts.tolerance".into(),
+                        format!("must be in [0, 1), found {}", det.tolerance),
+                    ));
                 }
-                for (i, j, shift) in detect_contacts(&positions, &radii, lbox.as_deref(), det.tolerance) {
-                    declared.push((i, j, Some(shift), None, format!("detected contact ({i}, {j})")));
+                for (i, j, shift) in
+                    detect_contacts(&positions, &radii, lbox.as_deref(), det.tolerance)
+                {
+                    declared.push((
+                        i,
+                        j,
+                        Some(shift),
+                        None,
+                        format!("detected contact ({i}, {j})"),
+                    ));
                 }
             }
             (None, _) => {
                 for (c, spec) in file.contacts.iter().enumerate() {
-                    declared.push((spec.i, spec.j, spec.shift.clone(), spec.label.clone(), format!("contacts[{c}]")));
+                    declared.push((
+                        spec.i,
+                        spec.j,
+                        spec.shift.clone(),
+                        spec.label.clone(),
+                        format!("contacts[{c}]"),
+                    ));
                 }
             }
         }
@@ -319,14 +358,23 @@ impl Packing {
                 }
             }
             if i == j {
-                return Err(err(place, format!("a particle cannot touch itself (i = j = {i})")));
+                return Err(err(
+                    place,
+                    format!("a particle cannot touch itself (i = j = {i})"),
+                ));
             }
             let shift = match (shift, &lbox) {
                 (Some(s), Some(_)) if s.len() != d => {
-                    return Err(err(format!("{place}.shift"), format!("needs {d} integers, found {}", s.len())))
+                    return Err(err(
+                        format!("{place}.shift"),
+                        format!("needs {d} integers, found {}", s.len()),
+                    ))
                 }
                 (Some(s), None) if s.iter().any(|&k| k != 0) => {
-                    return Err(err(format!("{place}.shift"), "a periodic shift needs a periodic_box".into()))
+                    return Err(err(
+                        format!("{place}.shift"),
+                        "a periodic shift needs a periodic_box".into(),
+                    ))
                 }
                 (Some(s), Some(_)) => s,
                 (None, Some(l)) => min_image_shift(&positions[i], &positions[j], l),
@@ -341,7 +389,11 @@ impl Packing {
             let dist = delta.iter().map(|x| x * x).sum::<f64>().sqrt();
             let contact_distance = radii[i] + radii[j];
             if (dist - contact_distance).abs() > tol * contact_distance {
-                let what = if dist < contact_distance { "overlap" } else { "do not touch" };
+                let what = if dist < contact_distance {
+                    "overlap"
+                } else {
+                    "do not touch"
+                };
                 return Err(err(
                     place,
                     format!(
@@ -356,7 +408,10 @@ impl Packing {
                 (j, i, shift.iter().map(|k| -k).collect())
             };
             if !seen.insert(key) {
-                return Err(err(place, format!("duplicate contact between particles {i} and {j}")));
+                return Err(err(
+                    place,
+                    format!("duplicate contact between particles {i} and {j}"),
+                ));
             }
             contacts.push(Contact {
                 kind: ContactKind::Interparticle { i, j },
@@ -372,18 +427,33 @@ impl Packing {
             if spec.particle >= n {
                 return Err(err(
                     format!("{place}.particle"),
-                    format!("particle {} does not exist (the file has {n} particles)", spec.particle),
+                    format!(
+                        "particle {} does not exist (the file has {n} particles)",
+                        spec.particle
+                    ),
                 ));
             }
             if spec.normal.len() != d {
-                return Err(err(format!("{place}.normal"), format!("needs {d} components, found {}", spec.normal.len())));
+                return Err(err(
+                    format!("{place}.normal"),
+                    format!("needs {d} components, found {}", spec.normal.len()),
+                ));
             }
             let norm = spec.normal.iter().map(|x| x * x).sum::<f64>().sqrt();
             if !(norm.is_finite() && norm > 0.0) {
-                return Err(err(format!("{place}.normal"), "must be a finite non-zero vector".into()));
+                return Err(err(
+                    format!("{place}.normal"),
+                    "must be a finite non-zero vector".into(),
+                ));
             }
             if !seen_walls.insert((spec.particle, spec.wall.clone())) {
-                return Err(err(place, format!("duplicate contact between particle {} and wall \"{}\"", spec.particle, spec.wall)));
+                return Err(err(
+                    place,
+                    format!(
+                        "duplicate contact between particle {} and wall \"{}\"",
+                        spec.particle, spec.wall
+                    ),
+                ));
             }
             contacts.push(Contact {
                 kind: ContactKind::Wall {
@@ -413,7 +483,13 @@ impl Packing {
     }
 }
 
-fn validate_target(t: &TargetSpec, d: usize, periodic: bool, contacts: &[Contact], path: &Path) -> Result<()> {
+fn validate_target(
+    t: &TargetSpec,
+    d: usize,
+    periodic: bool,
+    contacts: &[Contact],
+    path: &Path,
+) -> Result<()> {
     let err = |place: &str, problem: String| FneError::geometry(path, place, problem);
     let finite = |place: &str, x: f64| -> Result<()> {
         if x.is_finite() {
@@ -426,19 +502,28 @@ fn validate_target(t: &TargetSpec, d: usize, periodic: bool, contacts: &[Contact
         TargetSpec::WallLoad { wall, total } => {
             finite("target.total", *total)?;
             if *total <= 0.0 {
-                return Err(err("target.total", format!("a wall load must be positive, found {total}")));
+                return Err(err(
+                    "target.total",
+                    format!("a wall load must be positive, found {total}"),
+                ));
             }
             let any = contacts
                 .iter()
                 .any(|c| matches!(&c.kind, ContactKind::Wall { wall: w, .. } if w == wall));
             if !any {
-                return Err(err("target.wall", format!("no wall contact belongs to wall \"{wall}\"")));
+                return Err(err(
+                    "target.wall",
+                    format!("no wall contact belongs to wall \"{wall}\""),
+                ));
             }
         }
         TargetSpec::TotalForce { total } => {
             finite("target.total", *total)?;
             if *total <= 0.0 {
-                return Err(err("target.total", format!("the total force must be positive, found {total}")));
+                return Err(err(
+                    "target.total",
+                    format!("the total force must be positive, found {total}"),
+                ));
             }
         }
         TargetSpec::Stress {
@@ -467,32 +552,58 @@ fn validate_target(t: &TargetSpec, d: usize, periodic: bool, contacts: &[Contact
             } else if !periodic {
                 return Err(err(
                     "target.volume",
-                    "a stress target on a packing without periodic_box needs an explicit volume".into(),
+                    "a stress target on a packing without periodic_box needs an explicit volume"
+                        .into(),
                 ));
             }
             match (tensor, d) {
-                (Some(_), 2) => return Err(err("target.tensor", "in 2D give pressure, anisotropy and shear instead".into())),
+                (Some(_), 2) => {
+                    return Err(err(
+                        "target.tensor",
+                        "in 2D give pressure, anisotropy and shear instead".into(),
+                    ))
+                }
                 (Some(tv), 3) => {
                     if tv.len() != 6 {
-                        return Err(err("target.tensor", format!("needs 6 components [xx, yy, zz, xy, xz, yz], found {}", tv.len())));
+                        return Err(err(
+                            "target.tensor",
+                            format!(
+                                "needs 6 components [xx, yy, zz, xy, xz, yz], found {}",
+                                tv.len()
+                            ),
+                        ));
                     }
                     for (k, x) in tv.iter().enumerate() {
                         finite(&format!("target.tensor[{k}]"), *x)?;
                     }
                     if pressure.is_some() || anisotropy.is_some() || shear.is_some() {
-                        return Err(err("target", "give either tensor or pressure/anisotropy/shear".into()));
+                        return Err(err(
+                            "target",
+                            "give either tensor or pressure/anisotropy/shear".into(),
+                        ));
                     }
                     if tv[0] + tv[1] + tv[2] <= 0.0 {
-                        return Err(err("target.tensor", "the trace must be positive (compressive)".into()));
+                        return Err(err(
+                            "target.tensor",
+                            "the trace must be positive (compressive)".into(),
+                        ));
                     }
                 }
                 _ => {
-                    let p = pressure.ok_or_else(|| err("target.pressure", "a stress target needs a pressure".into()))?;
+                    let p = pressure.ok_or_else(|| {
+                        err("target.pressure", "a stress target needs a pressure".into())
+                    })?;
                     if p <= 0.0 {
-                        return Err(err("target.pressure", format!("must be positive (compressive), found {p}")));
+                        return Err(err(
+                            "target.pressure",
+                            format!("must be positive (compressive), found {p}"),
+                        ));
                     }
                     if d == 3 && (anisotropy.is_some() || shear.is_some() || angle_deg.is_some()) {
-                        return Err(err("target", "in 3D give pressure alone or the full tensor".into()));
+                        return Err(err(
+                            "target",
+                            "in 3D give pressure alone or the full tensor".into(),
+                        ));
                     }
                 }
             }
@@ -512,7 +623,12 @@ pub fn min_image_shift(xi: &[f64], xj: &[f64], l: &[f64]) -> Vec<i64> {
 
 /// All pairs whose centre distance is within `(1 + tol)` of the radii sum, with the image
 /// shift of `j` (minimum image in a periodic box). O(N) with a cell list.
-pub fn detect_contacts(positions: &[Vec<f64>], radii: &[f64], lbox: Option<&[f64]>, tol: f64) -> Vec<(usize, usize, Vec<i64>)> {
+pub fn detect_contacts(
+    positions: &[Vec<f64>],
+    radii: &[f64],
+    lbox: Option<&[f64]>,
+    tol: f64,
+) -> Vec<(usize, usize, Vec<i64>)> {
     let n = radii.len();
     if n == 0 {
         return Vec::new();
@@ -523,11 +639,23 @@ pub fn detect_contacts(positions: &[Vec<f64>], radii: &[f64], lbox: Option<&[f64
     let (lo, hi): (Vec<f64>, Vec<f64>) = match lbox {
         Some(l) => (vec![0.0; d], l.to_vec()),
         None => (
-            (0..d).map(|a| positions.iter().map(|p| p[a]).fold(f64::INFINITY, f64::min)).collect(),
-            (0..d).map(|a| positions.iter().map(|p| p[a]).fold(f64::NEG_INFINITY, f64::max) + 1e-12).collect(),
+            (0..d)
+                .map(|a| positions.iter().map(|p| p[a]).fold(f64::INFINITY, f64::min))
+                .collect(),
+            (0..d)
+                .map(|a| {
+                    positions
+                        .iter()
+                        .map(|p| p[a])
+                        .fold(f64::NEG_INFINITY, f64::max)
+                        + 1e-12
+                })
+                .collect(),
         ),
     };
-    let ncell: Vec<usize> = (0..d).map(|a| (((hi[a] - lo[a]) / cell).floor() as usize).clamp(1, 1 << 20)).collect();
+    let ncell: Vec<usize> = (0..d)
+        .map(|a| (((hi[a] - lo[a]) / cell).floor() as usize).clamp(1, 1 << 20))
+        .collect();
     // With fewer than 3 cells along a periodic axis the neighbour search would visit cells
     // twice; fall back to brute force on small systems.
     let brute = n <= 64 || ncell.iter().any(|&c| c < 3);
@@ -633,22 +761,35 @@ mod tests {
 
     #[test]
     fn unknown_particle_in_contact_names_the_field() {
-        let e = Packing::from_json_str(&two_disks(r#""contacts":[{"i":0,"j":5}],"#), Path::new("x.json")).unwrap_err();
+        let e = Packing::from_json_str(
+            &two_disks(r#""contacts":[{"i":0,"j":5}],"#),
+            Path::new("x.json"),
+        )
+        .unwrap_err();
         let m = e.to_string();
-        assert!(m.contains("x.json") && m.contains("contacts[0].j") && m.contains("does not exist"), "{m}");
+        assert!(
+            m.contains("x.json") && m.contains("contacts[0].j") && m.contains("does not exist"),
+            "{m}"
+        );
     }
 
     #[test]
     fn missing_field_names_line() {
         let text = r#"{"format":"fne-packing","version":1,"dimension":2,
 "particles":[{"position":[0,0]}],"target":{"type":"total_force","total":1}}"#;
-        let m = Packing::from_json_str(text, Path::new("y.json")).unwrap_err().to_string();
+        let m = Packing::from_json_str(text, Path::new("y.json"))
+            .unwrap_err()
+            .to_string();
         assert!(m.contains("line 2") && m.contains("radius"), "{m}");
     }
 
     #[test]
     fn duplicate_contact_is_rejected_in_either_order() {
-        let e = Packing::from_json_str(&two_disks(r#""contacts":[{"i":0,"j":1},{"i":1,"j":0}],"#), Path::new("z")).unwrap_err();
+        let e = Packing::from_json_str(
+            &two_disks(r#""contacts":[{"i":0,"j":1},{"i":1,"j":0}],"#),
+            Path::new("z"),
+        )
+        .unwrap_err();
         assert!(e.to_string().contains("contacts[1]: duplicate"), "{e}");
     }
 
@@ -661,7 +802,11 @@ mod tests {
 
     #[test]
     fn detected_contacts_match_declared_ones() {
-        let p = Packing::from_json_str(&two_disks(r#""detect_contacts":{"tolerance":1e-9},"#), Path::new("z")).unwrap();
+        let p = Packing::from_json_str(
+            &two_disks(r#""detect_contacts":{"tolerance":1e-9},"#),
+            Path::new("z"),
+        )
+        .unwrap();
         assert_eq!(p.contacts.len(), 1);
         assert!((p.contacts[0].direction[0] - 1.0).abs() < 1e-15);
     }

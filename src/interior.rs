@@ -47,7 +47,10 @@ pub struct InteriorPoint {
 
 /// The equality rows handed to LPs: a maximal independent subset (dependent rows, e.g. the d
 /// redundant balance rows of a periodic packing, would make the KKT system singular).
-pub fn lp_equalities(net: &ForceNetwork, rank_rtol: f64) -> Result<(Vec<Vec<(usize, f64)>>, Vec<f64>)> {
+pub fn lp_equalities(
+    net: &ForceNetwork,
+    rank_rtol: f64,
+) -> Result<(Vec<Vec<(usize, f64)>>, Vec<f64>)> {
     let rows = net.rows();
     let rhs = net.rhs();
     let sel = independent_rows(&rows, rank_rtol)?;
@@ -161,7 +164,9 @@ pub fn max_min_force(net: &ForceNetwork, settings: &InteriorSettings) -> Result<
     }
     let margin = sol.x[t];
     if margin >= 0.999 * cap {
-        return Err(FneError::Unbounded("the smallest force can be made arbitrarily large: the force scale is not fixed".into()));
+        return Err(FneError::Unbounded(
+            "the smallest force can be made arbitrarily large: the force scale is not fixed".into(),
+        ));
     }
     if margin < -1e-6 * unit {
         return Err(FneError::Infeasible(format!(
@@ -212,7 +217,11 @@ pub fn implicit_zeros(net: &ForceNetwork, settings: &InteriorSettings) -> Result
         let sol = lp.solve()?;
         match sol.outcome() {
             LpOutcome::Optimal => {}
-            LpOutcome::Infeasible => return Err(FneError::Infeasible("no repulsive force network exists".into())),
+            LpOutcome::Infeasible => {
+                return Err(FneError::Infeasible(
+                    "no repulsive force network exists".into(),
+                ))
+            }
             _ => {
                 return Err(FneError::Solver {
                     problem: "implicit-equality search".into(),
@@ -235,7 +244,11 @@ pub fn implicit_zeros(net: &ForceNetwork, settings: &InteriorSettings) -> Result
 
 /// The largest value of `coeffs . f` over the repulsive polytope (and the maximiser), e.g.
 /// the largest possible value of one force.
-pub fn maximise(net: &ForceNetwork, coeffs: &[(usize, f64)], settings: &InteriorSettings) -> Result<LpSolution> {
+pub fn maximise(
+    net: &ForceNetwork,
+    coeffs: &[(usize, f64)],
+    settings: &InteriorSettings,
+) -> Result<LpSolution> {
     let n = net.n_forces();
     let (eq, eq_rhs) = lp_equalities(net, settings.rank_rtol)?;
     let mut lp = LinearProgram::new(n);
@@ -254,4 +267,33 @@ pub fn maximise(net: &ForceNetwork, coeffs: &[(usize, f64)], settings: &Interior
     let sol = lp.solve()?;
     sol.require_optimal("maximise a linear function of the forces")?;
     Ok(sol)
+}
+
+/// Dimension of the face of the repulsive polytope on which the linear function
+/// `coeffs . f` attains its maximum `value` (from [`maximise`]). The face is the polytope with
+/// the extra row `coeffs . f = value (1 - relax)`; forces that are zero on it (up to
+/// `1e-5 force_unit`, far above the relaxation `relax = 1e-9`) are pinned, and the dimension
+/// is `n - rank`. Near its maximum the density of `coeffs . f` vanishes as
+/// `(value - x)^(D - 1 - k)`, with D the polytope's and k the face's dimension.
+pub fn face_dimension(
+    net: &ForceNetwork,
+    coeffs: &[(usize, f64)],
+    value: f64,
+    settings: &InteriorSettings,
+) -> Result<usize> {
+    let relax = 1e-9;
+    let mut face = net.clone();
+    face.scale.push_row(coeffs.to_vec());
+    face.scale_names.push("face".into());
+    face.scale_rhs.push(value * (1.0 - relax));
+    let s = InteriorSettings {
+        positive_rtol: 1e-5,
+        ..*settings
+    };
+    let zeros = implicit_zeros(&face, &s)?;
+    face.pins.extend(zeros);
+    face.pins.sort_unstable();
+    face.pins.dedup();
+    let rank = crate::nullspace::dense_rank(&face.rows(), settings.rank_rtol)?;
+    Ok(face.n_forces() - rank)
 }

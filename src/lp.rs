@@ -4,7 +4,9 @@
 
 use crate::error::{FneError, Result};
 use clarabel::algebra::CscMatrix;
-use clarabel::solver::{DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
+use clarabel::solver::{
+    DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
+};
 
 /// A linear program in inequality form. Rows are (column, value) lists.
 #[derive(Debug, Clone, Default)]
@@ -123,10 +125,11 @@ impl LinearProgram {
                 stage: "LP settings".into(),
                 detail: format!("{e:?}"),
             })?;
-        let mut solver = DefaultSolver::new(&p, &self.objective, &a, &b, &cones, settings).map_err(|e| FneError::Numerical {
-            stage: "LP setup".into(),
-            detail: e.to_string(),
-        })?;
+        let mut solver = DefaultSolver::new(&p, &self.objective, &a, &b, &cones, settings)
+            .map_err(|e| FneError::Numerical {
+                stage: "LP setup".into(),
+                detail: e.to_string(),
+            })?;
         solver.solve();
         let s = &solver.solution;
         let status = match s.status {

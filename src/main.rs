@@ -13,7 +13,11 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 #[derive(Parser)]
-#[command(name = "fne", version, about = "Sample the force network ensemble of static granular packings")]
+#[command(
+    name = "fne",
+    version,
+    about = "Sample the force network ensemble of static granular packings"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -161,7 +165,12 @@ fn generate(scene: Scene) -> fne::Result<()> {
             out,
         } => (fne::generate::hexagonal(lx, ly, angle, pressure)?, out),
         Scene::Tetrahedron { out } => (fne::generate::tetrahedral_frame()?, out),
-        Scene::Fcc { n, pressure, six_rows, out } => (fne::generate::fcc(n, pressure, six_rows)?, out),
+        Scene::Fcc {
+            n,
+            pressure,
+            six_rows,
+            out,
+        } => (fne::generate::fcc(n, pressure, six_rows)?, out),
     };
     // Validate before writing: a generator must never write a file fne rejects.
     Packing::from_file(file.clone(), &out)?;
@@ -170,7 +179,11 @@ fn generate(scene: Scene) -> fne::Result<()> {
         source: std::io::Error::other(e),
     })?;
     output::write_atomic(&out, text.as_bytes())?;
-    eprintln!("wrote {} ({} particles)", out.display(), file.particles.len());
+    eprintln!(
+        "wrote {} ({} particles)",
+        out.display(),
+        file.particles.len()
+    );
     Ok(())
 }
 
@@ -197,21 +210,33 @@ fn info(path: &Path, json: bool) -> fne::Result<()> {
     }
     let ns = &setup.nullspace;
     println!("scene            {}", setup.network.name);
-    println!("particles        {} (d = {})", setup.network.n_particles, setup.network.dimension);
+    println!(
+        "particles        {} (d = {})",
+        setup.network.n_particles, setup.network.dimension
+    );
     println!("forces           {}", ns.n_forces);
     println!(
         "equations        {} ({} balance, {} scale/stress {:?}, {} pinned)",
         ns.n_equations, ns.balance_rows, ns.scale_rows, setup.network.scale_names, ns.pinned_rows
     );
-    println!("rank             {} (balance block {}), tolerance {:.2e}", ns.rank, ns.balance_rank, ns.rank_tol);
+    println!(
+        "rank             {} (balance block {}), tolerance {:.2e}",
+        ns.rank, ns.balance_rank, ns.rank_tol
+    );
     println!("dimension        {} = forces - rank", ns.dimension);
-    println!("residuals        |AV| {:.1e}, |Af0-b|/|b| {:.1e}", ns.residual_basis, ns.residual_particular);
+    println!(
+        "residuals        |AV| {:.1e}, |Af0-b|/|b| {:.1e}",
+        ns.residual_basis, ns.residual_particular
+    );
     println!(
         "interior margin  t = {:.6e} (t/<f> = {:.4}), LP {}",
         setup.interior.margin, setup.interior.margin_relative, setup.interior.lp_status
     );
     if !setup.implicit_zeros.is_empty() {
-        println!("implicit zeros   {:?} (zero in every solution; the face they leave is sampled)", setup.implicit_zeros);
+        println!(
+            "implicit zeros   {:?} (zero in every solution; the face they leave is sampled)",
+            setup.implicit_zeros
+        );
     }
     for (n, m) in setup.classes.names.iter().zip(&setup.classes.members) {
         println!("class            {n}: {} forces", m.len());
@@ -224,14 +249,20 @@ fn sample(args: SampleArgs) -> fne::Result<()> {
     let (geometry, out, mut run, ck_hash) = match &args.resume {
         Some(dir) => {
             let ck = output::read_checkpoint(&dir.join("checkpoint.json"))?;
-            (ck.geometry, dir.clone(), Some(ck.run), Some(ck.geometry_hash))
+            (
+                ck.geometry,
+                dir.clone(),
+                Some(ck.run),
+                Some(ck.geometry_hash),
+            )
         }
         None => {
-            let g = args
-                .geometry
-                .clone()
-                .ok_or_else(|| FneError::setting("geometry", "give a packing file (or --resume DIR)"))?;
-            let o = args.out.clone().ok_or_else(|| FneError::setting("out", "give an output directory with --out DIR"))?;
+            let g = args.geometry.clone().ok_or_else(|| {
+                FneError::setting("geometry", "give a packing file (or --resume DIR)")
+            })?;
+            let o = args.out.clone().ok_or_else(|| {
+                FneError::setting("out", "give an output directory with --out DIR")
+            })?;
             (g, o, None, None)
         }
     };
@@ -248,7 +279,8 @@ fn sample(args: SampleArgs) -> fne::Result<()> {
             });
         }
     }
-    let text = String::from_utf8(bytes).map_err(|_| FneError::geometry(&geometry, "file", "not UTF-8 text"))?;
+    let text = String::from_utf8(bytes)
+        .map_err(|_| FneError::geometry(&geometry, "file", "not UTF-8 text"))?;
     let packing = Packing::from_json_str(&text, &geometry)?;
     let net = ForceNetwork::from_packing(&packing)?;
     let settings = match &run {
@@ -274,7 +306,10 @@ fn sample(args: SampleArgs) -> fne::Result<()> {
                 format!("{} already holds a run (checkpoint.json); continue it with --resume {0}, or choose another --out", out.display()),
             ));
         }
-        std::fs::create_dir_all(&out).map_err(|source| FneError::Write { path: out.clone(), source })?;
+        std::fs::create_dir_all(&out).map_err(|source| FneError::Write {
+            path: out.clone(),
+            source,
+        })?;
     }
     let run = run.get_or_insert_with(|| RunState::new(&setup, &settings));
     let geometry_abs = std::fs::canonicalize(&geometry).unwrap_or(geometry.clone());
@@ -295,8 +330,10 @@ fn sample(args: SampleArgs) -> fne::Result<()> {
     } else {
         let b = indicatif::ProgressBar::new(total);
         b.set_style(
-            indicatif::ProgressStyle::with_template("{spinner} sampling [{bar:40}] {pos}/{len} samples per chain, eta {eta}")
-                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+            indicatif::ProgressStyle::with_template(
+                "{spinner} sampling [{bar:40}] {pos}/{len} samples per chain, eta {eta}",
+            )
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
         );
         b
     };
@@ -336,17 +373,37 @@ fn sample(args: SampleArgs) -> fne::Result<()> {
     Ok(())
 }
 
-fn print_summary(setup: &pipeline::Setup, res: &pipeline::RunResults, warnings: &[String], out: &Path) {
+fn print_summary(
+    setup: &pipeline::Setup,
+    res: &pipeline::RunResults,
+    warnings: &[String],
+    out: &Path,
+) {
     let ns = &setup.nullspace;
     println!(
         "{}: {} forces, {} equations (rank {}), dimension {}, interior margin t/<f> = {:.3}",
-        setup.network.name, ns.n_forces, ns.n_equations, ns.rank, ns.dimension, setup.interior.margin_relative
+        setup.network.name,
+        ns.n_forces,
+        ns.n_equations,
+        ns.rank,
+        ns.dimension,
+        setup.interior.margin_relative
     );
-    println!("{:<16} {:>6} {:>12} {:>10} {:>12} {:>10} {:>8} {:>8}", "class", "forces", "<f>", "+-", "var", "f_max", "ESS", "R-hat");
+    println!(
+        "{:<16} {:>6} {:>12} {:>10} {:>12} {:>10} {:>8} {:>8}",
+        "class", "forces", "<f>", "+-", "var", "f_max", "ESS", "R-hat"
+    );
     for c in &res.classes {
         println!(
             "{:<16} {:>6} {:>12.6} {:>10.2e} {:>12.6} {:>10.4} {:>8.0} {:>8.4}",
-            c.name, c.n_forces, c.mean, c.mean_se, c.variance, c.f_max_seen, c.second_moment_diag.ess_bulk, c.second_moment_diag.rhat
+            c.name,
+            c.n_forces,
+            c.mean,
+            c.mean_se,
+            c.variance,
+            c.f_max_seen,
+            c.second_moment_diag.ess_bulk,
+            c.second_moment_diag.rhat
         );
     }
     if let Some(s) = &res.slowest_force {
@@ -355,5 +412,8 @@ fn print_summary(setup: &pipeline::Setup, res: &pipeline::RunResults, warnings: 
     for w in warnings {
         println!("warning: {w}");
     }
-    println!("results in {}/ (histograms.csv, summary.json)", out.display());
+    println!(
+        "results in {}/ (histograms.csv, summary.json)",
+        out.display()
+    );
 }

@@ -119,8 +119,16 @@ pub fn dense(net: &ForceNetwork, settings: &NullSpaceSettings) -> Result<NullSpa
     let sigma_max = s.iter().cloned().fold(0.0, f64::max);
     let rank_tol = settings.rank_rtol * sigma_max;
     let rank = s.iter().filter(|&&x| x > rank_tol).count();
-    let smallest_kept_sigma = s.iter().cloned().filter(|&x| x > rank_tol).fold(f64::INFINITY, f64::min);
-    let largest_dropped_sigma = s.iter().cloned().filter(|&x| x <= rank_tol).fold(0.0, f64::max);
+    let smallest_kept_sigma = s
+        .iter()
+        .cloned()
+        .filter(|&x| x > rank_tol)
+        .fold(f64::INFINITY, f64::min);
+    let largest_dropped_sigma = s
+        .iter()
+        .cloned()
+        .filter(|&x| x <= rank_tol)
+        .fold(0.0, f64::max);
     let u = svd.U();
     let v = svd.V();
     let dim = n - rank;
@@ -142,9 +150,20 @@ pub fn dense(net: &ForceNetwork, settings: &NullSpaceSettings) -> Result<NullSpa
             particular[i] += c * v[(i, k)];
         }
     }
-    let bnorm = b.iter().map(|x| x * x).sum::<f64>().sqrt().max(f64::MIN_POSITIVE);
+    let bnorm = b
+        .iter()
+        .map(|x| x * x)
+        .sum::<f64>()
+        .sqrt()
+        .max(f64::MIN_POSITIVE);
     let af0 = rows.mul_vec(&particular);
-    let residual_particular = af0.iter().zip(&b).map(|(x, y)| (x - y).powi(2)).sum::<f64>().sqrt() / bnorm;
+    let residual_particular = af0
+        .iter()
+        .zip(&b)
+        .map(|(x, y)| (x - y).powi(2))
+        .sum::<f64>()
+        .sqrt()
+        / bnorm;
     let mut residual_basis: f64 = 0.0;
     for k in 0..dim {
         let av = rows.mul_vec(&basis[k * n..(k + 1) * n]);
@@ -161,7 +180,9 @@ pub fn dense(net: &ForceNetwork, settings: &NullSpaceSettings) -> Result<NullSpa
     } else {
         let sb = singular_values(&to_dense(&net.balance), "balance rank")?;
         let smax = sb.iter().cloned().fold(0.0, f64::max);
-        sb.iter().filter(|&&x| x > settings.rank_rtol * smax).count()
+        sb.iter()
+            .filter(|&&x| x > settings.rank_rtol * smax)
+            .count()
     };
     Ok(NullSpace {
         n_forces: n,
@@ -171,7 +192,11 @@ pub fn dense(net: &ForceNetwork, settings: &NullSpaceSettings) -> Result<NullSpa
         dimension: dim,
         sigma_max,
         rank_tol,
-        smallest_kept_sigma: if smallest_kept_sigma.is_finite() { smallest_kept_sigma } else { 0.0 },
+        smallest_kept_sigma: if smallest_kept_sigma.is_finite() {
+            smallest_kept_sigma
+        } else {
+            0.0
+        },
         largest_dropped_sigma,
         basis,
         particular,

@@ -166,7 +166,11 @@ pub struct SlowestForce {
 }
 
 /// Pool chains into per-class results.
-pub fn summarise(spec: &HistogramSpec, chains: &[ChainObservations], f_max_exact: &[Option<f64>]) -> (Vec<ClassResult>, Option<SlowestForce>) {
+pub fn summarise(
+    spec: &HistogramSpec,
+    chains: &[ChainObservations],
+    f_max_exact: &[Option<f64>],
+) -> (Vec<ClassResult>, Option<SlowestForce>) {
     let nc = spec.class_names.len();
     let nb = spec.n_bins;
     let total_samples: u64 = chains.iter().map(|c| c.samples).sum();
@@ -176,7 +180,9 @@ pub fn summarise(spec: &HistogramSpec, chains: &[ChainObservations], f_max_exact
         let k = spec.members[c].len();
         let width = spec.upper[c] / nb as f64;
         let n_obs = (total_samples as f64) * k as f64;
-        let counts: Vec<u64> = (0..nb).map(|b| chains.iter().map(|ch| ch.counts[c * nb + b]).sum()).collect();
+        let counts: Vec<u64> = (0..nb)
+            .map(|b| chains.iter().map(|ch| ch.counts[c * nb + b]).sum())
+            .collect();
         let overflow: u64 = chains.iter().map(|ch| ch.overflow[c]).sum();
         let sum: f64 = chains.iter().map(|ch| ch.sum[c]).sum();
         let sum2: f64 = chains.iter().map(|ch| ch.sum2[c]).sum();
@@ -215,8 +221,14 @@ pub fn summarise(spec: &HistogramSpec, chains: &[ChainObservations], f_max_exact
                 density_se: se_of(&batch_density[b]),
             })
             .collect();
-        let tm: Vec<&[f64]> = chains.iter().map(|ch| ch.trace_mean[c].0.as_slice()).collect();
-        let t2: Vec<&[f64]> = chains.iter().map(|ch| ch.trace_m2[c].0.as_slice()).collect();
+        let tm: Vec<&[f64]> = chains
+            .iter()
+            .map(|ch| ch.trace_mean[c].0.as_slice())
+            .collect();
+        let t2: Vec<&[f64]> = chains
+            .iter()
+            .map(|ch| ch.trace_m2[c].0.as_slice())
+            .collect();
         results.push(ClassResult {
             name: spec.class_names[c].clone(),
             n_forces: k,
@@ -224,8 +236,14 @@ pub fn summarise(spec: &HistogramSpec, chains: &[ChainObservations], f_max_exact
             mean_se: se_of(&batch_means),
             second_moment: second,
             variance: second - mean * mean,
-            f_max_seen: chains.iter().map(|ch| ch.max_seen[c]).fold(f64::NEG_INFINITY, f64::max),
-            f_min_seen: chains.iter().map(|ch| ch.min_seen[c]).fold(f64::INFINITY, f64::min),
+            f_max_seen: chains
+                .iter()
+                .map(|ch| ch.max_seen[c])
+                .fold(f64::NEG_INFINITY, f64::max),
+            f_min_seen: chains
+                .iter()
+                .map(|ch| ch.min_seen[c])
+                .fold(f64::INFINITY, f64::min),
             f_max_exact: f_max_exact.get(c).cloned().flatten(),
             histogram_upper: spec.upper[c],
             overflow,
@@ -293,8 +311,17 @@ fn slowest_force(spec: &HistogramSpec, chains: &[ChainObservations]) -> Option<S
         // variance of batch means around the grand mean, weighted by batch length
         let b = means.len() as f64;
         let lbar = lens.iter().sum::<f64>() / b;
-        let vb = means.iter().zip(&lens).map(|(m, l)| l * (m - mean).powi(2)).sum::<f64>() / (b - 1.0);
-        let ess = if vb > 0.0 { total * var / vb } else { f64::INFINITY };
+        let vb = means
+            .iter()
+            .zip(&lens)
+            .map(|(m, l)| l * (m - mean).powi(2))
+            .sum::<f64>()
+            / (b - 1.0);
+        let ess = if vb > 0.0 {
+            total * var / vb
+        } else {
+            f64::INFINITY
+        };
         let se = (vb / lbar / b).sqrt();
         if best.as_ref().is_none_or(|x| ess < x.ess) {
             best = Some(SlowestForce {

@@ -37,8 +37,20 @@ pub fn histograms_csv(res: &RunResults) -> Result<Vec<u8>> {
         stage: "CSV".into(),
         detail: e.to_string(),
     };
-    w.write_record(["class", "bin", "f_lo", "f_hi", "count", "density", "density_se", "x_lo", "x_hi", "density_x", "density_x_se"])
-        .map_err(e)?;
+    w.write_record([
+        "class",
+        "bin",
+        "f_lo",
+        "f_hi",
+        "count",
+        "density",
+        "density_se",
+        "x_lo",
+        "x_hi",
+        "density_x",
+        "density_x_se",
+    ])
+    .map_err(e)?;
     for c in &res.classes {
         for (k, b) in c.bins.iter().enumerate() {
             let m = c.mean;
@@ -90,7 +102,10 @@ pub struct Summary<'a> {
 pub fn warnings(res: &RunResults) -> Vec<String> {
     let mut w = Vec::new();
     for c in &res.classes {
-        for (what, d) in [("mean", &c.mean_diag), ("second moment", &c.second_moment_diag)] {
+        for (what, d) in [
+            ("mean", &c.mean_diag),
+            ("second moment", &c.second_moment_diag),
+        ] {
             if d.rhat.is_finite() && d.rhat > 1.01 {
                 w.push(format!(
                     "class {}: R-hat of the {what} is {:.4} > 1.01: the chains have not mixed; run longer or thin more",
@@ -109,7 +124,12 @@ pub fn warnings(res: &RunResults) -> Vec<String> {
 }
 
 /// Build the summary.
-pub fn summary<'a>(setup: &'a Setup, settings: &'a SampleSettings, res: &'a RunResults, geometry: &'a str) -> Summary<'a> {
+pub fn summary<'a>(
+    setup: &'a Setup,
+    settings: &'a SampleSettings,
+    res: &'a RunResults,
+    geometry: &'a str,
+) -> Summary<'a> {
     Summary {
         fne_version: env!("CARGO_PKG_VERSION"),
         scene: &setup.network.name,

@@ -12,7 +12,9 @@ use crate::error::{FneError, Result};
 use crate::interior::{self, InteriorSettings};
 use crate::nullspace::{self, NullSpaceSettings};
 use crate::observe::{self, ChainObservations, ClassResult, HistogramSpec, SlowestForce};
-use crate::sampler::{chain_rng, ChainSettings, ChainState, Directions, MoveKind, Polytope, Scratch};
+use crate::sampler::{
+    chain_rng, ChainSettings, ChainState, Directions, MoveKind, Polytope, Scratch,
+};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::time::Instant;
@@ -78,12 +80,18 @@ impl SampleSettings {
             return Err(FneError::setting("bins", "needs at least one bin"));
         }
         if self.n_batches < 2 {
-            return Err(FneError::setting("batches", "needs at least 2 batches for error bars"));
+            return Err(FneError::setting(
+                "batches",
+                "needs at least 2 batches for error bars",
+            ));
         }
         if self.samples_per_chain < self.n_batches as u64 {
             return Err(FneError::setting(
                 "samples",
-                format!("{} samples per chain is fewer than the {} batches", self.samples_per_chain, self.n_batches),
+                format!(
+                    "{} samples per chain is fewer than the {} batches",
+                    self.samples_per_chain, self.n_batches
+                ),
             ));
         }
         if self.thin_sweeps == 0 {
@@ -175,7 +183,12 @@ pub fn prepare(mut net: ForceNetwork, settings: &SampleSettings) -> Result<Setup
     let n = net.n_forces();
     // Project the LP point onto A f = b exactly: f = f0 + V V^T (f_lp - f0).
     let mut offset = ns.particular.clone();
-    let diff: Vec<f64> = ip.forces.iter().zip(&ns.particular).map(|(a, b)| a - b).collect();
+    let diff: Vec<f64> = ip
+        .forces
+        .iter()
+        .zip(&ns.particular)
+        .map(|(a, b)| a - b)
+        .collect();
     for k in 0..ns.dimension {
         let col = ns.column(k);
         let c: f64 = col.iter().zip(&diff).map(|(a, b)| a * b).sum();
@@ -190,7 +203,10 @@ pub fn prepare(mut net: ForceNetwork, settings: &SampleSettings) -> Result<Setup
     let polytope = Polytope::new(offset, directions, net.inequalities.clone(), net.force_unit);
     let moves = settings.moves.unwrap_or(MoveKind::Isotropic);
     if moves == MoveKind::Isotropic && !polytope.directions.orthonormal {
-        return Err(FneError::setting("moves", "isotropic moves need an orthonormal basis"));
+        return Err(FneError::setting(
+            "moves",
+            "isotropic moves need an orthonormal basis",
+        ));
     }
     let k = polytope.n_directions().max(1) as u64;
     let chain = ChainSettings {
@@ -269,7 +285,9 @@ impl RunState {
         RunState {
             settings: settings.clone(),
             spec: None,
-            chains: (0..settings.chains).map(|c| setup.polytope.start_chain(chain_rng(settings.seed, c))).collect(),
+            chains: (0..settings.chains)
+                .map(|c| setup.polytope.start_chain(chain_rng(settings.seed, c)))
+                .collect(),
             observations: Vec::new(),
             burned_in: false,
         }
@@ -316,13 +334,17 @@ impl RunState {
             .collect::<Result<Vec<_>>>()?;
         let upper: Vec<f64> = (0..classes.len())
             .map(|ci| {
-                let exact = setup
-                    .force_max
-                    .as_ref()
-                    .map(|fm| classes.members[ci].iter().map(|&i| fm[i]).fold(0.0, f64::max));
+                let exact = setup.force_max.as_ref().map(|fm| {
+                    classes.members[ci]
+                        .iter()
+                        .map(|&i| fm[i])
+                        .fold(0.0, f64::max)
+                });
                 let seen = 1.25 * seen.iter().map(|m| m[ci]).fold(0.0, f64::max);
                 let u = match exact {
-                    Some(x) if x > 0.0 => (x * (1.0 + 1e-9)).min(if seen > 0.0 { seen } else { f64::INFINITY }),
+                    Some(x) if x > 0.0 => {
+                        (x * (1.0 + 1e-9)).min(if seen > 0.0 { seen } else { f64::INFINITY })
+                    }
                     _ => seen,
                 };
                 if u > 0.0 {
@@ -344,7 +366,9 @@ impl RunState {
             trace_stride: s.samples_per_chain.div_ceil(4000).max(1),
             n_forces: setup.network.n_forces(),
         };
-        self.observations = (0..s.chains).map(|_| ChainObservations::new(&spec)).collect();
+        self.observations = (0..s.chains)
+            .map(|_| ChainObservations::new(&spec))
+            .collect();
         self.spec = Some(spec);
         self.burned_in = true;
         Ok(())
@@ -352,7 +376,10 @@ impl RunState {
 
     /// Record up to `max_samples` more samples per chain.
     pub fn advance(&mut self, setup: &Setup, max_samples: u64) -> Result<()> {
-        let spec = self.spec.as_ref().ok_or_else(|| FneError::setting("run", "burn in first"))?;
+        let spec = self
+            .spec
+            .as_ref()
+            .ok_or_else(|| FneError::setting("run", "burn in first"))?;
         let todo = max_samples.min(self.settings.samples_per_chain - self.samples_done());
         let k = setup.polytope.n_directions() as u64;
         let moves = self.settings.thin_sweeps * k;
@@ -373,25 +400,41 @@ impl RunState {
 
     /// Pool the observations.
     pub fn results(&self, setup: &Setup) -> Result<RunResults> {
-        let spec = self.spec.as_ref().ok_or_else(|| FneError::setting("run", "no samples yet"))?;
+        let spec = self
+            .spec
+            .as_ref()
+            .ok_or_else(|| FneError::setting("run", "no samples yet"))?;
         let exact: Vec<Option<f64>> = (0..setup.classes.len())
             .map(|ci| {
-                setup
-                    .force_max
-                    .as_ref()
-                    .map(|fm| setup.classes.members[ci].iter().map(|&i| fm[i]).fold(0.0, f64::max))
+                setup.force_max.as_ref().map(|fm| {
+                    setup.classes.members[ci]
+                        .iter()
+                        .map(|&i| fm[i])
+                        .fold(0.0, f64::max)
+                })
             })
             .collect();
         let (classes, slowest) = observe::summarise(spec, &self.observations, &exact);
         // invariants on the final states
         let rows = setup.network.rows();
         let b = setup.network.rhs();
-        let bnorm = b.iter().map(|x| x * x).sum::<f64>().sqrt().max(f64::MIN_POSITIVE);
+        let bnorm = b
+            .iter()
+            .map(|x| x * x)
+            .sum::<f64>()
+            .sqrt()
+            .max(f64::MIN_POSITIVE);
         let mut max_residual: f64 = 0.0;
         let mut min_force: f64 = f64::INFINITY;
         for c in &self.chains {
             let af = rows.mul_vec(&c.f);
-            let r = af.iter().zip(&b).map(|(x, y)| (x - y).powi(2)).sum::<f64>().sqrt() / bnorm;
+            let r = af
+                .iter()
+                .zip(&b)
+                .map(|(x, y)| (x - y).powi(2))
+                .sum::<f64>()
+                .sqrt()
+                / bnorm;
             max_residual = max_residual.max(r);
             min_force = min_force.min(c.f.iter().cloned().fold(f64::INFINITY, f64::min));
         }
@@ -438,7 +481,10 @@ pub struct RunResults {
 }
 
 /// Prepare and run to completion without checkpoints (library convenience).
-pub fn sample(net: ForceNetwork, settings: &SampleSettings) -> Result<(Setup, RunState, RunResults)> {
+pub fn sample(
+    net: ForceNetwork,
+    settings: &SampleSettings,
+) -> Result<(Setup, RunState, RunResults)> {
     let setup = prepare(net, settings)?;
     let mut run = RunState::new(&setup, settings);
     run.burn_in(&setup)?;

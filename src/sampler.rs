@@ -49,7 +49,13 @@ impl Directions {
 
     /// From a dense column-major basis (n x k), dropping entries below `drop_tol` in absolute
     /// value and zeroing the rows in `zero_rows` (pinned forces).
-    pub fn from_dense(n: usize, basis: &[f64], drop_tol: f64, zero_rows: &[usize], orthonormal: bool) -> Directions {
+    pub fn from_dense(
+        n: usize,
+        basis: &[f64],
+        drop_tol: f64,
+        zero_rows: &[usize],
+        orthonormal: bool,
+    ) -> Directions {
         let k = basis.len().checked_div(n).unwrap_or(0);
         let mut zero = vec![false; n];
         for &r in zero_rows {
@@ -118,7 +124,12 @@ pub struct Polytope {
 }
 
 impl Polytope {
-    pub fn new(offset: Vec<f64>, directions: Directions, inequalities: Vec<Inequality>, force_unit: f64) -> Polytope {
+    pub fn new(
+        offset: Vec<f64>,
+        directions: Directions,
+        inequalities: Vec<Inequality>,
+        force_unit: f64,
+    ) -> Polytope {
         let m = inequalities.len();
         let n = offset.len();
         let k = directions.len();
@@ -131,7 +142,11 @@ impl Polytope {
                 }
                 for c in 0..k {
                     let (rows, vals) = directions.column(c);
-                    ineq_dir[c * m + r] = rows.iter().zip(vals).map(|(&i, &v)| dense[i as usize] * v).sum();
+                    ineq_dir[c * m + r] = rows
+                        .iter()
+                        .zip(vals)
+                        .map(|(&i, &v)| dense[i as usize] * v)
+                        .sum();
                 }
                 for &(i, _) in &g.coeffs {
                     dense[i] = 0.0;
@@ -165,7 +180,10 @@ impl Polytope {
 
     /// Slacks `h - g.f` of the extra rows.
     pub fn slacks_of(&self, f: &[f64]) -> Vec<f64> {
-        self.inequalities.iter().map(|g| g.upper - g.eval(f)).collect()
+        self.inequalities
+            .iter()
+            .map(|g| g.upper - g.eval(f))
+            .collect()
     }
 
     /// A fresh chain at `a = 0` with its own random stream.
@@ -234,14 +252,24 @@ impl ChainState {
     /// Recompute f and the slacks from a, recording the drift.
     pub fn resync(&mut self, p: &Polytope) {
         let f = p.forces_of(&self.a);
-        let drift = f.iter().zip(&self.f).fold(0.0f64, |m, (x, y)| m.max((x - y).abs())) / p.force_unit;
+        let drift = f
+            .iter()
+            .zip(&self.f)
+            .fold(0.0f64, |m, (x, y)| m.max((x - y).abs()))
+            / p.force_unit;
         self.max_drift = self.max_drift.max(drift);
         self.f = f;
         self.slack = p.slacks_of(&self.f);
     }
 
     /// Make `n` hit-and-run moves.
-    pub fn advance(&mut self, p: &Polytope, settings: &ChainSettings, n: u64, scratch: &mut Scratch) -> Result<()> {
+    pub fn advance(
+        &mut self,
+        p: &Polytope,
+        settings: &ChainSettings,
+        n: u64,
+        scratch: &mut Scratch,
+    ) -> Result<()> {
         for _ in 0..n {
             match settings.moves {
                 MoveKind::Coordinate => self.coordinate_move(p)?,

@@ -25,11 +25,17 @@ fn check(n: usize, samples: u64) {
     assert!((all.mean - total / n as f64).abs() < 1e-9 * total);
     let (z, used) = max_abs_z(all, cdf(n, total), 50);
     assert!(used >= 10, "only {used} bins compared");
-    assert!(z < 5.0, "n = {n}: sampled P(x) deviates from (n-1)/X (1-x/X)^(n-2) by {z:.2} sigma");
+    assert!(
+        z < 5.0,
+        "n = {n}: sampled P(x) deviates from (n-1)/X (1-x/X)^(n-2) by {z:.2} sigma"
+    );
     // a deliberately wrong reference: the law for about 10% more forces must be rejected
     let wrong = n + (n / 10).max(1);
     let (zw, _) = max_abs_z(all, cdf(wrong, total), 50);
-    assert!(zw > 5.0, "n = {n}: the wrong law (n = {wrong}) was not rejected (max z {zw:.2})");
+    assert!(
+        zw > 5.0,
+        "n = {n}: the wrong law (n = {wrong}) was not rejected (max z {zw:.2})"
+    );
     assert!(res.min_force_seen_relative >= -1e-12);
 }
 

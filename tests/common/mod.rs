@@ -7,7 +7,11 @@ use fne::observe::ClassResult;
 /// Largest |sampled - exact| / se over bins, where `exact_cdf` is the exact cumulative
 /// distribution; bins with fewer than `min_count` counts are skipped (their batch error is
 /// unreliable). Also returns the number of bins compared.
-pub fn max_abs_z(class: &ClassResult, exact_cdf: impl Fn(f64) -> f64, min_count: u64) -> (f64, usize) {
+pub fn max_abs_z(
+    class: &ClassResult,
+    exact_cdf: impl Fn(f64) -> f64,
+    min_count: u64,
+) -> (f64, usize) {
     let mut worst: f64 = 0.0;
     let mut used = 0;
     for b in &class.bins {
@@ -23,5 +27,8 @@ pub fn max_abs_z(class: &ClassResult, exact_cdf: impl Fn(f64) -> f64, min_count:
 }
 
 pub fn class<'a>(classes: &'a [ClassResult], name: &str) -> &'a ClassResult {
-    classes.iter().find(|c| c.name == name).unwrap_or_else(|| panic!("no class {name}"))
+    classes
+        .iter()
+        .find(|c| c.name == name)
+        .unwrap_or_else(|| panic!("no class {name}"))
 }
