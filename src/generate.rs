@@ -251,7 +251,7 @@ pub fn hexagonal_with_anisotropy(
             format!("needs at least 3 disks per row, found {lx}"),
         ));
     }
-    if ly < 4 || ly % 2 != 0 {
+    if ly < 4 || !ly.is_multiple_of(2) {
         return Err(FneError::setting(
             "ly",
             format!("needs an even number of rows, at least 4, found {ly}"),
@@ -556,6 +556,7 @@ pub fn shipped_geometries() -> Result<Vec<(&'static str, PackingFile)>> {
 }
 
 #[cfg(test)]
+#[allow(clippy::needless_range_loop)]
 mod tests {
     use super::*;
     use crate::geometry::{ContactKind, Packing};
@@ -879,6 +880,39 @@ mod tests {
                 matches!(p.target, TargetSpec::Stress { angle_deg: Some(a), pressure: Some(q), .. } if a == 30.0 && q == 2.5)
             );
         }
+    }
+
+    /// Stress rows in the test's own convention: σ_ab V = Σ f r u_a u_b, one row per (a, b).
+    fn stress_rows(p: &Packing, comps: &[(usize, usize)]) -> Vec<Vec<f64>> {
+        comps
+            .iter()
+            .map(|&(a, b)| {
+                p.contacts
+                    .iter()
+                    .map(|c| c.branch_length * c.direction[a] * c.direction[b])
+                    .collect()
+            })
+            .collect()
+    }
+
+    #[test]
+    fn periodic_lattices_have_expected_ensemble_dimension() {
+        // 2D periodic: balance rank 2N - 2; with the three stress rows, dim = 3N - 2N + 2 - 3.
+        let p = load(hexagonal(4, 4, 0.0, 1.0).unwrap());
+        let n = p.n_particles();
+        assert_eq!(rank(&p, &[]), 2 * n - 2);
+        let rows = stress_rows(&p, &[(0, 0), (1, 1), (0, 1)]);
+        assert_eq!(3 * n - rank(&p, &rows), n - 1);
+        // 3D periodic fcc: balance rank 3N - 3; six stress rows or the trace alone.
+        let p = load(fcc(2, 1.0, true).unwrap());
+        let n = p.n_particles();
+        assert_eq!(rank(&p, &[]), 3 * n - 3);
+        let six = stress_rows(&p, &[(0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2)]);
+        assert_eq!(6 * n - rank(&p, &six), 6 * n - (3 * n - 3) - 6);
+        let trace: Vec<f64> = (0..6 * n)
+            .map(|k| six[0][k] + six[1][k] + six[2][k])
+            .collect();
+        assert_eq!(6 * n - rank(&p, &[trace]), 6 * n - (3 * n - 3) - 1);
     }
 
     #[test]

@@ -185,6 +185,7 @@ fn six_ball_force_tails_vanish_with_the_face_dimension_exponent() {
     let m = estimates.len() as f64;
     let mu = estimates.iter().sum::<f64>() / m;
     let se = (estimates.iter().map(|x| (x - mu).powi(2)).sum::<f64>() / (m - 1.0) / m).sqrt();
+    println!("type I survival exponent near f_max: {e_hat:.3} +- {se:.3} from {count} samples (expected D - k = {expected})");
     assert!(count > 5000, "only {count} samples in the tail window");
     assert!(
         (e_hat - expected).abs() < 5.0 * se,
