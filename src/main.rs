@@ -39,6 +39,17 @@ enum Command {
     },
     /// Sample P(f) of the force network ensemble.
     Sample(SampleArgs),
+    /// Combine the shards of one run (`fne sample --shard i/n`) into the unsharded result.
+    Merge {
+        /// Output directory of the merged result.
+        #[arg(long)]
+        out: PathBuf,
+        /// The shards' output directories.
+        #[arg(required = true)]
+        dirs: Vec<PathBuf>,
+        #[arg(long)]
+        quiet: bool,
+    },
 }
 
 #[derive(Subcommand)]
@@ -115,9 +126,22 @@ struct SampleArgs {
     /// Seconds between checkpoints (0: after every segment).
     #[arg(long, default_value_t = 30.0)]
     checkpoint_secs: f64,
+    /// Run only shard I of N of the chains (e.g. 0/4); combine the shards with `fne merge`.
+    #[arg(long, value_parser = parse_shard)]
+    shard: Option<(usize, usize)>,
     /// No progress bar or summary on the terminal.
     #[arg(long)]
     quiet: bool,
+}
+
+fn parse_shard(s: &str) -> Result<(usize, usize), String> {
+    let (a, b) = s.split_once('/').ok_or("expected I/N, e.g. 0/4")?;
+    let i = a.trim().parse::<usize>().map_err(|e| format!("shard index: {e}"))?;
+    let n = b.trim().parse::<usize>().map_err(|e| format!("shard count: {e}"))?;
+    if n == 0 || i >= n {
+        return Err(format!("need 0 <= I < N, got {i}/{n}"));
+    }
+    Ok((i, n))
 }
 
 fn main() -> ExitCode {
@@ -126,6 +150,7 @@ fn main() -> ExitCode {
         Command::Generate { scene } => generate(scene),
         Command::Info { geometry, json } => info(&geometry, json),
         Command::Sample(args) => sample(args),
+        Command::Merge { out, dirs, quiet } => merge(&out, &dirs, quiet),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -246,7 +271,7 @@ fn info(path: &Path, json: bool) -> fne::Result<()> {
 
 fn sample(args: SampleArgs) -> fne::Result<()> {
     let t0 = Instant::now();
-    let (geometry, out, mut run, ck_hash) = match &args.resume {
+    let (geometry, out, mut run, ck_hash, display) = match &args.resume {
         Some(dir) => {
             let ck = output::read_checkpoint(&dir.join("checkpoint.json"))?;
             (
@@ -254,6 +279,7 @@ fn sample(args: SampleArgs) -> fne::Result<()> {
                 dir.clone(),
                 Some(ck.run),
                 Some(ck.geometry_hash),
+                Some(ck.geometry_display),
             )
         }
         None => {
@@ -263,9 +289,10 @@ fn sample(args: SampleArgs) -> fne::Result<()> {
             let o = args.out.clone().ok_or_else(|| {
                 FneError::setting("out", "give an output directory with --out DIR")
             })?;
-            (g, o, None, None)
+            (g, o, None, None, None)
         }
     };
+    let display = display.unwrap_or_else(|| geometry.display().to_string());
     let bytes = std::fs::read(&geometry).map_err(|source| FneError::Io {
         path: geometry.clone(),
         source,
@@ -311,7 +338,16 @@ fn sample(args: SampleArgs) -> fne::Result<()> {
             source,
         })?;
     }
-    let run = run.get_or_insert_with(|| RunState::new(&setup, &settings));
+    let run = match run.as_mut() {
+        Some(r) => r,
+        None => {
+            let range = match args.shard {
+                Some((i, n)) => pipeline::shard_range(settings.chains, i, n)?,
+                None => 0..settings.chains,
+            };
+            run.insert(RunState::new_shard(&setup, &settings, range))
+        }
+    };
     let geometry_abs = std::fs::canonicalize(&geometry).unwrap_or(geometry.clone());
     let save = |run: &RunState| -> fne::Result<()> {
         output::write_checkpoint(
@@ -319,6 +355,7 @@ fn sample(args: SampleArgs) -> fne::Result<()> {
             &Checkpoint {
                 format: CHECKPOINT_FORMAT.into(),
                 geometry: geometry_abs.clone(),
+                geometry_display: display.clone(),
                 geometry_hash: hash.clone(),
                 run: run.clone(),
             },
@@ -356,21 +393,70 @@ fn sample(args: SampleArgs) -> fne::Result<()> {
     }
     save(run)?;
     bar.finish_and_clear();
-    let res = run.results(&setup)?;
-    let geometry_name = geometry.display().to_string();
-    let summary = output::summary(&setup, &settings, &res, &geometry_name);
+    write_results(&setup, &settings, run, &out, &display, args.quiet)?;
+    let timing = serde_json::json!({"setup_seconds": setup.setup_seconds, "wall_seconds_this_process": t0.elapsed().as_secs_f64()});
+    output::write_atomic(&out.join("timing.json"), timing.to_string().as_bytes())
+}
+
+/// Write histograms.csv and summary.json for a complete run and print the summary.
+fn write_results(setup: &pipeline::Setup, settings: &SampleSettings, run: &RunState, out: &Path, geometry: &str, quiet: bool) -> fne::Result<()> {
+    let res = run.results(setup)?;
+    let mut summary = output::summary(setup, settings, &res, geometry);
+    summary.chain_range = (run.first_chain, run.first_chain + run.chains.len());
     let json = serde_json::to_vec_pretty(&summary).map_err(|e| FneError::Write {
         path: out.join("summary.json"),
         source: std::io::Error::other(e),
     })?;
     output::write_atomic(&out.join("histograms.csv"), &output::histograms_csv(&res)?)?;
     output::write_atomic(&out.join("summary.json"), &json)?;
-    let timing = serde_json::json!({"setup_seconds": setup.setup_seconds, "wall_seconds_this_process": t0.elapsed().as_secs_f64()});
-    output::write_atomic(&out.join("timing.json"), timing.to_string().as_bytes())?;
-    if !args.quiet {
-        print_summary(&setup, &res, &summary.warnings, &out);
+    if !quiet {
+        print_summary(setup, &res, &summary.warnings, out);
     }
     Ok(())
+}
+
+fn merge(out: &Path, dirs: &[PathBuf], quiet: bool) -> fne::Result<()> {
+    let mut parts = Vec::new();
+    let mut geometry: Option<(PathBuf, String, String)> = None;
+    for d in dirs {
+        let ck = output::read_checkpoint(&d.join("checkpoint.json"))?;
+        match &geometry {
+            None => geometry = Some((ck.geometry.clone(), ck.geometry_hash.clone(), ck.geometry_display.clone())),
+            Some((_, h, _)) if *h != ck.geometry_hash => {
+                return Err(FneError::Resume {
+                    path: d.join("checkpoint.json"),
+                    problem: "this shard was run on a different geometry file".into(),
+                })
+            }
+            _ => {}
+        }
+        parts.push(ck.run);
+    }
+    let (gpath, ghash, gdisplay) = geometry.ok_or_else(|| FneError::setting("merge", "no shard directories given"))?;
+    let bytes = std::fs::read(&gpath).map_err(|source| FneError::Io { path: gpath.clone(), source })?;
+    if output::fnv1a_hex(&bytes) != ghash {
+        return Err(FneError::Resume {
+            path: gpath.clone(),
+            problem: "the geometry file has changed since the shards were run".into(),
+        });
+    }
+    let text = String::from_utf8(bytes).map_err(|_| FneError::geometry(&gpath, "file", "not UTF-8 text"))?;
+    let net = ForceNetwork::from_packing(&Packing::from_json_str(&text, &gpath)?)?;
+    let merged = RunState::merge(parts)?;
+    let settings = merged.settings.clone();
+    let setup = pipeline::prepare(net, &settings)?;
+    std::fs::create_dir_all(out).map_err(|source| FneError::Write { path: out.to_path_buf(), source })?;
+    output::write_checkpoint(
+        &out.join("checkpoint.json"),
+        &Checkpoint {
+            format: CHECKPOINT_FORMAT.into(),
+            geometry: gpath.clone(),
+            geometry_display: gdisplay.clone(),
+            geometry_hash: ghash,
+            run: merged.clone(),
+        },
+    )?;
+    write_results(&setup, &settings, &merged, out, &gdisplay, quiet)
 }
 
 fn print_summary(

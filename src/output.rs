@@ -94,6 +94,8 @@ pub struct Summary<'a> {
     pub moves: crate::sampler::MoveKind,
     pub moves_per_sweep: usize,
     pub resync_every: u64,
+    /// Global chain range [first, last) this result covers (a shard covers part of the run).
+    pub chain_range: (usize, usize),
     pub results: &'a RunResults,
     pub warnings: Vec<String>,
 }
@@ -142,6 +144,7 @@ pub fn summary<'a>(
         moves: setup.chain.moves,
         moves_per_sweep: setup.polytope.n_directions(),
         resync_every: setup.chain.resync_every,
+        chain_range: (0, settings.chains),
         results: res,
         warnings: warnings(res),
     }
@@ -152,6 +155,9 @@ pub fn summary<'a>(
 pub struct Checkpoint {
     pub format: String,
     pub geometry: PathBuf,
+    /// The geometry path as the user typed it (shown in summaries, so that a resumed or merged
+    /// run writes the same summary as an uninterrupted one).
+    pub geometry_display: String,
     /// FNV-1a 64 hash of the geometry file's bytes, hex.
     pub geometry_hash: String,
     pub run: RunState,

@@ -268,24 +268,56 @@ pub fn prepare(mut net: ForceNetwork, settings: &SampleSettings) -> Result<Setup
     })
 }
 
-/// A run in progress: all chains and their observations. Serialisable as a checkpoint.
+/// A run in progress: a contiguous range of the run's chains and their observations.
+/// Serialisable as a checkpoint. A run split into shards (`first_chain` > 0 or fewer chains
+/// than `settings.chains`) merges exactly with [`RunState::merge`].
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct RunState {
     pub settings: SampleSettings,
     pub spec: Option<HistogramSpec>,
+    /// Global index of `chains[0]` in the run.
+    pub first_chain: usize,
     pub chains: Vec<ChainState>,
     pub observations: Vec<ChainObservations>,
     /// Whether burn-in is complete.
     pub burned_in: bool,
 }
 
+/// The random stream of the pilot chain that fixes the histogram ranges: the seeded stream
+/// long-jumped 2^192 draws ahead, far beyond any chain's stream.
+pub fn pilot_rng(seed: u64) -> rand_xoshiro::Xoshiro256PlusPlus {
+    let mut rng = chain_rng(seed, 0);
+    rng.long_jump();
+    rng
+}
+
+/// Shard `i` of `n` of a run with `chains` chains: the global chain range it runs.
+pub fn shard_range(chains: usize, i: usize, n: usize) -> Result<std::ops::Range<usize>> {
+    if n == 0 || i >= n {
+        return Err(FneError::setting("shard", format!("shard {i}/{n}: need 0 <= i < n")));
+    }
+    if n > chains {
+        return Err(FneError::setting(
+            "shard",
+            format!("{n} shards need at least {n} chains, the run has {chains}"),
+        ));
+    }
+    Ok(i * chains / n..(i + 1) * chains / n)
+}
+
 impl RunState {
-    /// Fresh chains at the interior point.
+    /// Fresh chains 0..settings.chains at the interior point.
     pub fn new(setup: &Setup, settings: &SampleSettings) -> RunState {
+        Self::new_shard(setup, settings, 0..settings.chains)
+    }
+
+    /// Fresh chains of the given global range (a shard of the run).
+    pub fn new_shard(setup: &Setup, settings: &SampleSettings, range: std::ops::Range<usize>) -> RunState {
         RunState {
             settings: settings.clone(),
             spec: None,
-            chains: (0..settings.chains)
+            first_chain: range.start,
+            chains: range
                 .map(|c| setup.polytope.start_chain(chain_rng(settings.seed, c)))
                 .collect(),
             observations: Vec::new(),
@@ -303,23 +335,30 @@ impl RunState {
         self.burned_in && self.samples_done() >= self.settings.samples_per_chain
     }
 
-    /// Burn in all chains and fix the histogram ranges (exact maxima if known, else 1.25 x
-    /// the largest force seen in burn-in).
+    /// Burn in all chains and fix the histogram ranges. The ranges come from a pilot chain of
+    /// its own stream (the same for every shard, so shards merge exactly): the exact class
+    /// maximum when known, capped at 1.25 x the largest force the pilot saw over the second
+    /// half of its burn-in.
     pub fn burn_in(&mut self, setup: &Setup) -> Result<()> {
         if self.burned_in {
             return Ok(());
         }
         let k = setup.polytope.n_directions() as u64;
-        let sweeps = self.settings.burn_in_sweeps;
+        let sweeps = self.settings.burn_in_sweeps.max(2);
         let chain = setup.chain;
         let p = &setup.polytope;
         let classes = &setup.classes;
-        // Largest force of each class seen over the second half of burn-in, per chain.
-        let seen: Vec<Vec<f64>> = self
-            .chains
+        let mut pilot = p.start_chain(pilot_rng(self.settings.seed));
+        let mut states: Vec<(&mut ChainState, bool)> = self.chains.iter_mut().map(|c| (c, false)).collect();
+        states.push((&mut pilot, true));
+        let seen: Vec<Option<Vec<f64>>> = states
             .par_iter_mut()
-            .map(|c| -> Result<Vec<f64>> {
+            .map(|(c, is_pilot)| -> Result<Option<Vec<f64>>> {
                 let mut s = Scratch::default();
+                if !*is_pilot {
+                    c.advance(p, &chain, k * self.settings.burn_in_sweeps, &mut s)?;
+                    return Ok(None);
+                }
                 let mut mx = vec![0.0f64; classes.len()];
                 for sweep in 0..sweeps {
                     c.advance(p, &chain, k, &mut s)?;
@@ -329,9 +368,10 @@ impl RunState {
                         }
                     }
                 }
-                Ok(mx)
+                Ok(Some(mx))
             })
             .collect::<Result<Vec<_>>>()?;
+        let seen = seen.into_iter().flatten().next().unwrap_or_default();
         let upper: Vec<f64> = (0..classes.len())
             .map(|ci| {
                 let exact = setup.force_max.as_ref().map(|fm| {
@@ -340,7 +380,7 @@ impl RunState {
                         .map(|&i| fm[i])
                         .fold(0.0, f64::max)
                 });
-                let seen = 1.25 * seen.iter().map(|m| m[ci]).fold(0.0, f64::max);
+                let seen = 1.25 * seen.get(ci).cloned().unwrap_or(0.0);
                 let u = match exact {
                     Some(x) if x > 0.0 => {
                         (x * (1.0 + 1e-9)).min(if seen > 0.0 { seen } else { f64::INFINITY })
@@ -366,12 +406,58 @@ impl RunState {
             trace_stride: s.samples_per_chain.div_ceil(4000).max(1),
             n_forces: setup.network.n_forces(),
         };
-        self.observations = (0..s.chains)
+        self.observations = (0..self.chains.len())
             .map(|_| ChainObservations::new(&spec))
             .collect();
         self.spec = Some(spec);
         self.burned_in = true;
         Ok(())
+    }
+
+    /// Combine complete shards of one run (any order) into the run they are parts of. The
+    /// result is exactly the state an unsharded run would have: chains in global order.
+    pub fn merge(mut parts: Vec<RunState>) -> Result<RunState> {
+        let bad = |p: &str| FneError::setting("merge", p.to_string());
+        if parts.is_empty() {
+            return Err(bad("nothing to merge"));
+        }
+        parts.sort_by_key(|p| p.first_chain);
+        let first = &parts[0];
+        for p in &parts {
+            if p.settings != first.settings {
+                return Err(bad("the runs have different settings (samples, chains, seed, ...)"));
+            }
+            if p.spec != first.spec {
+                return Err(bad("the runs have different histogram specifications"));
+            }
+            if !p.is_complete() {
+                return Err(bad(&format!(
+                    "the shard with chains from {} is not complete ({} of {} samples): finish it with --resume",
+                    p.first_chain,
+                    p.samples_done(),
+                    p.settings.samples_per_chain
+                )));
+            }
+        }
+        let mut next = 0;
+        for p in &parts {
+            if p.first_chain != next {
+                return Err(bad(&format!(
+                    "chains {next}..{} are missing (or duplicated): every shard of the run is needed once",
+                    p.first_chain
+                )));
+            }
+            next += p.chains.len();
+        }
+        if next != first.settings.chains {
+            return Err(bad(&format!("chains {next}..{} are missing", first.settings.chains)));
+        }
+        let mut merged = parts.remove(0);
+        for p in parts {
+            merged.chains.extend(p.chains);
+            merged.observations.extend(p.observations);
+        }
+        Ok(merged)
     }
 
     /// Record up to `max_samples` more samples per chain.

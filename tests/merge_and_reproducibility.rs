@@ -1,0 +1,80 @@
+//! Same input, seed and settings give identical bytes, whatever the thread count; shards of a
+//! run merge into exactly the unsharded result; a different seed gives different samples.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn fne() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_fne"))
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("fne-merge-test-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+fn geometry() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("geometries/snooker-6.json")
+}
+
+fn run(out: &Path, extra: &[&str], threads: &str) {
+    let st = fne()
+        .arg("sample")
+        .arg(geometry())
+        .args(["--samples", "1000", "--chains", "4", "--seed", "9", "--quiet", "--out"])
+        .arg(out)
+        .args(extra)
+        .env("RAYON_NUM_THREADS", threads)
+        .status()
+        .unwrap();
+    assert!(st.success());
+}
+
+fn read(p: &Path) -> Vec<u8> {
+    std::fs::read(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
+}
+
+#[test]
+fn shards_merge_into_the_unsharded_run_bit_for_bit() {
+    let full = scratch("full");
+    run(&full, &[], "2");
+    let (a, b, c) = (scratch("s0"), scratch("s1"), scratch("s2"));
+    run(&a, &["--shard", "0/3"], "2");
+    run(&b, &["--shard", "1/3"], "1");
+    run(&c, &["--shard", "2/3"], "2");
+    let merged = scratch("merged");
+    // any order of shard directories
+    let st = fne().args(["merge", "--quiet", "--out"]).arg(&merged).arg(&c).arg(&a).arg(&b).status().unwrap();
+    assert!(st.success());
+    for f in ["histograms.csv", "summary.json"] {
+        assert!(read(&full.join(f)) == read(&merged.join(f)), "{f} of the merged shards differs from the unsharded run");
+    }
+    // a missing shard is refused
+    let st = fne().args(["merge", "--quiet", "--out"]).arg(scratch("partial")).arg(&a).arg(&c).output().unwrap();
+    assert_eq!(st.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&st.stderr).contains("missing"));
+    // a shard's own summary covers only its chains, so it differs from the full run
+    assert!(read(&a.join("histograms.csv")) != read(&full.join("histograms.csv")));
+}
+
+#[test]
+fn same_seed_gives_identical_output_for_any_thread_count_and_another_seed_does_not() {
+    let one = scratch("t1");
+    let two = scratch("t2");
+    run(&one, &[], "1");
+    run(&two, &[], "2");
+    for f in ["histograms.csv", "summary.json"] {
+        assert!(read(&one.join(f)) == read(&two.join(f)), "{f} depends on the thread count");
+    }
+    let other = scratch("seed");
+    let st = fne()
+        .arg("sample")
+        .arg(geometry())
+        .args(["--samples", "1000", "--chains", "4", "--seed", "10", "--quiet", "--out"])
+        .arg(&other)
+        .status()
+        .unwrap();
+    assert!(st.success());
+    assert!(read(&one.join("histograms.csv")) != read(&other.join("histograms.csv")));
+}
