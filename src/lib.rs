@@ -20,5 +20,6 @@ pub mod output;
 pub mod pipeline;
 pub mod plot;
 pub mod sampler;
+pub mod scan;
 
 pub use error::{FneError, Result};

@@ -120,7 +120,7 @@ struct SampleArgs {
     bins: usize,
     #[arg(long, default_value_t = 20)]
     batches: usize,
-    /// Move kind (default: isotropic).
+    /// Move kind (default: isotropic up to dimension 16, coordinate above).
     #[arg(long, value_enum)]
     moves: Option<MoveKind>,
     /// Seconds between checkpoints (0: after every segment).
@@ -136,8 +136,14 @@ struct SampleArgs {
 
 fn parse_shard(s: &str) -> Result<(usize, usize), String> {
     let (a, b) = s.split_once('/').ok_or("expected I/N, e.g. 0/4")?;
-    let i = a.trim().parse::<usize>().map_err(|e| format!("shard index: {e}"))?;
-    let n = b.trim().parse::<usize>().map_err(|e| format!("shard count: {e}"))?;
+    let i = a
+        .trim()
+        .parse::<usize>()
+        .map_err(|e| format!("shard index: {e}"))?;
+    let n = b
+        .trim()
+        .parse::<usize>()
+        .map_err(|e| format!("shard count: {e}"))?;
     if n == 0 || i >= n {
         return Err(format!("need 0 <= I < N, got {i}/{n}"));
     }
@@ -399,7 +405,14 @@ fn sample(args: SampleArgs) -> fne::Result<()> {
 }
 
 /// Write histograms.csv and summary.json for a complete run and print the summary.
-fn write_results(setup: &pipeline::Setup, settings: &SampleSettings, run: &RunState, out: &Path, geometry: &str, quiet: bool) -> fne::Result<()> {
+fn write_results(
+    setup: &pipeline::Setup,
+    settings: &SampleSettings,
+    run: &RunState,
+    out: &Path,
+    geometry: &str,
+    quiet: bool,
+) -> fne::Result<()> {
     let res = run.results(setup)?;
     let mut summary = output::summary(setup, settings, &res, geometry);
     summary.chain_range = (run.first_chain, run.first_chain + run.chains.len());
@@ -421,7 +434,13 @@ fn merge(out: &Path, dirs: &[PathBuf], quiet: bool) -> fne::Result<()> {
     for d in dirs {
         let ck = output::read_checkpoint(&d.join("checkpoint.json"))?;
         match &geometry {
-            None => geometry = Some((ck.geometry.clone(), ck.geometry_hash.clone(), ck.geometry_display.clone())),
+            None => {
+                geometry = Some((
+                    ck.geometry.clone(),
+                    ck.geometry_hash.clone(),
+                    ck.geometry_display.clone(),
+                ))
+            }
             Some((_, h, _)) if *h != ck.geometry_hash => {
                 return Err(FneError::Resume {
                     path: d.join("checkpoint.json"),
@@ -432,20 +451,28 @@ fn merge(out: &Path, dirs: &[PathBuf], quiet: bool) -> fne::Result<()> {
         }
         parts.push(ck.run);
     }
-    let (gpath, ghash, gdisplay) = geometry.ok_or_else(|| FneError::setting("merge", "no shard directories given"))?;
-    let bytes = std::fs::read(&gpath).map_err(|source| FneError::Io { path: gpath.clone(), source })?;
+    let (gpath, ghash, gdisplay) =
+        geometry.ok_or_else(|| FneError::setting("merge", "no shard directories given"))?;
+    let bytes = std::fs::read(&gpath).map_err(|source| FneError::Io {
+        path: gpath.clone(),
+        source,
+    })?;
     if output::fnv1a_hex(&bytes) != ghash {
         return Err(FneError::Resume {
             path: gpath.clone(),
             problem: "the geometry file has changed since the shards were run".into(),
         });
     }
-    let text = String::from_utf8(bytes).map_err(|_| FneError::geometry(&gpath, "file", "not UTF-8 text"))?;
+    let text = String::from_utf8(bytes)
+        .map_err(|_| FneError::geometry(&gpath, "file", "not UTF-8 text"))?;
     let net = ForceNetwork::from_packing(&Packing::from_json_str(&text, &gpath)?)?;
     let merged = RunState::merge(parts)?;
     let settings = merged.settings.clone();
     let setup = pipeline::prepare(net, &settings)?;
-    std::fs::create_dir_all(out).map_err(|source| FneError::Write { path: out.to_path_buf(), source })?;
+    std::fs::create_dir_all(out).map_err(|source| FneError::Write {
+        path: out.to_path_buf(),
+        source,
+    })?;
     output::write_checkpoint(
         &out.join("checkpoint.json"),
         &Checkpoint {

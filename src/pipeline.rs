@@ -27,6 +27,9 @@ pub enum BasisKind {
     Dense,
 }
 
+/// Largest polytope dimension for which moves default to isotropic directions.
+pub const ISOTROPIC_MAX_DIMENSION: usize = 16;
+
 /// Settings of a sampling run. Defaults are documented on each field.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct SampleSettings {
@@ -41,7 +44,8 @@ pub struct SampleSettings {
     pub burn_in_sweeps: u64,
     /// Sweeps between recorded samples. Default 1.
     pub thin_sweeps: u64,
-    /// Move kind; default isotropic for orthonormal bases, coordinate otherwise.
+    /// Move kind; default isotropic for orthonormal bases of dimension at most
+    /// [`ISOTROPIC_MAX_DIMENSION`], coordinate otherwise.
     pub moves: Option<MoveKind>,
     /// Histogram bins per class. Default 40.
     pub n_bins: usize,
@@ -51,6 +55,10 @@ pub struct SampleSettings {
     /// Compute each force's exact maximum by LP when the scene has at most this many forces
     /// (histograms then span [0, f_max]). Default 400.
     pub exact_fmax_limit: usize,
+    /// Histogram upper edge for every class, overriding the automatic choice (so that runs
+    /// can be compared bin by bin). Default None.
+    #[serde(default)]
+    pub histogram_upper: Option<f64>,
 }
 
 impl Default for SampleSettings {
@@ -66,6 +74,7 @@ impl Default for SampleSettings {
             n_batches: 20,
             basis: BasisKind::Dense,
             exact_fmax_limit: 400,
+            histogram_upper: None,
         }
     }
 }
@@ -93,6 +102,14 @@ impl SampleSettings {
                     self.samples_per_chain, self.n_batches
                 ),
             ));
+        }
+        if let Some(h) = self.histogram_upper {
+            if !(h.is_finite() && h > 0.0) {
+                return Err(FneError::setting(
+                    "fmax",
+                    "the histogram upper edge must be positive and finite",
+                ));
+            }
         }
         if self.thin_sweeps == 0 {
             return Err(FneError::setting("thin", "must be at least 1 sweep"));
@@ -201,7 +218,15 @@ pub fn prepare(mut net: ForceNetwork, settings: &SampleSettings) -> Result<Setup
     }
     let directions = Directions::from_dense(n, &ns.basis, 1e-14, &net.pins, true);
     let polytope = Polytope::new(offset, directions, net.inequalities.clone(), net.force_unit);
-    let moves = settings.moves.unwrap_or(MoveKind::Isotropic);
+    // Isotropic moves cost O(n D) each, coordinate moves O(nnz of one column): isotropic for
+    // low-dimensional polytopes (as in the thesis's construction), coordinate above.
+    let moves = settings.moves.unwrap_or(
+        if polytope.directions.orthonormal && ns.dimension <= ISOTROPIC_MAX_DIMENSION {
+            MoveKind::Isotropic
+        } else {
+            MoveKind::Coordinate
+        },
+    );
     if moves == MoveKind::Isotropic && !polytope.directions.orthonormal {
         return Err(FneError::setting(
             "moves",
@@ -294,7 +319,10 @@ pub fn pilot_rng(seed: u64) -> rand_xoshiro::Xoshiro256PlusPlus {
 /// Shard `i` of `n` of a run with `chains` chains: the global chain range it runs.
 pub fn shard_range(chains: usize, i: usize, n: usize) -> Result<std::ops::Range<usize>> {
     if n == 0 || i >= n {
-        return Err(FneError::setting("shard", format!("shard {i}/{n}: need 0 <= i < n")));
+        return Err(FneError::setting(
+            "shard",
+            format!("shard {i}/{n}: need 0 <= i < n"),
+        ));
     }
     if n > chains {
         return Err(FneError::setting(
@@ -312,7 +340,11 @@ impl RunState {
     }
 
     /// Fresh chains of the given global range (a shard of the run).
-    pub fn new_shard(setup: &Setup, settings: &SampleSettings, range: std::ops::Range<usize>) -> RunState {
+    pub fn new_shard(
+        setup: &Setup,
+        settings: &SampleSettings,
+        range: std::ops::Range<usize>,
+    ) -> RunState {
         RunState {
             settings: settings.clone(),
             spec: None,
@@ -337,7 +369,7 @@ impl RunState {
 
     /// Burn in all chains and fix the histogram ranges. The ranges come from a pilot chain of
     /// its own stream (the same for every shard, so shards merge exactly): the exact class
-    /// maximum when known, capped at 1.25 x the largest force the pilot saw over the second
+    /// maximum when known, capped at 1.5 x the largest force the pilot saw over the second
     /// half of its burn-in.
     pub fn burn_in(&mut self, setup: &Setup) -> Result<()> {
         if self.burned_in {
@@ -349,7 +381,8 @@ impl RunState {
         let p = &setup.polytope;
         let classes = &setup.classes;
         let mut pilot = p.start_chain(pilot_rng(self.settings.seed));
-        let mut states: Vec<(&mut ChainState, bool)> = self.chains.iter_mut().map(|c| (c, false)).collect();
+        let mut states: Vec<(&mut ChainState, bool)> =
+            self.chains.iter_mut().map(|c| (c, false)).collect();
         states.push((&mut pilot, true));
         let seen: Vec<Option<Vec<f64>>> = states
             .par_iter_mut()
@@ -380,14 +413,16 @@ impl RunState {
                         .map(|&i| fm[i])
                         .fold(0.0, f64::max)
                 });
-                let seen = 1.25 * seen.get(ci).cloned().unwrap_or(0.0);
+                let seen = 1.5 * seen.get(ci).cloned().unwrap_or(0.0);
                 let u = match exact {
                     Some(x) if x > 0.0 => {
                         (x * (1.0 + 1e-9)).min(if seen > 0.0 { seen } else { f64::INFINITY })
                     }
                     _ => seen,
                 };
-                if u > 0.0 {
+                if let Some(h) = self.settings.histogram_upper {
+                    h
+                } else if u > 0.0 {
                     u
                 } else {
                     setup.network.force_unit
@@ -425,7 +460,9 @@ impl RunState {
         let first = &parts[0];
         for p in &parts {
             if p.settings != first.settings {
-                return Err(bad("the runs have different settings (samples, chains, seed, ...)"));
+                return Err(bad(
+                    "the runs have different settings (samples, chains, seed, ...)",
+                ));
             }
             if p.spec != first.spec {
                 return Err(bad("the runs have different histogram specifications"));
@@ -450,7 +487,10 @@ impl RunState {
             next += p.chains.len();
         }
         if next != first.settings.chains {
-            return Err(bad(&format!("chains {next}..{} are missing", first.settings.chains)));
+            return Err(bad(&format!(
+                "chains {next}..{} are missing",
+                first.settings.chains
+            )));
         }
         let mut merged = parts.remove(0);
         for p in parts {

@@ -270,6 +270,11 @@ impl ChainState {
         n: u64,
         scratch: &mut Scratch,
     ) -> Result<()> {
+        if p.n_directions() == 0 {
+            // A zero-dimensional polytope (a single force network): nothing moves.
+            self.moves += n;
+            return Ok(());
+        }
         for _ in 0..n {
             match settings.moves {
                 MoveKind::Coordinate => self.coordinate_move(p)?,

@@ -22,7 +22,16 @@ fn run(out: &Path, extra: &[&str], threads: &str) {
     let st = fne()
         .arg("sample")
         .arg(geometry())
-        .args(["--samples", "1000", "--chains", "4", "--seed", "9", "--quiet", "--out"])
+        .args([
+            "--samples",
+            "1000",
+            "--chains",
+            "4",
+            "--seed",
+            "9",
+            "--quiet",
+            "--out",
+        ])
         .arg(out)
         .args(extra)
         .env("RAYON_NUM_THREADS", threads)
@@ -45,13 +54,29 @@ fn shards_merge_into_the_unsharded_run_bit_for_bit() {
     run(&c, &["--shard", "2/3"], "2");
     let merged = scratch("merged");
     // any order of shard directories
-    let st = fne().args(["merge", "--quiet", "--out"]).arg(&merged).arg(&c).arg(&a).arg(&b).status().unwrap();
+    let st = fne()
+        .args(["merge", "--quiet", "--out"])
+        .arg(&merged)
+        .arg(&c)
+        .arg(&a)
+        .arg(&b)
+        .status()
+        .unwrap();
     assert!(st.success());
     for f in ["histograms.csv", "summary.json"] {
-        assert!(read(&full.join(f)) == read(&merged.join(f)), "{f} of the merged shards differs from the unsharded run");
+        assert!(
+            read(&full.join(f)) == read(&merged.join(f)),
+            "{f} of the merged shards differs from the unsharded run"
+        );
     }
     // a missing shard is refused
-    let st = fne().args(["merge", "--quiet", "--out"]).arg(scratch("partial")).arg(&a).arg(&c).output().unwrap();
+    let st = fne()
+        .args(["merge", "--quiet", "--out"])
+        .arg(scratch("partial"))
+        .arg(&a)
+        .arg(&c)
+        .output()
+        .unwrap();
     assert_eq!(st.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&st.stderr).contains("missing"));
     // a shard's own summary covers only its chains, so it differs from the full run
@@ -65,13 +90,25 @@ fn same_seed_gives_identical_output_for_any_thread_count_and_another_seed_does_n
     run(&one, &[], "1");
     run(&two, &[], "2");
     for f in ["histograms.csv", "summary.json"] {
-        assert!(read(&one.join(f)) == read(&two.join(f)), "{f} depends on the thread count");
+        assert!(
+            read(&one.join(f)) == read(&two.join(f)),
+            "{f} depends on the thread count"
+        );
     }
     let other = scratch("seed");
     let st = fne()
         .arg("sample")
         .arg(geometry())
-        .args(["--samples", "1000", "--chains", "4", "--seed", "10", "--quiet", "--out"])
+        .args([
+            "--samples",
+            "1000",
+            "--chains",
+            "4",
+            "--seed",
+            "10",
+            "--quiet",
+            "--out",
+        ])
         .arg(&other)
         .status()
         .unwrap();
