@@ -39,6 +39,8 @@ enum Command {
     },
     /// Sample P(f) of the force network ensemble.
     Sample(SampleArgs),
+    /// Biaxial scan at fixed pressure: the ensemble versus the anisotropy tau, and ln Omega(tau).
+    Scan(ScanArgs),
     /// Combine the shards of one run (`fne sample --shard i/n`) into the unsharded result.
     Merge {
         /// Output directory of the merged result.
@@ -91,6 +93,38 @@ enum Scene {
         #[arg(long)]
         out: PathBuf,
     },
+}
+
+#[derive(Args)]
+struct ScanArgs {
+    /// Packing file with a 2D stress target.
+    geometry: PathBuf,
+    #[arg(long)]
+    out: PathBuf,
+    /// Anisotropy range (default: the exact range [tau_min, tau_max] from two LPs).
+    #[arg(long, allow_hyphen_values = true)]
+    from: Option<f64>,
+    #[arg(long, allow_hyphen_values = true)]
+    to: Option<f64>,
+    /// Fixed-tau ensembles sampled across the range (end points included).
+    #[arg(long, default_value_t = 9)]
+    steps: usize,
+    /// Umbrella windows for ln Omega (0: none).
+    #[arg(long, default_value_t = 10)]
+    windows: usize,
+    #[arg(long, default_value_t = 8)]
+    bins_per_window: usize,
+    /// Recorded samples per chain, for every tau and every window.
+    #[arg(long, default_value_t = 5000)]
+    samples: u64,
+    #[arg(long, default_value_t = 4)]
+    chains: usize,
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    #[arg(long, default_value_t = 100)]
+    burn_in: u64,
+    #[arg(long)]
+    quiet: bool,
 }
 
 #[derive(Args)]
@@ -157,6 +191,7 @@ fn main() -> ExitCode {
         Command::Info { geometry, json } => info(&geometry, json),
         Command::Sample(args) => sample(args),
         Command::Merge { out, dirs, quiet } => merge(&out, &dirs, quiet),
+        Command::Scan(args) => scan(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -484,6 +519,86 @@ fn merge(out: &Path, dirs: &[PathBuf], quiet: bool) -> fne::Result<()> {
         },
     )?;
     write_results(&setup, &settings, &merged, out, &gdisplay, quiet)
+}
+
+fn scan(args: ScanArgs) -> fne::Result<()> {
+    use fne::scan::{fixed_tau_points, omega_curve, Anisotropy, ScanSettings};
+    let packing = Packing::load(&args.geometry)?;
+    let an = Anisotropy::of(&packing)?;
+    let (tmin, tmax) = an.range()?;
+    let from = args.from.unwrap_or(tmin);
+    let to = args.to.unwrap_or(tmax);
+    if !(from < to) {
+        return Err(FneError::setting("from/to", format!("need from < to, got {from} and {to}")));
+    }
+    let sample = SampleSettings {
+        samples_per_chain: args.samples,
+        chains: args.chains,
+        seed: args.seed,
+        burn_in_sweeps: args.burn_in,
+        ..Default::default()
+    };
+    sample.validate()?;
+    let settings = ScanSettings {
+        from,
+        to,
+        steps: args.steps,
+        windows: args.windows,
+        bins_per_window: args.bins_per_window,
+        sample,
+    };
+    let bar = if args.quiet {
+        indicatif::ProgressBar::hidden()
+    } else {
+        indicatif::ProgressBar::new_spinner()
+    };
+    bar.set_message(format!("fixed-tau ensembles at {} anisotropies", args.steps));
+    bar.enable_steady_tick(std::time::Duration::from_millis(200));
+    let points = fixed_tau_points(&an, &packing, &settings);
+    bar.set_message(format!("ln Omega over {} umbrella windows", args.windows));
+    let curve = if args.windows > 0 { Some(omega_curve(&an, &settings)?) } else { None };
+    bar.finish_and_clear();
+    std::fs::create_dir_all(&args.out).map_err(|source| FneError::Write { path: args.out.clone(), source })?;
+    let mut csv = String::from("tau,class,mean,mean_se,variance,ess_second_moment,dimension,implicit_zeros,fabric_xx,fabric_yy,fabric_xy,f_cos2_over_f,error\n");
+    for p in &points {
+        if p.classes.is_empty() {
+            csv.push_str(&format!("{},,,,,,,,,,,,\"{}\"\n", p.tau, p.error.clone().unwrap_or_default().replace('"', "'")));
+        }
+        for c in &p.classes {
+            csv.push_str(&format!(
+                "{},{},{:.10e},{:.3e},{:.10e},{:.1},{},{},{:.10e},{:.10e},{:.10e},{:.10e},\n",
+                p.tau, c.name, c.mean, c.mean_se, c.variance, c.ess_second_moment, p.dimension, p.implicit_zeros, p.fabric[0], p.fabric[1], p.fabric[2], p.f_cos2_over_f
+            ));
+        }
+    }
+    output::write_atomic(&args.out.join("scan.csv"), csv.as_bytes())?;
+    if let Some(c) = &curve {
+        let mut o = String::from("tau_lo,tau_hi,ln_omega,ln_omega_se,count\n");
+        for g in 0..c.ln_omega.len() {
+            o.push_str(&format!("{:.8},{:.8},{:.6e},{:.3e},{}\n", c.tau_lo[g], c.tau_hi[g], c.ln_omega[g], c.ln_omega_se[g], c.counts[g]));
+        }
+        output::write_atomic(&args.out.join("omega.csv"), o.as_bytes())?;
+    }
+    let json = serde_json::json!({
+        "geometry": args.geometry.display().to_string(),
+        "tau_min": tmin, "tau_max": tmax,
+        "settings": settings,
+        "points": points,
+        "omega": curve,
+    });
+    output::write_atomic(&args.out.join("scan.json"), serde_json::to_string_pretty(&json).unwrap_or_default().as_bytes())?;
+    if !args.quiet {
+        println!("exact anisotropy range: tau_min = {tmin:.9}, tau_max = {tmax:.9}");
+        println!("{:>10} {:>6} {:>12} {:>12} {:>10}", "tau", "dim", "<f>", "var(f)", "<f cos2>/<f>");
+        for p in &points {
+            match p.classes.first() {
+                Some(c) => println!("{:>10.5} {:>6} {:>12.6} {:>12.6} {:>10.5}", p.tau, p.dimension, c.mean, c.variance, p.f_cos2_over_f),
+                None => println!("{:>10.5}  {}", p.tau, p.error.clone().unwrap_or_default()),
+            }
+        }
+        println!("results in {}/ (scan.csv, omega.csv, scan.json)", args.out.display());
+    }
+    Ok(())
 }
 
 fn print_summary(
