@@ -9,6 +9,7 @@
 pub mod bits;
 pub mod constraints;
 pub mod diagnostics;
+pub mod disorder;
 pub mod error;
 pub mod generate;
 pub mod geometry;
@@ -20,5 +21,6 @@ pub mod output;
 pub mod pipeline;
 pub mod plot;
 pub mod sampler;
+pub mod threshold;
 
 pub use error::{FneError, Result};

@@ -16,6 +16,9 @@ pub struct LinearProgram {
     pub eq_rhs: Vec<f64>,
     pub le_rows: Vec<Vec<(usize, f64)>>,
     pub le_rhs: Vec<f64>,
+    /// Gap and feasibility tolerance of clarabel (`tol_gap_abs`, `tol_gap_rel`, `tol_feas`);
+    /// None keeps clarabel's defaults (1e-8).
+    pub tolerance: Option<f64>,
 }
 
 /// Outcome of an LP.
@@ -115,9 +118,12 @@ impl LinearProgram {
         if m > m_eq {
             cones.push(SupportedConeT::NonnegativeConeT(m - m_eq));
         }
-        let settings = DefaultSettingsBuilder::default()
-            .verbose(false)
-            .max_iter(500)
+        let mut builder = DefaultSettingsBuilder::default();
+        builder.verbose(false).max_iter(500);
+        if let Some(t) = self.tolerance {
+            builder.tol_gap_abs(t).tol_gap_rel(t).tol_feas(t);
+        }
+        let settings = builder
             .build()
             .map_err(|e| FneError::Numerical {
                 stage: "LP settings".into(),

@@ -35,6 +35,23 @@ enum Command {
     },
     /// Sample P(f) of the force network ensemble.
     Sample(SampleArgs),
+    /// Exact biaxial failure thresholds tau_min, tau_max of a 2D packing (two LPs).
+    Threshold(ThresholdArgs),
+}
+
+#[derive(Args)]
+struct ThresholdArgs {
+    /// 2D packing file with a stress target (its pressure and shear are kept).
+    geometry: PathBuf,
+    /// Stress axes in degrees from the packing's x axis (default: the target's angle).
+    #[arg(long)]
+    angle: Option<f64>,
+    /// Cross-check by bisection on tau with the max-min-force LP (to 1e-9).
+    #[arg(long)]
+    bisect: bool,
+    /// Write threshold.json, extremal-max.csv and extremal-min.csv here.
+    #[arg(long)]
+    out: Option<PathBuf>,
 }
 
 #[derive(Subcommand)]
@@ -61,6 +78,18 @@ enum Scene {
     },
     /// Four spheres in a tetrahedral frame (3D, boxed).
     Tetrahedron {
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Bond-diluted periodic triangular lattice of n x n disks (contacts touch exactly).
+    Diluted {
+        #[arg(long)]
+        n: usize,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Fraction of the 3 n^2 bonds removed, in [0, 1/3).
+        #[arg(long)]
+        dilution: f64,
         #[arg(long)]
         out: PathBuf,
     },
@@ -122,6 +151,7 @@ fn main() -> ExitCode {
         Command::Generate { scene } => generate(scene),
         Command::Info { geometry, json } => info(&geometry, json),
         Command::Sample(args) => sample(args),
+        Command::Threshold(args) => threshold(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -160,6 +190,7 @@ fn generate(scene: Scene) -> fne::Result<()> {
             pressure,
             out,
         } => (fne::generate::hexagonal(lx, ly, angle, pressure)?, out),
+        Scene::Diluted { n, seed, dilution, out } => (fne::disorder::disordered(n, seed, dilution)?, out),
         Scene::Tetrahedron { out } => (fne::generate::tetrahedral_frame()?, out),
         Scene::Fcc { n, pressure, six_rows, out } => (fne::generate::fcc(n, pressure, six_rows)?, out),
     };
@@ -356,4 +387,57 @@ fn print_summary(setup: &pipeline::Setup, res: &pipeline::RunResults, warnings: 
         println!("warning: {w}");
     }
     println!("results in {}/ (histograms.csv, summary.json)", out.display());
+}
+
+fn threshold(args: ThresholdArgs) -> fne::Result<()> {
+    use fne::threshold as th;
+    let packing = Packing::load(&args.geometry)?;
+    let settings = th::ThresholdSettings::default();
+    let t = th::threshold(&packing, args.angle, &settings)?;
+    let b = if args.bisect { Some(th::bisect(&packing, args.angle, &settings)?) } else { None };
+    println!(
+        "{}: {} forces, {} particles, angle {} deg, pressure {}, shear {}",
+        t.scene,
+        t.n_forces,
+        t.n_particles,
+        t.angle_deg,
+        t.pressure,
+        t.shear.map(|s| s.to_string()).unwrap_or_else(|| "free".into())
+    );
+    for (name, e) in [("tau_max", &t.max), ("tau_min", &t.min)] {
+        println!(
+            "{name} = {:+.10}  LP {} ({} iterations, primal res {:.1e}, dual res {:.1e}), |Af-b|/unit {:.1e}, min f/unit {:.1e}, {} loaded forces",
+            e.tau, e.lp.status, e.lp.iterations, e.lp.primal_residual, e.lp.dual_residual, e.equality_residual, e.min_force_relative, e.n_loaded
+        );
+    }
+    if let Some(b) = &b {
+        println!(
+            "bisection: tau_max in [{:+.10}, {:+.10}], tau_min in [{:+.10}, {:+.10}] ({} margin LPs); differences from the LP {:.1e}, {:.1e}",
+            b.tau_max_bracket[0],
+            b.tau_max_bracket[1],
+            b.tau_min_bracket[0],
+            b.tau_min_bracket[1],
+            b.lps,
+            b.tau_max - t.tau_max,
+            b.tau_min - t.tau_min
+        );
+    }
+    if let Some(out) = &args.out {
+        std::fs::create_dir_all(out).map_err(|source| FneError::Write { path: out.clone(), source })?;
+        let v = serde_json::json!({
+            "fne_version": env!("CARGO_PKG_VERSION"),
+            "geometry": args.geometry.display().to_string(),
+            "threshold": t,
+            "bisection": b,
+        });
+        let json = serde_json::to_vec_pretty(&v).map_err(|e| FneError::Write {
+            path: out.join("threshold.json"),
+            source: std::io::Error::other(e),
+        })?;
+        output::write_atomic(&out.join("extremal-max.csv"), &th::extremal_csv(&packing, &t.max, t.force_unit)?)?;
+        output::write_atomic(&out.join("extremal-min.csv"), &th::extremal_csv(&packing, &t.min, t.force_unit)?)?;
+        output::write_atomic(&out.join("threshold.json"), &json)?;
+        println!("results in {}/ (threshold.json, extremal-max.csv, extremal-min.csv)", out.display());
+    }
+    Ok(())
 }
