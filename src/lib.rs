@@ -9,6 +9,7 @@
 pub mod bits;
 pub mod constraints;
 pub mod diagnostics;
+pub mod disorder;
 pub mod error;
 pub mod generate;
 pub mod geometry;
@@ -21,5 +22,6 @@ pub mod pipeline;
 pub mod plot;
 pub mod sampler;
 pub mod scan;
+pub mod threshold;
 
 pub use error::{FneError, Result};
