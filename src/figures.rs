@@ -26,10 +26,12 @@ pub struct HistogramRow {
 
 /// Read `histograms.csv`, grouped by class in file order.
 pub fn read_histograms(path: &Path) -> Result<Vec<(String, Vec<HistogramRow>)>> {
-    let mut r = csv::Reader::from_path(path).map_err(|e| FneError::geometry(path, "file", format!("cannot read histograms: {e}")))?;
+    let mut r = csv::Reader::from_path(path)
+        .map_err(|e| FneError::geometry(path, "file", format!("cannot read histograms: {e}")))?;
     let mut out: Vec<(String, Vec<HistogramRow>)> = Vec::new();
     for (k, row) in r.deserialize::<HistogramRow>().enumerate() {
-        let row = row.map_err(|e| FneError::geometry(path, format!("row {}", k + 2), e.to_string()))?;
+        let row =
+            row.map_err(|e| FneError::geometry(path, format!("row {}", k + 2), e.to_string()))?;
         match out.iter_mut().find(|(c, _)| *c == row.class) {
             Some((_, v)) => v.push(row),
             None => out.push((row.class.clone(), vec![row])),
@@ -42,15 +44,39 @@ pub fn read_histograms(path: &Path) -> Result<Vec<(String, Vec<HistogramRow>)>> 
 pub fn exact_density(name: &str) -> Result<Box<dyn Fn(f64) -> f64>> {
     let s3 = 3f64.sqrt();
     match name {
-        "snooker3-interparticle" => Ok(Box::new(move |f: f64| if (0.0..=s3).contains(&f) { 2.0 / 3.0 * (s3 - f) } else { 0.0 })),
-        "snooker3-wall" => Ok(Box::new(|f: f64| if (0.0..=1.0).contains(&f) { f } else if f > 1.0 && f <= 2.0 { 2.0 - f } else { 0.0 })),
+        "snooker3-interparticle" => Ok(Box::new(move |f: f64| {
+            if (0.0..=s3).contains(&f) {
+                2.0 / 3.0 * (s3 - f)
+            } else {
+                0.0
+            }
+        })),
+        "snooker3-wall" => Ok(Box::new(|f: f64| {
+            if (0.0..=1.0).contains(&f) {
+                f
+            } else if f > 1.0 && f <= 2.0 {
+                2.0 - f
+            } else {
+                0.0
+            }
+        })),
         _ => {
             // boltzmann:N:X — Eq. 6.3.3
             let parts: Vec<&str> = name.split(':').collect();
             if parts.len() == 3 && parts[0] == "boltzmann" {
-                let n: f64 = parts[1].parse().map_err(|_| FneError::setting("exact", "boltzmann:N:X needs a number N"))?;
-                let x: f64 = parts[2].parse().map_err(|_| FneError::setting("exact", "boltzmann:N:X needs a number X"))?;
-                return Ok(Box::new(move |f: f64| if (0.0..=x).contains(&f) { (n - 1.0) / x * (1.0 - f / x).powf(n - 2.0) } else { 0.0 }));
+                let n: f64 = parts[1]
+                    .parse()
+                    .map_err(|_| FneError::setting("exact", "boltzmann:N:X needs a number N"))?;
+                let x: f64 = parts[2]
+                    .parse()
+                    .map_err(|_| FneError::setting("exact", "boltzmann:N:X needs a number X"))?;
+                return Ok(Box::new(move |f: f64| {
+                    if (0.0..=x).contains(&f) {
+                        (n - 1.0) / x * (1.0 - f / x).powf(n - 2.0)
+                    } else {
+                        0.0
+                    }
+                }));
             }
             Err(FneError::setting(
                 "exact",
@@ -85,7 +111,11 @@ pub fn pdf_figure(hist: &[(String, Vec<HistogramRow>)], o: &PdfOptions) -> Resul
     } else {
         o.classes
             .iter()
-            .map(|c| hist.iter().find(|(n, _)| n == c).ok_or_else(|| FneError::setting("classes", format!("no class '{c}' in the histograms"))))
+            .map(|c| {
+                hist.iter().find(|(n, _)| n == c).ok_or_else(|| {
+                    FneError::setting("classes", format!("no class '{c}' in the histograms"))
+                })
+            })
             .collect::<Result<_>>()?
     };
     let mut series = Vec::new();
@@ -93,11 +123,23 @@ pub fn pdf_figure(hist: &[(String, Vec<HistogramRow>)], o: &PdfOptions) -> Resul
     for (name, rows) in chosen {
         let rows: Vec<&HistogramRow> = rows.iter().filter(|r| r.count > 0).collect();
         let (x, y, e): (Vec<f64>, Vec<f64>, Vec<f64>) = if o.scaled {
-            (rows.iter().map(|r| 0.5 * (r.x_lo + r.x_hi)).collect(), rows.iter().map(|r| r.density_x).collect(), rows.iter().map(|r| r.density_x_se).collect())
+            (
+                rows.iter().map(|r| 0.5 * (r.x_lo + r.x_hi)).collect(),
+                rows.iter().map(|r| r.density_x).collect(),
+                rows.iter().map(|r| r.density_x_se).collect(),
+            )
         } else {
-            (rows.iter().map(|r| 0.5 * (r.f_lo + r.f_hi)).collect(), rows.iter().map(|r| r.density).collect(), rows.iter().map(|r| r.density_se).collect())
+            (
+                rows.iter().map(|r| 0.5 * (r.f_lo + r.f_hi)).collect(),
+                rows.iter().map(|r| r.density).collect(),
+                rows.iter().map(|r| r.density_se).collect(),
+            )
         };
-        fmax = fmax.max(rows.iter().map(|r| if o.scaled { r.x_hi } else { r.f_hi }).fold(0.0, f64::max));
+        fmax = fmax.max(
+            rows.iter()
+                .map(|r| if o.scaled { r.x_hi } else { r.f_hi })
+                .fold(0.0, f64::max),
+        );
         series.push(Series::points(name.clone(), x, y, Some(e)));
     }
     if let Some(name) = &o.exact {
@@ -108,8 +150,16 @@ pub fn pdf_figure(hist: &[(String, Vec<HistogramRow>)], o: &PdfOptions) -> Resul
     }
     Ok(Figure {
         title: o.title.clone(),
-        x_label: if o.scaled { "f / <f>".into() } else { "f".into() },
-        y_label: if o.scaled { "P(f / <f>)".into() } else { "P(f)".into() },
+        x_label: if o.scaled {
+            "f / <f>".into()
+        } else {
+            "f".into()
+        },
+        y_label: if o.scaled {
+            "P(f / <f>)".into()
+        } else {
+            "P(f)".into()
+        },
         y_scale: if o.log_y { Scale::Log } else { Scale::Linear },
         series,
         ..Figure::default()
@@ -118,7 +168,12 @@ pub fn pdf_figure(hist: &[(String, Vec<HistogramRow>)], o: &PdfOptions) -> Resul
 
 /// P(f) against f_max - f on log-log axes (Fig. 6.6 inset), with guide lines
 /// c (f_max - f)^p for the given exponents, anchored at the third-smallest populated gap.
-pub fn tail_figure(hist: &[(String, Vec<HistogramRow>)], classes: &[(String, f64)], guides: &[f64], title: &str) -> Result<Figure> {
+pub fn tail_figure(
+    hist: &[(String, Vec<HistogramRow>)],
+    classes: &[(String, f64)],
+    guides: &[f64],
+    title: &str,
+) -> Result<Figure> {
     let mut series = Vec::new();
     for (name, fmax) in classes {
         let rows = &hist
@@ -136,7 +191,9 @@ pub fn tail_figure(hist: &[(String, Vec<HistogramRow>)], classes: &[(String, f64
         if let Some(&(g0, p0, _)) = pts.get(2) {
             for &e in guides {
                 let gmax = pts.last().map_or(g0, |p| p.0);
-                let xs: Vec<f64> = (0..=50).map(|k| g0 / 4.0 * (4.0 * gmax / g0).powf(k as f64 / 50.0)).collect();
+                let xs: Vec<f64> = (0..=50)
+                    .map(|k| g0 / 4.0 * (4.0 * gmax / g0).powf(k as f64 / 50.0))
+                    .collect();
                 let ys: Vec<f64> = xs.iter().map(|&x| p0 * (x / g0).powf(e)).collect();
                 series.push(Series::dashed(format!("{name}: (f_max - f)^{e}"), xs, ys));
             }
@@ -161,14 +218,22 @@ pub fn tail_figure(hist: &[(String, Vec<HistogramRow>)], classes: &[(String, f64
 
 /// ln Omega(tau) from `omega.csv`, with error bars.
 pub fn omega_figure(path: &Path, title: &str) -> Result<Figure> {
-    let mut r = csv::Reader::from_path(path).map_err(|e| FneError::geometry(path, "file", e.to_string()))?;
+    let mut r = csv::Reader::from_path(path)
+        .map_err(|e| FneError::geometry(path, "file", e.to_string()))?;
     let (mut x, mut y, mut e) = (Vec::new(), Vec::new(), Vec::new());
     for (k, rec) in r.records().enumerate() {
-        let rec = rec.map_err(|e| FneError::geometry(path, format!("row {}", k + 2), e.to_string()))?;
+        let rec =
+            rec.map_err(|e| FneError::geometry(path, format!("row {}", k + 2), e.to_string()))?;
         let num = |i: usize| -> Result<f64> {
             rec.get(i)
                 .and_then(|s| s.trim().parse::<f64>().ok())
-                .ok_or_else(|| FneError::geometry(path, format!("row {}, column {}", k + 2, i + 1), "not a number"))
+                .ok_or_else(|| {
+                    FneError::geometry(
+                        path,
+                        format!("row {}, column {}", k + 2, i + 1),
+                        "not a number",
+                    )
+                })
         };
         let (lo, hi, l, s) = (num(0)?, num(1)?, num(2)?, num(3)?);
         if l.is_finite() {
@@ -188,8 +253,12 @@ pub fn omega_figure(path: &Path, title: &str) -> Result<Figure> {
 
 /// Read a force column (by header `force`) keyed by header `contact` (or row order).
 pub fn read_forces(path: &Path) -> Result<Vec<f64>> {
-    let mut r = csv::Reader::from_path(path).map_err(|e| FneError::geometry(path, "file", e.to_string()))?;
-    let headers = r.headers().map_err(|e| FneError::geometry(path, "header", e.to_string()))?.clone();
+    let mut r = csv::Reader::from_path(path)
+        .map_err(|e| FneError::geometry(path, "file", e.to_string()))?;
+    let headers = r
+        .headers()
+        .map_err(|e| FneError::geometry(path, "header", e.to_string()))?
+        .clone();
     let fcol = headers
         .iter()
         .position(|h| h == "force")
@@ -197,16 +266,25 @@ pub fn read_forces(path: &Path) -> Result<Vec<f64>> {
     let ccol = headers.iter().position(|h| h == "contact");
     let mut map = BTreeMap::new();
     for (k, rec) in r.records().enumerate() {
-        let rec = rec.map_err(|e| FneError::geometry(path, format!("row {}", k + 2), e.to_string()))?;
+        let rec =
+            rec.map_err(|e| FneError::geometry(path, format!("row {}", k + 2), e.to_string()))?;
         let f: f64 = rec
             .get(fcol)
             .and_then(|s| s.trim().parse().ok())
-            .ok_or_else(|| FneError::geometry(path, format!("row {}, column force", k + 2), "not a number"))?;
+            .ok_or_else(|| {
+                FneError::geometry(path, format!("row {}, column force", k + 2), "not a number")
+            })?;
         let c: usize = match ccol {
             Some(c) => rec
                 .get(c)
                 .and_then(|s| s.trim().parse().ok())
-                .ok_or_else(|| FneError::geometry(path, format!("row {}, column contact", k + 2), "not an index"))?,
+                .ok_or_else(|| {
+                    FneError::geometry(
+                        path,
+                        format!("row {}, column contact", k + 2),
+                        "not an index",
+                    )
+                })?,
             None => k,
         };
         map.insert(c, f);
@@ -218,7 +296,10 @@ pub fn read_forces(path: &Path) -> Result<Vec<f64>> {
 /// the wall contact point), width proportional to the force.
 pub fn network_picture(p: &Packing, forces: &[f64], title: &str) -> Result<NetworkPicture> {
     if p.dimension != 2 {
-        return Err(FneError::setting("geometry", "force networks can be drawn for 2D packings only"));
+        return Err(FneError::setting(
+            "geometry",
+            "force networks can be drawn for 2D packings only",
+        ));
     }
     if forces.len() != p.contacts.len() {
         return Err(FneError::setting(
@@ -226,22 +307,40 @@ pub fn network_picture(p: &Packing, forces: &[f64], title: &str) -> Result<Netwo
             format!("{} forces for {} contacts", forces.len(), p.contacts.len()),
         ));
     }
-    let disks = p.positions.iter().zip(&p.radii).map(|(x, &r)| ([x[0], x[1]], r)).collect();
+    let disks = p
+        .positions
+        .iter()
+        .zip(&p.radii)
+        .map(|(x, &r)| ([x[0], x[1]], r))
+        .collect();
     let mut segments = Vec::new();
     for (c, &f) in p.contacts.iter().zip(forces) {
         let (a, b) = match &c.kind {
             ContactKind::Interparticle { i, .. } => {
                 let xi = &p.positions[*i];
                 // draw from i along the branch vector (through the periodic image if any)
-                ([xi[0], xi[1]], [xi[0] + c.direction[0] * c.branch_length, xi[1] + c.direction[1] * c.branch_length])
+                (
+                    [xi[0], xi[1]],
+                    [
+                        xi[0] + c.direction[0] * c.branch_length,
+                        xi[1] + c.direction[1] * c.branch_length,
+                    ],
+                )
             }
             ContactKind::Wall { particle, .. } => {
                 let x = &p.positions[*particle];
                 let r = p.radii[*particle];
-                ([x[0], x[1]], [x[0] - c.direction[0] * r, x[1] - c.direction[1] * r])
+                (
+                    [x[0], x[1]],
+                    [x[0] - c.direction[0] * r, x[1] - c.direction[1] * r],
+                )
             }
         };
-        segments.push(Segment { a, b, force: f.max(0.0) });
+        segments.push(Segment {
+            a,
+            b,
+            force: f.max(0.0),
+        });
     }
     Ok(NetworkPicture {
         title: title.into(),

@@ -11,6 +11,7 @@ pub mod constraints;
 pub mod diagnostics;
 pub mod disorder;
 pub mod error;
+pub mod figures;
 pub mod generate;
 pub mod geometry;
 pub mod interior;

@@ -125,12 +125,10 @@ impl LinearProgram {
         if let Some(t) = self.tolerance {
             builder.tol_gap_abs(t).tol_gap_rel(t).tol_feas(t);
         }
-        let settings = builder
-            .build()
-            .map_err(|e| FneError::Numerical {
-                stage: "LP settings".into(),
-                detail: format!("{e:?}"),
-            })?;
+        let settings = builder.build().map_err(|e| FneError::Numerical {
+            stage: "LP settings".into(),
+            detail: format!("{e:?}"),
+        })?;
         let mut solver = DefaultSolver::new(&p, &self.objective, &a, &b, &cones, settings)
             .map_err(|e| FneError::Numerical {
                 stage: "LP setup".into(),

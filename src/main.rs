@@ -54,6 +54,68 @@ enum Command {
     },
     /// Exact biaxial failure thresholds tau_min, tau_max of a 2D packing (two LPs).
     Threshold(ThresholdArgs),
+    /// SVG figures from fne's outputs.
+    Plot {
+        #[command(subcommand)]
+        figure: PlotFigure,
+    },
+}
+
+#[derive(Subcommand)]
+enum PlotFigure {
+    /// P(f) per class with error bars (from a `fne sample` output directory).
+    Pdf {
+        dir: PathBuf,
+        #[arg(long)]
+        out: PathBuf,
+        /// Comma-separated classes (default: every class but "all").
+        #[arg(long, value_delimiter = ',')]
+        classes: Vec<String>,
+        /// P(f/<f>) instead of P(f).
+        #[arg(long)]
+        scaled: bool,
+        /// Logarithmic P axis.
+        #[arg(long)]
+        log: bool,
+        /// Exact curve: snooker3-interparticle, snooker3-wall or boltzmann:N:X.
+        #[arg(long)]
+        exact: Option<String>,
+        #[arg(long, default_value = "")]
+        title: String,
+    },
+    /// P(f) against f_max - f on log-log axes (Fig. 6.6 inset), f_max the exact LP maximum.
+    Tail {
+        dir: PathBuf,
+        #[arg(long)]
+        out: PathBuf,
+        #[arg(long, value_delimiter = ',')]
+        classes: Vec<String>,
+        /// Exponents of guide lines c (f_max - f)^p.
+        #[arg(long, value_delimiter = ',', default_value = "3,4")]
+        guides: Vec<f64>,
+        #[arg(long, default_value = "")]
+        title: String,
+    },
+    /// ln Omega against the anisotropy (from a `fne scan` output directory).
+    Omega {
+        dir: PathBuf,
+        #[arg(long)]
+        out: PathBuf,
+        #[arg(long, default_value = "")]
+        title: String,
+    },
+    /// A force network drawn on its 2D packing (line width proportional to force).
+    Network {
+        geometry: PathBuf,
+        /// CSV with a `force` column (and optionally `contact`): e.g. extremal-max.csv of
+        /// `fne threshold`, or last-sample.csv of `fne sample`.
+        #[arg(long)]
+        forces: PathBuf,
+        #[arg(long)]
+        out: PathBuf,
+        #[arg(long, default_value = "")]
+        title: String,
+    },
 }
 
 #[derive(Args)]
@@ -222,6 +284,7 @@ fn main() -> ExitCode {
         Command::Merge { out, dirs, quiet } => merge(&out, &dirs, quiet),
         Command::Scan(args) => scan(args),
         Command::Threshold(args) => threshold(args),
+        Command::Plot { figure } => plot(figure),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -260,7 +323,12 @@ fn generate(scene: Scene) -> fne::Result<()> {
             pressure,
             out,
         } => (fne::generate::hexagonal(lx, ly, angle, pressure)?, out),
-        Scene::Diluted { n, seed, dilution, out } => (fne::disorder::disordered(n, seed, dilution)?, out),
+        Scene::Diluted {
+            n,
+            seed,
+            dilution,
+            out,
+        } => (fne::disorder::disordered(n, seed, dilution)?, out),
         Scene::Tetrahedron { out } => (fne::generate::tetrahedral_frame()?, out),
         Scene::Fcc {
             n,
@@ -487,6 +555,13 @@ fn write_results(
         source: std::io::Error::other(e),
     })?;
     output::write_atomic(&out.join("histograms.csv"), &output::histograms_csv(&res)?)?;
+    if let Some(c) = run.chains.first() {
+        let mut s = String::from("contact,force\n");
+        for (i, f) in c.f.iter().enumerate() {
+            s.push_str(&format!("{i},{f:.12e}\n"));
+        }
+        output::write_atomic(&out.join("last-sample.csv"), s.as_bytes())?;
+    }
     output::write_atomic(&out.join("summary.json"), &json)?;
     if !quiet {
         print_summary(setup, &res, &summary.warnings, out);
@@ -560,7 +635,10 @@ fn scan(args: ScanArgs) -> fne::Result<()> {
     let from = args.from.unwrap_or(tmin);
     let to = args.to.unwrap_or(tmax);
     if !(from < to) {
-        return Err(FneError::setting("from/to", format!("need from < to, got {from} and {to}")));
+        return Err(FneError::setting(
+            "from/to",
+            format!("need from < to, got {from} and {to}"),
+        ));
     }
     let sample = SampleSettings {
         samples_per_chain: args.samples,
@@ -583,22 +661,47 @@ fn scan(args: ScanArgs) -> fne::Result<()> {
     } else {
         indicatif::ProgressBar::new_spinner()
     };
-    bar.set_message(format!("fixed-tau ensembles at {} anisotropies", args.steps));
+    bar.set_message(format!(
+        "fixed-tau ensembles at {} anisotropies",
+        args.steps
+    ));
     bar.enable_steady_tick(std::time::Duration::from_millis(200));
     let points = fixed_tau_points(&an, &packing, &settings);
     bar.set_message(format!("ln Omega over {} umbrella windows", args.windows));
-    let curve = if args.windows > 0 { Some(omega_curve(&an, &settings)?) } else { None };
+    let curve = if args.windows > 0 {
+        Some(omega_curve(&an, &settings)?)
+    } else {
+        None
+    };
     bar.finish_and_clear();
-    std::fs::create_dir_all(&args.out).map_err(|source| FneError::Write { path: args.out.clone(), source })?;
+    std::fs::create_dir_all(&args.out).map_err(|source| FneError::Write {
+        path: args.out.clone(),
+        source,
+    })?;
     let mut csv = String::from("tau,class,mean,mean_se,variance,ess_second_moment,dimension,implicit_zeros,fabric_xx,fabric_yy,fabric_xy,f_cos2_over_f,error\n");
     for p in &points {
         if p.classes.is_empty() {
-            csv.push_str(&format!("{},,,,,,,,,,,,\"{}\"\n", p.tau, p.error.clone().unwrap_or_default().replace('"', "'")));
+            csv.push_str(&format!(
+                "{},,,,,,,,,,,,\"{}\"\n",
+                p.tau,
+                p.error.clone().unwrap_or_default().replace('"', "'")
+            ));
         }
         for c in &p.classes {
             csv.push_str(&format!(
                 "{},{},{:.10e},{:.3e},{:.10e},{:.1},{},{},{:.10e},{:.10e},{:.10e},{:.10e},\n",
-                p.tau, c.name, c.mean, c.mean_se, c.variance, c.ess_second_moment, p.dimension, p.implicit_zeros, p.fabric[0], p.fabric[1], p.fabric[2], p.f_cos2_over_f
+                p.tau,
+                c.name,
+                c.mean,
+                c.mean_se,
+                c.variance,
+                c.ess_second_moment,
+                p.dimension,
+                p.implicit_zeros,
+                p.fabric[0],
+                p.fabric[1],
+                p.fabric[2],
+                p.f_cos2_over_f
             ));
         }
     }
@@ -606,7 +709,10 @@ fn scan(args: ScanArgs) -> fne::Result<()> {
     if let Some(c) = &curve {
         let mut o = String::from("tau_lo,tau_hi,ln_omega,ln_omega_se,count\n");
         for g in 0..c.ln_omega.len() {
-            o.push_str(&format!("{:.8},{:.8},{:.6e},{:.3e},{}\n", c.tau_lo[g], c.tau_hi[g], c.ln_omega[g], c.ln_omega_se[g], c.counts[g]));
+            o.push_str(&format!(
+                "{:.8},{:.8},{:.6e},{:.3e},{}\n",
+                c.tau_lo[g], c.tau_hi[g], c.ln_omega[g], c.ln_omega_se[g], c.counts[g]
+            ));
         }
         output::write_atomic(&args.out.join("omega.csv"), o.as_bytes())?;
     }
@@ -617,18 +723,127 @@ fn scan(args: ScanArgs) -> fne::Result<()> {
         "points": points,
         "omega": curve,
     });
-    output::write_atomic(&args.out.join("scan.json"), serde_json::to_string_pretty(&json).unwrap_or_default().as_bytes())?;
+    output::write_atomic(
+        &args.out.join("scan.json"),
+        serde_json::to_string_pretty(&json)
+            .unwrap_or_default()
+            .as_bytes(),
+    )?;
     if !args.quiet {
         println!("exact anisotropy range: tau_min = {tmin:.9}, tau_max = {tmax:.9}");
-        println!("{:>10} {:>6} {:>12} {:>12} {:>10}", "tau", "dim", "<f>", "var(f)", "<f cos2>/<f>");
+        println!(
+            "{:>10} {:>6} {:>12} {:>12} {:>10}",
+            "tau", "dim", "<f>", "var(f)", "<f cos2>/<f>"
+        );
         for p in &points {
             match p.classes.first() {
-                Some(c) => println!("{:>10.5} {:>6} {:>12.6} {:>12.6} {:>10.5}", p.tau, p.dimension, c.mean, c.variance, p.f_cos2_over_f),
+                Some(c) => println!(
+                    "{:>10.5} {:>6} {:>12.6} {:>12.6} {:>10.5}",
+                    p.tau, p.dimension, c.mean, c.variance, p.f_cos2_over_f
+                ),
                 None => println!("{:>10.5}  {}", p.tau, p.error.clone().unwrap_or_default()),
             }
         }
-        println!("results in {}/ (scan.csv, omega.csv, scan.json)", args.out.display());
+        println!(
+            "results in {}/ (scan.csv, omega.csv, scan.json)",
+            args.out.display()
+        );
     }
+    Ok(())
+}
+
+fn plot(figure: PlotFigure) -> fne::Result<()> {
+    use fne::figures;
+    let out = match figure {
+        PlotFigure::Pdf {
+            dir,
+            out,
+            classes,
+            scaled,
+            log,
+            exact,
+            title,
+        } => {
+            let h = figures::read_histograms(&dir.join("histograms.csv"))?;
+            let fig = figures::pdf_figure(
+                &h,
+                &figures::PdfOptions {
+                    classes,
+                    scaled,
+                    log_y: log,
+                    exact,
+                    title,
+                },
+            )?;
+            figures::save(&fig, &out)?;
+            out
+        }
+        PlotFigure::Tail {
+            dir,
+            out,
+            classes,
+            guides,
+            title,
+        } => {
+            let h = figures::read_histograms(&dir.join("histograms.csv"))?;
+            let summary_path = dir.join("summary.json");
+            let text = std::fs::read_to_string(&summary_path).map_err(|source| FneError::Io {
+                path: summary_path.clone(),
+                source,
+            })?;
+            let v: serde_json::Value = serde_json::from_str(&text)
+                .map_err(|e| FneError::geometry(&summary_path, "file", e.to_string()))?;
+            let all = v["results"]["classes"]
+                .as_array()
+                .cloned()
+                .unwrap_or_default();
+            let names: Vec<String> = if classes.is_empty() {
+                all.iter()
+                    .filter_map(|c| c["name"].as_str().map(String::from))
+                    .filter(|n| n != "all")
+                    .collect()
+            } else {
+                classes
+            };
+            let mut with_max = Vec::new();
+            for n in names {
+                let c = all
+                    .iter()
+                    .find(|c| c["name"] == n.as_str())
+                    .ok_or_else(|| FneError::setting("classes", format!("no class '{n}'")))?;
+                let m = c["f_max_exact"].as_f64().ok_or_else(|| {
+                    FneError::setting(
+                        "classes",
+                        format!(
+                            "class '{n}' has no exact f_max (computed for scenes up to 400 forces)"
+                        ),
+                    )
+                })?;
+                with_max.push((n, m));
+            }
+            figures::save(&figures::tail_figure(&h, &with_max, &guides, &title)?, &out)?;
+            out
+        }
+        PlotFigure::Omega { dir, out, title } => {
+            figures::save(
+                &figures::omega_figure(&dir.join("omega.csv"), &title)?,
+                &out,
+            )?;
+            out
+        }
+        PlotFigure::Network {
+            geometry,
+            forces,
+            out,
+            title,
+        } => {
+            let p = Packing::load(&geometry)?;
+            let f = figures::read_forces(&forces)?;
+            figures::save_network(&figures::network_picture(&p, &f, &title)?, &out)?;
+            out
+        }
+    };
+    eprintln!("wrote {}", out.display());
     Ok(())
 }
 
@@ -682,7 +897,11 @@ fn threshold(args: ThresholdArgs) -> fne::Result<()> {
     let packing = Packing::load(&args.geometry)?;
     let settings = th::ThresholdSettings::default();
     let t = th::threshold(&packing, args.angle, &settings)?;
-    let b = if args.bisect { Some(th::bisect(&packing, args.angle, &settings)?) } else { None };
+    let b = if args.bisect {
+        Some(th::bisect(&packing, args.angle, &settings)?)
+    } else {
+        None
+    };
     println!(
         "{}: {} forces, {} particles, angle {} deg, pressure {}, shear {}",
         t.scene,
@@ -690,7 +909,9 @@ fn threshold(args: ThresholdArgs) -> fne::Result<()> {
         t.n_particles,
         t.angle_deg,
         t.pressure,
-        t.shear.map(|s| s.to_string()).unwrap_or_else(|| "free".into())
+        t.shear
+            .map(|s| s.to_string())
+            .unwrap_or_else(|| "free".into())
     );
     for (name, e) in [("tau_max", &t.max), ("tau_min", &t.min)] {
         println!(
@@ -711,7 +932,10 @@ fn threshold(args: ThresholdArgs) -> fne::Result<()> {
         );
     }
     if let Some(out) = &args.out {
-        std::fs::create_dir_all(out).map_err(|source| FneError::Write { path: out.clone(), source })?;
+        std::fs::create_dir_all(out).map_err(|source| FneError::Write {
+            path: out.clone(),
+            source,
+        })?;
         let v = serde_json::json!({
             "fne_version": env!("CARGO_PKG_VERSION"),
             "geometry": args.geometry.display().to_string(),
@@ -722,10 +946,19 @@ fn threshold(args: ThresholdArgs) -> fne::Result<()> {
             path: out.join("threshold.json"),
             source: std::io::Error::other(e),
         })?;
-        output::write_atomic(&out.join("extremal-max.csv"), &th::extremal_csv(&packing, &t.max, t.force_unit)?)?;
-        output::write_atomic(&out.join("extremal-min.csv"), &th::extremal_csv(&packing, &t.min, t.force_unit)?)?;
+        output::write_atomic(
+            &out.join("extremal-max.csv"),
+            &th::extremal_csv(&packing, &t.max, t.force_unit)?,
+        )?;
+        output::write_atomic(
+            &out.join("extremal-min.csv"),
+            &th::extremal_csv(&packing, &t.min, t.force_unit)?,
+        )?;
         output::write_atomic(&out.join("threshold.json"), &json)?;
-        println!("results in {}/ (threshold.json, extremal-max.csv, extremal-min.csv)", out.display());
+        println!(
+            "results in {}/ (threshold.json, extremal-max.csv, extremal-min.csv)",
+            out.display()
+        );
     }
     Ok(())
 }
