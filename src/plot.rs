@@ -325,7 +325,7 @@ fn choose_range(
             ));
         }
         // plotters' log ticks need max/min to be finite.
-        if scale == Scale::Log && !(hi / lo <= 1e300) {
+        if scale == Scale::Log && hi / lo > 1e300 {
             return Err(format!(
                 "{name} range ({lo}, {hi}) spans more than 300 decades"
             ));
@@ -373,7 +373,7 @@ fn choose_range(
         // Overflowing or degenerate spans (e.g. values near ±f64::MAX).
         a = a.max(-f64::MAX / 4.0);
         b = b.min(f64::MAX / 4.0);
-        if !(b > a) {
+        if b <= a || b.is_nan() {
             b = a + 1.0;
         }
     }
@@ -606,23 +606,22 @@ fn superscript(n: i64) -> String {
 
 /// `m×10ⁿ` with `decimals` digits in the mantissa (or `10ⁿ` when m = 1).
 fn sci(v: f64, decimals: usize) -> String {
-    if v == 0.0 {
-        return "0".into();
+    if v == 0.0 || !v.is_finite() {
+        return if v == 0.0 { "0".into() } else { String::new() };
     }
-    let mut e = v.abs().log10().floor() as i64;
-    let mut m = v / 10f64.powi(e as i32);
-    let mut ms = format!("{m:.decimals$}");
-    if ms.trim_start_matches('-').starts_with("10") {
-        e += 1;
-        m /= 10.0;
-        ms = format!("{m:.decimals$}");
-    }
-    if ms == "1" || (ms.starts_with("1.") && ms[2..].bytes().all(|b| b == b'0')) {
-        format!("10{}", superscript(e))
-    } else if ms == "-1" || (ms.starts_with("-1.") && ms[3..].bytes().all(|b| b == b'0')) {
-        format!("−10{}", superscript(e))
-    } else {
-        format!("{}×10{}", ms.replace('-', "−"), superscript(e))
+    // Rust's own exponent formatting rounds correctly, also for subnormal numbers.
+    let f = format!("{v:.decimals$e}");
+    let (m, e) = f.split_once('e').unwrap_or((f.as_str(), "0"));
+    let e: i64 = e.parse().unwrap_or(0);
+    let unit = m
+        .trim_start_matches('-')
+        .trim_end_matches('0')
+        .trim_end_matches('.')
+        == "1";
+    match (unit, m.starts_with('-')) {
+        (true, false) => format!("10{}", superscript(e)),
+        (true, true) => format!("−10{}", superscript(e)),
+        _ => format!("{}×10{}", m.replace('-', "−"), superscript(e)),
     }
 }
 
@@ -660,7 +659,7 @@ fn linear_formatter(ticks: &[f64]) -> impl Fn(&f64) -> String {
 
 fn log_label(v: &f64) -> String {
     let v = *v;
-    if !(v > 0.0) {
+    if v.is_nan() || v <= 0.0 {
         return String::new();
     }
     let e = v.log10();
@@ -1031,14 +1030,15 @@ where
         }
     }
 
-    // Frame on all four sides.
-    chart
-        .plotting_area()
-        .draw(&Rectangle::new(
-            [(xa.lo, ya.lo), (xa.hi, ya.hi)],
-            BLACK.stroke_width(1),
-        ))
-        .map_err(de)?;
+    // Close the frame: top and right edges, meeting the mesh's left (one pixel left of the
+    // plotting area) and bottom (one pixel below) axis lines.
+    let lo = chart.backend_coord(&(xa.lo, ya.lo));
+    let hi = chart.backend_coord(&(xa.hi, ya.hi));
+    root.draw(&PathElement::new(
+        vec![(lo.0 - 1, hi.1), (hi.0, hi.1), (hi.0, lo.1 + 1)],
+        BLACK.stroke_width(1),
+    ))
+    .map_err(de)?;
 
     // Legend, in the corner of the plot where it hides the least data.
     let labels: Vec<&str> = fig
@@ -1330,9 +1330,9 @@ mod tests {
                 fig.series
                     .push(Series::dashed("d", nan.clone(), nan.clone()));
                 fig.series.push(Series::step("s", nan.clone(), nan.clone()));
-                if let Ok(svg) = render_svg_string(&fig) {
-                    assert!(svg.contains("<svg"));
-                }
+                // Nothing is drawable: an empty pair of axes.
+                let svg = render_svg_string(&fig).unwrap();
+                assert!(svg.contains("<svg") && !svg.contains("NaN"));
             }
         }
     }
@@ -1369,7 +1369,17 @@ mod tests {
                             }],
                             ..Figure::default()
                         };
-                        let _ = render_svg_string(&fig);
+                        let svg = render_svg_string(&fig)
+                            .unwrap_or_else(|e| panic!("{x:?} {y:?} {style:?} {xs:?} {ys:?}: {e}"));
+                        assert!(
+                            !svg.contains("NaN") && !svg.contains("inf"),
+                            "{x:?} {y:?} {style:?} {xs:?} {ys:?} {}",
+                            svg.lines()
+                                .filter(|l| l.contains("NaN") || l.contains("inf"))
+                                .take(3)
+                                .collect::<Vec<_>>()
+                                .join("\n")
+                        );
                     }
                 }
             }
@@ -1422,6 +1432,10 @@ mod tests {
         assert_eq!(f(&-1e-17), "0.0");
         let f = linear_formatter(&[0.0, 2e-5, 4e-5]);
         assert_eq!(f(&2e-5), "2×10⁻⁵");
+        assert_eq!(sci(1e5, 0), "10⁵");
+        assert_eq!(sci(5e-324, 0), "5×10⁻³²⁴");
+        assert_eq!(sci(-2.5e7, 1), "−2.5×10⁷");
+        assert_eq!(sci(9.99e3, 1), "10⁴");
     }
 
     #[test]
