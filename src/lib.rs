@@ -19,6 +19,7 @@ pub mod observe;
 pub mod output;
 pub mod pipeline;
 pub mod plot;
+pub mod random;
 pub mod sampler;
 
 pub use error::{FneError, Result};
