@@ -21,6 +21,7 @@ pub mod observe;
 pub mod output;
 pub mod pipeline;
 pub mod plot;
+pub mod random;
 pub mod sampler;
 pub mod scan;
 pub mod threshold;
