@@ -340,6 +340,12 @@ impl Packing {
             }
             let dist = delta.iter().map(|x| x * x).sum::<f64>().sqrt();
             let contact_distance = radii[i] + radii[j];
+            if !(dist.is_finite() && contact_distance.is_finite()) {
+                return Err(err(
+                    place,
+                    format!("particles {i} and {j}: the centre distance ({dist:e}) or the radii sum ({contact_distance:e}) overflows; rescale the packing"),
+                ));
+            }
             if (dist - contact_distance).abs() > tol * contact_distance {
                 let what = if dist < contact_distance { "overlap" } else { "do not touch" };
                 return Err(err(
