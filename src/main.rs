@@ -221,10 +221,15 @@ fn info(path: &Path, json: bool) -> fne::Result<()> {
 
 fn sample(args: SampleArgs) -> fne::Result<()> {
     let t0 = Instant::now();
-    let (geometry, out, mut run, ck_hash) = match &args.resume {
+    let (geometry, out, mut run, ck_hash, geometry_name) = match &args.resume {
         Some(dir) => {
             let ck = output::read_checkpoint(&dir.join("checkpoint.json"))?;
-            (ck.geometry, dir.clone(), Some(ck.run), Some(ck.geometry_hash))
+            let name = if ck.geometry_as_given.is_empty() {
+                ck.geometry.display().to_string()
+            } else {
+                ck.geometry_as_given
+            };
+            (ck.geometry, dir.clone(), Some(ck.run), Some(ck.geometry_hash), name)
         }
         None => {
             let g = args
@@ -232,7 +237,8 @@ fn sample(args: SampleArgs) -> fne::Result<()> {
                 .clone()
                 .ok_or_else(|| FneError::setting("geometry", "give a packing file (or --resume DIR)"))?;
             let o = args.out.clone().ok_or_else(|| FneError::setting("out", "give an output directory with --out DIR"))?;
-            (g, o, None, None)
+            let name = g.display().to_string();
+            (g, o, None, None, name)
         }
     };
     let bytes = std::fs::read(&geometry).map_err(|source| FneError::Io {
@@ -285,6 +291,7 @@ fn sample(args: SampleArgs) -> fne::Result<()> {
                 format: CHECKPOINT_FORMAT.into(),
                 geometry: geometry_abs.clone(),
                 geometry_hash: hash.clone(),
+                geometry_as_given: geometry_name.clone(),
                 run: run.clone(),
             },
         )
@@ -320,7 +327,6 @@ fn sample(args: SampleArgs) -> fne::Result<()> {
     save(run)?;
     bar.finish_and_clear();
     let res = run.results(&setup)?;
-    let geometry_name = geometry.display().to_string();
     let summary = output::summary(&setup, &settings, &res, &geometry_name);
     let json = serde_json::to_vec_pretty(&summary).map_err(|e| FneError::Write {
         path: out.join("summary.json"),

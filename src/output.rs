@@ -134,6 +134,11 @@ pub struct Checkpoint {
     pub geometry: PathBuf,
     /// FNV-1a 64 hash of the geometry file's bytes, hex.
     pub geometry_hash: String,
+    /// The geometry path exactly as the user gave it when the run started; `summary.json`
+    /// names this, so a resumed run writes the same bytes as an uninterrupted one (empty in
+    /// checkpoints written before this field existed: `geometry` is used instead).
+    #[serde(default)]
+    pub geometry_as_given: String,
     pub run: RunState,
 }
 
