@@ -142,8 +142,8 @@ pub fn max_min_force(net: &ForceNetwork, settings: &InteriorSettings) -> Result<
     }
     let cap = 1e3 * unit;
     lp.add_le(vec![(t, 1.0)], cap);
-    lp.objective[t] = -1.0 / unit;
-    let sol = lp.solve()?;
+    lp.objective[t] = -1.0;
+    let sol = solve_in_units(lp, unit)?;
     match sol.outcome() {
         LpOutcome::Optimal => {}
         LpOutcome::Infeasible => {
@@ -207,9 +207,9 @@ pub fn implicit_zeros(net: &ForceNetwork, settings: &InteriorSettings) -> Result
             lp.add_le(vec![(u, -1.0), (n + s, 1.0)], 0.0);
             lp.add_le(vec![(n + s, 1.0)], unit);
             lp.add_le(vec![(n + s, -1.0)], 0.0);
-            lp.objective[n + s] = -1.0 / unit;
+            lp.objective[n + s] = -1.0;
         }
-        let sol = lp.solve()?;
+        let sol = solve_in_units(lp, unit)?;
         match sol.outcome() {
             LpOutcome::Optimal => {}
             LpOutcome::Infeasible => return Err(FneError::Infeasible("no repulsive force network exists".into())),
@@ -251,7 +251,29 @@ pub fn maximise(net: &ForceNetwork, coeffs: &[(usize, f64)], settings: &Interior
     for &(i, c) in coeffs {
         lp.objective[i] -= c;
     }
-    let sol = lp.solve()?;
+    let sol = solve_in_units(lp, net.force_unit)?;
     sol.require_optimal("maximise a linear function of the forces")?;
+    Ok(sol)
+}
+
+/// Solve an LP whose variables are all forces (or force-like margins) in units of `unit`:
+/// the right-hand sides are divided by `unit` before the solve and the solution and
+/// objective multiplied back. Clarabel's tolerances are absolute, so without this the same
+/// scene with its target scaled by 1e12 fails (`InsufficientProgress`) and one scaled by
+/// 1e-12 gets a different interior point; in units of the force scale every scaled copy of a
+/// scene is the same LP up to the rounding of the right-hand sides (scale covariance).
+fn solve_in_units(mut lp: LinearProgram, unit: f64) -> Result<LpSolution> {
+    if !(unit.is_finite() && unit > 0.0) {
+        return lp.solve();
+    }
+    for r in lp.eq_rhs.iter_mut().chain(lp.le_rhs.iter_mut()) {
+        *r /= unit;
+    }
+    let mut sol = lp.solve()?;
+    for x in sol.x.iter_mut() {
+        *x *= unit;
+    }
+    sol.objective *= unit;
+    sol.objective_dual *= unit;
     Ok(sol)
 }

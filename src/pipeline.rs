@@ -149,6 +149,9 @@ pub fn prepare(mut net: ForceNetwork, settings: &SampleSettings) -> Result<Setup
     settings.validate()?;
     let t0 = Instant::now();
     let isettings = InteriorSettings::default();
+    // The null space first: it reports an inconsistent A f = b (e.g. a load on a cluster that
+    // no wall holds) as such. The LPs see only independent rows and would misreport it.
+    let ns_before_pins = nullspace::dense(&net, &NullSpaceSettings::default())?;
     interior::check_bounded(&net, &isettings)?;
     let mut ip = interior::max_min_force(&net, &isettings)?;
     let margin_full = ip.margin;
@@ -171,7 +174,11 @@ pub fn prepare(mut net: ForceNetwork, settings: &SampleSettings) -> Result<Setup
             });
         }
     }
-    let ns = nullspace::dense(&net, &NullSpaceSettings::default())?;
+    let ns = if implicit_zeros.is_empty() {
+        ns_before_pins
+    } else {
+        nullspace::dense(&net, &NullSpaceSettings::default())?
+    };
     let n = net.n_forces();
     // Project the LP point onto A f = b exactly: f = f0 + V V^T (f_lp - f0).
     let mut offset = ns.particular.clone();
