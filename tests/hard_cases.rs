@@ -412,13 +412,23 @@ fn long_chain(moves: u64) {
     );
 }
 
+/// CI size: as many moves as fit in about 30 s (about 9 us per coordinate move on the dense
+/// 257-column basis, one core).
 #[test]
+fn long_chain_3e6_moves() {
+    long_chain(3_000_000);
+}
+
+/// 1e7 moves: 92 s measured (`cargo test --release --test hard_cases -- --ignored long_chain_1e7`).
+#[test]
+#[ignore = "1e7 moves: about 90 s; run with --ignored"]
 fn long_chain_1e7_moves() {
     long_chain(10_000_000);
 }
 
+/// 1e9 moves: about 2.5 h at the measured 9 us per move.
 #[test]
-#[ignore = "1e9 moves: about 10^3 s; run with --ignored"]
+#[ignore = "1e9 moves: about 2.5 h; run with --ignored"]
 fn long_chain_1e9_moves() {
     long_chain(1_000_000_000);
 }
