@@ -94,8 +94,9 @@ pub struct PdfOptions {
     /// Plot P(f/<f>) instead of P(f).
     pub scaled: bool,
     pub log_y: bool,
-    /// Exact curve (see [`exact_density`]), drawn in unscaled f.
-    pub exact: Option<String>,
+    /// Exact curves (see [`exact_density`]), each drawn as a line in unscaled f (so only
+    /// without `scaled`).
+    pub exact: Vec<String>,
     pub title: String,
 }
 
@@ -142,7 +143,13 @@ pub fn pdf_figure(hist: &[(String, Vec<HistogramRow>)], o: &PdfOptions) -> Resul
         );
         series.push(Series::points(name.clone(), x, y, Some(e)));
     }
-    if let Some(name) = &o.exact {
+    if o.scaled && !o.exact.is_empty() {
+        return Err(FneError::setting(
+            "exact",
+            "exact curves are densities in f: draw them without --scaled",
+        ));
+    }
+    for name in &o.exact {
         let p = exact_density(name)?;
         let xs: Vec<f64> = (0..=400).map(|k| fmax * k as f64 / 400.0).collect();
         let ys: Vec<f64> = xs.iter().map(|&x| p(x)).collect();
@@ -166,14 +173,83 @@ pub fn pdf_figure(hist: &[(String, Vec<HistogramRow>)], o: &PdfOptions) -> Resul
     })
 }
 
-/// P(f) against f_max - f on log-log axes (Fig. 6.6 inset), with guide lines
-/// c (f_max - f)^p for the given exponents, anchored at the third-smallest populated gap.
+/// A guide line c (f_max - f)^p of a tail figure, for one class or (class `None`) for every
+/// class drawn.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Guide {
+    pub class: Option<String>,
+    pub exponent: f64,
+}
+
+impl Guide {
+    /// Parses `P` (every class) or `CLASS=P` (one class), e.g. `4` or `typeI=4`.
+    pub fn parse(s: &str) -> Result<Guide> {
+        let (class, p) = match s.split_once('=') {
+            Some((c, p)) => (Some(c.trim().to_string()), p),
+            None => (None, s),
+        };
+        let exponent: f64 = p.trim().parse().map_err(|_| {
+            FneError::setting(
+                "guides",
+                format!("'{s}' is not an exponent P or CLASS=P (e.g. 4 or typeI=4)"),
+            )
+        })?;
+        if !exponent.is_finite() {
+            return Err(FneError::setting(
+                "guides",
+                format!("'{s}': exponent must be finite"),
+            ));
+        }
+        Ok(Guide { class, exponent })
+    }
+}
+
+/// Fraction of f_max defining the tail window f_max - f < TAIL_WINDOW f_max in which guide
+/// lines are anchored (the window of the tail-exponent test, docs/theory.md).
+pub const TAIL_WINDOW: f64 = 0.25;
+
+/// The prefactor c of c g^p fitted to tail points (g, P, se) by weighted least squares on
+/// ln P - p ln g, weights (P/se)^2 (the inverse variance of ln P); points without a finite
+/// positive error get the weight of the median. `None` without points.
+fn anchor(pts: &[(f64, f64, f64)], p: f64) -> Option<f64> {
+    let usable: Vec<&(f64, f64, f64)> = pts.iter().filter(|q| q.0 > 0.0 && q.1 > 0.0).collect();
+    if usable.is_empty() {
+        return None;
+    }
+    let (mut sw, mut swy) = (0.0, 0.0);
+    for q in usable {
+        let w = if q.2.is_finite() && q.2 > 0.0 {
+            (q.1 / q.2).powi(2)
+        } else {
+            1.0
+        };
+        sw += w;
+        swy += w * (q.1.ln() - p * q.0.ln());
+    }
+    (sw > 0.0).then(|| (swy / sw).exp())
+}
+
+/// P(f) against f_max - f on log-log axes (Fig. 6.6 inset). `classes` pairs each class with
+/// its exact maximum f_max (in the histogram's force unit). Each guide line c (f_max - f)^p is
+/// anchored by a weighted least-squares fit of c to the class's points in the tail window
+/// f_max - f < [`TAIL_WINDOW`] f_max (or to its three smallest gaps if the window holds fewer
+/// than three populated bins) and drawn across that window.
 pub fn tail_figure(
     hist: &[(String, Vec<HistogramRow>)],
     classes: &[(String, f64)],
-    guides: &[f64],
+    guides: &[Guide],
     title: &str,
 ) -> Result<Figure> {
+    for g in guides {
+        if let Some(c) = &g.class {
+            if !classes.iter().any(|(n, _)| n == c) {
+                return Err(FneError::setting(
+                    "guides",
+                    format!("guide for class '{c}', which is not drawn"),
+                ));
+            }
+        }
+    }
     let mut series = Vec::new();
     for (name, fmax) in classes {
         let rows = &hist
@@ -188,22 +264,38 @@ pub fn tail_figure(
             .filter(|p| p.0 > 0.0)
             .collect();
         pts.sort_by(|a, b| a.0.total_cmp(&b.0));
-        if let Some(&(g0, p0, _)) = pts.get(2) {
-            for &e in guides {
-                let gmax = pts.last().map_or(g0, |p| p.0);
-                let xs: Vec<f64> = (0..=50)
-                    .map(|k| g0 / 4.0 * (4.0 * gmax / g0).powf(k as f64 / 50.0))
-                    .collect();
-                let ys: Vec<f64> = xs.iter().map(|&x| p0 * (x / g0).powf(e)).collect();
-                series.push(Series::dashed(format!("{name}: (f_max - f)^{e}"), xs, ys));
-            }
-        }
         series.push(Series::points(
             format!("{name} (f_max = {fmax:.4})"),
             pts.iter().map(|p| p.0).collect(),
             pts.iter().map(|p| p.1).collect(),
             Some(pts.iter().map(|p| p.2).collect()),
         ));
+        let window = TAIL_WINDOW * fmax.abs();
+        let mut tail: Vec<(f64, f64, f64)> = pts.iter().copied().filter(|p| p.0 < window).collect();
+        if tail.len() < 3 {
+            tail = pts.iter().copied().take(3).collect();
+        }
+        let (Some(g_lo), Some(g_hi)) = (tail.first().map(|p| p.0), tail.last().map(|p| p.0)) else {
+            continue;
+        };
+        for g in guides
+            .iter()
+            .filter(|g| g.class.as_deref().is_none_or(|c| c == name.as_str()))
+        {
+            let Some(c) = anchor(&tail, g.exponent) else {
+                continue;
+            };
+            let (a, b) = (g_lo / 1.5, (g_hi * 1.5).max(g_lo));
+            let xs: Vec<f64> = (0..=50)
+                .map(|k| a * (b / a).powf(k as f64 / 50.0))
+                .collect();
+            let ys: Vec<f64> = xs.iter().map(|&x| c * x.powf(g.exponent)).collect();
+            series.push(Series::dashed(
+                format!("{name}: c (f_max - f)^{}", g.exponent),
+                xs,
+                ys,
+            ));
+        }
     }
     Ok(Figure {
         title: title.into(),
@@ -307,46 +399,97 @@ pub fn network_picture(p: &Packing, forces: &[f64], title: &str) -> Result<Netwo
             format!("{} forces for {} contacts", forces.len(), p.contacts.len()),
         ));
     }
+    // In a periodic box, particles are drawn at their positions wrapped into [0, L) and a
+    // contact that crosses the box boundary is drawn as two pieces, one from each particle
+    // towards the other's periodic image, each clipped to the box: nothing leaves the box.
+    let lbox: Option<[f64; 2]> = p
+        .periodic_box
+        .as_ref()
+        .and_then(|l| (l.len() == 2 && l[0] > 0.0 && l[1] > 0.0).then(|| [l[0], l[1]]));
+    let wrap = |x: &[f64]| -> [f64; 2] {
+        match lbox {
+            Some(l) => [x[0].rem_euclid(l[0]), x[1].rem_euclid(l[1])],
+            None => [x[0], x[1]],
+        }
+    };
     let disks = p
         .positions
         .iter()
         .zip(&p.radii)
-        .map(|(x, &r)| ([x[0], x[1]], r))
+        .map(|(x, &r)| (wrap(x), r))
         .collect();
     let mut segments = Vec::new();
     for (c, &f) in p.contacts.iter().zip(forces) {
-        let (a, b) = match &c.kind {
-            ContactKind::Interparticle { i, .. } => {
-                let xi = &p.positions[*i];
-                // draw from i along the branch vector (through the periodic image if any)
-                (
-                    [xi[0], xi[1]],
-                    [
-                        xi[0] + c.direction[0] * c.branch_length,
-                        xi[1] + c.direction[1] * c.branch_length,
-                    ],
-                )
+        let force = f.max(0.0);
+        match &c.kind {
+            ContactKind::Interparticle { i, j, .. } => {
+                let d = [
+                    c.direction[0] * c.branch_length,
+                    c.direction[1] * c.branch_length,
+                ];
+                let xi = wrap(&p.positions[*i]);
+                let a = [xi[0] + d[0], xi[1] + d[1]];
+                match lbox {
+                    Some(l) if !inside(a, l) => {
+                        let xj = wrap(&p.positions[*j]);
+                        let b = [xj[0] - d[0], xj[1] - d[1]];
+                        for (u, v) in [(xi, a), (xj, b)] {
+                            if let Some((u, v)) = clip_to_box(u, v, l) {
+                                segments.push(Segment { a: u, b: v, force });
+                            }
+                        }
+                    }
+                    _ => segments.push(Segment { a: xi, b: a, force }),
+                }
             }
             ContactKind::Wall { particle, .. } => {
-                let x = &p.positions[*particle];
+                let x = wrap(&p.positions[*particle]);
                 let r = p.radii[*particle];
-                (
-                    [x[0], x[1]],
-                    [x[0] - c.direction[0] * r, x[1] - c.direction[1] * r],
-                )
+                segments.push(Segment {
+                    a: x,
+                    b: [x[0] - c.direction[0] * r, x[1] - c.direction[1] * r],
+                    force,
+                });
             }
-        };
-        segments.push(Segment {
-            a,
-            b,
-            force: f.max(0.0),
-        });
+        }
     }
     Ok(NetworkPicture {
         title: title.into(),
         disks,
         segments,
         size: 700,
+    })
+}
+
+/// Whether `x` lies in the box [0, l0] x [0, l1] (up to rounding).
+fn inside(x: [f64; 2], l: [f64; 2]) -> bool {
+    let eps = 1e-9 * (l[0] + l[1]);
+    (-eps..=l[0] + eps).contains(&x[0]) && (-eps..=l[1] + eps).contains(&x[1])
+}
+
+/// The part of the segment a-b inside the box [0, l0] x [0, l1] (Liang-Barsky), if any.
+fn clip_to_box(a: [f64; 2], b: [f64; 2], l: [f64; 2]) -> Option<([f64; 2], [f64; 2])> {
+    let (mut t0, mut t1) = (0.0f64, 1.0f64);
+    for k in 0..2 {
+        let d = b[k] - a[k];
+        for (p, q) in [(-d, a[k]), (d, l[k] - a[k])] {
+            if p == 0.0 {
+                if q < 0.0 {
+                    return None;
+                }
+            } else {
+                let t = q / p;
+                if p < 0.0 {
+                    t0 = t0.max(t);
+                } else {
+                    t1 = t1.min(t);
+                }
+            }
+        }
+    }
+    (t0 < t1).then(|| {
+        let at = |t: f64| [a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])];
+        (at(t0), at(t1))
     })
 }
 
@@ -358,4 +501,127 @@ pub fn save(fig: &Figure, path: &Path) -> Result<()> {
 /// Render a network picture.
 pub fn save_network(pic: &NetworkPicture, path: &Path) -> Result<()> {
     render_network_svg(pic, path)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn guide_specs() {
+        assert_eq!(
+            Guide::parse("4").unwrap(),
+            Guide {
+                class: None,
+                exponent: 4.0
+            }
+        );
+        assert_eq!(
+            Guide::parse("typeI=3.5").unwrap(),
+            Guide {
+                class: Some("typeI".into()),
+                exponent: 3.5
+            }
+        );
+        assert!(Guide::parse("typeI=").is_err());
+        assert!(Guide::parse("x").is_err());
+        assert!(Guide::parse("inf").is_err());
+    }
+
+    #[test]
+    fn anchor_recovers_the_prefactor_and_is_weighted() {
+        // exact points on 0.7 g^3, plus one wild point with a huge error bar
+        let mut pts: Vec<(f64, f64, f64)> = (1..=6)
+            .map(|k| {
+                let g = 0.05 * k as f64;
+                let p = 0.7 * g.powi(3);
+                (g, p, 0.01 * p)
+            })
+            .collect();
+        let c = anchor(&pts, 3.0).unwrap();
+        assert!((c - 0.7).abs() < 1e-12, "{c}");
+        pts.push((0.4, 100.0, 1e6));
+        let c = anchor(&pts, 3.0).unwrap();
+        assert!((c - 0.7).abs() < 1e-3, "{c}");
+        // the wrong exponent does not reproduce the prefactor
+        assert!((anchor(&pts[..6], 4.0).unwrap() - 0.7).abs() > 0.5);
+        assert!(anchor(&[], 3.0).is_none());
+    }
+
+    #[test]
+    fn clipping_to_the_box() {
+        let l = [2.0, 1.0];
+        let (a, b) = clip_to_box([1.0, 0.5], [3.0, 0.5], l).unwrap();
+        assert_eq!((a, b), ([1.0, 0.5], [2.0, 0.5]));
+        let (a, b) = clip_to_box([-1.0, -1.0], [3.0, 3.0], l).unwrap();
+        assert!((a[0] - 0.0).abs() < 1e-12 && (a[1] - 0.0).abs() < 1e-12);
+        assert!((b[0] - 1.0).abs() < 1e-12 && (b[1] - 1.0).abs() < 1e-12);
+        assert!(clip_to_box([3.0, 0.5], [4.0, 0.5], l).is_none());
+        assert!(inside([2.0, 1.0], l) && !inside([2.1, 0.5], l));
+    }
+
+    #[test]
+    fn periodic_network_stays_in_the_box() {
+        let file = crate::generate::hexagonal(4, 4, 0.0, 1.0).unwrap();
+        let p = Packing::from_file(file, Path::new("hex4")).unwrap();
+        let l = p.periodic_box.clone().unwrap();
+        let forces: Vec<f64> = (0..p.contacts.len()).map(|k| 1.0 + k as f64).collect();
+        let pic = network_picture(&p, &forces, "t").unwrap();
+        let eps = 1e-9;
+        for s in &pic.segments {
+            for q in [s.a, s.b] {
+                assert!(q[0] >= -eps && q[0] <= l[0] + eps && q[1] >= -eps && q[1] <= l[1] + eps);
+            }
+        }
+        // every contact is drawn, the boundary-crossing ones in two pieces whose lengths add
+        // up to the branch length
+        let mut total = 0.0;
+        for s in &pic.segments {
+            total += ((s.b[0] - s.a[0]).powi(2) + (s.b[1] - s.a[1]).powi(2)).sqrt();
+        }
+        let want: f64 = p.contacts.iter().map(|c| c.branch_length).sum();
+        assert!((total - want).abs() < 1e-9 * want, "{total} vs {want}");
+        assert!(pic.segments.len() > p.contacts.len());
+    }
+
+    #[test]
+    fn several_exact_curves_and_scaled_refuses_them() {
+        let rows = |c: &str| {
+            (0..4)
+                .map(|b| HistogramRow {
+                    class: c.into(),
+                    bin: b,
+                    f_lo: 0.5 * b as f64,
+                    f_hi: 0.5 * (b + 1) as f64,
+                    count: 10,
+                    density: 0.5,
+                    density_se: 0.05,
+                    x_lo: 0.5 * b as f64,
+                    x_hi: 0.5 * (b + 1) as f64,
+                    density_x: 0.5,
+                    density_x_se: 0.05,
+                })
+                .collect::<Vec<_>>()
+        };
+        let h = vec![("wall".to_string(), rows("wall"))];
+        let mut o = PdfOptions {
+            exact: vec!["snooker3-interparticle".into(), "snooker3-wall".into()],
+            ..Default::default()
+        };
+        let fig = pdf_figure(&h, &o).unwrap();
+        let labels: Vec<&str> = fig.series.iter().map(|s| s.label.as_str()).collect();
+        assert_eq!(
+            labels,
+            [
+                "wall",
+                "exact: snooker3-interparticle",
+                "exact: snooker3-wall"
+            ]
+        );
+        o.scaled = true;
+        assert!(pdf_figure(&h, &o).is_err());
+        o.scaled = false;
+        o.exact = vec!["nonsense".into()];
+        assert!(pdf_figure(&h, &o).is_err());
+    }
 }

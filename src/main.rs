@@ -29,6 +29,9 @@ enum Command {
     Generate {
         #[command(subcommand)]
         scene: Scene,
+        /// Print nothing on success.
+        #[arg(long, global = true)]
+        quiet: bool,
     },
     /// Counts, ranks, null-space dimension and interior margin of a packing.
     Info {
@@ -58,6 +61,9 @@ enum Command {
     Plot {
         #[command(subcommand)]
         figure: PlotFigure,
+        /// Print nothing on success.
+        #[arg(long, global = true)]
+        quiet: bool,
     },
 }
 
@@ -77,9 +83,9 @@ enum PlotFigure {
         /// Logarithmic P axis.
         #[arg(long)]
         log: bool,
-        /// Exact curve: snooker3-interparticle, snooker3-wall or boltzmann:N:X.
-        #[arg(long)]
-        exact: Option<String>,
+        /// Exact curves, comma-separated: snooker3-interparticle, snooker3-wall, boltzmann:N:X.
+        #[arg(long, value_delimiter = ',')]
+        exact: Vec<String>,
         #[arg(long, default_value = "")]
         title: String,
     },
@@ -90,9 +96,10 @@ enum PlotFigure {
         out: PathBuf,
         #[arg(long, value_delimiter = ',')]
         classes: Vec<String>,
-        /// Exponents of guide lines c (f_max - f)^p.
+        /// Guide lines c (f_max - f)^P, comma-separated: P (every class) or CLASS=P, e.g.
+        /// typeI=4,boundary=3; c is fitted in the window f_max - f < f_max/4.
         #[arg(long, value_delimiter = ',', default_value = "3,4")]
-        guides: Vec<f64>,
+        guides: Vec<String>,
         #[arg(long, default_value = "")]
         title: String,
     },
@@ -131,6 +138,9 @@ struct ThresholdArgs {
     /// Write threshold.json, extremal-max.csv and extremal-min.csv here.
     #[arg(long)]
     out: Option<PathBuf>,
+    /// Print nothing on success (the results are in --out).
+    #[arg(long)]
+    quiet: bool,
 }
 
 #[derive(Subcommand)]
@@ -278,13 +288,13 @@ fn parse_shard(s: &str) -> Result<(usize, usize), String> {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
-        Command::Generate { scene } => generate(scene),
+        Command::Generate { scene, quiet } => generate(scene, quiet),
         Command::Info { geometry, json } => info(&geometry, json),
         Command::Sample(args) => sample(args),
         Command::Merge { out, dirs, quiet } => merge(&out, &dirs, quiet),
         Command::Scan(args) => scan(args),
         Command::Threshold(args) => threshold(args),
-        Command::Plot { figure } => plot(figure),
+        Command::Plot { figure, quiet } => plot(figure, quiet),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -313,7 +323,7 @@ fn exit_code(e: &FneError) -> u8 {
     }
 }
 
-fn generate(scene: Scene) -> fne::Result<()> {
+fn generate(scene: Scene, quiet: bool) -> fne::Result<()> {
     let (file, out) = match scene {
         Scene::Snooker { rows, out } => (fne::generate::snooker(rows)?, out),
         Scene::Hexagonal {
@@ -344,6 +354,9 @@ fn generate(scene: Scene) -> fne::Result<()> {
         source: std::io::Error::other(e),
     })?;
     output::write_atomic(&out, text.as_bytes())?;
+    if quiet {
+        return Ok(());
+    }
     eprintln!(
         "wrote {} ({} particles)",
         out.display(),
@@ -752,7 +765,7 @@ fn scan(args: ScanArgs) -> fne::Result<()> {
     Ok(())
 }
 
-fn plot(figure: PlotFigure) -> fne::Result<()> {
+fn plot(figure: PlotFigure, quiet: bool) -> fne::Result<()> {
     use fne::figures;
     let out = match figure {
         PlotFigure::Pdf {
@@ -821,6 +834,10 @@ fn plot(figure: PlotFigure) -> fne::Result<()> {
                 })?;
                 with_max.push((n, m));
             }
+            let guides = guides
+                .iter()
+                .map(|g| figures::Guide::parse(g))
+                .collect::<fne::Result<Vec<_>>>()?;
             figures::save(&figures::tail_figure(&h, &with_max, &guides, &title)?, &out)?;
             out
         }
@@ -839,11 +856,19 @@ fn plot(figure: PlotFigure) -> fne::Result<()> {
         } => {
             let p = Packing::load(&geometry)?;
             let f = figures::read_forces(&forces)?;
+            let title = if title.is_empty() {
+                let file = forces.file_name().map(|n| n.to_string_lossy().into_owned());
+                format!("{}: {}", p.name, file.unwrap_or_default())
+            } else {
+                title
+            };
             figures::save_network(&figures::network_picture(&p, &f, &title)?, &out)?;
             out
         }
     };
-    eprintln!("wrote {}", out.display());
+    if !quiet {
+        eprintln!("wrote {}", out.display());
+    }
     Ok(())
 }
 
@@ -897,12 +922,20 @@ fn threshold(args: ThresholdArgs) -> fne::Result<()> {
     let packing = Packing::load(&args.geometry)?;
     let settings = th::ThresholdSettings::default();
     let t = th::threshold(&packing, args.angle, &settings)?;
+    let quiet = args.quiet;
+    macro_rules! say {
+        ($($a:tt)*) => {
+            if !quiet {
+                println!($($a)*);
+            }
+        };
+    }
     let b = if args.bisect {
         Some(th::bisect(&packing, args.angle, &settings)?)
     } else {
         None
     };
-    println!(
+    say!(
         "{}: {} forces, {} particles, angle {} deg, pressure {}, shear {}",
         t.scene,
         t.n_forces,
@@ -914,13 +947,13 @@ fn threshold(args: ThresholdArgs) -> fne::Result<()> {
             .unwrap_or_else(|| "free".into())
     );
     for (name, e) in [("tau_max", &t.max), ("tau_min", &t.min)] {
-        println!(
+        say!(
             "{name} = {:+.10}  LP {} ({} iterations, primal res {:.1e}, dual res {:.1e}), |Af-b|/unit {:.1e}, min f/unit {:.1e}, {} loaded forces",
             e.tau, e.lp.status, e.lp.iterations, e.lp.primal_residual, e.lp.dual_residual, e.equality_residual, e.min_force_relative, e.n_loaded
         );
     }
     if let Some(b) = &b {
-        println!(
+        say!(
             "bisection: tau_max in [{:+.10}, {:+.10}], tau_min in [{:+.10}, {:+.10}] ({} margin LPs); differences from the LP {:.1e}, {:.1e}",
             b.tau_max_bracket[0],
             b.tau_max_bracket[1],
@@ -955,7 +988,7 @@ fn threshold(args: ThresholdArgs) -> fne::Result<()> {
             &th::extremal_csv(&packing, &t.min, t.force_unit)?,
         )?;
         output::write_atomic(&out.join("threshold.json"), &json)?;
-        println!(
+        say!(
             "results in {}/ (threshold.json, extremal-max.csv, extremal-min.csv)",
             out.display()
         );

@@ -1198,26 +1198,39 @@ fn network_svg(pic: &NetworkPicture) -> std::result::Result<String, String> {
     }
 
     let size = f64::from(pic.size);
-    let margin = (0.03 * size).max(4.0);
-    let scale = (size - 2.0 * margin) / w.max(h);
+    let r_min = disks.iter().map(|d| d.1).fold(f64::INFINITY, f64::min);
+    // The widest stroke is 0.6 of the smallest disk radius; the margin holds half of it (round
+    // caps reach w/2 past a segment's end), so strokes ending on the bounding box stay inside.
+    let mut margin = (0.03 * size).max(4.0);
+    let mut scale = (size - 2.0 * margin) / w.max(h);
+    if r_min.is_finite() && 0.3 * r_min * scale + 2.0 > margin {
+        margin = (0.3 * r_min * scale + 2.0).min(0.25 * size);
+        scale = (size - 2.0 * margin) / w.max(h);
+    }
     let title_h = if pic.title.is_empty() {
         0.0
     } else {
         (0.045 * size).clamp(14.0, 40.0) * 1.6
     };
+    let f_max = segs.iter().map(|s| s.force.abs()).fold(0.0f64, f64::max);
+    // A caption under the picture gives the force of the widest line.
+    let caption_h = if f_max > 0.0 {
+        (0.03 * size).clamp(10.0, 28.0) * 1.6
+    } else {
+        0.0
+    };
     let cw = w * scale + 2.0 * margin;
-    let ch = h * scale + 2.0 * margin + title_h;
+    let ch = h * scale + 2.0 * margin + title_h + caption_h;
     let tx = |x: f64| margin + (x - bb[0]) * scale;
     let ty = |y: f64| title_h + margin + (bb[3] - y) * scale;
 
-    let r_min_px = disks.iter().map(|d| d.1).fold(f64::INFINITY, f64::min) * scale;
+    let r_min_px = r_min * scale;
     let r_min_px = if r_min_px.is_finite() {
         r_min_px
     } else {
         0.01 * size / 0.6
     };
     let w_max = 0.6 * r_min_px;
-    let f_max = segs.iter().map(|s| s.force.abs()).fold(0.0f64, f64::max);
     let outline = (0.06 * r_min_px).clamp(0.3, 1.5);
 
     let mut svg = String::new();
@@ -1255,7 +1268,26 @@ fn network_svg(pic: &NetworkPicture) -> std::result::Result<String, String> {
         );
     }
     let _ = writeln!(svg, "</g>");
-    let _ = writeln!(svg, r#"<g stroke-linecap="round">"#);
+    if caption_h > 0.0 {
+        let fs = caption_h / 1.6;
+        let _ = writeln!(
+            svg,
+            r#"<text x="{:.2}" y="{:.2}" text-anchor="middle" font-family="{FONT_FAMILY}" font-size="{fs:.1}" fill="black">line width proportional to force; widest line: f = {}</text>"#,
+            cw / 2.0,
+            ch - 0.45 * caption_h,
+            xml_escape(&format!("{f_max:.4}"))
+        );
+    }
+    // Nothing drawn below may cover the title or the caption.
+    let _ = writeln!(
+        svg,
+        r#"<clipPath id="fne-network-area"><rect x="0" y="{title_h:.2}" width="{cw:.2}" height="{:.2}"/></clipPath>"#,
+        ch - title_h - caption_h
+    );
+    let _ = writeln!(
+        svg,
+        r#"<g stroke-linecap="round" clip-path="url(#fne-network-area)">"#
+    );
     if f_max > 0.0 {
         for s in &segs {
             let width = w_max * s.force.abs() / f_max;
