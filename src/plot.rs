@@ -1244,8 +1244,10 @@ fn network_svg(pic: &NetworkPicture) -> std::result::Result<String, String> {
         svg,
         r#"<rect x="0" y="0" width="{cw:.2}" height="{ch:.2}" fill="white"/>"#
     );
+    // DejaVu Sans averages about 0.6 em per character: shrink a long title or caption to fit.
+    let fit = |fs: f64, text: &str| fs.min(0.95 * cw / (0.6 * text.chars().count().max(1) as f64));
     if !pic.title.is_empty() {
-        let fs = title_h / 1.6;
+        let fs = fit(title_h / 1.6, &pic.title);
         let _ = writeln!(
             svg,
             r#"<text x="{:.2}" y="{:.2}" text-anchor="middle" font-family="{FONT_FAMILY}" font-size="{fs:.1}" fill="black">{}</text>"#,
@@ -1269,13 +1271,14 @@ fn network_svg(pic: &NetworkPicture) -> std::result::Result<String, String> {
     }
     let _ = writeln!(svg, "</g>");
     if caption_h > 0.0 {
-        let fs = caption_h / 1.6;
+        let caption = format!("line width proportional to force; widest line: f = {f_max:.4}");
+        let fs = fit(caption_h / 1.6, &caption);
         let _ = writeln!(
             svg,
-            r#"<text x="{:.2}" y="{:.2}" text-anchor="middle" font-family="{FONT_FAMILY}" font-size="{fs:.1}" fill="black">line width proportional to force; widest line: f = {}</text>"#,
+            r#"<text x="{:.2}" y="{:.2}" text-anchor="middle" font-family="{FONT_FAMILY}" font-size="{fs:.1}" fill="black">{}</text>"#,
             cw / 2.0,
             ch - 0.45 * caption_h,
-            xml_escape(&format!("{f_max:.4}"))
+            xml_escape(&caption)
         );
     }
     // Nothing drawn below may cover the title or the caption.
