@@ -116,10 +116,17 @@ pub fn check_bounded(net: &ForceNetwork, settings: &InteriorSettings) -> Result<
 
 /// Solve the max-min-force LP.
 pub fn max_min_force(net: &ForceNetwork, settings: &InteriorSettings) -> Result<InteriorPoint> {
+    let (eq, eq_rhs) = lp_equalities(net, settings.rank_rtol)?;
+    max_min_force_with(net, eq, eq_rhs)
+}
+
+/// The max-min-force LP with equality rows chosen by the caller (they must be linearly
+/// independent and equivalent to `A f = b`), e.g. the sparse selection of a periodic packing
+/// that drops one particle's d balance rows without a dense rank decision.
+pub fn max_min_force_with(net: &ForceNetwork, eq: Vec<Vec<(usize, f64)>>, eq_rhs: Vec<f64>) -> Result<InteriorPoint> {
     let n = net.n_forces();
     let unit = net.force_unit;
     let t = n; // index of the margin variable
-    let (eq, eq_rhs) = lp_equalities(net, settings.rank_rtol)?;
     let mut lp = LinearProgram::new(n + 1);
     for (row, r) in eq.into_iter().zip(eq_rhs) {
         lp.add_eq(row, r);

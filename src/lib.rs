@@ -13,6 +13,7 @@ pub mod error;
 pub mod generate;
 pub mod geometry;
 pub mod interior;
+pub mod local;
 pub mod lp;
 pub mod nullspace;
 pub mod observe;

@@ -105,9 +105,12 @@ struct SampleArgs {
     bins: usize,
     #[arg(long, default_value_t = 20)]
     batches: usize,
-    /// Move kind (default: isotropic).
+    /// Move kind (default: isotropic for the dense basis, coordinate for the local one).
     #[arg(long, value_enum)]
     moves: Option<MoveKind>,
+    /// Null-space route: dense (SVD), local (wheel basis of a triangulated packing), or auto.
+    #[arg(long, value_enum, default_value = "auto")]
+    basis: pipeline::BasisKind,
     /// Seconds between checkpoints (0: after every segment).
     #[arg(long, default_value_t = 30.0)]
     checkpoint_secs: f64,
@@ -205,6 +208,7 @@ fn info(path: &Path, json: bool) -> fne::Result<()> {
     );
     println!("rank             {} (balance block {}), tolerance {:.2e}", ns.rank, ns.balance_rank, ns.rank_tol);
     println!("dimension        {} = forces - rank", ns.dimension);
+    println!("basis            {:?} ({})", ns.basis, ns.basis_note);
     println!("residuals        |AV| {:.1e}, |Af0-b|/|b| {:.1e}", ns.residual_basis, ns.residual_particular);
     println!(
         "interior margin  t = {:.6e} (t/<f> = {:.4}), LP {}",
@@ -262,6 +266,7 @@ fn sample(args: SampleArgs) -> fne::Result<()> {
             moves: args.moves,
             n_bins: args.bins,
             n_batches: args.batches,
+            basis: args.basis,
             ..Default::default()
         },
     };

@@ -10,6 +10,7 @@
 use crate::constraints::{ForceClasses, ForceNetwork};
 use crate::error::{FneError, Result};
 use crate::interior::{self, InteriorSettings};
+use crate::local::{self, LocalBasis, LocalSettings};
 use crate::nullspace::{self, NullSpaceSettings};
 use crate::observe::{self, ChainObservations, ClassResult, HistogramSpec, SlowestForce};
 use crate::sampler::{chain_rng, ChainSettings, ChainState, Directions, MoveKind, Polytope, Scratch};
@@ -23,7 +24,16 @@ use std::time::Instant;
 pub enum BasisKind {
     /// Dense orthonormal basis from an SVD (small scenes).
     Dense,
+    /// Sparse wheel basis of a triangulated packing ([`crate::local`]), 12 non-zeros per
+    /// direction; coordinate moves.
+    Local,
+    /// Dense up to [`AUTO_DENSE_MAX_FORCES`] forces, else local where the wheels are
+    /// verified, else dense (within its memory limit).
+    Auto,
 }
+
+/// `BasisKind::Auto` uses the dense basis up to this many forces.
+pub const AUTO_DENSE_MAX_FORCES: usize = 1000;
 
 /// Settings of a sampling run. Defaults are documented on each field.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
@@ -45,6 +55,7 @@ pub struct SampleSettings {
     pub n_bins: usize,
     /// Batches per chain for standard errors. Default 20.
     pub n_batches: usize,
+    /// Null-space route. Default auto.
     pub basis: BasisKind,
     /// Compute each force's exact maximum by LP when the scene has at most this many forces
     /// (histograms then span [0, f_max]). Default 400.
@@ -62,7 +73,7 @@ impl Default for SampleSettings {
             moves: None,
             n_bins: 40,
             n_batches: 20,
-            basis: BasisKind::Dense,
+            basis: BasisKind::Auto,
             exact_fmax_limit: 400,
         }
     }
@@ -112,7 +123,10 @@ pub struct Setup {
 /// Null-space facts reported in summaries.
 #[derive(Debug, Clone, Serialize)]
 pub struct NullSpaceSummary {
+    /// The route used (dense or local, never auto).
     pub basis: BasisKind,
+    /// Why this route was chosen, and how the local basis was checked.
+    pub basis_note: String,
     pub n_forces: usize,
     pub n_equations: usize,
     pub balance_rows: usize,
@@ -144,12 +158,119 @@ pub struct InteriorSummary {
     pub iterations: u32,
 }
 
-/// Prepare a network for sampling.
-pub fn prepare(mut net: ForceNetwork, settings: &SampleSettings) -> Result<Setup> {
+/// Prepare a network for sampling: choose the null-space route ([`BasisKind`]), find an
+/// interior point, build the polytope.
+pub fn prepare(net: ForceNetwork, settings: &SampleSettings) -> Result<Setup> {
     settings.validate()?;
     let t0 = Instant::now();
     let isettings = InteriorSettings::default();
     interior::check_bounded(&net, &isettings)?;
+    let n = net.n_forces();
+    let lsettings = LocalSettings::default();
+    let (local, note) = match settings.basis {
+        BasisKind::Dense => (None, "dense: requested".to_string()),
+        BasisKind::Local => match local::wheel_basis(&net, &lsettings) {
+            Ok(b) => (Some(b), "local: requested".to_string()),
+            Err(reason) => return Err(FneError::setting("basis", format!("the local (wheel) basis is not available: {reason}"))),
+        },
+        BasisKind::Auto if n <= AUTO_DENSE_MAX_FORCES => (None, format!("dense: auto, {n} <= {AUTO_DENSE_MAX_FORCES} forces")),
+        BasisKind::Auto => match local::wheel_basis(&net, &lsettings) {
+            Ok(b) => (Some(b), format!("local: auto, {n} > {AUTO_DENSE_MAX_FORCES} forces and the wheels span null(A)")),
+            Err(reason) => (None, format!("dense: auto, the local basis is not available ({reason})")),
+        },
+    };
+    let parts = match local {
+        Some(b) => prepare_local(net, b, note, &isettings)?,
+        None => prepare_dense(net, note, &isettings)?,
+    };
+    finish(parts, settings, &isettings, t0)
+}
+
+/// What the two routes hand to [`finish`].
+struct Parts {
+    net: ForceNetwork,
+    nullspace: NullSpaceSummary,
+    interior: InteriorSummary,
+    implicit_zeros: Vec<usize>,
+    polytope: Polytope,
+}
+
+/// Local route: wheel basis, interior point without dense linear algebra (a class-uniform
+/// solution when it is strictly positive, else the LP on the sparse reduced rows).
+fn prepare_local(net: ForceNetwork, basis: LocalBasis, note: String, isettings: &InteriorSettings) -> Result<Parts> {
+    let n = net.n_forces();
+    let rows = net.rows();
+    let b = net.rhs();
+    let bnorm = b.iter().map(|x| x * x).sum::<f64>().sqrt().max(f64::MIN_POSITIVE);
+    let (offset, interior) = match local::class_uniform_point(&net, 1e-12) {
+        Some((f, res)) => {
+            let margin = f.iter().cloned().fold(f64::INFINITY, f64::min);
+            let interior = InteriorSummary {
+                margin,
+                margin_relative: margin / net.force_unit,
+                margin_full: margin,
+                lp_status: "not needed: class-uniform solution".into(),
+                primal_residual: res,
+                dual_residual: 0.0,
+                iterations: 0,
+            };
+            (f, interior)
+        }
+        None => {
+            let (eq, rhs) = local::reduced_equalities(&net);
+            let ip = interior::max_min_force_with(&net, eq, rhs)?;
+            if ip.margin <= isettings.margin_rtol * net.force_unit {
+                return Err(FneError::setting(
+                    "basis",
+                    "the polytope has implicit zeros (max-min force 0), which the local route does not handle; use --basis dense",
+                ));
+            }
+            let interior = InteriorSummary {
+                margin: ip.margin,
+                margin_relative: ip.margin / net.force_unit,
+                margin_full: ip.margin,
+                lp_status: ip.lp.status.clone(),
+                primal_residual: ip.lp.primal_residual,
+                dual_residual: ip.lp.dual_residual,
+                iterations: ip.lp.iterations,
+            };
+            (ip.forces, interior)
+        }
+    };
+    let af = rows.mul_vec(&offset);
+    let residual_particular = af.iter().zip(&b).map(|(x, y)| (x - y).powi(2)).sum::<f64>().sqrt() / bnorm;
+    let note = format!("{note}; span check {:?}", basis.span_check);
+    let nullspace = NullSpaceSummary {
+        basis: BasisKind::Local,
+        basis_note: note,
+        n_forces: n,
+        n_equations: rows.n_rows(),
+        balance_rows: net.balance.n_rows(),
+        scale_rows: net.scale.n_rows(),
+        pinned_rows: net.pins.len(),
+        rank: n - basis.dimension,
+        balance_rank: basis.balance_rank,
+        dimension: basis.dimension,
+        sigma_max: 0.0,
+        rank_tol: 0.0,
+        smallest_kept_sigma: 0.0,
+        largest_dropped_sigma: 0.0,
+        residual_basis: basis.residual_balance.max(basis.residual_scale),
+        residual_particular,
+    };
+    let polytope = Polytope::new(offset, basis.directions, net.inequalities.clone(), net.force_unit);
+    Ok(Parts {
+        net,
+        nullspace,
+        interior,
+        implicit_zeros: Vec::new(),
+        polytope,
+    })
+}
+
+/// Dense route: LP interior point (implicit zeros pinned), SVD basis.
+fn prepare_dense(mut net: ForceNetwork, note: String, isettings: &InteriorSettings) -> Result<Parts> {
+    let isettings = *isettings;
     let mut ip = interior::max_min_force(&net, &isettings)?;
     let margin_full = ip.margin;
     let mut implicit_zeros = Vec::new();
@@ -188,33 +309,9 @@ pub fn prepare(mut net: ForceNetwork, settings: &SampleSettings) -> Result<Setup
     }
     let directions = Directions::from_dense(n, &ns.basis, 1e-14, &net.pins, true);
     let polytope = Polytope::new(offset, directions, net.inequalities.clone(), net.force_unit);
-    let moves = settings.moves.unwrap_or(MoveKind::Isotropic);
-    if moves == MoveKind::Isotropic && !polytope.directions.orthonormal {
-        return Err(FneError::setting("moves", "isotropic moves need an orthonormal basis"));
-    }
-    let k = polytope.n_directions().max(1) as u64;
-    let chain = ChainSettings {
-        moves,
-        resync_every: (64 * k).max(1000),
-    };
-    let force_max = if n <= settings.exact_fmax_limit && ns.dimension > 0 {
-        let mut fm = vec![0.0; n];
-        let mut pinned = vec![false; n];
-        for &p in &net.pins {
-            pinned[p] = true;
-        }
-        for i in 0..n {
-            if !pinned[i] {
-                let sol = interior::maximise(&net, &[(i, 1.0)], &isettings)?;
-                fm[i] = sol.x[i].max(0.0);
-            }
-        }
-        Some(fm)
-    } else {
-        None
-    };
     let nullspace = NullSpaceSummary {
         basis: BasisKind::Dense,
+        basis_note: note,
         n_forces: n,
         n_equations: ns.n_rows,
         balance_rows: net.balance.n_rows(),
@@ -238,6 +335,53 @@ pub fn prepare(mut net: ForceNetwork, settings: &SampleSettings) -> Result<Setup
         primal_residual: ip.lp.primal_residual,
         dual_residual: ip.lp.dual_residual,
         iterations: ip.lp.iterations,
+    };
+    Ok(Parts {
+        net,
+        nullspace,
+        interior,
+        implicit_zeros,
+        polytope,
+    })
+}
+
+/// Common tail: move kind, chain settings, exact force maxima.
+fn finish(parts: Parts, settings: &SampleSettings, isettings: &InteriorSettings, t0: Instant) -> Result<Setup> {
+    let Parts {
+        net,
+        nullspace,
+        interior,
+        implicit_zeros,
+        polytope,
+    } = parts;
+    let n = net.n_forces();
+    let dimension = nullspace.dimension;
+    let isettings = *isettings;
+    let default_moves = if polytope.directions.orthonormal { MoveKind::Isotropic } else { MoveKind::Coordinate };
+    let moves = settings.moves.unwrap_or(default_moves);
+    if moves == MoveKind::Isotropic && !polytope.directions.orthonormal {
+        return Err(FneError::setting("moves", "isotropic moves need an orthonormal basis"));
+    }
+    let k = polytope.n_directions().max(1) as u64;
+    let chain = ChainSettings {
+        moves,
+        resync_every: (64 * k).max(1000),
+    };
+    let force_max = if n <= settings.exact_fmax_limit && dimension > 0 {
+        let mut fm = vec![0.0; n];
+        let mut pinned = vec![false; n];
+        for &p in &net.pins {
+            pinned[p] = true;
+        }
+        for i in 0..n {
+            if !pinned[i] {
+                let sol = interior::maximise(&net, &[(i, 1.0)], &isettings)?;
+                fm[i] = sol.x[i].max(0.0);
+            }
+        }
+        Some(fm)
+    } else {
+        None
     };
     Ok(Setup {
         classes: net.classes(),

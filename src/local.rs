@@ -1,0 +1,503 @@
+//! Local (sparse) null-space basis: the "wheel" moves of a triangulated packing.
+//!
+//! For a particle `p` with neighbours `Q`, the wheel of `p` is the force increment `+1` on
+//! every contact of `p` (the spokes) and `-1` on every contact between two neighbours of `p`
+//! (the ring). On a triangular lattice of equal disks every triangle `p, q, q'` is
+//! equilateral, so at a neighbour `q` the spoke pushes along `u_pq` and the two ring contacts
+//! (each at 120° from it) pull it back: `u_pq + u_qq- + u_qq+ = 0`; at `p` the six spokes
+//! cancel. Spokes and ring point along the same six directions with equal branch lengths, so
+//! `sum_c w_c r_c u_c u_c^T = 0`: every stress row is unchanged. The wheel therefore lies in
+//! null(A) of the full system (balance + stress rows) and has 12 non-zeros, so a coordinate
+//! hit-and-run move along it costs O(12) instead of O(n D) for an isotropic move in a dense
+//! basis.
+//!
+//! The construction is generic: it is attempted for any packing from its contact graph
+//! (read off the balance rows), and every wheel is accepted only if it balances every
+//! particle and leaves every scale/stress row unchanged to [`LocalSettings::residual_tol`].
+//! The wheels must also span null(A):
+//! - up to [`LocalSettings::dense_check_max_forces`] forces, by comparing the dense rank of
+//!   the wheel matrix with the dense null-space dimension (SVD);
+//! - above, by the count argument for a perfect periodic triangulation in 2D (every particle
+//!   has 6 spokes and 6 ring contacts, `n = 3N`, every contact is in exactly two rings, 3
+//!   stress rows): the balance block of a periodic packing has exactly d dependent rows, so
+//!   `dim null(A) = 3N - (2N - 2) - 3 = N - 1`, and the N wheels have rank `N - 1` (their sum
+//!   is 0: every contact is a spoke of its 2 end particles and in the ring of the 2 particles
+//!   opposite it). The count is checked densely on small lattices in the tests.
+//!
+//! The N wheels are one more than the dimension (the sum vanishes); an over-complete set of
+//! directions is fine for hit-and-run: each move is a uniform chord move in force space and
+//! leaves the uniform measure invariant.
+
+use crate::constraints::ForceNetwork;
+use crate::nullspace;
+use crate::sampler::Directions;
+use faer::prelude::Solve;
+use faer::Mat;
+use serde::Serialize;
+
+/// Settings of the wheel construction.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct LocalSettings {
+    /// A wheel is accepted when `max |A w| <= residual_tol * max|A_row|` for every balance
+    /// and stress row (dimensionless). Default 1e-12.
+    pub residual_tol: f64,
+    /// Largest number of forces for which the span of the wheels is checked by dense SVD;
+    /// above it the count argument is used. Default 3000.
+    pub dense_check_max_forces: usize,
+}
+
+impl Default for LocalSettings {
+    fn default() -> Self {
+        LocalSettings {
+            residual_tol: 1e-12,
+            dense_check_max_forces: 3000,
+        }
+    }
+}
+
+/// How the span of the wheels was established.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SpanCheck {
+    /// Dense SVD: rank of the wheel matrix equals the dense null-space dimension.
+    Dense {
+        wheel_rank: usize,
+        null_dimension: usize,
+    },
+    /// Count argument for a perfect periodic 2D triangulation (see module docs).
+    Count,
+}
+
+/// A verified local basis.
+#[derive(Debug, Clone)]
+pub struct LocalBasis {
+    /// One column per wheel (N columns, 12 non-zeros each on a triangular lattice).
+    pub directions: Directions,
+    /// Dimension of null(A) (N - 1 on a periodic triangular lattice with 3 stress rows).
+    pub dimension: usize,
+    /// Rank of the balance block (dN - d for a periodic packing).
+    pub balance_rank: usize,
+    /// Largest |balance row . w| over all wheels and rows, relative to the row's largest entry.
+    pub residual_balance: f64,
+    /// Largest |stress row . w| over all wheels and rows, relative to the row's largest entry.
+    pub residual_scale: f64,
+    pub span_check: SpanCheck,
+}
+
+/// The two end particles of every force, read from the balance rows (`d` rows per particle).
+/// Errors (as a reason) if a force touches other than two particles (walls, 0-d systems).
+pub fn endpoints(net: &ForceNetwork) -> Result<Vec<[usize; 2]>, String> {
+    let d = net.dimension;
+    if d == 0 || net.n_particles == 0 {
+        return Err("the system has no particles".into());
+    }
+    let n = net.n_forces();
+    let mut ends: Vec<Vec<usize>> = vec![Vec::with_capacity(2); n];
+    for r in 0..net.balance.n_rows() {
+        let p = r / d;
+        let (cols, _) = net.balance.row(r);
+        for &c in cols {
+            if ends[c].last() != Some(&p) {
+                ends[c].push(p);
+            }
+        }
+    }
+    ends.into_iter()
+        .enumerate()
+        .map(|(c, e)| match e.as_slice() {
+            [a, b] if a != b => Ok([*a, *b]),
+            _ => Err(format!(
+                "force {c} does not join two particles (wall contact?)"
+            )),
+        })
+        .collect()
+}
+
+/// The wheel of every particle as (force, +-1) lists, sorted by force, or the reason none
+/// exists (a particle with two contacts to the same neighbour, no ring, ...).
+fn wheels(net: &ForceNetwork, ends: &[[usize; 2]]) -> Result<Vec<Vec<(usize, f64)>>, String> {
+    let np = net.n_particles;
+    let mut adj: Vec<Vec<(usize, usize)>> = vec![Vec::new(); np];
+    for (c, &[i, j]) in ends.iter().enumerate() {
+        adj[i].push((j, c));
+        adj[j].push((i, c));
+    }
+    let mut out = Vec::with_capacity(np);
+    for p in 0..np {
+        let q: Vec<usize> = adj[p].iter().map(|e| e.0).collect();
+        for (k, a) in q.iter().enumerate() {
+            if q[..k].contains(a) {
+                return Err(format!("particle {p} has two contacts with particle {a}"));
+            }
+        }
+        let mut w: Vec<(usize, f64)> = adj[p].iter().map(|&(_, c)| (c, 1.0)).collect();
+        let n_spokes = w.len();
+        for &a in &q {
+            for &(b, c) in &adj[a] {
+                if a < b && b != p && q.contains(&b) {
+                    w.push((c, -1.0));
+                }
+            }
+        }
+        if w.len() == n_spokes {
+            return Err(format!("particle {p} has no ring of contacts around it"));
+        }
+        w.sort_unstable_by_key(|e| e.0);
+        out.push(w);
+    }
+    Ok(out)
+}
+
+/// Build and verify the wheel basis of `net`, or say why it is not available.
+pub fn wheel_basis(net: &ForceNetwork, settings: &LocalSettings) -> Result<LocalBasis, String> {
+    if !net.pins.is_empty() {
+        return Err(
+            "forces are pinned to zero (implicit equalities); wheels would move them".into(),
+        );
+    }
+    let n = net.n_forces();
+    let d = net.dimension;
+    let np = net.n_particles;
+    let ends = endpoints(net)?;
+    let ws = wheels(net, &ends)?;
+    // Column access to the balance rows.
+    let mb = net.balance.n_rows();
+    let mut col_rows: Vec<Vec<(usize, f64)>> = vec![Vec::new(); n];
+    let mut row_max = vec![0.0f64; mb];
+    for r in 0..mb {
+        let (cols, vals) = net.balance.row(r);
+        for (&c, &v) in cols.iter().zip(vals) {
+            col_rows[c].push((r, v));
+            row_max[r] = row_max[r].max(v.abs());
+        }
+    }
+    let ms = net.scale.n_rows();
+    let mut scale_dense = vec![0.0; ms * n];
+    let mut scale_max = vec![0.0f64; ms];
+    for r in 0..ms {
+        let (cols, vals) = net.scale.row(r);
+        for (&c, &v) in cols.iter().zip(vals) {
+            scale_dense[r * n + c] = v;
+            scale_max[r] = scale_max[r].max(v.abs());
+        }
+    }
+    let mut acc = vec![0.0; mb];
+    let mut touched: Vec<usize> = Vec::new();
+    let (mut res_b, mut res_s) = (0.0f64, 0.0f64);
+    for (p, w) in ws.iter().enumerate() {
+        for &(c, x) in w {
+            for &(r, v) in &col_rows[c] {
+                if acc[r] == 0.0 {
+                    touched.push(r);
+                }
+                acc[r] += x * v; // a row may be listed twice in `touched`: harmless
+            }
+        }
+        let mut worst = 0.0f64;
+        for &r in &touched {
+            worst = worst.max(acc[r].abs() / row_max[r].max(f64::MIN_POSITIVE));
+            acc[r] = 0.0;
+        }
+        touched.clear();
+        let mut worst_s = 0.0f64;
+        for r in 0..ms {
+            let s: f64 = w.iter().map(|&(c, x)| x * scale_dense[r * n + c]).sum();
+            worst_s = worst_s.max(s.abs() / scale_max[r].max(f64::MIN_POSITIVE));
+        }
+        if worst > settings.residual_tol {
+            return Err(format!("the wheel of particle {p} does not balance its particles (relative residual {worst:.2e})"));
+        }
+        if worst_s > settings.residual_tol {
+            return Err(format!("the wheel of particle {p} changes a stress/scale row (relative residual {worst_s:.2e})"));
+        }
+        res_b = res_b.max(worst);
+        res_s = res_s.max(worst_s);
+    }
+    let (dimension, balance_rank, span_check) = if n <= settings.dense_check_max_forces {
+        let mut wm = Mat::<f64>::zeros(n, np);
+        for (p, w) in ws.iter().enumerate() {
+            for &(c, x) in w {
+                wm[(c, p)] = x;
+            }
+        }
+        let sv = wm
+            .singular_values()
+            .map_err(|e| format!("SVD of the wheel matrix failed: {e:?}"))?;
+        let smax = sv.iter().cloned().fold(0.0, f64::max);
+        let wheel_rank = sv.iter().filter(|&&x| x > 1e-10 * smax).count();
+        let rank = nullspace::dense_rank(&net.rows(), 1e-10).map_err(|e| e.to_string())?;
+        let balance_rank = nullspace::dense_rank(&net.balance, 1e-10).map_err(|e| e.to_string())?;
+        let null_dimension = n - rank;
+        if wheel_rank != null_dimension {
+            return Err(format!(
+                "the {np} wheels span {wheel_rank} dimensions but null(A) has {null_dimension}"
+            ));
+        }
+        (
+            null_dimension,
+            balance_rank,
+            SpanCheck::Dense {
+                wheel_rank,
+                null_dimension,
+            },
+        )
+    } else {
+        if !(net.periodic && d == 2 && n == 3 * np && ms == 3) {
+            return Err(format!(
+                "{n} forces is above the dense span check ({}) and the scene is not a periodic 2D triangulation with 3 stress rows (count argument)",
+                settings.dense_check_max_forces
+            ));
+        }
+        let mut ring_count = vec![0u8; n];
+        for w in &ws {
+            let spokes = w.iter().filter(|e| e.1 > 0.0).count();
+            if spokes != 6 || w.len() != 12 {
+                return Err("not every particle has 6 spokes and a ring of 6 contacts".into());
+            }
+            for &(c, x) in w {
+                if x < 0.0 {
+                    ring_count[c] = ring_count[c].saturating_add(1);
+                }
+            }
+        }
+        if ring_count.iter().any(|&k| k != 2) {
+            return Err("some contact is not in exactly two rings (not a triangulation)".into());
+        }
+        (np - 1, d * np - d, SpanCheck::Count)
+    };
+    let mut dirs = Directions {
+        n_forces: n,
+        col_ptr: Vec::with_capacity(np + 1),
+        rows: Vec::with_capacity(12 * np),
+        vals: Vec::with_capacity(12 * np),
+        orthonormal: false,
+    };
+    dirs.col_ptr.push(0);
+    for w in &ws {
+        for &(c, x) in w {
+            dirs.rows.push(c as u32);
+            dirs.vals.push(x);
+        }
+        dirs.col_ptr.push(dirs.rows.len());
+    }
+    Ok(LocalBasis {
+        directions: dirs,
+        dimension,
+        balance_rank,
+        residual_balance: res_b,
+        residual_scale: res_s,
+        span_check,
+    })
+}
+
+/// A solution of `A f = b` that is constant on each group of forces sharing a label (first
+/// trying one constant for all forces), found by least squares over the few constants; it is
+/// returned with its relative residual `|A f - b| / |b|` when that is below `tol` and every
+/// constant is strictly positive. On a triangular lattice at isotropic stress all forces are
+/// equal; with an anisotropy the three bond directions carry three different constants.
+pub fn class_uniform_point(net: &ForceNetwork, tol: f64) -> Option<(Vec<f64>, f64)> {
+    let n = net.n_forces();
+    let rows = net.rows();
+    let b = net.rhs();
+    let bnorm = b
+        .iter()
+        .map(|x| x * x)
+        .sum::<f64>()
+        .sqrt()
+        .max(f64::MIN_POSITIVE);
+    let mut labels: Vec<Option<String>> = Vec::new();
+    let group: Vec<usize> = net
+        .labels
+        .iter()
+        .map(|l| match labels.iter().position(|x| x == l) {
+            Some(k) => k,
+            None => {
+                labels.push(l.clone());
+                labels.len() - 1
+            }
+        })
+        .collect();
+    let candidates: Vec<(usize, Vec<usize>)> = vec![(1, vec![0; n]), (labels.len(), group)];
+    for (k, g) in candidates {
+        if k == 0 || k > 16 {
+            continue;
+        }
+        // M = A [1_g1 ... 1_gk], m x k
+        let m = rows.n_rows();
+        let mut mm = vec![0.0; m * k];
+        for r in 0..m {
+            let (cols, vals) = rows.row(r);
+            for (&c, &v) in cols.iter().zip(vals) {
+                mm[r * k + g[c]] += v;
+            }
+        }
+        let mut ata = Mat::<f64>::zeros(k, k);
+        let mut atb = Mat::<f64>::zeros(k, 1);
+        for r in 0..m {
+            for i in 0..k {
+                atb[(i, 0)] += mm[r * k + i] * b[r];
+                for j in 0..k {
+                    ata[(i, j)] += mm[r * k + i] * mm[r * k + j];
+                }
+            }
+        }
+        let t = ata.partial_piv_lu().solve(&atb);
+        let tv: Vec<f64> = (0..k).map(|i| t[(i, 0)]).collect();
+        if !tv.iter().all(|x| x.is_finite() && *x > 0.0) {
+            continue;
+        }
+        let f: Vec<f64> = g.iter().map(|&gi| tv[gi]).collect();
+        let af = rows.mul_vec(&f);
+        let res = af
+            .iter()
+            .zip(&b)
+            .map(|(x, y)| (x - y).powi(2))
+            .sum::<f64>()
+            .sqrt()
+            / bnorm;
+        if res <= tol {
+            return Some((f, res));
+        }
+    }
+    None
+}
+
+/// Independent equality rows of a periodic packing without a dense rank decision: the
+/// balance rows minus the last particle's d rows (their sum over all particles vanishes),
+/// then the scale/stress rows and pins. Valid when the balance block has rank dN - d and
+/// the stress rows are independent of it (checked by [`wheel_basis`]).
+pub fn reduced_equalities(net: &ForceNetwork) -> (Vec<Vec<(usize, f64)>>, Vec<f64>) {
+    let rows = net.rows();
+    let rhs = net.rhs();
+    let mb = net.balance.n_rows();
+    let skip = if net.periodic { net.dimension } else { 0 };
+    let mut eq = Vec::new();
+    let mut r_out = Vec::new();
+    for r in 0..rows.n_rows() {
+        if r + skip >= mb && r < mb {
+            continue;
+        }
+        let (c, v) = rows.row(r);
+        eq.push(c.iter().cloned().zip(v.iter().cloned()).collect());
+        r_out.push(rhs[r]);
+    }
+    (eq, r_out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::generate;
+    use crate::geometry::Packing;
+    use std::path::Path;
+
+    fn hex(lx: usize, ly: usize, anisotropy: f64) -> ForceNetwork {
+        let file = generate::hexagonal_with_anisotropy(lx, ly, 17.0, 1.0, anisotropy).unwrap();
+        let p = Packing::from_file(file, Path::new("hex")).unwrap();
+        ForceNetwork::from_packing(&p).unwrap()
+    }
+
+    #[test]
+    fn wheels_lie_in_null_space_and_span_it() {
+        for (lx, ly) in [(4, 4), (5, 6), (8, 8)] {
+            let net = hex(lx, ly, 0.0);
+            let np = lx * ly;
+            let b = wheel_basis(&net, &LocalSettings::default()).unwrap();
+            assert!(
+                b.residual_balance < 1e-14,
+                "{lx}x{ly}: {}",
+                b.residual_balance
+            );
+            assert!(b.residual_scale < 1e-14, "{lx}x{ly}: {}", b.residual_scale);
+            assert_eq!(
+                b.span_check,
+                SpanCheck::Dense {
+                    wheel_rank: np - 1,
+                    null_dimension: np - 1
+                }
+            );
+            assert_eq!(b.balance_rank, 2 * np - 2);
+            assert_eq!(b.directions.len(), np);
+            assert_eq!(b.directions.nnz(), 12 * np);
+            // the count route agrees with the dense check
+            let c = wheel_basis(
+                &net,
+                &LocalSettings {
+                    dense_check_max_forces: 0,
+                    ..Default::default()
+                },
+            )
+            .unwrap();
+            assert_eq!(
+                (c.dimension, c.balance_rank, c.span_check),
+                (np - 1, 2 * np - 2, SpanCheck::Count)
+            );
+            // every wheel, applied to the full rows, is zero
+            let rows = net.rows();
+            for k in 0..np {
+                let mut w = vec![0.0; net.n_forces()];
+                let (r, v) = b.directions.column(k);
+                for (&i, &x) in r.iter().zip(v) {
+                    w[i as usize] = x;
+                }
+                let aw = rows.mul_vec(&w);
+                assert!(aw.iter().all(|x| x.abs() < 1e-14));
+            }
+        }
+    }
+
+    #[test]
+    fn wheels_are_rejected_where_they_do_not_exist() {
+        // walls: a boxed snooker triangle
+        let p = Packing::from_file(generate::snooker(3).unwrap(), Path::new("s")).unwrap();
+        let net = ForceNetwork::from_packing(&p).unwrap();
+        assert!(wheel_basis(&net, &LocalSettings::default()).is_err());
+        // only the pressure row: null(A) has N + 1 dimensions, the wheels only N - 1
+        let mut net = hex(6, 6, 0.0);
+        let keep = net
+            .scale_names
+            .iter()
+            .position(|n| n == "pressure")
+            .unwrap();
+        let (c, v) = net.scale.row(keep);
+        let row: Vec<(usize, f64)> = c.iter().cloned().zip(v.iter().cloned()).collect();
+        let mut scale = crate::constraints::SparseRows::new(net.n_forces());
+        scale.push_row(row);
+        net.scale_rhs = vec![net.scale_rhs[keep]];
+        net.scale_names = vec!["pressure".into()];
+        net.scale = scale;
+        let e = wheel_basis(&net, &LocalSettings::default()).unwrap_err();
+        assert!(e.contains("span 35 dimensions but null(A) has 37"), "{e}");
+        let e = wheel_basis(
+            &net,
+            &LocalSettings {
+                dense_check_max_forces: 0,
+                ..Default::default()
+            },
+        )
+        .unwrap_err();
+        assert!(e.contains("3 stress rows"), "{e}");
+    }
+
+    #[test]
+    fn class_uniform_point_solves_anisotropic_target() {
+        let net = hex(6, 6, 0.0);
+        let (f, res) = class_uniform_point(&net, 1e-12).unwrap();
+        assert!(res < 1e-13);
+        assert!(f.iter().all(|&x| (x - 1.0 / 3f64.sqrt()).abs() < 1e-12));
+        let net = hex(6, 6, 0.2);
+        let (f, res) = class_uniform_point(&net, 1e-12).unwrap();
+        assert!(res < 1e-12);
+        let mut distinct: Vec<f64> = f.clone();
+        distinct.sort_by(|a, b| a.partial_cmp(b).unwrap());
+        distinct.dedup_by(|a, b| (*a - *b).abs() < 1e-12);
+        assert_eq!(
+            distinct.len(),
+            3,
+            "three bond classes, three forces: {distinct:?}"
+        );
+        // reduced rows are independent: as many as the rank
+        let (eq, _) = reduced_equalities(&net);
+        assert_eq!(eq.len(), 2 * 36 - 2 + 3);
+    }
+}
