@@ -292,7 +292,8 @@ pub fn wheel_basis(net: &ForceNetwork, settings: &LocalSettings) -> Result<Local
 
 /// A solution of `A f = b` that is constant on each group of forces sharing a label (first
 /// trying one constant for all forces), found by least squares over the few constants; it is
-/// returned with its relative residual `|A f - b| / |b|` when that is below `tol` and every
+/// returned with its relative residual `|A f - b| / |b|` when every row is solved to a
+/// relative backward error `|(A f - b)_r| / (sum_c |A_rc f_c| + |b_r|) <= tol` and every
 /// constant is strictly positive. On a triangular lattice at isotropic stress all forces are
 /// equal; with an anisotropy the three bond directions carry three different constants.
 pub fn class_uniform_point(net: &ForceNetwork, tol: f64) -> Option<(Vec<f64>, f64)> {
@@ -355,7 +356,16 @@ pub fn class_uniform_point(net: &ForceNetwork, tol: f64) -> Option<(Vec<f64>, f6
             .sum::<f64>()
             .sqrt()
             / bnorm;
-        if res <= tol {
+        // Row-wise backward error: round-off in the contact directions of a large lattice
+        // adds up in |A f - b| over 10^5 rows, but each row is solved to a few ulps.
+        let backward = (0..m)
+            .map(|r| {
+                let (cols, vals) = rows.row(r);
+                let scale: f64 = cols.iter().zip(vals).map(|(&c, &v)| (v * f[c]).abs()).sum::<f64>() + b[r].abs();
+                (af[r] - b[r]).abs() / scale.max(f64::MIN_POSITIVE)
+            })
+            .fold(0.0f64, f64::max);
+        if backward <= tol {
             return Some((f, res));
         }
     }

@@ -202,7 +202,7 @@ fn prepare_local(net: ForceNetwork, basis: LocalBasis, note: String, isettings: 
     let rows = net.rows();
     let b = net.rhs();
     let bnorm = b.iter().map(|x| x * x).sum::<f64>().sqrt().max(f64::MIN_POSITIVE);
-    let (offset, interior) = match local::class_uniform_point(&net, 1e-12) {
+    let (offset, interior) = match local::class_uniform_point(&net, 1e-10) {
         Some((f, res)) => {
             let margin = f.iter().cloned().fold(f64::INFINITY, f64::min);
             let interior = InteriorSummary {
