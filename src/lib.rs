@@ -10,6 +10,7 @@ pub mod bits;
 pub mod constraints;
 pub mod diagnostics;
 pub mod error;
+pub mod export;
 pub mod generate;
 pub mod geometry;
 pub mod interior;

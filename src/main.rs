@@ -35,6 +35,12 @@ enum Command {
     },
     /// Sample P(f) of the force network ensemble.
     Sample(SampleArgs),
+    /// Write the repulsive force polytope (A_eq triplets, b_eq, f >= 0) as JSON for peer samplers.
+    Export {
+        geometry: PathBuf,
+        #[arg(long)]
+        out: PathBuf,
+    },
 }
 
 #[derive(Subcommand)]
@@ -125,6 +131,7 @@ fn main() -> ExitCode {
         Command::Generate { scene } => generate(scene),
         Command::Info { geometry, json } => info(&geometry, json),
         Command::Sample(args) => sample(args),
+        Command::Export { geometry, out } => export(&geometry, &out),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -223,6 +230,19 @@ fn info(path: &Path, json: bool) -> fne::Result<()> {
     Ok(())
 }
 
+fn export(path: &Path, out: &Path) -> fne::Result<()> {
+    let packing = Packing::load(path)?;
+    let net = ForceNetwork::from_packing(&packing)?;
+    let e = fne::export::polytope(&net);
+    let json = serde_json::to_vec(&e).map_err(|err| FneError::Write {
+        path: out.to_path_buf(),
+        source: std::io::Error::other(err),
+    })?;
+    output::write_atomic(out, &json)?;
+    eprintln!("wrote {} ({} forces, {} equality rows)", out.display(), e.n_forces, e.n_eq);
+    Ok(())
+}
+
 fn sample(args: SampleArgs) -> fne::Result<()> {
     let t0 = Instant::now();
     let (geometry, out, mut run, ck_hash) = match &args.resume {
@@ -306,16 +326,22 @@ fn sample(args: SampleArgs) -> fne::Result<()> {
         b
     };
     let mut last_ck = Instant::now();
+    // Seconds spent in burn-in and sampling (chains and recording; no checkpoint writes).
+    let mut chain_seconds = 0.0;
     if !run.burned_in {
         bar.set_message("burn-in");
+        let tb = Instant::now();
         run.burn_in(&setup)?;
+        chain_seconds += tb.elapsed().as_secs_f64();
         save(run)?;
         last_ck = Instant::now();
     }
     let segment = (total / 100).max(1);
     bar.set_position(run.samples_done());
     while !run.is_complete() {
+        let ta = Instant::now();
         run.advance(&setup, segment)?;
+        chain_seconds += ta.elapsed().as_secs_f64();
         bar.set_position(run.samples_done());
         if last_ck.elapsed().as_secs_f64() >= args.checkpoint_secs {
             save(run)?;
@@ -333,7 +359,7 @@ fn sample(args: SampleArgs) -> fne::Result<()> {
     })?;
     output::write_atomic(&out.join("histograms.csv"), &output::histograms_csv(&res)?)?;
     output::write_atomic(&out.join("summary.json"), &json)?;
-    let timing = serde_json::json!({"setup_seconds": setup.setup_seconds, "wall_seconds_this_process": t0.elapsed().as_secs_f64()});
+    let timing = serde_json::json!({"setup_seconds": setup.setup_seconds, "chain_seconds_this_process": chain_seconds, "wall_seconds_this_process": t0.elapsed().as_secs_f64()});
     output::write_atomic(&out.join("timing.json"), timing.to_string().as_bytes())?;
     if !args.quiet {
         print_summary(&setup, &res, &summary.warnings, &out);
