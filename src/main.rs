@@ -59,6 +59,12 @@ enum Command {
     Threshold(ThresholdArgs),
     /// Compare a packing's P(f/<f>) with random constraint matrices (Sec. 6.6.2).
     Random(RandomArgs),
+    /// Write the repulsive force polytope (A_eq triplets, b_eq, f >= 0) as JSON for peer samplers.
+    Export {
+        geometry: PathBuf,
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// SVG figures from fne's outputs.
     Plot {
         #[command(subcommand)]
@@ -257,9 +263,12 @@ struct SampleArgs {
     bins: usize,
     #[arg(long, default_value_t = 20)]
     batches: usize,
-    /// Move kind (default: isotropic up to dimension 16, coordinate above).
+    /// Move kind (default: isotropic for orthonormal bases up to dimension 16, coordinate otherwise).
     #[arg(long, value_enum)]
     moves: Option<MoveKind>,
+    /// Null-space route: dense (SVD), local (wheel basis of a triangulated packing), or auto.
+    #[arg(long, value_enum, default_value = "auto")]
+    basis: pipeline::BasisKind,
     /// Seconds between checkpoints (0: after every segment).
     #[arg(long, default_value_t = 30.0)]
     checkpoint_secs: f64,
@@ -349,6 +358,7 @@ fn main() -> ExitCode {
         Command::Threshold(args) => threshold(args),
         Command::Plot { figure, quiet } => plot(figure, quiet),
         Command::Random(args) => random(args),
+        Command::Export { geometry, out } => export(&geometry, &out),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -456,6 +466,7 @@ fn info(path: &Path, json: bool) -> fne::Result<()> {
         ns.rank, ns.balance_rank, ns.rank_tol
     );
     println!("dimension        {} = forces - rank", ns.dimension);
+    println!("basis            {:?} ({})", ns.basis, ns.basis_note);
     println!(
         "residuals        |AV| {:.1e}, |Af0-b|/|b| {:.1e}",
         ns.residual_basis, ns.residual_particular
@@ -473,6 +484,24 @@ fn info(path: &Path, json: bool) -> fne::Result<()> {
     for (n, m) in setup.classes.names.iter().zip(&setup.classes.members) {
         println!("class            {n}: {} forces", m.len());
     }
+    Ok(())
+}
+
+fn export(path: &Path, out: &Path) -> fne::Result<()> {
+    let packing = Packing::load(path)?;
+    let net = ForceNetwork::from_packing(&packing)?;
+    let e = fne::export::polytope(&net);
+    let json = serde_json::to_vec(&e).map_err(|err| FneError::Write {
+        path: out.to_path_buf(),
+        source: std::io::Error::other(err),
+    })?;
+    output::write_atomic(out, &json)?;
+    eprintln!(
+        "wrote {} ({} forces, {} equality rows)",
+        out.display(),
+        e.n_forces,
+        e.n_eq
+    );
     Ok(())
 }
 
@@ -528,6 +557,7 @@ fn sample(args: SampleArgs) -> fne::Result<()> {
             moves: args.moves,
             n_bins: args.bins,
             n_batches: args.batches,
+            basis: args.basis,
             ..Default::default()
         },
     };
@@ -582,16 +612,22 @@ fn sample(args: SampleArgs) -> fne::Result<()> {
         b
     };
     let mut last_ck = Instant::now();
+    // Seconds spent in burn-in and sampling (chains and recording; no checkpoint writes).
+    let mut chain_seconds = 0.0;
     if !run.burned_in {
         bar.set_message("burn-in");
+        let tb = Instant::now();
         run.burn_in(&setup)?;
+        chain_seconds += tb.elapsed().as_secs_f64();
         save(run)?;
         last_ck = Instant::now();
     }
     let segment = (total / 100).max(1);
     bar.set_position(run.samples_done());
     while !run.is_complete() {
+        let ta = Instant::now();
         run.advance(&setup, segment)?;
+        chain_seconds += ta.elapsed().as_secs_f64();
         bar.set_position(run.samples_done());
         if last_ck.elapsed().as_secs_f64() >= args.checkpoint_secs {
             save(run)?;
@@ -601,7 +637,7 @@ fn sample(args: SampleArgs) -> fne::Result<()> {
     save(run)?;
     bar.finish_and_clear();
     write_results(&setup, &settings, run, &out, &display, args.quiet)?;
-    let timing = serde_json::json!({"setup_seconds": setup.setup_seconds, "wall_seconds_this_process": t0.elapsed().as_secs_f64()});
+    let timing = serde_json::json!({"setup_seconds": setup.setup_seconds, "chain_seconds_this_process": chain_seconds, "wall_seconds_this_process": t0.elapsed().as_secs_f64()});
     output::write_atomic(&out.join("timing.json"), timing.to_string().as_bytes())
 }
 
