@@ -1531,9 +1531,17 @@ mod tests {
         assert_eq!(w.len(), 3);
         assert!((w[1] / w[0] - 2.0).abs() < 1e-3, "{w:?}");
         assert!((w[2] / w[0] - 4.0).abs() < 1e-3, "{w:?}");
-        // Largest width is 0.6 × the smallest radius in pixels.
-        let scale = (400.0 - 2.0 * 12.0) / 4.0;
-        assert!((w[2] - 0.6 * scale).abs() < 1e-2, "{w:?}");
+        // Largest width is 0.6 × the smallest radius in pixels (read from the circles).
+        let radii: Vec<f64> = svg
+            .match_indices(" r=\"")
+            .map(|(i, m)| {
+                let rest = &svg[i + m.len()..];
+                rest[..rest.find('"').unwrap()].parse::<f64>().unwrap()
+            })
+            .collect();
+        assert_eq!(radii.len(), 3);
+        let rmin = radii.iter().cloned().fold(f64::INFINITY, f64::min);
+        assert!((w[2] - 0.6 * rmin).abs() < 1e-2, "{w:?} vs radius {rmin}");
     }
 
     #[test]
