@@ -80,6 +80,24 @@ impl SparseRows {
             .collect()
     }
 
+    /// Relative residual |M x - b| / |b| (Euclidean; |b| floored at the smallest positive
+    /// f64 so that b = 0 gives the absolute residual scaled up rather than NaN).
+    pub fn relative_residual(&self, x: &[f64], b: &[f64]) -> f64 {
+        let bnorm = b
+            .iter()
+            .map(|v| v * v)
+            .sum::<f64>()
+            .sqrt()
+            .max(f64::MIN_POSITIVE);
+        let r: f64 = self
+            .mul_vec(x)
+            .iter()
+            .zip(b)
+            .map(|(m, v)| (m - v).powi(2))
+            .sum();
+        r.sqrt() / bnorm
+    }
+
     /// Stack `other` below `self`.
     pub fn append(&mut self, other: &SparseRows) {
         assert_eq!(self.n_cols, other.n_cols);

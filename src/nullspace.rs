@@ -150,20 +150,7 @@ pub fn dense(net: &ForceNetwork, settings: &NullSpaceSettings) -> Result<NullSpa
             particular[i] += c * v[(i, k)];
         }
     }
-    let bnorm = b
-        .iter()
-        .map(|x| x * x)
-        .sum::<f64>()
-        .sqrt()
-        .max(f64::MIN_POSITIVE);
-    let af0 = rows.mul_vec(&particular);
-    let residual_particular = af0
-        .iter()
-        .zip(&b)
-        .map(|(x, y)| (x - y).powi(2))
-        .sum::<f64>()
-        .sqrt()
-        / bnorm;
+    let residual_particular = rows.relative_residual(&particular, &b);
     let mut residual_basis: f64 = 0.0;
     for k in 0..dim {
         let av = rows.mul_vec(&basis[k * n..(k + 1) * n]);

@@ -255,12 +255,6 @@ fn prepare_local(
     let n = net.n_forces();
     let rows = net.rows();
     let b = net.rhs();
-    let bnorm = b
-        .iter()
-        .map(|x| x * x)
-        .sum::<f64>()
-        .sqrt()
-        .max(f64::MIN_POSITIVE);
     let (offset, interior) = match local::class_uniform_point(&net, 1e-10) {
         Some((f, res)) => {
             let margin = f.iter().cloned().fold(f64::INFINITY, f64::min);
@@ -296,14 +290,7 @@ fn prepare_local(
             (ip.forces, interior)
         }
     };
-    let af = rows.mul_vec(&offset);
-    let residual_particular = af
-        .iter()
-        .zip(&b)
-        .map(|(x, y)| (x - y).powi(2))
-        .sum::<f64>()
-        .sqrt()
-        / bnorm;
+    let residual_particular = rows.relative_residual(&offset, &b);
     let note = format!("{note}; span check {:?}", basis.span_check);
     let nullspace = NullSpaceSummary {
         basis: BasisKind::Local,
@@ -745,23 +732,10 @@ impl RunState {
         // invariants on the final states
         let rows = setup.network.rows();
         let b = setup.network.rhs();
-        let bnorm = b
-            .iter()
-            .map(|x| x * x)
-            .sum::<f64>()
-            .sqrt()
-            .max(f64::MIN_POSITIVE);
         let mut max_residual: f64 = 0.0;
         let mut min_force: f64 = f64::INFINITY;
         for c in &self.chains {
-            let af = rows.mul_vec(&c.f);
-            let r = af
-                .iter()
-                .zip(&b)
-                .map(|(x, y)| (x - y).powi(2))
-                .sum::<f64>()
-                .sqrt()
-                / bnorm;
+            let r = rows.relative_residual(&c.f, &b);
             max_residual = max_residual.max(r);
             min_force = min_force.min(c.f.iter().cloned().fold(f64::INFINITY, f64::min));
         }

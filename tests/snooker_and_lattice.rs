@@ -221,7 +221,6 @@ fn hexagonal_mean_force_follows_from_the_stress_and_every_sample_is_balanced_and
     let expected_mean = 2.0 * 1.0 * v / (3.0 * 256.0);
     let rows = net.rows();
     let b = net.rhs();
-    let bnorm = b.iter().map(|x| x * x).sum::<f64>().sqrt();
     let mut st = setup.polytope.start_chain(chain_rng(2, 0));
     let mut s = Scratch::default();
     let k = setup.polytope.n_directions() as u64;
@@ -232,14 +231,7 @@ fn hexagonal_mean_force_follows_from_the_stress_and_every_sample_is_balanced_and
     for _ in 0..n_samples {
         st.advance(&setup.polytope, &setup.chain, k, &mut s)
             .unwrap();
-        let r = rows.mul_vec(&st.f);
-        let res = r
-            .iter()
-            .zip(&b)
-            .map(|(x, y)| (x - y).powi(2))
-            .sum::<f64>()
-            .sqrt()
-            / bnorm;
+        let res = rows.relative_residual(&st.f, &b);
         worst_res = worst_res.max(res);
         worst_neg = worst_neg.min(st.f.iter().cloned().fold(f64::INFINITY, f64::min));
         mean_sum += st.f.iter().sum::<f64>() / st.f.len() as f64;
