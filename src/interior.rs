@@ -119,13 +119,25 @@ pub fn check_bounded(net: &ForceNetwork, settings: &InteriorSettings) -> Result<
 
 /// Solve the max-min-force LP.
 pub fn max_min_force(net: &ForceNetwork, settings: &InteriorSettings) -> Result<InteriorPoint> {
+    let (eq, eq_rhs) = lp_equalities(net, settings.rank_rtol)?;
+    max_min_force_with(net, &eq, &eq_rhs, settings)
+}
+
+/// [`max_min_force`] with the equality rows given (a maximal independent subset of
+/// `net.rows()` with its right-hand sides, as from [`lp_equalities`]), so that a family of
+/// networks differing only in right-hand sides can reuse one dense row selection.
+pub fn max_min_force_with(
+    net: &ForceNetwork,
+    eq: &[Vec<(usize, f64)>],
+    eq_rhs: &[f64],
+    _settings: &InteriorSettings,
+) -> Result<InteriorPoint> {
     let n = net.n_forces();
     let unit = net.force_unit;
     let t = n; // index of the margin variable
-    let (eq, eq_rhs) = lp_equalities(net, settings.rank_rtol)?;
     let mut lp = LinearProgram::new(n + 1);
-    for (row, r) in eq.into_iter().zip(eq_rhs) {
-        lp.add_eq(row, r);
+    for (row, r) in eq.iter().zip(eq_rhs) {
+        lp.add_eq(row.clone(), *r);
     }
     let mut pinned = vec![false; n];
     for &p in &net.pins {

@@ -24,5 +24,6 @@ pub mod plot;
 pub mod sampler;
 pub mod scan;
 pub mod threshold;
+pub mod vertex;
 
 pub use error::{FneError, Result};

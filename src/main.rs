@@ -915,9 +915,17 @@ fn threshold(args: ThresholdArgs) -> fne::Result<()> {
     );
     for (name, e) in [("tau_max", &t.max), ("tau_min", &t.min)] {
         println!(
-            "{name} = {:+.10}  LP {} ({} iterations, primal res {:.1e}, dual res {:.1e}), |Af-b|/unit {:.1e}, min f/unit {:.1e}, {} loaded forces",
-            e.tau, e.lp.status, e.lp.iterations, e.lp.primal_residual, e.lp.dual_residual, e.equality_residual, e.min_force_relative, e.n_loaded
+            "{name} = {:+.10} (face centre)  LP {} ({} iterations, primal res {:.1e}, dual res {:.1e}), |Af-b|/unit {:.1e}, min f/unit {:.1e}, {} loaded forces",
+            e.tau_centre, e.lp.status, e.lp.iterations, e.lp.primal_residual, e.lp.dual_residual, e.equality_residual, e.min_force_relative, e.n_loaded
         );
+        match (&e.vertex, &e.vertex_error) {
+            (Some(v), None) => println!(
+                "  vertex: tau = {:+.15}, {} loaded forces, reduced system of rank {}, |Af-b|/unit {:.1e}, {} walk steps",
+                v.value, v.n_loaded, v.rank_support, v.equality_residual, v.steps
+            ),
+            (_, Some(why)) => println!("  no vertex: {why}"),
+            (None, None) => {}
+        }
     }
     if let Some(b) = &b {
         println!(

@@ -25,8 +25,9 @@
 use crate::constraints::{ForceNetwork, StressComponent, StressRows};
 use crate::error::{FneError, Result};
 use crate::geometry::{ContactKind, Packing, TargetSpec};
-use crate::interior::{lp_equalities, max_min_force, InteriorSettings};
+use crate::interior::{lp_equalities, max_min_force, max_min_force_with, InteriorSettings};
 use crate::lp::{LinearProgram, LpOutcome, LpSolution};
+use crate::vertex::{purify, Vertex, VertexSettings};
 use serde::Serialize;
 
 /// Settings of the threshold computation.
@@ -79,11 +80,21 @@ impl From<&LpSolution> for LpRecord {
     }
 }
 
-/// One extremal anisotropy and the force network that reaches it.
+/// One extremal anisotropy and the force networks that reach it: the interior-point LP's
+/// point of the optimal face (near its analytic centre) and a vertex of that face found from
+/// it by crossover ([`crate::vertex::purify`]).
 #[derive(Debug, Clone, Serialize)]
 pub struct Extremum {
-    /// τ(f) evaluated on the returned forces.
+    /// The extremal anisotropy: τ recomputed from the purified vertex forces when the vertex
+    /// passed its checks (`vertex_error` is None; exact to round-off), else `tau_centre`.
     pub tau: f64,
+    /// τ(f) evaluated on the LP's face-centre forces (accurate to the LP tolerance).
+    pub tau_centre: f64,
+    /// The vertex of the optimal face (crossover from the LP point), if the walk succeeded.
+    pub vertex: Option<Vertex>,
+    /// Why the vertex is not used for `tau` (walk error, rank condition violated, negative
+    /// force, residual, or τ not equal to the LP's within 1e-6), or None.
+    pub vertex_error: Option<String>,
     /// The LP record.
     pub lp: LpRecord,
     /// Largest violation of the equality rows by the returned forces, relative to the
@@ -91,7 +102,8 @@ pub struct Extremum {
     pub equality_residual: f64,
     /// Most negative force (≤ 0 up to solver accuracy), in units of force_unit.
     pub min_force_relative: f64,
-    /// Number of forces above 1e-7 force_unit (the support of the extremal network).
+    /// Number of forces above 1e-7 force_unit in the face-centre network (the support of the
+    /// optimal face, not of a vertex; see `vertex.n_loaded`).
     pub n_loaded: usize,
     /// The extremal force network: a point of the optimal face found by the interior-point
     /// solver (the analytic centre of that face, a vertex only if the optimum is unique).
@@ -116,6 +128,8 @@ pub struct Threshold {
     pub n_equalities: usize,
     /// Force unit of the network (mean force when all contacts share the load).
     pub force_unit: f64,
+    /// The thresholds: τ at the purified vertex of each optimal face (exact to round-off),
+    /// or at the LP's face-centre point where the vertex failed its checks.
     pub tau_max: f64,
     pub tau_min: f64,
     pub max: Extremum,
@@ -275,8 +289,45 @@ fn extremum(
         / unit;
     let min_force_relative = f.iter().cloned().fold(f64::INFINITY, f64::min) / unit;
     let n_loaded = f.iter().filter(|&&x| x > 1e-7 * unit).count();
+    let (vertex, vertex_error) = match purify(net, tau_coeffs, tau, &f, &VertexSettings::default())
+    {
+        Ok(v) => {
+            let why = if !v.is_vertex {
+                Some(format!(
+                    "rank condition violated: {} loaded forces, reduced system of rank {}",
+                    v.n_loaded, v.rank_support
+                ))
+            } else if v.min_force_relative < -1e-9 || v.inequality_violation > 1e-9 {
+                Some(format!(
+                    "the purified point is infeasible (min force {:.3e} force_unit, extra-row violation {:.3e})",
+                    v.min_force_relative, v.inequality_violation
+                ))
+            } else if v.equality_residual > 1e-9 {
+                Some(format!(
+                    "the purified point misses A f = b by {:.3e} force_unit",
+                    v.equality_residual
+                ))
+            } else if (v.value - tau).abs() > 1e-6 {
+                Some(format!(
+                    "the vertex has tau = {} but the LP optimum is {tau}",
+                    v.value
+                ))
+            } else {
+                None
+            };
+            (Some(v), why)
+        }
+        Err(e) => (None, Some(format!("vertex walk failed: {e}"))),
+    };
+    let best = match (&vertex, &vertex_error) {
+        (Some(v), None) => v.value,
+        _ => tau,
+    };
     Ok(Extremum {
-        tau,
+        tau: best,
+        tau_centre: tau,
+        vertex,
+        vertex_error,
         lp: LpRecord::from(&sol),
         equality_residual,
         min_force_relative,
@@ -360,6 +411,74 @@ pub fn feasible_at(
     }
 }
 
+/// The fixed-anisotropy networks of one packing and angle, with the dense independent-row
+/// selection computed once: the constraint matrix does not depend on τ (only the anisotropy
+/// row's right-hand side `τ p` does), so one selection serves every τ of a bisection.
+struct FixedTau<'a> {
+    packing: &'a Packing,
+    angle: f64,
+    settings: &'a ThresholdSettings,
+    /// Selected rows of `ForceNetwork::rows()` (indices) and their coefficients.
+    sel: Vec<usize>,
+    eq: Vec<Vec<(usize, f64)>>,
+    rows: crate::constraints::SparseRows,
+}
+
+impl<'a> FixedTau<'a> {
+    fn new(
+        packing: &'a Packing,
+        angle_deg: Option<f64>,
+        settings: &'a ThresholdSettings,
+    ) -> Result<Self> {
+        let (_, _, file_angle) = stress_target(packing)?;
+        let angle = angle_deg.unwrap_or(file_angle);
+        let net = ForceNetwork::from_packing(&with_target(packing, Some(0.0), angle))?;
+        let rows = net.rows();
+        let sel = crate::nullspace::independent_rows(&rows, settings.rank_rtol)?;
+        let eq = sel
+            .iter()
+            .map(|&r| {
+                let (c, v) = rows.row(r);
+                c.iter().cloned().zip(v.iter().cloned()).collect()
+            })
+            .collect();
+        Ok(FixedTau {
+            packing,
+            angle,
+            settings,
+            sel,
+            eq,
+            rows,
+        })
+    }
+
+    /// [`feasible_at`] with the cached row selection.
+    fn feasible(&self, tau: f64) -> Result<(bool, Option<f64>)> {
+        let net = ForceNetwork::from_packing(&with_target(self.packing, Some(tau), self.angle))?;
+        if net.rows() != self.rows {
+            return Err(FneError::Numerical {
+                stage: "bisection".into(),
+                detail: format!("the constraint matrix at tau = {tau} differs from tau = 0's"),
+            });
+        }
+        let rhs = net.rhs();
+        let eq_rhs: Vec<f64> = self.sel.iter().map(|&r| rhs[r]).collect();
+        let is = InteriorSettings {
+            margin_rtol: self.settings.margin_rtol,
+            rank_rtol: self.settings.rank_rtol,
+            ..Default::default()
+        };
+        match max_min_force_with(&net, &self.eq, &eq_rhs, &is) {
+            Ok(ip) => {
+                let m = ip.margin / net.force_unit;
+                Ok((m > self.settings.margin_rtol, Some(m)))
+            }
+            Err(FneError::Infeasible(_)) => Ok((false, None)),
+            Err(e) => Err(e),
+        }
+    }
+}
+
 /// Cross-check of [`threshold`] by bisection on τ with the max-min-force LP: the upper
 /// threshold in [0, 1), the lower in (−1, 0], each to `settings.bisect_tol`.
 ///
@@ -376,10 +495,11 @@ pub fn bisect(
             format!("must be in (0, 0.5), found {}", settings.bisect_tol),
         ));
     }
+    let fixed = FixedTau::new(p, angle_deg, settings)?;
     let mut lps = 0;
     let mut test = |tau: f64| -> Result<(bool, Option<f64>)> {
         lps += 1;
-        feasible_at(p, tau, angle_deg, settings)
+        fixed.feasible(tau)
     };
     let (ok0, m0) = test(0.0)?;
     if !ok0 {
@@ -412,8 +532,11 @@ pub fn bisect(
     })
 }
 
-/// CSV of an extremal network: `contact, i, j, ux, uy, force, force_relative` where `j` is
-/// empty for a wall contact and `force_relative = force / force_unit`.
+/// CSV of an extremal network: `contact, i, j, ux, uy, force, force_relative, force_centre,
+/// force_centre_relative` where `j` is `wall:NAME` for a wall contact, `force` is the vertex
+/// of the optimal face (the crossover result; the face-centre force when the vertex failed
+/// its checks, `ext.vertex_error`), `force_centre` the interior-point LP's point of the
+/// optimal face, and `*_relative = * / force_unit`.
 pub fn extremal_csv(p: &Packing, ext: &Extremum, force_unit: f64) -> Result<Vec<u8>> {
     let e = |e: csv::Error| FneError::Numerical {
         stage: "CSV".into(),
@@ -430,9 +553,28 @@ pub fn extremal_csv(p: &Packing, ext: &Extremum, force_unit: f64) -> Result<Vec<
         });
     }
     let mut w = csv::Writer::from_writer(Vec::new());
-    w.write_record(["contact", "i", "j", "ux", "uy", "force", "force_relative"])
-        .map_err(e)?;
-    for (k, (c, f)) in p.contacts.iter().zip(&ext.forces).enumerate() {
+    w.write_record([
+        "contact",
+        "i",
+        "j",
+        "ux",
+        "uy",
+        "force",
+        "force_relative",
+        "force_centre",
+        "force_centre_relative",
+    ])
+    .map_err(e)?;
+    let vertex = match (&ext.vertex, &ext.vertex_error) {
+        (Some(v), None) => &v.forces,
+        _ => &ext.forces,
+    };
+    for (k, (c, (f, fc))) in p
+        .contacts
+        .iter()
+        .zip(vertex.iter().zip(&ext.forces))
+        .enumerate()
+    {
         let (i, j) = match &c.kind {
             ContactKind::Interparticle { i, j } => (i.to_string(), j.to_string()),
             ContactKind::Wall { particle, wall } => (particle.to_string(), format!("wall:{wall}")),
@@ -443,8 +585,10 @@ pub fn extremal_csv(p: &Packing, ext: &Extremum, force_unit: f64) -> Result<Vec<
             j,
             format!("{:.12e}", c.direction[0]),
             format!("{:.12e}", c.direction.get(1).copied().unwrap_or(0.0)),
-            format!("{f:.12e}"),
-            format!("{:.12e}", f / force_unit),
+            format!("{f:.17e}"),
+            format!("{:.17e}", f / force_unit),
+            format!("{fc:.12e}"),
+            format!("{:.12e}", fc / force_unit),
         ])
         .map_err(e)?;
     }
