@@ -920,8 +920,8 @@ fn threshold(args: ThresholdArgs) -> fne::Result<()> {
         );
         match (&e.vertex, &e.vertex_error) {
             (Some(v), None) => println!(
-                "  vertex: tau = {:+.15}, {} loaded forces, reduced system of rank {}, |Af-b|/unit {:.1e}, {} walk steps",
-                v.value, v.n_loaded, v.rank_support, v.equality_residual, v.steps
+                "  vertex: tau = {:+.15}, {} loaded forces, reduced system of rank {}, |Af-b|/unit {:.1e}, optimal face of dimension {}",
+                v.value, v.n_loaded, v.rank_support, v.equality_residual, v.optimal_face_dimension
             ),
             (_, Some(why)) => println!("  no vertex: {why}"),
             (None, None) => {}

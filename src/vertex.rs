@@ -63,6 +63,12 @@ pub struct Vertex {
     /// Forces zero at the start point (including pins) and walk steps taken after that.
     pub zeros_at_start: usize,
     pub steps: usize,
+    /// Dimension of the face the start point lies in: the number of independent walk
+    /// directions at the start (forces at zero and active rows kept). For an interior-point
+    /// optimum, which lies in the relative interior of the optimal face, this is the
+    /// dimension k of the optimal face (0: the optimum is unique). Each walk step removes one
+    /// direction, so `steps == optimal_face_dimension`.
+    pub optimal_face_dimension: usize,
     /// Dimension of the face `{A f = b, c.f = value}` before the nonnegativity constraints.
     pub face_affine_dimension: usize,
     /// `|A f - b|_inf / force_unit` at the purified forces.
@@ -220,6 +226,7 @@ pub fn purify(
     }
     let cmat = Mat::from_fn(active_rows.len(), dim, |r, j| active_rows[r][j]);
     let mut y = null_basis(&cmat, settings.rank_rtol)?;
+    let optimal_face_dimension = y.ncols();
 
     let mut steps = 0;
     while y.ncols() > 0 {
@@ -324,7 +331,15 @@ pub fn purify(
             .filter(|&i| !zero[i] && sol.forces[i].abs() <= trim)
             .collect();
         if tiny.is_empty() {
-            return Ok(finish(net, c, sol, zeros_at_start, steps, dim));
+            return Ok(finish(
+                net,
+                c,
+                sol,
+                zeros_at_start,
+                steps,
+                dim,
+                optimal_face_dimension,
+            ));
         }
         for i in tiny {
             zero[i] = true;
@@ -348,6 +363,7 @@ fn finish(
     zeros_at_start: usize,
     steps: usize,
     dim: usize,
+    optimal_face_dimension: usize,
 ) -> Vertex {
     let unit = net.force_unit;
     let forces = r.forces;
@@ -376,6 +392,7 @@ fn finish(
         active_inequalities: r.active_ineq,
         zeros_at_start,
         steps,
+        optimal_face_dimension,
         face_affine_dimension: dim,
         equality_residual,
         min_force_relative,
