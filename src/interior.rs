@@ -120,24 +120,23 @@ pub fn check_bounded(net: &ForceNetwork, settings: &InteriorSettings) -> Result<
 /// Solve the max-min-force LP.
 pub fn max_min_force(net: &ForceNetwork, settings: &InteriorSettings) -> Result<InteriorPoint> {
     let (eq, eq_rhs) = lp_equalities(net, settings.rank_rtol)?;
-    max_min_force_with(net, &eq, &eq_rhs, settings)
+    max_min_force_with(net, eq, eq_rhs)
 }
 
-/// [`max_min_force`] with the equality rows given (a maximal independent subset of
-/// `net.rows()` with its right-hand sides, as from [`lp_equalities`]), so that a family of
-/// networks differing only in right-hand sides can reuse one dense row selection.
+/// The max-min-force LP with equality rows chosen by the caller (they must be linearly
+/// independent and equivalent to `A f = b`), e.g. the sparse selection of a periodic packing
+/// that drops one particle's d balance rows without a dense rank decision.
 pub fn max_min_force_with(
     net: &ForceNetwork,
-    eq: &[Vec<(usize, f64)>],
-    eq_rhs: &[f64],
-    _settings: &InteriorSettings,
+    eq: Vec<Vec<(usize, f64)>>,
+    eq_rhs: Vec<f64>,
 ) -> Result<InteriorPoint> {
     let n = net.n_forces();
     let unit = net.force_unit;
     let t = n; // index of the margin variable
     let mut lp = LinearProgram::new(n + 1);
-    for (row, r) in eq.iter().zip(eq_rhs) {
-        lp.add_eq(row.clone(), *r);
+    for (row, r) in eq.into_iter().zip(eq_rhs) {
+        lp.add_eq(row, r);
     }
     let mut pinned = vec![false; n];
     for &p in &net.pins {
@@ -157,8 +156,8 @@ pub fn max_min_force_with(
     }
     let cap = 1e3 * unit;
     lp.add_le(vec![(t, 1.0)], cap);
-    lp.objective[t] = -1.0 / unit;
-    let sol = lp.solve()?;
+    lp.objective[t] = -1.0;
+    let sol = solve_in_units(lp, unit)?;
     match sol.outcome() {
         LpOutcome::Optimal => {}
         LpOutcome::Infeasible => {
@@ -224,9 +223,9 @@ pub fn implicit_zeros(net: &ForceNetwork, settings: &InteriorSettings) -> Result
             lp.add_le(vec![(u, -1.0), (n + s, 1.0)], 0.0);
             lp.add_le(vec![(n + s, 1.0)], unit);
             lp.add_le(vec![(n + s, -1.0)], 0.0);
-            lp.objective[n + s] = -1.0 / unit;
+            lp.objective[n + s] = -1.0;
         }
-        let sol = lp.solve()?;
+        let sol = solve_in_units(lp, unit)?;
         match sol.outcome() {
             LpOutcome::Optimal => {}
             LpOutcome::Infeasible => {
@@ -276,7 +275,7 @@ pub fn maximise(
     for &(i, c) in coeffs {
         lp.objective[i] -= c;
     }
-    let sol = lp.solve()?;
+    let sol = solve_in_units(lp, net.force_unit)?;
     sol.require_optimal("maximise a linear function of the forces")?;
     Ok(sol)
 }
@@ -308,4 +307,26 @@ pub fn face_dimension(
     face.pins.dedup();
     let rank = crate::nullspace::dense_rank(&face.rows(), settings.rank_rtol)?;
     Ok(face.n_forces() - rank)
+}
+
+/// Solve an LP whose variables are all forces (or force-like margins) in units of `unit`:
+/// the right-hand sides are divided by `unit` before the solve and the solution and
+/// objective multiplied back. Clarabel's tolerances are absolute, so without this the same
+/// scene with its target scaled by 1e12 fails (`InsufficientProgress`) and one scaled by
+/// 1e-12 gets a different interior point; in units of the force scale every scaled copy of a
+/// scene is the same LP up to the rounding of the right-hand sides (scale covariance).
+fn solve_in_units(mut lp: LinearProgram, unit: f64) -> Result<LpSolution> {
+    if !(unit.is_finite() && unit > 0.0) {
+        return lp.solve();
+    }
+    for r in lp.eq_rhs.iter_mut().chain(lp.le_rhs.iter_mut()) {
+        *r /= unit;
+    }
+    let mut sol = lp.solve()?;
+    for x in sol.x.iter_mut() {
+        *x *= unit;
+    }
+    sol.objective *= unit;
+    sol.objective_dual *= unit;
+    Ok(sol)
 }

@@ -29,6 +29,9 @@ enum Command {
     Generate {
         #[command(subcommand)]
         scene: Scene,
+        /// Print nothing on success.
+        #[arg(long, global = true)]
+        quiet: bool,
     },
     /// Counts, ranks, null-space dimension and interior margin of a packing.
     Info {
@@ -54,10 +57,21 @@ enum Command {
     },
     /// Exact biaxial failure thresholds tau_min, tau_max of a 2D packing (two LPs).
     Threshold(ThresholdArgs),
+    /// Compare a packing's P(f/<f>) with random constraint matrices (Sec. 6.6.2).
+    Random(RandomArgs),
+    /// Write the repulsive force polytope (A_eq triplets, b_eq, f >= 0) as JSON for peer samplers.
+    Export {
+        geometry: PathBuf,
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// SVG figures from fne's outputs.
     Plot {
         #[command(subcommand)]
         figure: PlotFigure,
+        /// Print nothing on success.
+        #[arg(long, global = true)]
+        quiet: bool,
     },
 }
 
@@ -77,9 +91,9 @@ enum PlotFigure {
         /// Logarithmic P axis.
         #[arg(long)]
         log: bool,
-        /// Exact curve: snooker3-interparticle, snooker3-wall or boltzmann:N:X.
-        #[arg(long)]
-        exact: Option<String>,
+        /// Exact curves, comma-separated: snooker3-interparticle, snooker3-wall, boltzmann:N:X.
+        #[arg(long, value_delimiter = ',')]
+        exact: Vec<String>,
         #[arg(long, default_value = "")]
         title: String,
     },
@@ -90,9 +104,10 @@ enum PlotFigure {
         out: PathBuf,
         #[arg(long, value_delimiter = ',')]
         classes: Vec<String>,
-        /// Exponents of guide lines c (f_max - f)^p.
+        /// Guide lines c (f_max - f)^P, comma-separated: P (every class) or CLASS=P, e.g.
+        /// typeI=4,boundary=3; c is fitted in the window f_max - f < f_max/4.
         #[arg(long, value_delimiter = ',', default_value = "3,4")]
-        guides: Vec<f64>,
+        guides: Vec<String>,
         #[arg(long, default_value = "")]
         title: String,
     },
@@ -131,6 +146,9 @@ struct ThresholdArgs {
     /// Write threshold.json, extremal-max.csv and extremal-min.csv here.
     #[arg(long)]
     out: Option<PathBuf>,
+    /// Print nothing on success (the results are in --out).
+    #[arg(long)]
+    quiet: bool,
 }
 
 #[derive(Subcommand)]
@@ -245,9 +263,12 @@ struct SampleArgs {
     bins: usize,
     #[arg(long, default_value_t = 20)]
     batches: usize,
-    /// Move kind (default: isotropic up to dimension 16, coordinate above).
+    /// Move kind (default: isotropic for orthonormal bases up to dimension 16, coordinate otherwise).
     #[arg(long, value_enum)]
     moves: Option<MoveKind>,
+    /// Null-space route: dense (SVD), local (wheel basis of a triangulated packing), or auto.
+    #[arg(long, value_enum, default_value = "auto")]
+    basis: pipeline::BasisKind,
     /// Seconds between checkpoints (0: after every segment).
     #[arg(long, default_value_t = 30.0)]
     checkpoint_secs: f64,
@@ -275,16 +296,69 @@ fn parse_shard(s: &str) -> Result<(usize, usize), String> {
     Ok((i, n))
 }
 
+#[derive(Args)]
+struct RandomArgs {
+    /// Packing whose number of forces, scale/stress rows and balance rank are kept.
+    #[arg(long)]
+    like: PathBuf,
+    /// Kinds of random balance block (comma-separated); the packing itself is always run as
+    /// the reference.
+    #[arg(
+        long,
+        value_enum,
+        value_delimiter = ',',
+        default_value = "directions,sparse,dense,none"
+    )]
+    kind: Vec<fne::random::RandomKind>,
+    /// Entry laws for sparse and dense (comma-separated).
+    #[arg(long, value_enum, value_delimiter = ',', default_value = "uniform")]
+    entries: Vec<fne::random::EntryLaw>,
+    /// Stress rows of `directions`: keep the packing's or recompute them from the random
+    /// directions.
+    #[arg(long, value_enum, default_value = "keep")]
+    stress_rows: fne::random::StressRowsMode,
+    /// Realizations per ensemble (random matrices; for the packing: independent runs).
+    #[arg(long, default_value_t = 10)]
+    realizations: usize,
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Output directory (created).
+    #[arg(long)]
+    out: PathBuf,
+    /// Recorded samples per chain per realization.
+    #[arg(long, default_value_t = 4000)]
+    samples: u64,
+    #[arg(long, default_value_t = 2)]
+    chains: usize,
+    #[arg(long, default_value_t = 200)]
+    burn_in: u64,
+    #[arg(long, default_value_t = 1)]
+    thin: u64,
+    /// Upper end of the common x = f/<f> binning.
+    #[arg(long, default_value_t = 6.0)]
+    x_max: f64,
+    #[arg(long, default_value_t = 60)]
+    x_bins: usize,
+    /// Bins in f per realization before re-binning into x.
+    #[arg(long, default_value_t = 1200)]
+    fine_bins: usize,
+    /// No table on the terminal.
+    #[arg(long)]
+    quiet: bool,
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
-        Command::Generate { scene } => generate(scene),
+        Command::Generate { scene, quiet } => generate(scene, quiet),
         Command::Info { geometry, json } => info(&geometry, json),
         Command::Sample(args) => sample(args),
         Command::Merge { out, dirs, quiet } => merge(&out, &dirs, quiet),
         Command::Scan(args) => scan(args),
         Command::Threshold(args) => threshold(args),
-        Command::Plot { figure } => plot(figure),
+        Command::Plot { figure, quiet } => plot(figure, quiet),
+        Command::Random(args) => random(args),
+        Command::Export { geometry, out } => export(&geometry, &out),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -313,7 +387,7 @@ fn exit_code(e: &FneError) -> u8 {
     }
 }
 
-fn generate(scene: Scene) -> fne::Result<()> {
+fn generate(scene: Scene, quiet: bool) -> fne::Result<()> {
     let (file, out) = match scene {
         Scene::Snooker { rows, out } => (fne::generate::snooker(rows)?, out),
         Scene::Hexagonal {
@@ -344,6 +418,9 @@ fn generate(scene: Scene) -> fne::Result<()> {
         source: std::io::Error::other(e),
     })?;
     output::write_atomic(&out, text.as_bytes())?;
+    if quiet {
+        return Ok(());
+    }
     eprintln!(
         "wrote {} ({} particles)",
         out.display(),
@@ -389,6 +466,7 @@ fn info(path: &Path, json: bool) -> fne::Result<()> {
         ns.rank, ns.balance_rank, ns.rank_tol
     );
     println!("dimension        {} = forces - rank", ns.dimension);
+    println!("basis            {:?} ({})", ns.basis, ns.basis_note);
     println!(
         "residuals        |AV| {:.1e}, |Af0-b|/|b| {:.1e}",
         ns.residual_basis, ns.residual_particular
@@ -406,6 +484,24 @@ fn info(path: &Path, json: bool) -> fne::Result<()> {
     for (n, m) in setup.classes.names.iter().zip(&setup.classes.members) {
         println!("class            {n}: {} forces", m.len());
     }
+    Ok(())
+}
+
+fn export(path: &Path, out: &Path) -> fne::Result<()> {
+    let packing = Packing::load(path)?;
+    let net = ForceNetwork::from_packing(&packing)?;
+    let e = fne::export::polytope(&net);
+    let json = serde_json::to_vec(&e).map_err(|err| FneError::Write {
+        path: out.to_path_buf(),
+        source: std::io::Error::other(err),
+    })?;
+    output::write_atomic(out, &json)?;
+    eprintln!(
+        "wrote {} ({} forces, {} equality rows)",
+        out.display(),
+        e.n_forces,
+        e.n_eq
+    );
     Ok(())
 }
 
@@ -461,6 +557,7 @@ fn sample(args: SampleArgs) -> fne::Result<()> {
             moves: args.moves,
             n_bins: args.bins,
             n_batches: args.batches,
+            basis: args.basis,
             ..Default::default()
         },
     };
@@ -515,16 +612,22 @@ fn sample(args: SampleArgs) -> fne::Result<()> {
         b
     };
     let mut last_ck = Instant::now();
+    // Seconds spent in burn-in and sampling (chains and recording; no checkpoint writes).
+    let mut chain_seconds = 0.0;
     if !run.burned_in {
         bar.set_message("burn-in");
+        let tb = Instant::now();
         run.burn_in(&setup)?;
+        chain_seconds += tb.elapsed().as_secs_f64();
         save(run)?;
         last_ck = Instant::now();
     }
     let segment = (total / 100).max(1);
     bar.set_position(run.samples_done());
     while !run.is_complete() {
+        let ta = Instant::now();
         run.advance(&setup, segment)?;
+        chain_seconds += ta.elapsed().as_secs_f64();
         bar.set_position(run.samples_done());
         if last_ck.elapsed().as_secs_f64() >= args.checkpoint_secs {
             save(run)?;
@@ -534,7 +637,7 @@ fn sample(args: SampleArgs) -> fne::Result<()> {
     save(run)?;
     bar.finish_and_clear();
     write_results(&setup, &settings, run, &out, &display, args.quiet)?;
-    let timing = serde_json::json!({"setup_seconds": setup.setup_seconds, "wall_seconds_this_process": t0.elapsed().as_secs_f64()});
+    let timing = serde_json::json!({"setup_seconds": setup.setup_seconds, "chain_seconds_this_process": chain_seconds, "wall_seconds_this_process": t0.elapsed().as_secs_f64()});
     output::write_atomic(&out.join("timing.json"), timing.to_string().as_bytes())
 }
 
@@ -752,7 +855,7 @@ fn scan(args: ScanArgs) -> fne::Result<()> {
     Ok(())
 }
 
-fn plot(figure: PlotFigure) -> fne::Result<()> {
+fn plot(figure: PlotFigure, quiet: bool) -> fne::Result<()> {
     use fne::figures;
     let out = match figure {
         PlotFigure::Pdf {
@@ -821,6 +924,10 @@ fn plot(figure: PlotFigure) -> fne::Result<()> {
                 })?;
                 with_max.push((n, m));
             }
+            let guides = guides
+                .iter()
+                .map(|g| figures::Guide::parse(g))
+                .collect::<fne::Result<Vec<_>>>()?;
             figures::save(&figures::tail_figure(&h, &with_max, &guides, &title)?, &out)?;
             out
         }
@@ -839,11 +946,19 @@ fn plot(figure: PlotFigure) -> fne::Result<()> {
         } => {
             let p = Packing::load(&geometry)?;
             let f = figures::read_forces(&forces)?;
+            let title = if title.is_empty() {
+                let file = forces.file_name().map(|n| n.to_string_lossy().into_owned());
+                format!("{}: {}", p.name, file.unwrap_or_default())
+            } else {
+                title
+            };
             figures::save_network(&figures::network_picture(&p, &f, &title)?, &out)?;
             out
         }
     };
-    eprintln!("wrote {}", out.display());
+    if !quiet {
+        eprintln!("wrote {}", out.display());
+    }
     Ok(())
 }
 
@@ -897,12 +1012,20 @@ fn threshold(args: ThresholdArgs) -> fne::Result<()> {
     let packing = Packing::load(&args.geometry)?;
     let settings = th::ThresholdSettings::default();
     let t = th::threshold(&packing, args.angle, &settings)?;
+    let quiet = args.quiet;
+    macro_rules! say {
+        ($($a:tt)*) => {
+            if !quiet {
+                println!($($a)*);
+            }
+        };
+    }
     let b = if args.bisect {
         Some(th::bisect(&packing, args.angle, &settings)?)
     } else {
         None
     };
-    println!(
+    say!(
         "{}: {} forces, {} particles, angle {} deg, pressure {}, shear {}",
         t.scene,
         t.n_forces,
@@ -914,21 +1037,21 @@ fn threshold(args: ThresholdArgs) -> fne::Result<()> {
             .unwrap_or_else(|| "free".into())
     );
     for (name, e) in [("tau_max", &t.max), ("tau_min", &t.min)] {
-        println!(
+        say!(
             "{name} = {:+.10} (face centre)  LP {} ({} iterations, primal res {:.1e}, dual res {:.1e}), |Af-b|/unit {:.1e}, min f/unit {:.1e}, {} loaded forces",
             e.tau_centre, e.lp.status, e.lp.iterations, e.lp.primal_residual, e.lp.dual_residual, e.equality_residual, e.min_force_relative, e.n_loaded
         );
         match (&e.vertex, &e.vertex_error) {
-            (Some(v), None) => println!(
+            (Some(v), None) => say!(
                 "  vertex: tau = {:+.15}, {} loaded forces, reduced system of rank {}, |Af-b|/unit {:.1e}, optimal face of dimension {}",
                 v.value, v.n_loaded, v.rank_support, v.equality_residual, v.optimal_face_dimension
             ),
-            (_, Some(why)) => println!("  no vertex: {why}"),
+            (_, Some(why)) => say!("  no vertex: {why}"),
             (None, None) => {}
         }
     }
     if let Some(b) = &b {
-        println!(
+        say!(
             "bisection: tau_max in [{:+.10}, {:+.10}], tau_min in [{:+.10}, {:+.10}] ({} margin LPs); differences from the LP {:.1e}, {:.1e}",
             b.tau_max_bracket[0],
             b.tau_max_bracket[1],
@@ -963,10 +1086,135 @@ fn threshold(args: ThresholdArgs) -> fne::Result<()> {
             &th::extremal_csv(&packing, &t.min, t.force_unit)?,
         )?;
         output::write_atomic(&out.join("threshold.json"), &json)?;
-        println!(
+        say!(
             "results in {}/ (threshold.json, extremal-max.csv, extremal-min.csv)",
             out.display()
         );
     }
     Ok(())
+}
+
+fn random(args: RandomArgs) -> fne::Result<()> {
+    use fne::random::{self, RandomSettings, Template, XBinning};
+    let t0 = Instant::now();
+    let packing = Packing::load(&args.like)?;
+    let template = Template::new(packing)?;
+    let settings = RandomSettings {
+        sample: SampleSettings {
+            samples_per_chain: args.samples,
+            chains: args.chains,
+            burn_in_sweeps: args.burn_in,
+            thin_sweeps: args.thin,
+            ..Default::default()
+        },
+        realizations: args.realizations,
+        seed: args.seed,
+        binning: XBinning {
+            x_max: args.x_max,
+            n_bins: args.x_bins,
+        },
+        fine_bins: args.fine_bins,
+        ..Default::default()
+    };
+    settings.validate()?;
+    std::fs::create_dir_all(&args.out).map_err(|source| FneError::Write {
+        path: args.out.clone(),
+        source,
+    })?;
+    let specs = random::ensembles(&args.kind, &args.entries, args.stress_rows);
+    let mut results = Vec::new();
+    let mut timing = Vec::new();
+    for spec in &specs {
+        let ts = Instant::now();
+        if !args.quiet {
+            eprintln!(
+                "{}: {} realizations ...",
+                spec.label(),
+                settings.realizations
+            );
+        }
+        results.push(random::run_ensemble(&template, spec, &settings)?);
+        timing.push(
+            serde_json::json!({"ensemble": spec.label(), "seconds": ts.elapsed().as_secs_f64()}),
+        );
+    }
+    let comparisons: Vec<random::Comparison> = results
+        .iter()
+        .map(|r| random::compare(&results[0], r, &settings))
+        .collect();
+    let table = serde_json::json!({
+        "fne_version": env!("CARGO_PKG_VERSION"),
+        "like": args.like.display().to_string(),
+        "scene": template.network.name,
+        "n_forces": template.n_forces(),
+        "balance_rows": template.network.balance.n_rows(),
+        "balance_rank": template.balance_rank,
+        "scale_rows": template.network.scale_names,
+        "settings": settings,
+        "comparisons": comparisons,
+    });
+    let json = serde_json::to_vec_pretty(&table).map_err(|e| FneError::Write {
+        path: args.out.join("comparison.json"),
+        source: std::io::Error::other(e),
+    })?;
+    output::write_atomic(
+        &args.out.join("histograms.csv"),
+        &random::histograms_csv(&results, &settings.binning)?,
+    )?;
+    output::write_atomic(
+        &args.out.join("realizations.csv"),
+        &random::realizations_csv(&results)?,
+    )?;
+    output::write_atomic(&args.out.join("comparison.json"), &json)?;
+    let tj = serde_json::json!({"ensembles": timing, "wall_seconds": t0.elapsed().as_secs_f64()});
+    output::write_atomic(&args.out.join("timing.json"), tj.to_string().as_bytes())?;
+    if !args.quiet {
+        print_random_table(&comparisons);
+        println!(
+            "results in {}/ (comparison.json, histograms.csv, realizations.csv)",
+            args.out.display()
+        );
+    }
+    Ok(())
+}
+
+fn print_random_table(cs: &[fne::random::Comparison]) {
+    let pm = |e: Option<fne::random::Estimate>| {
+        e.map_or("-".to_string(), |e| format!("{:.3}({:.3})", e.value, e.se))
+    };
+    println!(
+        "{:<20} {:>4} {:>5} {:>5} {:>5} {:>5} {:>14} {:>14} {:>14} {:>14} {:>14} {:>14} {:>14}",
+        "ensemble",
+        "R",
+        "samp",
+        "infs",
+        "unbd",
+        "fail",
+        "KS",
+        "L1",
+        "P(0)",
+        "P'(0)",
+        "var",
+        "tail c1",
+        "tail c2"
+    );
+    for c in cs {
+        let s = c.shape.as_ref();
+        println!(
+            "{:<20} {:>4} {:>5} {:>5} {:>5} {:>5} {:>14} {:>14} {:>14} {:>14} {:>14} {:>14} {:>14}",
+            c.label,
+            c.counts.realizations,
+            c.counts.sampled,
+            c.counts.infeasible,
+            c.counts.unbounded,
+            c.counts.failed + c.counts.inconsistent,
+            pm(c.ks),
+            pm(c.l1),
+            pm(s.map(|s| s.p0)),
+            pm(s.map(|s| s.slope0)),
+            pm(s.map(|s| s.variance)),
+            pm(s.map(|s| s.tail_c1)),
+            pm(s.map(|s| s.tail_c2)),
+        );
+    }
 }

@@ -325,7 +325,7 @@ fn choose_range(
             ));
         }
         // plotters' log ticks need max/min to be finite.
-        if scale == Scale::Log && !(hi / lo <= 1e300) {
+        if scale == Scale::Log && hi / lo > 1e300 {
             return Err(format!(
                 "{name} range ({lo}, {hi}) spans more than 300 decades"
             ));
@@ -373,7 +373,7 @@ fn choose_range(
         // Overflowing or degenerate spans (e.g. values near ±f64::MAX).
         a = a.max(-f64::MAX / 4.0);
         b = b.min(f64::MAX / 4.0);
-        if !(b > a) {
+        if b <= a || b.is_nan() {
             b = a + 1.0;
         }
     }
@@ -606,23 +606,22 @@ fn superscript(n: i64) -> String {
 
 /// `m×10ⁿ` with `decimals` digits in the mantissa (or `10ⁿ` when m = 1).
 fn sci(v: f64, decimals: usize) -> String {
-    if v == 0.0 {
-        return "0".into();
+    if v == 0.0 || !v.is_finite() {
+        return if v == 0.0 { "0".into() } else { String::new() };
     }
-    let mut e = v.abs().log10().floor() as i64;
-    let mut m = v / 10f64.powi(e as i32);
-    let mut ms = format!("{m:.decimals$}");
-    if ms.trim_start_matches('-').starts_with("10") {
-        e += 1;
-        m /= 10.0;
-        ms = format!("{m:.decimals$}");
-    }
-    if ms == "1" || (ms.starts_with("1.") && ms[2..].bytes().all(|b| b == b'0')) {
-        format!("10{}", superscript(e))
-    } else if ms == "-1" || (ms.starts_with("-1.") && ms[3..].bytes().all(|b| b == b'0')) {
-        format!("−10{}", superscript(e))
-    } else {
-        format!("{}×10{}", ms.replace('-', "−"), superscript(e))
+    // Rust's own exponent formatting rounds correctly, also for subnormal numbers.
+    let f = format!("{v:.decimals$e}");
+    let (m, e) = f.split_once('e').unwrap_or((f.as_str(), "0"));
+    let e: i64 = e.parse().unwrap_or(0);
+    let unit = m
+        .trim_start_matches('-')
+        .trim_end_matches('0')
+        .trim_end_matches('.')
+        == "1";
+    match (unit, m.starts_with('-')) {
+        (true, false) => format!("10{}", superscript(e)),
+        (true, true) => format!("−10{}", superscript(e)),
+        _ => format!("{}×10{}", m.replace('-', "−"), superscript(e)),
     }
 }
 
@@ -660,7 +659,7 @@ fn linear_formatter(ticks: &[f64]) -> impl Fn(&f64) -> String {
 
 fn log_label(v: &f64) -> String {
     let v = *v;
-    if !(v > 0.0) {
+    if v.is_nan() || v <= 0.0 {
         return String::new();
     }
     let e = v.log10();
@@ -1031,14 +1030,15 @@ where
         }
     }
 
-    // Frame on all four sides.
-    chart
-        .plotting_area()
-        .draw(&Rectangle::new(
-            [(xa.lo, ya.lo), (xa.hi, ya.hi)],
-            BLACK.stroke_width(1),
-        ))
-        .map_err(de)?;
+    // Close the frame: top and right edges, meeting the mesh's left (one pixel left of the
+    // plotting area) and bottom (one pixel below) axis lines.
+    let lo = chart.backend_coord(&(xa.lo, ya.lo));
+    let hi = chart.backend_coord(&(xa.hi, ya.hi));
+    root.draw(&PathElement::new(
+        vec![(lo.0 - 1, hi.1), (hi.0, hi.1), (hi.0, lo.1 + 1)],
+        BLACK.stroke_width(1),
+    ))
+    .map_err(de)?;
 
     // Legend, in the corner of the plot where it hides the least data.
     let labels: Vec<&str> = fig
@@ -1198,26 +1198,39 @@ fn network_svg(pic: &NetworkPicture) -> std::result::Result<String, String> {
     }
 
     let size = f64::from(pic.size);
-    let margin = (0.03 * size).max(4.0);
-    let scale = (size - 2.0 * margin) / w.max(h);
+    let r_min = disks.iter().map(|d| d.1).fold(f64::INFINITY, f64::min);
+    // The widest stroke is 0.6 of the smallest disk radius; the margin holds half of it (round
+    // caps reach w/2 past a segment's end), so strokes ending on the bounding box stay inside.
+    let mut margin = (0.03 * size).max(4.0);
+    let mut scale = (size - 2.0 * margin) / w.max(h);
+    if r_min.is_finite() && 0.3 * r_min * scale + 2.0 > margin {
+        margin = (0.3 * r_min * scale + 2.0).min(0.25 * size);
+        scale = (size - 2.0 * margin) / w.max(h);
+    }
     let title_h = if pic.title.is_empty() {
         0.0
     } else {
         (0.045 * size).clamp(14.0, 40.0) * 1.6
     };
+    let f_max = segs.iter().map(|s| s.force.abs()).fold(0.0f64, f64::max);
+    // A caption under the picture gives the force of the widest line.
+    let caption_h = if f_max > 0.0 {
+        (0.03 * size).clamp(10.0, 28.0) * 1.6
+    } else {
+        0.0
+    };
     let cw = w * scale + 2.0 * margin;
-    let ch = h * scale + 2.0 * margin + title_h;
+    let ch = h * scale + 2.0 * margin + title_h + caption_h;
     let tx = |x: f64| margin + (x - bb[0]) * scale;
     let ty = |y: f64| title_h + margin + (bb[3] - y) * scale;
 
-    let r_min_px = disks.iter().map(|d| d.1).fold(f64::INFINITY, f64::min) * scale;
+    let r_min_px = r_min * scale;
     let r_min_px = if r_min_px.is_finite() {
         r_min_px
     } else {
         0.01 * size / 0.6
     };
     let w_max = 0.6 * r_min_px;
-    let f_max = segs.iter().map(|s| s.force.abs()).fold(0.0f64, f64::max);
     let outline = (0.06 * r_min_px).clamp(0.3, 1.5);
 
     let mut svg = String::new();
@@ -1231,8 +1244,10 @@ fn network_svg(pic: &NetworkPicture) -> std::result::Result<String, String> {
         svg,
         r#"<rect x="0" y="0" width="{cw:.2}" height="{ch:.2}" fill="white"/>"#
     );
+    // DejaVu Sans averages about 0.6 em per character: shrink a long title or caption to fit.
+    let fit = |fs: f64, text: &str| fs.min(0.95 * cw / (0.6 * text.chars().count().max(1) as f64));
     if !pic.title.is_empty() {
-        let fs = title_h / 1.6;
+        let fs = fit(title_h / 1.6, &pic.title);
         let _ = writeln!(
             svg,
             r#"<text x="{:.2}" y="{:.2}" text-anchor="middle" font-family="{FONT_FAMILY}" font-size="{fs:.1}" fill="black">{}</text>"#,
@@ -1255,7 +1270,27 @@ fn network_svg(pic: &NetworkPicture) -> std::result::Result<String, String> {
         );
     }
     let _ = writeln!(svg, "</g>");
-    let _ = writeln!(svg, r#"<g stroke-linecap="round">"#);
+    if caption_h > 0.0 {
+        let caption = format!("line width proportional to force; widest line: f = {f_max:.4}");
+        let fs = fit(caption_h / 1.6, &caption);
+        let _ = writeln!(
+            svg,
+            r#"<text x="{:.2}" y="{:.2}" text-anchor="middle" font-family="{FONT_FAMILY}" font-size="{fs:.1}" fill="black">{}</text>"#,
+            cw / 2.0,
+            ch - 0.45 * caption_h,
+            xml_escape(&caption)
+        );
+    }
+    // Nothing drawn below may cover the title or the caption.
+    let _ = writeln!(
+        svg,
+        r#"<clipPath id="fne-network-area"><rect x="0" y="{title_h:.2}" width="{cw:.2}" height="{:.2}"/></clipPath>"#,
+        ch - title_h - caption_h
+    );
+    let _ = writeln!(
+        svg,
+        r#"<g stroke-linecap="round" clip-path="url(#fne-network-area)">"#
+    );
     if f_max > 0.0 {
         for s in &segs {
             let width = w_max * s.force.abs() / f_max;
@@ -1330,9 +1365,9 @@ mod tests {
                 fig.series
                     .push(Series::dashed("d", nan.clone(), nan.clone()));
                 fig.series.push(Series::step("s", nan.clone(), nan.clone()));
-                if let Ok(svg) = render_svg_string(&fig) {
-                    assert!(svg.contains("<svg"));
-                }
+                // Nothing is drawable: an empty pair of axes.
+                let svg = render_svg_string(&fig).unwrap();
+                assert!(svg.contains("<svg") && !svg.contains("NaN"));
             }
         }
     }
@@ -1369,7 +1404,17 @@ mod tests {
                             }],
                             ..Figure::default()
                         };
-                        let _ = render_svg_string(&fig);
+                        let svg = render_svg_string(&fig)
+                            .unwrap_or_else(|e| panic!("{x:?} {y:?} {style:?} {xs:?} {ys:?}: {e}"));
+                        assert!(
+                            !svg.contains("NaN") && !svg.contains("inf"),
+                            "{x:?} {y:?} {style:?} {xs:?} {ys:?} {}",
+                            svg.lines()
+                                .filter(|l| l.contains("NaN") || l.contains("inf"))
+                                .take(3)
+                                .collect::<Vec<_>>()
+                                .join("\n")
+                        );
                     }
                 }
             }
@@ -1422,6 +1467,10 @@ mod tests {
         assert_eq!(f(&-1e-17), "0.0");
         let f = linear_formatter(&[0.0, 2e-5, 4e-5]);
         assert_eq!(f(&2e-5), "2×10⁻⁵");
+        assert_eq!(sci(1e5, 0), "10⁵");
+        assert_eq!(sci(5e-324, 0), "5×10⁻³²⁴");
+        assert_eq!(sci(-2.5e7, 1), "−2.5×10⁷");
+        assert_eq!(sci(9.99e3, 1), "10⁴");
     }
 
     #[test]
@@ -1482,9 +1531,17 @@ mod tests {
         assert_eq!(w.len(), 3);
         assert!((w[1] / w[0] - 2.0).abs() < 1e-3, "{w:?}");
         assert!((w[2] / w[0] - 4.0).abs() < 1e-3, "{w:?}");
-        // Largest width is 0.6 × the smallest radius in pixels.
-        let scale = (400.0 - 2.0 * 12.0) / 4.0;
-        assert!((w[2] - 0.6 * scale).abs() < 1e-2, "{w:?}");
+        // Largest width is 0.6 × the smallest radius in pixels (read from the circles).
+        let radii: Vec<f64> = svg
+            .match_indices(" r=\"")
+            .map(|(i, m)| {
+                let rest = &svg[i + m.len()..];
+                rest[..rest.find('"').unwrap()].parse::<f64>().unwrap()
+            })
+            .collect();
+        assert_eq!(radii.len(), 3);
+        let rmin = radii.iter().cloned().fold(f64::INFINITY, f64::min);
+        assert!((w[2] - 0.6 * rmin).abs() < 1e-2, "{w:?} vs radius {rmin}");
     }
 
     #[test]

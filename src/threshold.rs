@@ -463,12 +463,7 @@ impl<'a> FixedTau<'a> {
         }
         let rhs = net.rhs();
         let eq_rhs: Vec<f64> = self.sel.iter().map(|&r| rhs[r]).collect();
-        let is = InteriorSettings {
-            margin_rtol: self.settings.margin_rtol,
-            rank_rtol: self.settings.rank_rtol,
-            ..Default::default()
-        };
-        match max_min_force_with(&net, &self.eq, &eq_rhs, &is) {
+        match max_min_force_with(&net, self.eq.clone(), eq_rhs) {
             Ok(ip) => {
                 let m = ip.margin / net.force_unit;
                 Ok((m > self.settings.margin_rtol, Some(m)))

@@ -1,3 +1,5 @@
+"""Local exponent m of ln Omega = a + m ln|tau_c - tau| over each tip scan.
+usage: fit_tip.py DIR TAU_MAX [TAU_MIN]  (DIR holds max-X/ and min-X/ scan outputs)"""
 import csv, math, sys, glob
 def load(d):
     r=list(csv.DictReader(open(d+'/omega.csv')))
@@ -18,9 +20,9 @@ def fit(pts, tc, side):
     n=len(X); s2=sum(r*r for r in res)/max(n-2,1)
     xs=sum((x-mx)**2 for x in X)
     return m, math.sqrt(s2/xs) if xs>0 else float('nan'), n, min(abs(tc-t) for t,_,_,_ in pts), max(abs(tc-t) for t,_,_,_ in pts)
-prefix=sys.argv[1]; tc=float(sys.argv[2])
-for side,sgn in [('max',1),('min',-1)]:
+prefix=sys.argv[1]; tmax=float(sys.argv[2]); tmin=float(sys.argv[3]) if len(sys.argv)>3 else -tmax
+for side,tc in [('max',tmax),('min',tmin)]:
     for d in sorted(glob.glob(prefix+'/'+side+'-*'), key=lambda s:-float(s.split('-')[-1])):
         pts=load(d)
-        m,e,n,x0,x1=fit(pts, sgn*tc, side)
+        m,e,n,x0,x1=fit(pts, tc, side)
         print(f"{side} x in [{x0:.4g},{x1:.4g}] bins {n}: m = {m:.2f} +- {e:.2f}")
