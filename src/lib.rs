@@ -27,5 +27,6 @@ pub mod random;
 pub mod sampler;
 pub mod scan;
 pub mod threshold;
+pub mod vertex;
 
 pub use error::{FneError, Result};
