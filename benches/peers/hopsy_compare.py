@@ -1,0 +1,173 @@
+"""Sample the polytope of `fne export` with hopsy and compare with an fne run of the same scene.
+
+Usage: python hopsy_compare.py EXPORT.json FNE_RUN_DIR [--budget S] [--methods a,b] [--chains C]
+
+The equality system A_eq f = b_eq is removed *before* hopsy sees it: f = x0 + N z with N an
+orthonormal basis of null(A_eq) (scipy.linalg.null_space, dense SVD) and x0 the exported
+class-uniform interior point, so hopsy samples z in {z : -N z <= x0} of dimension D with no
+equality constraints and no rounding (N is orthonormal, so the z-polytope is as round as the
+force polytope). Each method gets a fixed wall-time budget per run (a short calibration run
+picks the number of samples); thinning = D steps per recorded sample (one "sweep", as fne).
+
+Reported per method: sampling seconds, min over forces of hopsy.ess (bulk, arviz-style, on
+the forces f = x0 + N z) and of the batch-means ESS (20 batches per chain, the estimator of
+fne's summary.json results.slowest_force.ess), ESS/s of the slowest force. The fne side is
+read from FNE_RUN_DIR (summary.json, timing.json: chain_seconds_this_process). P(f): the
+pooled histogram of all forces of hopsy's best method on fne's bin edges, with batch-means
+errors, compared bin by bin with fne's class `all` (max |z| and chi^2 per bin over bins with
+>= 50 counts in both).
+"""
+
+import argparse
+import json
+import sys
+import time
+
+import numpy as np
+import scipy.linalg
+import hopsy
+
+N_BATCHES = 20
+MIN_COUNT = 50
+
+
+def batch_means_ess(x):
+    """x: (chains, draws, n). ESS per column from batch means, pooled over chains (as fne)."""
+    c, d, n = x.shape
+    blen = d // N_BATCHES
+    xs = x[:, : blen * N_BATCHES, :]
+    total = c * blen * N_BATCHES
+    mean = xs.reshape(-1, n).mean(axis=0)
+    var = xs.reshape(-1, n).var(axis=0)
+    bm = xs.reshape(c, N_BATCHES, blen, n).mean(axis=2).reshape(-1, n)
+    vb = blen * ((bm - mean) ** 2).sum(axis=0) / (bm.shape[0] - 1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ess = np.where(vb > 0, total * var / vb, np.inf)
+    return ess
+
+
+def histogram(x, edges):
+    """Pooled density of all entries of x (chains, draws, n) on edges, batch-means errors."""
+    c, d, n = x.shape
+    blen = d // N_BATCHES
+    w = np.diff(edges)
+    counts = np.zeros(len(w))
+    dens_b = []
+    for ch in range(c):
+        for j in range(N_BATCHES):
+            h, _ = np.histogram(x[ch, j * blen : (j + 1) * blen, :].ravel(), bins=edges)
+            counts += h
+            dens_b.append(h / (blen * n * w))
+    dens_b = np.array(dens_b)
+    dens = counts / (c * N_BATCHES * blen * n * w)
+    se = dens_b.std(axis=0, ddof=1) / np.sqrt(dens_b.shape[0])
+    return counts, dens, se
+
+
+def make_proposal(name, problem, x0, d):
+    p = getattr(hopsy, name)
+    if name in ("UniformCoordinateHitAndRunProposal", "UniformHitAndRunProposal"):
+        return p
+    # step-size proposals: a step of the order of the inscribed radius
+    return p(problem, starting_point=x0, stepsize=0.1)
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("export")
+    ap.add_argument("fne_run")
+    ap.add_argument("--budget", type=float, default=30.0, help="sampling seconds per method")
+    ap.add_argument(
+        "--methods",
+        default="UniformCoordinateHitAndRunProposal,UniformHitAndRunProposal",
+    )
+    ap.add_argument("--chains", type=int, default=2)
+    ap.add_argument("--procs", type=int, default=1, help="hopsy n_procs (2 failed to unpickle this Problem in hopsy 1.7.0)")
+    ap.add_argument("--thinning", type=int, default=0, help="steps per sample (0: D)")
+    a = ap.parse_args()
+
+    e = json.load(open(a.export))
+    n = e["n_forces"]
+    t0 = time.time()
+    A = np.zeros((e["n_eq"], n))
+    A[e["eq_rows"], e["eq_cols"]] = e["eq_vals"]
+    b = np.array(e["b_eq"])
+    if not e.get("interior_point"):
+        sys.exit("the export has no interior point")
+    x0 = np.array(e["interior_point"])
+    res = np.abs(A @ x0 - b).max()
+    N = scipy.linalg.null_space(A)
+    d = N.shape[1]
+    t_null = time.time() - t0
+    print(f"scene: {n} forces, {e['n_eq']} equality rows, null space D = {d} "
+          f"(null_space {t_null:.1f} s), |A x0 - b| = {res:.1e}, min x0 = {x0.min():.3g}")
+    problem = hopsy.Problem(-N, x0.copy())
+    z0 = np.zeros(d)
+    thin = a.thinning or d
+
+    fne_s = json.load(open(f"{a.fne_run}/summary.json"))
+    fne_t = json.load(open(f"{a.fne_run}/timing.json"))
+    r = fne_s["results"]
+    fne_ess = r["slowest_force"]["ess"]
+    fne_secs = fne_t["chain_seconds_this_process"]
+    fne_rate = fne_ess / fne_secs
+    moves = sum(ch["moves"] for ch in r["chains"])
+    print(f"fne ({fne_s['counts']['basis']}): chain {fne_secs:.2f} s, {moves:.3g} moves, "
+          f"min ESS (batch means) {fne_ess:.1f}, ESS/s {fne_rate:.3g}")
+    allc = [c for c in r["classes"] if c["name"] == "all"][0]
+    edges = np.array([bn["lo"] for bn in allc["bins"]] + [allc["bins"][-1]["hi"]])
+    fne_d = np.array([bn["density"] for bn in allc["bins"]])
+    fne_se = np.array([bn["density_se"] for bn in allc["bins"]])
+    fne_c = np.array([bn["count"] for bn in allc["bins"]])
+
+    best = None
+    for name in a.methods.split(","):
+        try:
+            prop = make_proposal(name, problem, z0, d)
+            mk = lambda: [hopsy.MarkovChain(problem, prop, starting_point=z0) for _ in range(a.chains)]
+            rngs = [hopsy.RandomNumberGenerator(seed=11 + i) for i in range(a.chains)]
+            chains = mk()
+            # calibration (doubling until 5 % of the budget), then burn-in of 10 % of the
+            # budget; the same chains continue into the measured run
+            k, per = N_BATCHES, None
+            while per is None:
+                t1 = time.time()
+                hopsy.sample(chains, rngs, n_samples=k, thinning=thin, n_procs=a.procs)
+                dt = time.time() - t1
+                if dt >= 0.05 * a.budget or k >= 1 << 22:
+                    per = dt / k
+                k *= 2
+            n_burn = max(N_BATCHES, int(0.1 * a.budget / per))
+            hopsy.sample(chains, rngs, n_samples=n_burn, thinning=thin, n_procs=a.procs)
+            n_samp = max(5 * N_BATCHES, int(a.budget / per))
+            t1 = time.time()
+            acc, s = hopsy.sample(chains, rngs, n_samples=n_samp, thinning=thin, n_procs=a.procs)
+            dt = time.time() - t1
+        except Exception as ex:  # a proposal that does not apply here is reported, not fatal
+            print(f"hopsy {name}: failed: {ex}")
+            continue
+        s = np.asarray(s)  # (chains, draws, d)
+        f = x0 + s @ N.T
+        ess_bulk = np.asarray(hopsy.ess(f)).ravel()
+        ess_bm = batch_means_ess(f)
+        eb, em = float(np.min(ess_bulk)), float(np.min(ess_bm))
+        rate = em / dt
+        print(f"hopsy {name}: {a.chains} chains x {n_samp} samples, thinning {thin}, "
+              f"{dt:.1f} s wall (n_procs {a.procs}), acceptance {np.mean(acc):.2f}, "
+              f"min ESS bulk {eb:.1f}, batch means {em:.1f}, ESS/s {rate:.3g} "
+              f"(bulk {eb / dt:.3g}); min f seen {f.min():.2e}")
+        if best is None or rate > best[1]:
+            best = (name, rate, f)
+    if best is None:
+        sys.exit("no hopsy method ran")
+    name, rate, f = best
+    print(f"fne/hopsy ESS/s of the slowest force: {fne_rate / rate:.3g} (hopsy best: {name})")
+    counts, dens, se = histogram(f, edges)
+    ok = (counts >= MIN_COUNT) & (fne_c >= MIN_COUNT)
+    z = (dens - fne_d)[ok] / np.sqrt(se[ok] ** 2 + fne_se[ok] ** 2)
+    print(f"P(f) hopsy ({name}) vs fne on {ok.sum()} bins: max |z| {np.abs(z).max():.2f}, "
+          f"chi^2/bin {np.mean(z ** 2):.2f}")
+
+
+if __name__ == "__main__":
+    main()
