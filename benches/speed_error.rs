@@ -255,8 +255,7 @@ fn main() {
     for (name, pts, _) in &scenes {
         let x: Vec<f64> = pts.iter().map(|p| p.seconds).collect();
         let y: Vec<f64> = pts.iter().map(|p| p.l1).collect();
-        series.push(Series::line(name.clone(), x.clone(), y.clone()));
-        series.push(Series::points("", x, y, None));
+        series.push(Series::line(name.clone(), x, y));
     }
     // guide: error ∝ t^(-1/2) through the first point of the first scene
     if let Some(p) = scenes.first().and_then(|s| s.1.first()) {
