@@ -96,22 +96,6 @@ fn same_seed_gives_identical_output_for_any_thread_count_and_another_seed_does_n
         );
     }
     let other = scratch("seed");
-    let st = fne()
-        .arg("sample")
-        .arg(geometry())
-        .args([
-            "--samples",
-            "1000",
-            "--chains",
-            "4",
-            "--seed",
-            "10",
-            "--quiet",
-            "--out",
-        ])
-        .arg(&other)
-        .status()
-        .unwrap();
-    assert!(st.success());
+    run_seed(&other, &[], "2", "10");
     assert!(read(&one.join("histograms.csv")) != read(&other.join("histograms.csv")));
 }

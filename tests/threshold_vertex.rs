@@ -154,7 +154,11 @@ fn sample_near_threshold(eps: f64) {
     assert!(setup.nullspace.dimension > 0);
     // Still strictly inside: prepare pins no implicit zeros and finds a positive margin.
     assert!(setup.implicit_zeros.is_empty(), "eps {eps}");
-    assert!(setup.interior.margin_relative > 1e-9, "eps {eps}: {:?}", setup.interior);
+    assert!(
+        setup.interior.margin_relative > 1e-9,
+        "eps {eps}: {:?}",
+        setup.interior
+    );
     assert!(
         res.min_force_seen_relative >= -1e-12,
         "eps {eps}: min force {:.3e} <f>",
