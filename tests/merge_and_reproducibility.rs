@@ -19,6 +19,10 @@ fn geometry() -> PathBuf {
 }
 
 fn run(out: &Path, extra: &[&str], threads: &str) {
+    run_seed(out, extra, threads, "9")
+}
+
+fn run_seed(out: &Path, extra: &[&str], threads: &str, seed: &str) {
     let st = fne()
         .arg("sample")
         .arg(geometry())
@@ -28,7 +32,7 @@ fn run(out: &Path, extra: &[&str], threads: &str) {
             "--chains",
             "4",
             "--seed",
-            "9",
+            seed,
             "--quiet",
             "--out",
         ])
