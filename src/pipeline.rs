@@ -37,7 +37,7 @@ pub enum BasisKind {
 /// Largest polytope dimension for which moves default to isotropic directions.
 pub const ISOTROPIC_MAX_DIMENSION: usize = 16;
 /// `BasisKind::Auto` uses the dense basis up to this many forces.
-pub const AUTO_DENSE_MAX_FORCES: usize = 1000;
+pub const AUTO_DENSE_MAX_FORCES: usize = 500;
 
 /// Settings of a sampling run. Defaults are documented on each field.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
