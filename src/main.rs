@@ -461,9 +461,14 @@ fn info(path: &Path, json: bool) -> fne::Result<()> {
         "equations        {} ({} balance, {} scale/stress {:?}, {} pinned)",
         ns.n_equations, ns.balance_rows, ns.scale_rows, setup.network.scale_names, ns.pinned_rows
     );
+    let how = if ns.rank_tol > 0.0 {
+        format!("SVD, tolerance {:.2e}", ns.rank_tol)
+    } else {
+        "from the wheel-basis span check, no SVD".to_string()
+    };
     println!(
-        "rank             {} (balance block {}), tolerance {:.2e}",
-        ns.rank, ns.balance_rank, ns.rank_tol
+        "rank             {} (balance block {}), {how}",
+        ns.rank, ns.balance_rank
     );
     println!("dimension        {} = forces - rank", ns.dimension);
     println!("basis            {:?} ({})", ns.basis, ns.basis_note);
