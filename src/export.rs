@@ -71,3 +71,128 @@ pub fn polytope(net: &ForceNetwork) -> PolytopeExport {
         force_unit: net.force_unit,
     }
 }
+
+/// A basis of null(A) from the local wheel construction, for peers that sample the reduced
+/// polytope `{ z : -W z <= x0 }` (`f = x0 + W z`, dimensionless coefficients `z`, forces in
+/// the units of the packing file). `W` is `n_forces x n_directions`, stored as triplets
+/// `W[rows[k], cols[k]] = vals[k]` (entries are +-1: the spokes and the ring of a wheel).
+/// Invariant: `n_directions == dimension` (the columns are linearly independent and span
+/// null(A)); when the wheels are one more than the dimension, the wheel `dropped` is left
+/// out (on a periodic triangulation the wheels sum to zero, so any one can go).
+#[derive(Debug, Clone, Serialize)]
+pub struct BasisExport {
+    pub format: &'static str,
+    pub scene: String,
+    pub n_forces: usize,
+    pub n_directions: usize,
+    /// Dimension of null(A).
+    pub dimension: usize,
+    /// Index of the wheel (particle) left out, if any.
+    pub dropped: Option<usize>,
+    pub rows: Vec<usize>,
+    pub cols: Vec<usize>,
+    pub vals: Vec<f64>,
+}
+
+/// The wheel basis of `net` with linearly dependent wheels removed, or why it is unavailable
+/// (`FneError::Setting { name: "basis-out" }`: no wheel basis, or more than one dependent
+/// wheel).
+pub fn wheel_basis(net: &ForceNetwork) -> crate::Result<BasisExport> {
+    let unavailable = |problem: String| crate::error::FneError::Setting {
+        name: "basis-out".into(),
+        problem,
+    };
+    let lb = local::wheel_basis(net, &local::LocalSettings::default())
+        .map_err(|r| unavailable(format!("no local wheel basis: {r}")))?;
+    let dirs = &lb.directions;
+    let n_wheels = dirs.col_ptr.len() - 1;
+    let keep = match n_wheels.checked_sub(lb.dimension) {
+        Some(0) => n_wheels,
+        Some(1) => n_wheels - 1,
+        _ => {
+            return Err(unavailable(format!(
+                "{n_wheels} wheels for a {}-dimensional null space",
+                lb.dimension
+            )))
+        }
+    };
+    let (mut rows, mut cols, mut vals) = (Vec::new(), Vec::new(), Vec::new());
+    for c in 0..keep {
+        for k in dirs.col_ptr[c]..dirs.col_ptr[c + 1] {
+            rows.push(dirs.rows[k] as usize);
+            cols.push(c);
+            vals.push(dirs.vals[k]);
+        }
+    }
+    if keep < n_wheels {
+        if let local::SpanCheck::Dense { .. } = lb.span_check {
+            // the dependency is not known in closed form: check the kept columns' rank
+            let mut wm = faer::Mat::<f64>::zeros(net.n_forces(), keep);
+            for ((&r, &c), &v) in rows.iter().zip(&cols).zip(&vals) {
+                wm[(r, c)] = v;
+            }
+            let sv = wm
+                .singular_values()
+                .map_err(|e| crate::error::FneError::Numerical {
+                    stage: "rank of the exported wheel basis".into(),
+                    detail: format!("{e:?}"),
+                })?;
+            let smax = sv.iter().cloned().fold(0.0, f64::max);
+            let rank = sv.iter().filter(|&&x| x > 1e-10 * smax).count();
+            if rank != lb.dimension {
+                return Err(unavailable(format!(
+                    "dropping the last wheel leaves rank {rank} < {}",
+                    lb.dimension
+                )));
+            }
+        }
+    }
+    Ok(BasisExport {
+        format: "fne-basis-v1",
+        scene: net.name.clone(),
+        n_forces: net.n_forces(),
+        n_directions: keep,
+        dimension: lb.dimension,
+        dropped: (keep < n_wheels).then_some(n_wheels - 1),
+        rows,
+        cols,
+        vals,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::generate;
+
+    /// The exported basis is independent, spans null(A) (rank = dimension) and every column
+    /// is in null(A); a dense SVD rank check on a small lattice.
+    #[test]
+    fn wheel_basis_is_a_basis_of_the_null_space() {
+        let file = generate::hexagonal(4, 4, 0.0, 1.0).expect("hexagonal 4x4");
+        let packing = crate::geometry::Packing::from_file(file, std::path::Path::new("hex"))
+            .expect("packing");
+        let net = ForceNetwork::from_packing(&packing).expect("network");
+        let b = wheel_basis(&net).expect("wheel basis");
+        assert_eq!(b.n_directions, b.dimension);
+        assert_eq!(b.dropped, Some(15));
+        let mut wm = faer::Mat::<f64>::zeros(b.n_forces, b.n_directions);
+        for ((&r, &c), &v) in b.rows.iter().zip(&b.cols).zip(&b.vals) {
+            wm[(r, c)] = v;
+        }
+        let sv = wm.singular_values().expect("svd");
+        let smax = sv.iter().cloned().fold(0.0, f64::max);
+        assert_eq!(
+            sv.iter().filter(|&&x| x > 1e-10 * smax).count(),
+            b.dimension
+        );
+        let rows = net.rows();
+        for c in 0..b.n_directions {
+            for r in 0..rows.n_rows() {
+                let (cols, vals) = rows.row(r);
+                let s: f64 = cols.iter().zip(vals).map(|(&k, &v)| v * wm[(k, c)]).sum();
+                assert!(s.abs() < 1e-12, "column {c} row {r}: {s}");
+            }
+        }
+    }
+}

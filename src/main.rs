@@ -64,6 +64,9 @@ enum Command {
         geometry: PathBuf,
         #[arg(long)]
         out: PathBuf,
+        /// Also write the local wheel basis of null(A) (triplets, one dependent wheel dropped).
+        #[arg(long)]
+        basis_out: Option<PathBuf>,
     },
     /// SVG figures from fne's outputs.
     Plot {
@@ -358,7 +361,11 @@ fn main() -> ExitCode {
         Command::Threshold(args) => threshold(args),
         Command::Plot { figure, quiet } => plot(figure, quiet),
         Command::Random(args) => random(args),
-        Command::Export { geometry, out } => export(&geometry, &out),
+        Command::Export {
+            geometry,
+            out,
+            basis_out,
+        } => export(&geometry, &out, basis_out.as_deref()),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -487,9 +494,24 @@ fn info(path: &Path, json: bool) -> fne::Result<()> {
     Ok(())
 }
 
-fn export(path: &Path, out: &Path) -> fne::Result<()> {
+fn export(path: &Path, out: &Path, basis_out: Option<&Path>) -> fne::Result<()> {
     let packing = Packing::load(path)?;
     let net = ForceNetwork::from_packing(&packing)?;
+    if let Some(bp) = basis_out {
+        let b = fne::export::wheel_basis(&net)?;
+        let json = serde_json::to_vec(&b).map_err(|err| FneError::Write {
+            path: bp.to_path_buf(),
+            source: std::io::Error::other(err),
+        })?;
+        output::write_atomic(bp, &json)?;
+        eprintln!(
+            "wrote {} ({} x {} wheel basis, {} non-zeros)",
+            bp.display(),
+            b.n_forces,
+            b.n_directions,
+            b.vals.len()
+        );
+    }
     let e = fne::export::polytope(&net);
     let json = serde_json::to_vec(&e).map_err(|err| FneError::Write {
         path: out.to_path_buf(),
