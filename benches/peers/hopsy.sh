@@ -5,6 +5,8 @@
 #   BUDGET_S: hopsy sampling seconds per method (default 30); FNE_SAMPLES per chain (2000).
 #   METHODS: comma-separated hopsy proposal class names (default coordinate and isotropic
 #   hit-and-run); BASIS: fne --basis (default local).
+#   HOPSY_BASIS=wheel: give hopsy fne's wheel basis (fne export --basis-out) instead of the
+#   dense orthonormal null space (scipy SVD, infeasible at N = 4096).
 # Creates a venv in ${VENV:-/tmp/fne-hopsy-venv} with hopsy, numpy and scipy.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
@@ -19,9 +21,15 @@ if [[ $GEOM == hex:* ]]; then
   l=${GEOM#hex:}; "$FNE" generate hexagonal --lx "$l" --ly "$l" --out "$TMP/geom.json" 2>/dev/null
   GEOM=$TMP/geom.json
 fi
-"$FNE" export "$GEOM" --out "$TMP/polytope.json"
+EXTRA=()
+if [[ ${HOPSY_BASIS:-orthonormal} == wheel ]]; then
+  "$FNE" export "$GEOM" --out "$TMP/polytope.json" --basis-out "$TMP/basis.json"
+  EXTRA=(--basis "$TMP/basis.json")
+else
+  "$FNE" export "$GEOM" --out "$TMP/polytope.json"
+fi
 "$FNE" sample "$GEOM" --out "$TMP/fne" --basis "$BASIS" --samples "$SAMPLES" --burn-in 200 \
   --chains 2 --checkpoint-secs 1e9 --quiet
 "$VENV/bin/python" benches/peers/hopsy_compare.py "$TMP/polytope.json" "$TMP/fne" \
-  --budget "$BUDGET" --methods "$METHODS"
+  --budget "$BUDGET" --methods "$METHODS" "${EXTRA[@]}"
 rm -rf "$TMP"

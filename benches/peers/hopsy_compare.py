@@ -1,12 +1,18 @@
 """Sample the polytope of `fne export` with hopsy and compare with an fne run of the same scene.
 
 Usage: python hopsy_compare.py EXPORT.json FNE_RUN_DIR [--budget S] [--methods a,b] [--chains C]
+                                [--basis BASIS.json]
 
 The equality system A_eq f = b_eq is removed *before* hopsy sees it: f = x0 + N z with N an
 orthonormal basis of null(A_eq) (scipy.linalg.null_space, dense SVD) and x0 the exported
 class-uniform interior point, so hopsy samples z in {z : -N z <= x0} of dimension D with no
 equality constraints and no rounding (N is orthonormal, so the z-polytope is as round as the
-force polytope). Each method gets a fixed wall-time budget per run (a short calibration run
+force polytope). With --basis BASIS.json (`fne export --basis-out`), N is instead fne's sparse
+wheel basis W (one dependent wheel dropped; entries +-1, not orthonormal), handed to hopsy as a
+dense matrix: no SVD, so N = 4096 disks is feasible (12288 x 4095 doubles, 400 MB). In the
+W-coordinates hopsy's coordinate hit-and-run moves one wheel at a time, i.e. the same Markov
+chain as fne's Coordinate move on the local basis; in orthonormal coordinates it is a different
+chain. Each method gets a fixed wall-time budget per run (a short calibration run
 picks the number of samples); thinning = D steps per recorded sample (one "sweep", as fne).
 
 Reported per method: sampling seconds, min over forces of hopsy.ess (bulk, arviz-style, on
@@ -25,6 +31,7 @@ import time
 
 import numpy as np
 import scipy.linalg
+import scipy.sparse
 import hopsy
 
 N_BATCHES = 20
@@ -83,24 +90,38 @@ def main():
     )
     ap.add_argument("--chains", type=int, default=2)
     ap.add_argument("--procs", type=int, default=1, help="hopsy n_procs (2 failed to unpickle this Problem in hopsy 1.7.0)")
+    ap.add_argument("--basis", help="wheel basis triplets from `fne export --basis-out` (skip the SVD)")
     ap.add_argument("--thinning", type=int, default=0, help="steps per sample (0: D)")
     a = ap.parse_args()
 
     e = json.load(open(a.export))
     n = e["n_forces"]
     t0 = time.time()
-    A = np.zeros((e["n_eq"], n))
-    A[e["eq_rows"], e["eq_cols"]] = e["eq_vals"]
+    A = scipy.sparse.csr_matrix(
+        (e["eq_vals"], (e["eq_rows"], e["eq_cols"])), shape=(e["n_eq"], n))
     b = np.array(e["b_eq"])
     if not e.get("interior_point"):
         sys.exit("the export has no interior point")
     x0 = np.array(e["interior_point"])
     res = np.abs(A @ x0 - b).max()
-    N = scipy.linalg.null_space(A)
+    if a.basis:
+        wb = json.load(open(a.basis))
+        if wb["n_forces"] != n:
+            sys.exit(f"basis has {wb['n_forces']} forces, export {n}")
+        Ws = scipy.sparse.csc_matrix(
+            (wb["vals"], (wb["rows"], wb["cols"])), shape=(n, wb["n_directions"]))
+        aw = abs(A @ Ws).max()
+        N = Ws.toarray()
+        kind = f"wheel basis (dropped {wb['dropped']}), |A W| = {aw:.1e}"
+    else:
+        Ws = None
+        N = scipy.linalg.null_space(A.toarray())
+        kind = "null_space"
+    del A
     d = N.shape[1]
     t_null = time.time() - t0
     print(f"scene: {n} forces, {e['n_eq']} equality rows, null space D = {d} "
-          f"(null_space {t_null:.1f} s), |A x0 - b| = {res:.1e}, min x0 = {x0.min():.3g}")
+          f"({kind}, {t_null:.1f} s), |A x0 - b| = {res:.1e}, min x0 = {x0.min():.3g}")
     problem = hopsy.Problem(-N, x0.copy())
     z0 = np.zeros(d)
     thin = a.thinning or d
@@ -147,7 +168,10 @@ def main():
             print(f"hopsy {name}: failed: {ex}")
             continue
         s = np.asarray(s)  # (chains, draws, d)
-        f = x0 + s @ N.T
+        if Ws is None:
+            f = x0 + s @ N.T
+        else:
+            f = x0 + (Ws @ s.reshape(-1, d).T).T.reshape(s.shape[0], s.shape[1], n)
         ess_bulk = np.asarray(hopsy.ess(f)).ravel()
         ess_bm = batch_means_ess(f)
         eb, em = float(np.min(ess_bulk)), float(np.min(ess_bm))
