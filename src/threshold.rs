@@ -435,13 +435,7 @@ impl<'a> FixedTau<'a> {
         let net = ForceNetwork::from_packing(&with_target(packing, Some(0.0), angle))?;
         let rows = net.rows();
         let sel = crate::nullspace::independent_rows(&rows, settings.rank_rtol)?;
-        let eq = sel
-            .iter()
-            .map(|&r| {
-                let (c, v) = rows.row(r);
-                c.iter().cloned().zip(v.iter().cloned()).collect()
-            })
-            .collect();
+        let eq = crate::interior::selected_rows(&rows, &sel);
         Ok(FixedTau {
             packing,
             angle,

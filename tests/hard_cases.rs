@@ -339,7 +339,6 @@ fn long_chain(moves: u64) {
         .expect("burn-in");
     let rows = setup.network.rows();
     let b = setup.network.rhs();
-    let bnorm = b.iter().map(|x| x * x).sum::<f64>().sqrt();
     let samples = (moves / k).max(400) / 20 * 20;
     let (nb, upper) = (20usize, 6.0 * unit);
     let nbatch = 20usize;
@@ -356,14 +355,7 @@ fn long_chain(moves: u64) {
             }
         }
         if t % 64 == 0 || t + 1 == samples {
-            let af = rows.mul_vec(&chain.f);
-            let r = af
-                .iter()
-                .zip(&b)
-                .map(|(x, y)| (x - y).powi(2))
-                .sum::<f64>()
-                .sqrt()
-                / bnorm;
+            let r = rows.relative_residual(&chain.f, &b);
             worst_res = worst_res.max(r);
         }
         worst_min = worst_min.min(chain.f.iter().cloned().fold(f64::INFINITY, f64::min));
