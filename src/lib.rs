@@ -17,6 +17,7 @@ pub mod generate;
 pub mod geometry;
 pub mod interior;
 pub mod local;
+pub mod multiscale;
 pub mod lp;
 pub mod nullspace;
 pub mod observe;

@@ -272,6 +272,10 @@ struct SampleArgs {
     /// Null-space route: dense (SVD), local (wheel basis of a triangulated packing), or auto.
     #[arg(long, value_enum, default_value = "auto")]
     basis: pipeline::BasisKind,
+    /// Local route: levels of coarse (multigrid) hat directions added to the wheels; 0 = wheels
+    /// only. They relax the long-wavelength force fluctuations that wheels alone relax slowly.
+    #[arg(long, default_value_t = 8)]
+    coarse_levels: usize,
     /// Seconds between checkpoints (0: after every segment).
     #[arg(long, default_value_t = 30.0)]
     checkpoint_secs: f64,
@@ -585,6 +589,7 @@ fn sample(args: SampleArgs) -> fne::Result<()> {
             n_bins: args.bins,
             n_batches: args.batches,
             basis: args.basis,
+            coarse_levels: args.coarse_levels,
             ..Default::default()
         },
     };

@@ -10,6 +10,7 @@
 use crate::constraints::{ForceClasses, ForceNetwork};
 use crate::error::{FneError, Result};
 use crate::interior::{self, InteriorSettings};
+use crate::multiscale::{self, LevelSummary};
 use crate::local::{self, LocalBasis, LocalSettings};
 use crate::nullspace::{self, NullSpaceSettings};
 use crate::observe::{self, ChainObservations, ClassResult, HistogramSpec, SlowestForce};
@@ -69,6 +70,14 @@ pub struct SampleSettings {
     /// can be compared bin by bin). Default None.
     #[serde(default)]
     pub histogram_upper: Option<f64>,
+    /// Local route: levels of coarse hat directions added to the wheels (radii 2, 4, 8, ...;
+    /// [`crate::multiscale`]); 0 gives wheels only. Default 8 (as many as the packing fits).
+    #[serde(default = "default_coarse_levels")]
+    pub coarse_levels: usize,
+}
+
+fn default_coarse_levels() -> usize {
+    8
 }
 
 impl Default for SampleSettings {
@@ -85,6 +94,7 @@ impl Default for SampleSettings {
             basis: BasisKind::Auto,
             exact_fmax_limit: 400,
             histogram_upper: None,
+            coarse_levels: default_coarse_levels(),
         }
     }
 }
@@ -165,6 +175,9 @@ pub struct NullSpaceSummary {
     pub largest_dropped_sigma: f64,
     pub residual_basis: f64,
     pub residual_particular: f64,
+    /// Local route: the wheels and the coarse hat levels appended to them
+    /// ([`crate::multiscale`]); empty for the dense route.
+    pub levels: Vec<LevelSummary>,
 }
 
 /// Interior-point facts reported in summaries.
@@ -221,7 +234,7 @@ pub fn prepare(net: ForceNetwork, settings: &SampleSettings) -> Result<Setup> {
     let parts = match local {
         Some(b) => {
             interior::check_bounded(&net, &isettings)?;
-            prepare_local(net, b, note, &isettings)?
+            prepare_local(net, b, note, &isettings, settings.coarse_levels)?
         }
         None => {
             // The null space first: it reports an inconsistent A f = b (e.g. a load on a
@@ -251,6 +264,7 @@ fn prepare_local(
     basis: LocalBasis,
     note: String,
     isettings: &InteriorSettings,
+    coarse_levels: usize,
 ) -> Result<Parts> {
     let n = net.n_forces();
     let rows = net.rows();
@@ -292,6 +306,10 @@ fn prepare_local(
     };
     let residual_particular = rows.relative_residual(&offset, &b);
     let note = format!("{note}; span check {:?}", basis.span_check);
+    let ends = local::endpoints(&net).map_err(|e| FneError::setting("basis", e))?;
+    let (directions, levels) =
+        multiscale::add_coarse_levels(basis.directions, &ends, coarse_levels);
+
     let nullspace = NullSpaceSummary {
         basis: BasisKind::Local,
         basis_note: note,
@@ -309,10 +327,11 @@ fn prepare_local(
         largest_dropped_sigma: 0.0,
         residual_basis: basis.residual_balance.max(basis.residual_scale),
         residual_particular,
+        levels,
     };
     let polytope = Polytope::new(
         offset,
-        basis.directions,
+        directions,
         net.inequalities.clone(),
         net.force_unit,
     );
@@ -397,6 +416,7 @@ fn prepare_dense(
         largest_dropped_sigma: ns.largest_dropped_sigma,
         residual_basis: ns.residual_basis,
         residual_particular: ns.residual_particular,
+        levels: Vec::new(),
     };
     let interior = InteriorSummary {
         margin: ip.margin,

@@ -119,6 +119,8 @@ pub struct Polytope {
     pub inequalities: Vec<Inequality>,
     /// `g_r . w_k`, stored per column: index `k * m + r`.
     ineq_dir: Vec<f64>,
+    /// `1 / w` for every stored entry of the directions (same layout as `directions.vals`).
+    inv_vals: Vec<f64>,
     /// Typical force, the unit of tolerances.
     pub force_unit: f64,
 }
@@ -153,11 +155,13 @@ impl Polytope {
                 }
             }
         }
+        let inv_vals = directions.vals.iter().map(|&v| 1.0 / v).collect();
         Polytope {
             offset,
             directions,
             inequalities,
             ineq_dir,
+            inv_vals,
             force_unit,
         }
     }
@@ -169,6 +173,13 @@ impl Polytope {
     /// Number of directions K (moves per sweep).
     pub fn n_directions(&self) -> usize {
         self.directions.len()
+    }
+
+    /// `1 / w` of the entries of column `k` (in the order of [`Directions::column`]).
+    #[inline]
+    pub fn inverse_column(&self, k: usize) -> &[f64] {
+        let d = &self.directions;
+        &self.inv_vals[d.col_ptr[k]..d.col_ptr[k + 1]]
     }
 
     /// `f = f0 + W a`.
@@ -288,21 +299,14 @@ impl ChainState {
         Ok(())
     }
 
-    #[inline]
-    fn chord_end(lo: &mut f64, hi: &mut f64, value: f64, rate: f64) {
-        // value + lambda * rate >= 0, with value clamped at 0 against round-off
-        let v = value.max(0.0);
-        if rate > 0.0 {
-            let b = -v / rate;
-            if b > *lo {
-                *lo = b;
-            }
-        } else if rate < 0.0 {
-            let b = -v / rate;
-            if b < *hi {
-                *hi = b;
-            }
-        }
+    /// Narrow the chord `[lo, hi]` by the row `value + lambda * rate >= 0` (value clamped at 0
+    /// against round-off), given `inv_rate = 1 / rate`. Branch-free: the sign of `rate`
+    /// selects which end a row bounds.
+    #[inline(always)]
+    fn chord_end(lo: &mut f64, hi: &mut f64, value: f64, rate: f64, inv_rate: f64) {
+        let t = -value.max(0.0) * inv_rate;
+        *lo = lo.max(if rate > 0.0 { t } else { f64::NEG_INFINITY });
+        *hi = hi.min(if rate < 0.0 { t } else { f64::INFINITY });
     }
 
     fn pick(&mut self, lo: f64, hi: f64) -> Result<Option<f64>> {
@@ -320,18 +324,18 @@ impl ChainState {
     }
 
     fn coordinate_move(&mut self, p: &Polytope) -> Result<()> {
-        let k = p.n_directions();
-        let c = self.rng.random_range(0..k);
+        let c = self.rng.random_range(0..p.n_directions());
         let (rows, vals) = p.directions.column(c);
         let (mut lo, mut hi) = (f64::NEG_INFINITY, f64::INFINITY);
-        for (&i, &w) in rows.iter().zip(vals) {
-            Self::chord_end(&mut lo, &mut hi, self.f[i as usize], w);
+        let inv = p.inverse_column(c);
+        for ((&i, &w), &iw) in rows.iter().zip(vals).zip(inv) {
+            Self::chord_end(&mut lo, &mut hi, self.f[i as usize], w, iw);
         }
         let m = p.inequalities.len();
         let gw = &p.ineq_dir[c * m..(c + 1) * m];
         for r in 0..m {
             // slack - lambda * gw >= 0
-            Self::chord_end(&mut lo, &mut hi, self.slack[r], -gw[r]);
+            Self::chord_end(&mut lo, &mut hi, self.slack[r], -gw[r], -1.0 / gw[r]);
         }
         if let Some(lambda) = self.pick(lo, hi)? {
             for (&i, &w) in rows.iter().zip(vals) {
@@ -366,10 +370,10 @@ impl ChainState {
         }
         let (mut lo, mut hi) = (f64::NEG_INFINITY, f64::INFINITY);
         for i in 0..n {
-            Self::chord_end(&mut lo, &mut hi, self.f[i], s.w[i]);
+            Self::chord_end(&mut lo, &mut hi, self.f[i], s.w[i], 1.0 / s.w[i]);
         }
         for r in 0..m {
-            Self::chord_end(&mut lo, &mut hi, self.slack[r], -s.gw[r]);
+            Self::chord_end(&mut lo, &mut hi, self.slack[r], -s.gw[r], -1.0 / s.gw[r]);
         }
         if let Some(lambda) = self.pick(lo, hi)? {
             for i in 0..n {

@@ -71,7 +71,12 @@ fn dense_and_local_bases_give_the_same_force_distribution() {
     assert_eq!(sl.nullspace.basis, BasisKind::Local);
     assert_eq!(sd.nullspace.dimension, 63);
     assert_eq!(sl.nullspace.dimension, 63);
-    assert_eq!(sl.polytope.n_directions(), 64);
+    // 64 wheels, then the coarse hats of radius 2 (src/multiscale.rs)
+    assert_eq!(sl.nullspace.levels[0].columns, 64);
+    assert_eq!(
+        sl.polytope.n_directions(),
+        sl.nullspace.levels.iter().map(|l| l.columns).sum::<usize>()
+    );
     // the local basis and its offset are exact to round-off, and the chains stay on A f = b
     assert!(
         sl.nullspace.residual_basis < 1e-14,
