@@ -5,6 +5,10 @@
 #   BUDGET_S: hopsy sampling seconds per method (default 30); FNE_SAMPLES per chain (2000).
 #   METHODS: comma-separated hopsy proposal class names (default coordinate and isotropic
 #   hit-and-run); BASIS: fne --basis (default local).
+#   FNE_ARGS: extra `fne sample` flags (e.g. "--coarse-levels 0").
+#   Rates are reported per wall second (fne: 2 chains on 2 threads; hopsy: 1 process) and per
+#   CPU second (fne: user+sys of the whole `fne sample` process, setup and burn-in included;
+#   hopsy: process CPU time of its measured sampling call).
 #   HOPSY_BASIS=wheel: give hopsy fne's wheel basis (fne export --basis-out) instead of the
 #   dense orthonormal null space (scipy SVD, infeasible at N = 4096).
 # Creates a venv in ${VENV:-/tmp/fne-hopsy-venv} with hopsy, numpy and scipy.
@@ -28,8 +32,9 @@ if [[ ${HOPSY_BASIS:-orthonormal} == wheel ]]; then
 else
   "$FNE" export "$GEOM" --out "$TMP/polytope.json"
 fi
-"$FNE" sample "$GEOM" --out "$TMP/fne" --basis "$BASIS" --samples "$SAMPLES" --burn-in 200 \
-  --chains 2 --checkpoint-secs 1e9 --quiet
+/usr/bin/time -f "%U %S" -o "$TMP/fne-cpu.txt" \
+  "$FNE" sample "$GEOM" --out "$TMP/fne" --basis "$BASIS" --samples "$SAMPLES" --burn-in 200 \
+  --chains 2 --checkpoint-secs 1e9 --quiet ${FNE_ARGS:-}
 "$VENV/bin/python" benches/peers/hopsy_compare.py "$TMP/polytope.json" "$TMP/fne" \
-  --budget "$BUDGET" --methods "$METHODS" "${EXTRA[@]}"
+  --budget "$BUDGET" --methods "$METHODS" --fne-cpu "$TMP/fne-cpu.txt" "${EXTRA[@]}"
 rm -rf "$TMP"

@@ -91,6 +91,7 @@ def main():
     ap.add_argument("--chains", type=int, default=2)
     ap.add_argument("--procs", type=int, default=1, help="hopsy n_procs (2 failed to unpickle this Problem in hopsy 1.7.0)")
     ap.add_argument("--basis", help="wheel basis triplets from `fne export --basis-out` (skip the SVD)")
+    ap.add_argument("--fne-cpu", help="file with fne's user and system CPU seconds")
     ap.add_argument("--thinning", type=int, default=0, help="steps per sample (0: D)")
     a = ap.parse_args()
 
@@ -133,8 +134,12 @@ def main():
     fne_secs = fne_t["chain_seconds_this_process"]
     fne_rate = fne_ess / fne_secs
     moves = sum(ch["moves"] for ch in r["chains"])
+    fne_cpu = None
+    if a.fne_cpu:
+        fne_cpu = sum(float(x) for x in open(a.fne_cpu).read().split()[-2:])
+    cpu_txt = f", {fne_cpu:.2f} CPU s in all, ESS/CPU-s {fne_ess / fne_cpu:.3g}" if fne_cpu else ""
     print(f"fne ({fne_s['counts']['basis']}): chain {fne_secs:.2f} s, {moves:.3g} moves, "
-          f"min ESS (batch means) {fne_ess:.1f}, ESS/s {fne_rate:.3g}")
+          f"min ESS (batch means) {fne_ess:.1f}, ESS/s {fne_rate:.3g}{cpu_txt}")
     allc = [c for c in r["classes"] if c["name"] == "all"][0]
     edges = np.array([bn["lo"] for bn in allc["bins"]] + [allc["bins"][-1]["hi"]])
     fne_d = np.array([bn["density"] for bn in allc["bins"]])
@@ -161,9 +166,9 @@ def main():
             n_burn = max(N_BATCHES, int(0.1 * a.budget / per))
             hopsy.sample(chains, rngs, n_samples=n_burn, thinning=thin, n_procs=a.procs)
             n_samp = max(5 * N_BATCHES, int(a.budget / per))
-            t1 = time.time()
+            t1, c1 = time.time(), time.process_time()
             acc, s = hopsy.sample(chains, rngs, n_samples=n_samp, thinning=thin, n_procs=a.procs)
-            dt = time.time() - t1
+            dt, dc = time.time() - t1, time.process_time() - c1
         except Exception as ex:  # a proposal that does not apply here is reported, not fatal
             print(f"hopsy {name}: failed: {ex}")
             continue
@@ -179,13 +184,16 @@ def main():
         print(f"hopsy {name}: {a.chains} chains x {n_samp} samples, thinning {thin}, "
               f"{dt:.1f} s wall (n_procs {a.procs}), acceptance {np.mean(acc):.2f}, "
               f"min ESS bulk {eb:.1f}, batch means {em:.1f}, ESS/s {rate:.3g} "
-              f"(bulk {eb / dt:.3g}); min f seen {f.min():.2e}")
+              f"(bulk {eb / dt:.3g}), {dc:.1f} CPU s, ESS/CPU-s {em / dc:.3g}; "
+              f"min f seen {f.min():.2e}")
         if best is None or rate > best[1]:
-            best = (name, rate, f)
+            best = (name, rate, f, em / dc)
     if best is None:
         sys.exit("no hopsy method ran")
-    name, rate, f = best
+    name, rate, f, cpu_rate = best
     print(f"fne/hopsy ESS/s of the slowest force: {fne_rate / rate:.3g} (hopsy best: {name})")
+    if fne_cpu:
+        print(f"fne/hopsy ESS per CPU second: {fne_ess / fne_cpu / cpu_rate:.3g}")
     counts, dens, se = histogram(f, edges)
     ok = (counts >= MIN_COUNT) & (fne_c >= MIN_COUNT)
     z = (dens - fne_d)[ok] / np.sqrt(se[ok] ** 2 + fne_se[ok] ** 2)
