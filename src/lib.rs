@@ -16,6 +16,7 @@ pub mod figures;
 pub mod generate;
 pub mod geometry;
 pub mod interior;
+pub mod jammed;
 pub mod local;
 pub mod lp;
 pub mod nullspace;

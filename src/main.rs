@@ -193,6 +193,34 @@ enum Scene {
         #[arg(long)]
         out: PathBuf,
     },
+    /// Disordered jammed soft-disk packing in a periodic box (FIRE quench, rattlers removed).
+    Jammed {
+        /// Number of disks (at least 16).
+        #[arg(long)]
+        n: usize,
+        /// Radius law: bidisperse (50:50, ratio 1.4), bidisperse:RATIO, uniform:P or
+        /// lognormal:P (P = std/mean of the radii).
+        #[arg(long, default_value = "bidisperse")]
+        radii: String,
+        /// Fixed packing fraction (one quench); default: the configuration's jamming point
+        /// plus --dphi.
+        #[arg(long, conflicts_with = "dphi")]
+        phi: Option<f64>,
+        /// Compression above the jamming point found by bisection (default 0.01).
+        #[arg(long)]
+        dphi: Option<f64>,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Stress target (pressure 1): measured (the soft forces' anisotropy and shear),
+        /// pressure (one row), isotropic (anisotropy 0, shear 0; may be infeasible).
+        #[arg(long, value_enum, default_value = "measured")]
+        stress: fne::jammed::StressChoice,
+        /// Also write the soft forces (contact,force; scaled to pressure 1) as CSV.
+        #[arg(long)]
+        forces_out: Option<PathBuf>,
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// Periodic fcc crystal of 4 n^3 spheres (3D).
     Fcc {
         #[arg(long)]
@@ -395,7 +423,32 @@ fn exit_code(e: &FneError) -> u8 {
 }
 
 fn generate(scene: Scene, quiet: bool) -> fne::Result<()> {
+    let mut extra: Option<(fne::jammed::JammedPacking, Option<PathBuf>, f64)> = None;
     let (file, out) = match scene {
+        Scene::Jammed {
+            n,
+            radii,
+            phi,
+            dphi,
+            seed,
+            stress,
+            forces_out,
+            out,
+        } => {
+            let t0 = Instant::now();
+            let mut s = fne::jammed::JammedSettings::new(n);
+            s.radii = fne::jammed::RadiusLaw::parse(&radii)?;
+            s.density = match (phi, dphi) {
+                (Some(p), _) => fne::jammed::Density::Phi(p),
+                (None, d) => fne::jammed::Density::AboveJamming(d.unwrap_or(0.01)),
+            };
+            s.seed = seed;
+            s.stress = stress;
+            let j = fne::jammed::jammed(&s)?;
+            let file = j.file.clone();
+            extra = Some((j, forces_out, t0.elapsed().as_secs_f64()));
+            (file, out)
+        }
         Scene::Snooker { rows, out } => (fne::generate::snooker(rows)?, out),
         Scene::Hexagonal {
             lx,
@@ -424,9 +477,41 @@ fn generate(scene: Scene, quiet: bool) -> fne::Result<()> {
         path: out.clone(),
         source: std::io::Error::other(e),
     })?;
+    if let Some((j, Some(fpath), _)) = &extra {
+        let mut csv = String::from("contact,force\n");
+        for (k, f) in j.forces.iter().enumerate() {
+            csv.push_str(&format!("{k},{f:e}\n"));
+        }
+        output::write_atomic(fpath, csv.as_bytes())?;
+    }
     output::write_atomic(&out, text.as_bytes())?;
     if quiet {
         return Ok(());
+    }
+    if let Some((j, _, secs)) = &extra {
+        let r = &j.report;
+        let pj = r
+            .phi_jamming
+            .map(|p| format!(" (phi_J {p:.5})"))
+            .unwrap_or_default();
+        eprintln!(
+            "jammed: N {}, phi {:.5}{pj}, rattlers {}, contacts {}, z {:.4}, z - 4(1 - 1/N') {:.4}, E/N {:.3e}, p {:.3e}, anisotropy {:.2e}, shear/p {:.2e}, residual {:.1e}, max overlap {:.2e}, {} FIRE steps in {} minimisations, {:.2} s",
+            r.n,
+            r.phi,
+            r.rattlers,
+            r.contacts,
+            r.z,
+            r.excess_z,
+            r.energy_per_disk,
+            r.soft_pressure,
+            r.anisotropy,
+            r.shear,
+            r.residual,
+            r.max_overlap,
+            r.fire_steps,
+            r.minimisations,
+            secs
+        );
     }
     eprintln!(
         "wrote {} ({} particles)",
