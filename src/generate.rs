@@ -543,7 +543,8 @@ pub fn fcc(n: usize, pressure: f64, six_rows: bool) -> Result<PackingFile> {
     })
 }
 
-/// The packings shipped in `geometries/`: file name and generated content.
+/// The packings shipped in `geometries/`: file name and generated content (`jammed-256.json`
+/// is [`crate::jammed::jammed`] with its defaults: N = 256, bidisperse 1.4, φ_J + 0.01, seed 1).
 pub fn shipped_geometries() -> Result<Vec<(&'static str, PackingFile)>> {
     Ok(vec![
         ("snooker-3.json", snooker(2)?),
@@ -552,6 +553,10 @@ pub fn shipped_geometries() -> Result<Vec<(&'static str, PackingFile)>> {
         ("hexagonal-16x16.json", hexagonal(16, 16, 0.0, 1.0)?),
         ("tetrahedron-3d.json", tetrahedral_frame()?),
         ("fcc-2.json", fcc(2, 1.0, true)?),
+        (
+            "jammed-256.json",
+            crate::jammed::jammed(&crate::jammed::JammedSettings::new(256))?.file,
+        ),
     ])
 }
 
