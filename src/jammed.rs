@@ -12,7 +12,9 @@
 //! - [`Density::Phi`]: one quench at the given packing fraction; [`Density::AboveJamming`]:
 //!   compress/decompress (step halved at every change of direction) until the energy per disk
 //!   of the minimum lies in `[1e-16, 2e-16]` (the jamming point φ_J of this configuration),
-//!   then compress affinely by `dphi` and minimise again.
+//!   then compress affinely by `dphi` and minimise again. The bisection's minimisations stop
+//!   at net forces ≤ 1e-3 × the mean contact force (enough to classify the energy), the final
+//!   one at [`JammedSettings::force_tol`].
 //!
 //! Contacts are the overlapping pairs of the final minimum; rattlers (disks with fewer than 3
 //! contacts) are removed iteratively and keep their place in the file without contacts. The
@@ -625,8 +627,8 @@ pub fn jammed(s: &JammedSettings) -> Result<JammedPacking> {
     let x: Vec<f64> = (0..2 * n).map(|_| unit(&mut rng) * l0).collect();
     let mut sys = SoftDisks::new(l0, r, x);
     let rmax = sys.r.iter().cloned().fold(0.0, f64::max);
-    // The densest state considered (φ = 0.95) must leave every pair a single image.
-    if box_length(&sys.r, 0.95) <= 2.0 * (2.0 * rmax + sys.skin) {
+    // Even at φ = 1 every neighbour pair must have a single image.
+    if box_length(&sys.r, 1.0) <= 2.0 * (2.0 * rmax + sys.skin) {
         return Err(FneError::setting(
             "n",
             format!("{n} disks make a box too small for the largest disk (radius {rmax:.3}); use more disks"),
@@ -792,7 +794,10 @@ fn build(
     };
     if n_live < 3 || nc + 2 <= 2 * n_live + stress_rows {
         return Err(FneError::setting(
-            "phi",
+            match s.density {
+                Density::Phi(_) => "phi",
+                Density::AboveJamming(_) => "dphi",
+            },
             format!(
                 "the jammed network has {nc} contacts among {n_live} non-rattlers: no force-network freedom beyond the isostatic count (needs more than {}); raise --phi or --dphi",
                 2 * n_live - 2 + stress_rows

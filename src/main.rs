@@ -25,7 +25,7 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
-    /// Write a packing file (snooker triangles, hexagonal lattices, 3D scenes).
+    /// Write a packing file (snooker triangles, lattices, jammed disks, 3D scenes).
     Generate {
         #[command(subcommand)]
         scene: Scene,
