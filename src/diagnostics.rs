@@ -554,6 +554,105 @@ pub fn batch_means_ess(series: &[f64], n_batches: usize) -> f64 {
     used.len() as f64 * var_x / (b as f64 * var_b)
 }
 
+/// Batch means of independent chains (equal batch length), with the correlation between
+/// adjacent batches taken into account: see [`batch_means_variance`].
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct BatchVariance {
+    /// Number of batch means M (all chains).
+    pub n: usize,
+    /// Sample variance of the M batch means (n − 1 divisor).
+    pub var_batch: f64,
+    /// τ_b = 1 + 2 Σ_k ρ_k of the batch-mean series (1 for uncorrelated batches, ≥ 1).
+    pub tau: f64,
+}
+
+impl BatchVariance {
+    /// Variance of the mean of the batch means: s_b² τ_b / M.
+    pub fn variance_of_mean(&self) -> f64 {
+        self.var_batch * self.tau / self.n as f64
+    }
+
+    /// The classical estimate s_b² / M, which assumes uncorrelated batches.
+    pub fn uncorrected_variance_of_mean(&self) -> f64 {
+        self.var_batch / self.n as f64
+    }
+}
+
+/// Variance of the pooled mean of batch means, `chains[c][j]` the mean of batch j of chain c
+/// (all batches of one length b; chains truncated to the shortest).
+///
+/// When b is not much longer than the integrated autocorrelation time of the draws, adjacent
+/// batch means are correlated and s_b²/M under-estimates the variance (by ~1 + τ/b). Here the
+/// batch means are treated as a series: autocovariances within each chain, centred on the
+/// pooled mean (so chains that disagree show up as correlation), 1/M normalised, summed with
+/// Geyer's initial positive and initial monotone sequences over lag pairs; τ_b is clamped at
+/// ≥ 1 (hit-and-run kernels are positive operators: true correlations are ≥ 0). For
+/// uncorrelated batches τ_b ≈ 1 and the classical estimate is recovered.
+///
+/// Fields are NaN with fewer than 2 batch means or non-finite input; τ_b is 1 for input that
+/// is constant up to round-off (standard deviation ≤ 1e-12 |mean|).
+pub fn batch_means_variance(chains: &[&[f64]]) -> BatchVariance {
+    let m = chains.iter().map(|c| c.len()).min().unwrap_or(0);
+    let mut data = Vec::with_capacity(m * chains.len());
+    for c in chains {
+        data.extend_from_slice(&c[..m]);
+    }
+    batch_means_variance_flat(&data, m)
+}
+
+/// [`batch_means_variance`] of chains stored one after another, `m` batches each.
+pub fn batch_means_variance_flat(data: &[f64], m: usize) -> BatchVariance {
+    let total = data.len();
+    let nan = BatchVariance {
+        n: total,
+        var_batch: f64::NAN,
+        tau: f64::NAN,
+    };
+    if total < 2 || m == 0 || data.iter().any(|x| !x.is_finite()) {
+        return nan;
+    }
+    let mu = mean(data);
+    let gamma = |k: usize| -> f64 {
+        let mut s = 0.0;
+        for c in data.chunks_exact(m) {
+            s += c[..m - k]
+                .iter()
+                .zip(&c[k..])
+                .map(|(a, b)| (a - mu) * (b - mu))
+                .sum::<f64>();
+        }
+        s / total as f64
+    };
+    let g0 = gamma(0);
+    let var_batch = g0 * total as f64 / (total - 1) as f64;
+    if !(g0.sqrt() > 1e-12 * mu.abs()) {
+        // constant up to round-off: no correlation to estimate
+        return BatchVariance {
+            n: total,
+            var_batch,
+            tau: 1.0,
+        };
+    }
+    let mut tau = -1.0;
+    let mut prev = f64::INFINITY;
+    let mut k = 0;
+    while 2 * k + 1 < m {
+        let pair = (gamma(2 * k) + gamma(2 * k + 1)) / g0;
+        if !(pair > 0.0) {
+            break;
+        }
+        let pair = pair.min(prev);
+        prev = pair;
+        tau += 2.0 * pair;
+        k += 1;
+    }
+    BatchVariance {
+        n: total,
+        var_batch,
+        tau: tau.max(1.0),
+    }
+}
+
 /// Streaming batch means: accumulates draws into consecutive batches of fixed length without
 /// storing them (O(1) memory), for per-quantity ESS and standard errors over many quantities.
 ///

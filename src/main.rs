@@ -249,9 +249,18 @@ struct SampleArgs {
     /// Continue the run whose checkpoint is in this directory.
     #[arg(long, conflicts_with_all = ["geometry", "out"])]
     resume: Option<PathBuf>,
-    /// Recorded samples per chain.
-    #[arg(long, default_value_t = 10_000)]
-    samples: u64,
+    /// Recorded samples per chain (default 10000); with --target-ess the minimum, where the
+    /// first check is made (default 1000).
+    #[arg(long)]
+    samples: Option<u64>,
+    /// Sample until the smallest bulk ESS of the class means and second moments and the
+    /// slowest force's batch-means ESS are all at least this (checked at --samples and then
+    /// every quarter more samples). Not with --shard.
+    #[arg(long, conflicts_with = "shard")]
+    target_ess: Option<f64>,
+    /// With --target-ess: the most samples per chain (a warning in summary.json if reached).
+    #[arg(long, requires = "target_ess", default_value_t = pipeline::DEFAULT_MAX_SAMPLES)]
+    max_samples: u64,
     #[arg(long, default_value_t = 4)]
     chains: usize,
     #[arg(long, default_value_t = 1)]
@@ -576,7 +585,13 @@ fn sample(args: SampleArgs) -> fne::Result<()> {
     let settings = match &run {
         Some(r) => r.settings.clone(),
         None => SampleSettings {
-            samples_per_chain: args.samples,
+            samples_per_chain: args.samples.unwrap_or(if args.target_ess.is_some() {
+                1000
+            } else {
+                10_000
+            }),
+            target_ess: args.target_ess,
+            max_samples_per_chain: args.max_samples,
             chains: args.chains,
             seed: args.seed,
             burn_in_sweeps: args.burn_in,
@@ -625,7 +640,10 @@ fn sample(args: SampleArgs) -> fne::Result<()> {
             },
         )
     };
-    let total = settings.samples_per_chain;
+    let total = match settings.target_ess {
+        Some(_) => settings.max_samples_per_chain,
+        None => settings.samples_per_chain,
+    };
     let bar = if args.quiet {
         indicatif::ProgressBar::hidden()
     } else {
@@ -649,10 +667,10 @@ fn sample(args: SampleArgs) -> fne::Result<()> {
         save(run)?;
         last_ck = Instant::now();
     }
-    let segment = (total / 100).max(1);
     bar.set_position(run.samples_done());
     while !run.is_complete() {
         let ta = Instant::now();
+        let segment = (run.samples_done().max(settings.samples_per_chain) / 100).max(1);
         run.advance(&setup, segment)?;
         chain_seconds += ta.elapsed().as_secs_f64();
         bar.set_position(run.samples_done());

@@ -16,39 +16,52 @@ pub struct HistogramSpec {
     #[serde(with = "crate::bits::vec")]
     pub upper: Vec<f64>,
     pub n_bins: usize,
-    /// Number of batches per chain for batch-means errors.
+    /// B: each chain keeps at most 2B batch slots of equal length; errors use its completed
+    /// batches (between B and 2B once it has 2B samples).
     pub n_batches: usize,
-    /// Recorded samples per batch.
-    pub batch_len: u64,
-    /// Keep every `trace_stride`-th sample's class moments for R-hat/ESS.
-    pub trace_stride: u64,
+    /// Most trace points kept per chain (even); traces hold between half of it and all of it.
+    pub trace_cap: usize,
     pub n_forces: usize,
 }
 
+/// Default [`HistogramSpec::trace_cap`].
+pub const TRACE_CAP: usize = 8192;
+
 /// Accumulated observations of one chain.
+///
+/// Batches grow with the run: sample `t` (0-based) goes to slot `t / batch_len`; when all 2B
+/// slots are full, adjacent slots are added pairwise (counts and sums, so nothing is lost)
+/// and `batch_len` doubles. Traces keep the samples with `t % trace_stride == 0`; when
+/// `trace_cap` points are held, every other point is dropped and the stride doubles. Both
+/// depend only on the number of samples, so chains of one run stay aligned and merge exactly.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct ChainObservations {
     pub samples: u64,
+    /// Samples per batch slot (a power of two, starting at 1).
+    pub batch_len: u64,
+    /// Samples between trace points (a power of two, starting at 1).
+    pub trace_stride: u64,
     /// `class * n_bins + bin`.
     pub counts: Vec<u64>,
     pub overflow: Vec<u64>,
-    /// `(batch * n_classes + class) * n_bins + bin`.
-    pub batch_counts: Vec<u32>,
+    /// Slots in use (`ceil(samples / batch_len)`, at most 2B): `(slot * n_classes + class) *
+    /// n_bins + bin`.
+    pub batch_counts: Vec<u64>,
     #[serde(with = "crate::bits::vec")]
     pub sum: Vec<f64>,
     #[serde(with = "crate::bits::vec")]
     pub sum2: Vec<f64>,
-    /// `batch * n_classes + class`: sums of the class mean per sample.
+    /// `slot * n_classes + class`: sums of the class mean per sample.
     #[serde(with = "crate::bits::vec")]
     pub batch_mean_sum: Vec<f64>,
     #[serde(with = "crate::bits::vec")]
     pub max_seen: Vec<f64>,
     #[serde(with = "crate::bits::vec")]
     pub min_seen: Vec<f64>,
-    /// Per class: class mean of f and of f^2 at every `trace_stride`-th sample.
+    /// Per class: class mean of f and of f^2 at the trace points.
     pub trace_mean: Vec<Trace>,
     pub trace_m2: Vec<Trace>,
-    /// `batch * n_forces + i`: sum of f_i over the batch.
+    /// `slot * n_forces + i`: sum of f_i over the slot.
     #[serde(with = "crate::bits::vec")]
     pub force_batch_sum: Vec<f64>,
     #[serde(with = "crate::bits::vec")]
@@ -59,32 +72,95 @@ pub struct ChainObservations {
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq, Default)]
 pub struct Trace(#[serde(with = "crate::bits::vec")] pub Vec<f64>);
 
+/// Add slots `2j` and `2j + 1` (each `w` wide) into slot `j`, for `j < pairs`; keep `pairs`.
+fn pair_slots<T: Copy + std::ops::Add<Output = T>>(v: &mut Vec<T>, w: usize, pairs: usize) {
+    for j in 0..pairs {
+        for i in 0..w {
+            v[j * w + i] = v[2 * j * w + i] + v[(2 * j + 1) * w + i];
+        }
+    }
+    v.truncate(pairs * w);
+}
+
 impl ChainObservations {
     pub fn new(spec: &HistogramSpec) -> Self {
         let nc = spec.class_names.len();
         ChainObservations {
             samples: 0,
+            batch_len: 1,
+            trace_stride: 1,
             counts: vec![0; nc * spec.n_bins],
             overflow: vec![0; nc],
-            batch_counts: vec![0; spec.n_batches * nc * spec.n_bins],
+            batch_counts: Vec::new(),
             sum: vec![0.0; nc],
             sum2: vec![0.0; nc],
-            batch_mean_sum: vec![0.0; spec.n_batches * nc],
+            batch_mean_sum: Vec::new(),
             max_seen: vec![f64::NEG_INFINITY; nc],
             min_seen: vec![f64::INFINITY; nc],
             trace_mean: vec![Trace::default(); nc],
             trace_m2: vec![Trace::default(); nc],
-            force_batch_sum: vec![0.0; spec.n_batches * spec.n_forces],
+            force_batch_sum: Vec::new(),
             force_sum2: vec![0.0; spec.n_forces],
         }
+    }
+
+    /// Completed batches of `batch_len` samples (the slot being filled is not one).
+    pub fn completed_batches(&self) -> usize {
+        (self.samples / self.batch_len) as usize
+    }
+
+    /// Slots in use.
+    fn slots(&self) -> usize {
+        self.samples.div_ceil(self.batch_len) as usize
+    }
+
+    /// Sum of f_i over all samples, per force.
+    pub fn force_totals(&self, n_forces: usize) -> Vec<f64> {
+        let mut t = vec![0.0; n_forces];
+        for slot in self.force_batch_sum.chunks_exact(n_forces.max(1)) {
+            for (a, b) in t.iter_mut().zip(slot) {
+                *a += b;
+            }
+        }
+        t
+    }
+
+    /// Make room for sample `self.samples`: pair up full slots, open a new slot, thin the
+    /// traces. Returns the slot and whether the sample goes into the traces.
+    fn prepare_slot(&mut self, spec: &HistogramSpec) -> (usize, bool) {
+        let nc = spec.class_names.len();
+        let t = self.samples;
+        let b2 = 2 * spec.n_batches;
+        if t == b2 as u64 * self.batch_len {
+            let nb = spec.n_batches;
+            pair_slots(&mut self.batch_counts, nc * spec.n_bins, nb);
+            pair_slots(&mut self.batch_mean_sum, nc, nb);
+            pair_slots(&mut self.force_batch_sum, spec.n_forces, nb);
+            self.batch_len *= 2;
+        }
+        let slot = (t / self.batch_len) as usize;
+        if slot == self.slots() {
+            self.batch_counts.resize((slot + 1) * nc * spec.n_bins, 0);
+            self.batch_mean_sum.resize((slot + 1) * nc, 0.0);
+            self.force_batch_sum.resize((slot + 1) * spec.n_forces, 0.0);
+        }
+        let mut keep = t % self.trace_stride == 0;
+        if keep && self.trace_mean.first().is_some_and(|tr| tr.0.len() >= spec.trace_cap) {
+            for tr in self.trace_mean.iter_mut().chain(self.trace_m2.iter_mut()) {
+                let kept: Vec<f64> = tr.0.iter().step_by(2).cloned().collect();
+                tr.0 = kept;
+            }
+            self.trace_stride *= 2;
+            keep = t % self.trace_stride == 0;
+        }
+        (slot, keep)
     }
 
     /// Record one sample of the forces.
     pub fn record(&mut self, spec: &HistogramSpec, f: &[f64]) {
         let nb = spec.n_bins;
         let nc = spec.class_names.len();
-        let batch = ((self.samples / spec.batch_len) as usize).min(spec.n_batches - 1);
-        let keep_trace = self.samples % spec.trace_stride == 0;
+        let (batch, keep_trace) = self.prepare_slot(spec);
         self.samples += 1;
         for c in 0..nc {
             let scale = nb as f64 / spec.upper[c];
@@ -165,21 +241,61 @@ pub struct SlowestForce {
     pub mean_se: f64,
 }
 
-/// Pool chains into per-class results.
+/// The batches behind the errors, and whether they are long enough.
+#[derive(Debug, Clone, Serialize)]
+pub struct BatchReport {
+    /// Samples per batch.
+    pub batch_len: u64,
+    /// Completed batches per chain; they give every standard error and batch-means ESS.
+    pub batches_per_chain: usize,
+    /// Samples per chain after the last completed batch: in the estimates, not in the errors.
+    pub samples_after_last_batch: u64,
+    /// Largest integrated autocorrelation time (samples) among the class means and second
+    /// moments (total samples / bulk ESS) and the slowest force (total samples / batch ESS);
+    /// NaN when nothing fluctuates.
+    pub tau_max: f64,
+    /// Which observable has `tau_max`.
+    pub tau_max_of: String,
+    /// Largest τ_b (correlation factor of adjacent batch means,
+    /// [`diagnostics::batch_means_variance`]) over the class means.
+    pub batch_tau_max: f64,
+}
+
+/// Batch means of one quantity: per chain, the first `m` completed batches, stored one chain
+/// after another, and the variance of their pooled mean.
+fn batch_variance(buf: &mut Vec<f64>, chains: &[ChainObservations], m: usize, value: impl Fn(&ChainObservations, usize) -> f64) -> diagnostics::BatchVariance {
+    buf.clear();
+    for ch in chains {
+        buf.extend((0..m).map(|j| value(ch, j)));
+    }
+    diagnostics::batch_means_variance_flat(buf, m)
+}
+
+/// Pool chains into per-class results. Every chain must have the same number of samples
+/// (chains of one run do).
 pub fn summarise(
     spec: &HistogramSpec,
     chains: &[ChainObservations],
     f_max_exact: &[Option<f64>],
-) -> (Vec<ClassResult>, Option<SlowestForce>) {
+) -> (Vec<ClassResult>, Option<SlowestForce>, BatchReport) {
     let nc = spec.class_names.len();
     let nb = spec.n_bins;
     let total_samples: u64 = chains.iter().map(|c| c.samples).sum();
-    // batch estimates: all complete batches of all chains
+    let nt = total_samples as f64;
+    let first = chains.first();
+    let blen = first.map_or(1, |c| c.batch_len);
+    let m = chains.iter().map(|c| c.completed_batches()).min().unwrap_or(0);
+    let bf = blen as f64;
+    // standard error of an all-sample mean from the batch means of the same quantity:
+    // asymptotic variance per sample b s_b^2 tau_b, over all samples
+    let se_of = |v: &diagnostics::BatchVariance| (bf * v.variance_of_mean() * v.n as f64 / nt).sqrt();
+    let mut buf = Vec::new();
     let mut results = Vec::with_capacity(nc);
+    let mut batch_tau_max: f64 = f64::NAN;
     for c in 0..nc {
         let k = spec.members[c].len();
         let width = spec.upper[c] / nb as f64;
-        let n_obs = (total_samples as f64) * k as f64;
+        let n_obs = nt * k as f64;
         let counts: Vec<u64> = (0..nb)
             .map(|b| chains.iter().map(|ch| ch.counts[c * nb + b]).sum())
             .collect();
@@ -188,39 +304,27 @@ pub fn summarise(
         let sum2: f64 = chains.iter().map(|ch| ch.sum2[c]).sum();
         let mean = sum / n_obs;
         let second = sum2 / n_obs;
-        // batch estimates of densities and class means
-        let mut batch_density: Vec<Vec<f64>> = vec![Vec::new(); nb];
-        let mut batch_means = Vec::new();
-        for ch in chains {
-            for j in 0..spec.n_batches {
-                let len = batch_length(spec, ch.samples, j);
-                if len == 0 {
-                    continue;
-                }
-                let norm = 1.0 / (len as f64 * k as f64 * width);
-                for b in 0..nb {
-                    batch_density[b].push(ch.batch_counts[(j * nc + c) * nb + b] as f64 * norm);
-                }
-                batch_means.push(ch.batch_mean_sum[j * nc + c] / len as f64);
-            }
-        }
-        let se_of = |v: &[f64]| -> f64 {
-            let m = v.len() as f64;
-            if m < 2.0 {
-                return f64::NAN;
-            }
-            let mu = v.iter().sum::<f64>() / m;
-            (v.iter().map(|x| (x - mu).powi(2)).sum::<f64>() / (m - 1.0) / m).sqrt()
-        };
+        let norm = 1.0 / (bf * k as f64 * width);
         let bins = (0..nb)
-            .map(|b| Bin {
-                lo: b as f64 * width,
-                hi: (b + 1) as f64 * width,
-                count: counts[b],
-                density: counts[b] as f64 / (n_obs * width),
-                density_se: se_of(&batch_density[b]),
+            .map(|b| {
+                let v = batch_variance(&mut buf, chains, m, |ch, j| {
+                    ch.batch_counts[(j * nc + c) * nb + b] as f64 * norm
+                });
+                Bin {
+                    lo: b as f64 * width,
+                    hi: (b + 1) as f64 * width,
+                    count: counts[b],
+                    density: counts[b] as f64 / (n_obs * width),
+                    density_se: se_of(&v),
+                }
             })
             .collect();
+        let vm = batch_variance(&mut buf, chains, m, |ch, j| {
+            ch.batch_mean_sum[j * nc + c] / bf
+        });
+        if vm.tau.is_finite() && !(vm.tau <= batch_tau_max) {
+            batch_tau_max = vm.tau;
+        }
         let tm: Vec<&[f64]> = chains
             .iter()
             .map(|ch| ch.trace_mean[c].0.as_slice())
@@ -233,7 +337,7 @@ pub fn summarise(
             name: spec.class_names[c].clone(),
             n_forces: k,
             mean,
-            mean_se: se_of(&batch_means),
+            mean_se: se_of(&vm),
             second_moment: second,
             variance: second - mean * mean,
             f_max_seen: chains
@@ -252,7 +356,34 @@ pub fn summarise(
             bins,
         });
     }
-    (results, slowest_force(spec, chains))
+    let slowest = slowest_force(spec, chains, m, &mut buf);
+    let mut tau_max = f64::NAN;
+    let mut tau_max_of = String::new();
+    let mut consider = |tau: f64, what: String| {
+        if tau.is_finite() && !(tau <= tau_max) {
+            tau_max = tau;
+            tau_max_of = what;
+        }
+    };
+    for r in &results {
+        consider(nt / r.mean_diag.ess_bulk, format!("class {} mean", r.name));
+        consider(
+            nt / r.second_moment_diag.ess_bulk,
+            format!("class {} second moment", r.name),
+        );
+    }
+    if let Some(s) = &slowest {
+        consider(nt / s.ess, format!("force {}", s.force));
+    }
+    let report = BatchReport {
+        batch_len: blen,
+        batches_per_chain: m,
+        samples_after_last_batch: first.map_or(0, |c| c.samples - m as u64 * blen),
+        tau_max,
+        tau_max_of,
+        batch_tau_max,
+    };
+    (results, slowest, report)
 }
 
 /// R-hat and ESS of traces; a series that is constant up to round-off (e.g. the class mean
@@ -271,64 +402,44 @@ fn diagnose(traces: &[&[f64]]) -> diagnostics::Diagnostics {
     diagnostics::Diagnostics::of(traces)
 }
 
-fn batch_length(spec: &HistogramSpec, samples: u64, j: usize) -> u64 {
-    let start = j as u64 * spec.batch_len;
-    if j + 1 == spec.n_batches {
-        samples.saturating_sub(start)
-    } else {
-        samples.saturating_sub(start).min(spec.batch_len)
-    }
-}
-
-/// Batch-means ESS of every force; the smallest wins. Forces that do not fluctuate are
-/// skipped.
-fn slowest_force(spec: &HistogramSpec, chains: &[ChainObservations]) -> Option<SlowestForce> {
+/// Batch-means ESS of every force (first `m` completed batches per chain, corrected for the
+/// correlation between batches); the smallest wins. Forces that do not fluctuate are skipped.
+fn slowest_force(
+    spec: &HistogramSpec,
+    chains: &[ChainObservations],
+    m: usize,
+    buf: &mut Vec<f64>,
+) -> Option<SlowestForce> {
     let n = spec.n_forces;
     let total: f64 = chains.iter().map(|c| c.samples as f64).sum();
+    if m == 0 || chains.is_empty() {
+        return None;
+    }
+    let bf = chains[0].batch_len as f64;
+    let totals: Vec<Vec<f64>> = chains.iter().map(|c| c.force_totals(n)).collect();
     let mut best: Option<SlowestForce> = None;
     for i in 0..n {
-        let mut means = Vec::new();
-        let mut lens = Vec::new();
-        let mut s = 0.0;
-        for ch in chains {
-            for j in 0..spec.n_batches {
-                let len = batch_length(spec, ch.samples, j);
-                if len == 0 {
-                    continue;
-                }
-                let bs = ch.force_batch_sum[j * n + i];
-                s += bs;
-                means.push(bs / len as f64);
-                lens.push(len as f64);
-            }
-        }
+        let s: f64 = totals.iter().map(|t| t[i]).sum();
         let mean = s / total;
         let s2: f64 = chains.iter().map(|c| c.force_sum2[i]).sum();
         let var = (s2 / total - mean * mean).max(0.0);
-        if var <= 1e-24 * mean.abs().max(1e-300).powi(2) || means.len() < 2 {
+        if var <= 1e-24 * mean.abs().max(1e-300).powi(2) || m * chains.len() < 2 {
             continue;
         }
-        // variance of batch means around the grand mean, weighted by batch length
-        let b = means.len() as f64;
-        let lbar = lens.iter().sum::<f64>() / b;
-        let vb = means
-            .iter()
-            .zip(&lens)
-            .map(|(m, l)| l * (m - mean).powi(2))
-            .sum::<f64>()
-            / (b - 1.0);
-        let ess = if vb > 0.0 {
-            total * var / vb
+        let v = batch_variance(buf, chains, m, |ch, j| ch.force_batch_sum[j * n + i] / bf);
+        // asymptotic variance per sample
+        let sigma2 = bf * v.variance_of_mean() * v.n as f64;
+        let ess = if sigma2 > 0.0 {
+            total * var / sigma2
         } else {
             f64::INFINITY
         };
-        let se = (vb / lbar / b).sqrt();
         if best.as_ref().is_none_or(|x| ess < x.ess) {
             best = Some(SlowestForce {
                 force: i,
                 ess,
                 mean,
-                mean_se: se,
+                mean_se: (sigma2 / total).sqrt(),
             });
         }
     }

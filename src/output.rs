@@ -100,9 +100,29 @@ pub struct Summary<'a> {
     pub warnings: Vec<String>,
 }
 
-/// Warnings a user should see: R-hat above 1.01, histogram overflow, zero chords.
+/// Batches shorter than this many integrated autocorrelation times get a warning.
+pub const MIN_BATCH_TAUS: f64 = 10.0;
+
+/// Warnings a user should see: R-hat above 1.01, histogram overflow, batches shorter than
+/// [`MIN_BATCH_TAUS`] autocorrelation times, a target ESS not reached.
 pub fn warnings(res: &RunResults) -> Vec<String> {
     let mut w = Vec::new();
+    let st = &res.stopping;
+    if st.stopped_because == "max_samples" {
+        w.push(format!(
+            "the target ESS {} was not reached within --max-samples {} per chain (smallest ESS {:.1}): the errors are those of the samples taken",
+            st.target_ess.unwrap_or(f64::NAN),
+            st.max_samples_per_chain.unwrap_or(0),
+            st.ess_min
+        ));
+    }
+    let b = &res.batches;
+    if b.tau_max.is_finite() && (b.batch_len as f64) < MIN_BATCH_TAUS * b.tau_max {
+        w.push(format!(
+            "batches of {} samples are shorter than {MIN_BATCH_TAUS} x the integrated autocorrelation time ({:.1} samples, {}): the batch-means errors are corrected for the correlation between batches but can still be too small; run longer (more samples, or --target-ess)",
+            b.batch_len, b.tau_max, b.tau_max_of
+        ));
+    }
     for c in &res.classes {
         for (what, d) in [
             ("mean", &c.mean_diag),

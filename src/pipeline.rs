@@ -69,6 +69,21 @@ pub struct SampleSettings {
     /// can be compared bin by bin). Default None.
     #[serde(default)]
     pub histogram_upper: Option<f64>,
+    /// Run control: stop when every ESS of [`EssReached`] is at least this, checked at
+    /// [`RunState::check_points`]; `samples_per_chain` is then the minimum. Default None
+    /// (exactly `samples_per_chain`).
+    #[serde(default)]
+    pub target_ess: Option<f64>,
+    /// With `target_ess`: the most samples per chain. Default [`DEFAULT_MAX_SAMPLES`].
+    #[serde(default = "default_max_samples")]
+    pub max_samples_per_chain: u64,
+}
+
+/// Default [`SampleSettings::max_samples_per_chain`].
+pub const DEFAULT_MAX_SAMPLES: u64 = 1_000_000;
+
+fn default_max_samples() -> u64 {
+    DEFAULT_MAX_SAMPLES
 }
 
 impl Default for SampleSettings {
@@ -85,6 +100,8 @@ impl Default for SampleSettings {
             basis: BasisKind::Auto,
             exact_fmax_limit: 400,
             histogram_upper: None,
+            target_ess: None,
+            max_samples_per_chain: DEFAULT_MAX_SAMPLES,
         }
     }
 }
@@ -123,6 +140,34 @@ impl SampleSettings {
         }
         if self.thin_sweeps == 0 {
             return Err(FneError::setting("thin", "must be at least 1 sweep"));
+        }
+        if let Some(x) = self.target_ess {
+            let most = self.chains as f64 * (observe::TRACE_CAP / 4) as f64;
+            if !(x.is_finite() && x > 0.0) {
+                return Err(FneError::setting(
+                    "target-ess",
+                    "must be positive and finite",
+                ));
+            }
+            if x > most {
+                return Err(FneError::setting(
+                    "target-ess",
+                    format!(
+                        "{x} is more than {} chains can show: the traces behind the bulk ESS keep at most {} points per chain, so at most {most} is reachable; use more --chains",
+                        self.chains,
+                        observe::TRACE_CAP
+                    ),
+                ));
+            }
+            if self.max_samples_per_chain < self.samples_per_chain {
+                return Err(FneError::setting(
+                    "max-samples",
+                    format!(
+                        "{} is below the minimum of {} samples per chain (--samples)",
+                        self.max_samples_per_chain, self.samples_per_chain
+                    ),
+                ));
+            }
         }
         Ok(())
     }
@@ -494,6 +539,87 @@ pub struct RunState {
     pub observations: Vec<ChainObservations>,
     /// Whether burn-in is complete.
     pub burned_in: bool,
+    /// With a target ESS: the checks so far and the decision.
+    #[serde(default)]
+    pub control: RunControl,
+}
+
+/// The ESS values a target-ESS run stops on (the ones summary.json reports): the smallest
+/// bulk ESS of a class mean and of a class second moment (classes whose value does not
+/// fluctuate are skipped), and the slowest force's batch-means ESS. Infinite when there is
+/// nothing to measure (e.g. a zero-dimensional polytope).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct EssReached {
+    #[serde(with = "crate::bits::scalar")]
+    pub class_mean: f64,
+    #[serde(with = "crate::bits::scalar")]
+    pub class_second_moment: f64,
+    #[serde(with = "crate::bits::scalar")]
+    pub slowest_force: f64,
+}
+
+impl EssReached {
+    /// From pooled results.
+    pub fn of(classes: &[ClassResult], slowest: Option<&SlowestForce>) -> EssReached {
+        let min = |it: &mut dyn Iterator<Item = f64>| {
+            it.filter(|x| !x.is_nan()).fold(f64::INFINITY, f64::min)
+        };
+        EssReached {
+            class_mean: min(&mut classes.iter().map(|c| c.mean_diag.ess_bulk)),
+            class_second_moment: min(&mut classes.iter().map(|c| c.second_moment_diag.ess_bulk)),
+            slowest_force: slowest.map_or(f64::INFINITY, |s| if s.ess.is_nan() { f64::INFINITY } else { s.ess }),
+        }
+    }
+
+    /// The smallest of the three.
+    pub fn min(&self) -> f64 {
+        self.class_mean
+            .min(self.class_second_moment)
+            .min(self.slowest_force)
+    }
+}
+
+/// One target-ESS check.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct EssCheck {
+    pub samples_per_chain: u64,
+    pub ess: EssReached,
+}
+
+/// Why a target-ESS run stopped.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum StopReason {
+    /// Every ESS reached the target.
+    TargetReached,
+    /// `max_samples_per_chain` was reached first.
+    MaxSamples,
+}
+
+/// State of a target-ESS run (empty for a fixed-length run).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+pub struct RunControl {
+    pub checks: Vec<EssCheck>,
+    pub stopped: Option<StopReason>,
+}
+
+/// How the run ended, for summary.json.
+#[derive(Debug, Clone, Serialize)]
+pub struct Stopping {
+    /// The rule in words.
+    pub rule: String,
+    pub samples_per_chain: u64,
+    pub target_ess: Option<f64>,
+    pub max_samples_per_chain: Option<u64>,
+    /// `fixed`, `target_reached` or `max_samples`.
+    pub stopped_because: String,
+    /// ESS of the final result (see [`EssReached`]) and its smallest value.
+    pub ess_class_mean: f64,
+    pub ess_class_second_moment: f64,
+    pub ess_slowest_force: f64,
+    pub ess_min: f64,
+    /// With a target: (samples per chain, smallest ESS) at every check.
+    pub checks: Vec<(u64, f64)>,
 }
 
 /// The random stream of the pilot chain that fixes the histogram ranges: the seeded stream
@@ -542,6 +668,7 @@ impl RunState {
                 .collect(),
             observations: Vec::new(),
             burned_in: false,
+            control: RunControl::default(),
         }
     }
 
@@ -550,9 +677,39 @@ impl RunState {
         self.observations.first().map_or(0, |o| o.samples)
     }
 
-    /// Whether every chain has all its samples.
+    /// Whether sampling is over: the fixed number of samples is recorded, or the target-ESS
+    /// rule has stopped the run.
     pub fn is_complete(&self) -> bool {
-        self.burned_in && self.samples_done() >= self.settings.samples_per_chain
+        self.burned_in
+            && match self.settings.target_ess {
+                None => self.samples_done() >= self.settings.samples_per_chain,
+                Some(_) => self.control.stopped.is_some(),
+            }
+    }
+
+    /// With a target ESS: the samples per chain at which the rule is checked. The first check
+    /// is at `samples_per_chain`; each next one a quarter later (rounded up), the last at
+    /// `max_samples_per_chain`.
+    pub fn check_points(settings: &SampleSettings) -> impl Iterator<Item = u64> {
+        let max = settings.max_samples_per_chain.max(settings.samples_per_chain);
+        let mut next = Some(settings.samples_per_chain.max(1));
+        std::iter::from_fn(move || {
+            let s = next?;
+            next = (s < max).then(|| (s + s.div_ceil(4)).min(max));
+            Some(s)
+        })
+    }
+
+    /// Samples per chain at which sampling pauses next: the end of a fixed run, or the next
+    /// target-ESS check.
+    fn next_goal(&self) -> u64 {
+        if self.settings.target_ess.is_none() {
+            return self.settings.samples_per_chain;
+        }
+        let done = self.samples_done();
+        Self::check_points(&self.settings)
+            .find(|&s| s >= done && !self.control.checks.iter().any(|c| c.samples_per_chain == s))
+            .unwrap_or(done)
     }
 
     /// Burn in all chains and fix the histogram ranges. The ranges come from a pilot chain of
@@ -618,15 +775,13 @@ impl RunState {
             })
             .collect();
         let s = &self.settings;
-        let batch_len = s.samples_per_chain / s.n_batches as u64;
         let spec = HistogramSpec {
             class_names: classes.names.clone(),
             members: classes.members.clone(),
             upper,
             n_bins: s.n_bins,
             n_batches: s.n_batches,
-            batch_len,
-            trace_stride: s.samples_per_chain.div_ceil(4000).max(1),
+            trace_cap: observe::TRACE_CAP,
             n_forces: setup.network.n_forces(),
         };
         self.observations = (0..self.chains.len())
@@ -646,6 +801,11 @@ impl RunState {
         }
         parts.sort_by_key(|p| p.first_chain);
         let first = &parts[0];
+        if first.settings.target_ess.is_some() && parts.len() > 1 {
+            return Err(bad(
+                "target-ESS runs stop on all chains together and cannot be sharded; run the shards with a fixed --samples",
+            ));
+        }
         for p in &parts {
             if p.settings != first.settings {
                 return Err(bad(
@@ -688,13 +848,49 @@ impl RunState {
         Ok(merged)
     }
 
-    /// Record up to `max_samples` more samples per chain.
+    /// Record up to `max_samples` more samples per chain, never past the end of a fixed run
+    /// or the next target-ESS check; at a check, apply the stopping rule. A complete run does
+    /// nothing. The chains and the decision depend only on the samples, not on how the run is
+    /// cut into calls.
     pub fn advance(&mut self, setup: &Setup, max_samples: u64) -> Result<()> {
+        if self.is_complete() {
+            return Ok(());
+        }
+        let goal = self.next_goal();
+        self.record(setup, max_samples.min(goal.saturating_sub(self.samples_done())))?;
+        if self.settings.target_ess.is_some() && self.samples_done() == goal {
+            self.check(goal)?;
+        }
+        Ok(())
+    }
+
+    /// The target-ESS check at `goal` samples per chain.
+    fn check(&mut self, goal: u64) -> Result<()> {
         let spec = self
             .spec
             .as_ref()
             .ok_or_else(|| FneError::setting("run", "burn in first"))?;
-        let todo = max_samples.min(self.settings.samples_per_chain - self.samples_done());
+        let (classes, slowest, _) = observe::summarise(spec, &self.observations, &[]);
+        let ess = EssReached::of(&classes, slowest.as_ref());
+        self.control.checks.push(EssCheck {
+            samples_per_chain: goal,
+            ess,
+        });
+        let target = self.settings.target_ess.unwrap_or(0.0);
+        if ess.min() >= target {
+            self.control.stopped = Some(StopReason::TargetReached);
+        } else if goal >= self.settings.max_samples_per_chain {
+            self.control.stopped = Some(StopReason::MaxSamples);
+        }
+        Ok(())
+    }
+
+    /// Record `todo` more samples per chain.
+    fn record(&mut self, setup: &Setup, todo: u64) -> Result<()> {
+        let spec = self
+            .spec
+            .as_ref()
+            .ok_or_else(|| FneError::setting("run", "burn in first"))?;
         let k = setup.polytope.n_directions() as u64;
         let moves = self.settings.thin_sweeps * k;
         let chain = setup.chain;
@@ -728,7 +924,8 @@ impl RunState {
                 })
             })
             .collect();
-        let (classes, slowest) = observe::summarise(spec, &self.observations, &exact);
+        let (classes, slowest, batches) = observe::summarise(spec, &self.observations, &exact);
+        let stopping = self.stopping(&classes, slowest.as_ref());
         // invariants on the final states
         let rows = setup.network.rows();
         let b = setup.network.rhs();
@@ -741,6 +938,8 @@ impl RunState {
         }
         let min_seen = classes.first().map_or(f64::NAN, |c| c.f_min_seen);
         Ok(RunResults {
+            stopping,
+            batches,
             classes,
             slowest_force: slowest,
             chains: self
@@ -759,6 +958,48 @@ impl RunState {
     }
 }
 
+impl RunState {
+    /// How the run ended (see [`Stopping`]).
+    fn stopping(&self, classes: &[ClassResult], slowest: Option<&SlowestForce>) -> Stopping {
+        let s = &self.settings;
+        let ess = EssReached::of(classes, slowest);
+        let (rule, because) = match s.target_ess {
+            None => (
+                format!("fixed: {} samples per chain", s.samples_per_chain),
+                "fixed".to_string(),
+            ),
+            Some(x) => (
+                format!(
+                    "target ESS {x}: stop at the first check where the smallest bulk ESS of the class means and second moments and the slowest force's batch-means ESS are all >= {x}; checks at {} samples per chain and then every quarter more, at most {}",
+                    s.samples_per_chain, s.max_samples_per_chain
+                ),
+                match self.control.stopped {
+                    Some(StopReason::TargetReached) => "target_reached".into(),
+                    Some(StopReason::MaxSamples) => "max_samples".into(),
+                    None => "not_stopped".into(),
+                },
+            ),
+        };
+        Stopping {
+            rule,
+            samples_per_chain: self.samples_done(),
+            target_ess: s.target_ess,
+            max_samples_per_chain: s.target_ess.map(|_| s.max_samples_per_chain),
+            stopped_because: because,
+            ess_class_mean: ess.class_mean,
+            ess_class_second_moment: ess.class_second_moment,
+            ess_slowest_force: ess.slowest_force,
+            ess_min: ess.min(),
+            checks: self
+                .control
+                .checks
+                .iter()
+                .map(|c| (c.samples_per_chain, c.ess.min()))
+                .collect(),
+        }
+    }
+}
+
 /// Per-chain counters.
 #[derive(Debug, Clone, Serialize)]
 pub struct ChainReport {
@@ -771,6 +1012,10 @@ pub struct ChainReport {
 /// Pooled results of a run.
 #[derive(Debug, Clone, Serialize)]
 pub struct RunResults {
+    /// The stopping rule and the ESS reached.
+    pub stopping: Stopping,
+    /// The batches behind the standard errors.
+    pub batches: observe::BatchReport,
     pub classes: Vec<ClassResult>,
     pub slowest_force: Option<SlowestForce>,
     pub chains: Vec<ChainReport>,
@@ -781,7 +1026,8 @@ pub struct RunResults {
     pub min_force_seen_relative: f64,
 }
 
-/// Prepare and run to completion without checkpoints (library convenience).
+/// Prepare and run to completion without checkpoints (library convenience); with
+/// `settings.target_ess` this is the target-ESS run.
 pub fn sample(
     net: ForceNetwork,
     settings: &SampleSettings,
@@ -789,7 +1035,9 @@ pub fn sample(
     let setup = prepare(net, settings)?;
     let mut run = RunState::new(&setup, settings);
     run.burn_in(&setup)?;
-    run.advance(&setup, settings.samples_per_chain)?;
+    while !run.is_complete() {
+        run.advance(&setup, u64::MAX)?;
+    }
     let res = run.results(&setup)?;
     Ok((setup, run, res))
 }

@@ -193,10 +193,8 @@ pub fn fixed_tau_points(an: &Anisotropy, packing: &Packing, s: &ScanSettings) ->
                 let mut mean_f = vec![0.0; n];
                 let total: f64 = run.observations.iter().map(|o| o.samples as f64).sum();
                 for o in &run.observations {
-                    for j in 0..s.sample.n_batches {
-                        for i in 0..n {
-                            mean_f[i] += o.force_batch_sum[j * n + i] / total;
-                        }
+                    for (m, t) in mean_f.iter_mut().zip(o.force_totals(n)) {
+                        *m += t / total;
                     }
                 }
                 let (c, sn) = (angle.cos(), angle.sin());
