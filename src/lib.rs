@@ -7,6 +7,7 @@
 //! them in order.
 
 pub mod bits;
+pub mod checkpoint;
 pub mod constraints;
 pub mod diagnostics;
 pub mod disorder;

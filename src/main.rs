@@ -5,7 +5,8 @@ use clap::{Args, Parser, Subcommand};
 use fne::constraints::ForceNetwork;
 use fne::error::FneError;
 use fne::geometry::Packing;
-use fne::output::{self, Checkpoint, CHECKPOINT_FORMAT};
+use fne::checkpoint::{self, Checkpoint, Input, CHECKPOINT_FILE, LEGACY_CHECKPOINT_FILE};
+use fne::output;
 use fne::pipeline::{self, RunState, SampleSettings};
 use fne::sampler::MoveKind;
 use std::path::{Path, PathBuf};
@@ -543,15 +544,17 @@ fn export(path: &Path, out: &Path, basis_out: Option<&Path>) -> fne::Result<()> 
 
 fn sample(args: SampleArgs) -> fne::Result<()> {
     let t0 = Instant::now();
+    let mut ck_read_seconds = 0.0;
     let (geometry, out, mut run, ck_hash, display) = match &args.resume {
         Some(dir) => {
-            let ck = output::read_checkpoint(&dir.join("checkpoint.json"))?;
+            let ck = read_checkpoint_in(dir)?;
+            ck_read_seconds = t0.elapsed().as_secs_f64();
             (
-                ck.geometry,
+                ck.input.geometry,
                 dir.clone(),
                 Some(ck.run),
-                Some(ck.geometry_hash),
-                Some(ck.geometry_display),
+                Some(ck.input.geometry_hash),
+                Some(ck.input.geometry_display),
             )
         }
         None => {
@@ -573,7 +576,7 @@ fn sample(args: SampleArgs) -> fne::Result<()> {
     if let Some(h) = &ck_hash {
         if *h != hash {
             return Err(FneError::Resume {
-                path: out.join("checkpoint.json"),
+                path: out.join(CHECKPOINT_FILE),
                 problem: format!("{} has changed since the run started", geometry.display()),
             });
         }
@@ -604,13 +607,21 @@ fn sample(args: SampleArgs) -> fne::Result<()> {
         },
     };
     let setup = pipeline::prepare(net, &settings)?;
-    let ck_path = out.join("checkpoint.json");
+    let ck_path = out.join(CHECKPOINT_FILE);
+    if let Some(r) = &run {
+        r.check_against(&setup).map_err(|problem| FneError::Resume {
+            path: ck_path.clone(),
+            problem,
+        })?;
+    }
     if run.is_none() {
-        if ck_path.exists() {
-            return Err(FneError::setting(
-                "out",
-                format!("{} already holds a run (checkpoint.json); continue it with --resume {0}, or choose another --out", out.display()),
-            ));
+        for name in [CHECKPOINT_FILE, LEGACY_CHECKPOINT_FILE] {
+            if out.join(name).exists() {
+                return Err(FneError::setting(
+                    "out",
+                    format!("{} already holds a run ({name}); continue it with --resume {0}, or choose another --out", out.display()),
+                ));
+            }
         }
         std::fs::create_dir_all(&out).map_err(|source| FneError::Write {
             path: out.clone(),
@@ -628,17 +639,20 @@ fn sample(args: SampleArgs) -> fne::Result<()> {
         }
     };
     let geometry_abs = std::fs::canonicalize(&geometry).unwrap_or(geometry.clone());
-    let save = |run: &RunState| -> fne::Result<()> {
-        output::write_checkpoint(
-            &ck_path,
-            &Checkpoint {
-                format: CHECKPOINT_FORMAT.into(),
-                geometry: geometry_abs.clone(),
-                geometry_display: display.clone(),
-                geometry_hash: hash.clone(),
-                run: run.clone(),
-            },
-        )
+    let input = Input {
+        geometry: geometry_abs,
+        geometry_display: display.clone(),
+        geometry_hash: hash.clone(),
+    };
+    let mut ck_seconds = 0.0;
+    let mut ck_writes = 0u32;
+    let mut ck_bytes = 0u64;
+    let mut save = |run: &RunState| -> fne::Result<()> {
+        let t = Instant::now();
+        ck_bytes = checkpoint::write(&ck_path, &input, run)?;
+        ck_seconds += t.elapsed().as_secs_f64();
+        ck_writes += 1;
+        Ok(())
     };
     let total = match settings.target_ess {
         Some(_) => settings.max_samples_per_chain,
@@ -682,7 +696,7 @@ fn sample(args: SampleArgs) -> fne::Result<()> {
     save(run)?;
     bar.finish_and_clear();
     write_results(&setup, &settings, run, &out, &display, args.quiet)?;
-    let timing = serde_json::json!({"setup_seconds": setup.setup_seconds, "chain_seconds_this_process": chain_seconds, "wall_seconds_this_process": t0.elapsed().as_secs_f64()});
+    let timing = serde_json::json!({"setup_seconds": setup.setup_seconds, "chain_seconds_this_process": chain_seconds, "checkpoint_seconds_this_process": ck_seconds, "checkpoints_written": ck_writes, "checkpoint_bytes": ck_bytes, "checkpoint_read_seconds": ck_read_seconds, "wall_seconds_this_process": t0.elapsed().as_secs_f64()});
     output::write_atomic(&out.join("timing.json"), timing.to_string().as_bytes())
 }
 
@@ -717,22 +731,35 @@ fn write_results(
     Ok(())
 }
 
+/// The checkpoint of a run directory; an old `checkpoint.json` alone gets a clear refusal.
+fn read_checkpoint_in(dir: &Path) -> fne::Result<Checkpoint> {
+    let bin = dir.join(CHECKPOINT_FILE);
+    let legacy = dir.join(LEGACY_CHECKPOINT_FILE);
+    if !bin.exists() && legacy.exists() {
+        return Err(FneError::Resume {
+            path: legacy,
+            problem: "this checkpoint was written by an earlier fne (JSON, format fne-checkpoint-1); this fne writes checkpoint.bin (binary, growable batches) and cannot continue it: finish that run with the fne version that started it, or start it again".into(),
+        });
+    }
+    checkpoint::read(&bin)
+}
+
 fn merge(out: &Path, dirs: &[PathBuf], quiet: bool) -> fne::Result<()> {
     let mut parts = Vec::new();
     let mut geometry: Option<(PathBuf, String, String)> = None;
     for d in dirs {
-        let ck = output::read_checkpoint(&d.join("checkpoint.json"))?;
+        let ck = read_checkpoint_in(d)?;
         match &geometry {
             None => {
                 geometry = Some((
-                    ck.geometry.clone(),
-                    ck.geometry_hash.clone(),
-                    ck.geometry_display.clone(),
+                    ck.input.geometry.clone(),
+                    ck.input.geometry_hash.clone(),
+                    ck.input.geometry_display.clone(),
                 ))
             }
-            Some((_, h, _)) if *h != ck.geometry_hash => {
+            Some((_, h, _)) if *h != ck.input.geometry_hash => {
                 return Err(FneError::Resume {
-                    path: d.join("checkpoint.json"),
+                    path: d.join(CHECKPOINT_FILE),
                     problem: "this shard was run on a different geometry file".into(),
                 })
             }
@@ -762,15 +789,18 @@ fn merge(out: &Path, dirs: &[PathBuf], quiet: bool) -> fne::Result<()> {
         path: out.to_path_buf(),
         source,
     })?;
-    output::write_checkpoint(
-        &out.join("checkpoint.json"),
-        &Checkpoint {
-            format: CHECKPOINT_FORMAT.into(),
+    merged.check_against(&setup).map_err(|problem| FneError::Resume {
+        path: out.join(CHECKPOINT_FILE),
+        problem: format!("the merged shards do not fit the geometry: {problem}"),
+    })?;
+    checkpoint::write(
+        &out.join(CHECKPOINT_FILE),
+        &Input {
             geometry: gpath.clone(),
             geometry_display: gdisplay.clone(),
             geometry_hash: ghash,
-            run: merged.clone(),
         },
+        &merged,
     )?;
     write_results(&setup, &settings, &merged, out, &gdisplay, quiet)
 }

@@ -256,8 +256,8 @@ pub struct BatchReport {
     pub tau_max: f64,
     /// Which observable has `tau_max`.
     pub tau_max_of: String,
-    /// Largest τ_b (correlation factor of adjacent batch means,
-    /// [`diagnostics::batch_means_variance`]) over the class means.
+    /// Largest τ_b (correlation factor of the batch means, [`diagnostics::batch_means_variance`],
+    /// by which the plain batch-means variance was multiplied) over the class means and bins.
     pub batch_tau_max: f64,
 }
 
@@ -310,6 +310,9 @@ pub fn summarise(
                 let v = batch_variance(&mut buf, chains, m, |ch, j| {
                     ch.batch_counts[(j * nc + c) * nb + b] as f64 * norm
                 });
+                if v.tau.is_finite() && !(v.tau <= batch_tau_max) {
+                    batch_tau_max = v.tau;
+                }
                 Bin {
                     lo: b as f64 * width,
                     hi: (b + 1) as f64 * width,

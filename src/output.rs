@@ -1,17 +1,27 @@
-//! Result files: atomic writes, the histogram CSV, the JSON summary and the checkpoint.
+//! Result files: atomic writes, the histogram CSV and the JSON summary (checkpoints:
+//! [`crate::checkpoint`]).
 //!
 //! Every file is written to `NAME.tmp` and renamed into place, so a crash never leaves a
 //! half-written result. Summaries contain no wall-clock times (those go to `timing.json`), so
 //! the same input, seed and settings give byte-identical `summary.json` and `histograms.csv`.
 
 use crate::error::{FneError, Result};
-use crate::pipeline::{RunResults, RunState, SampleSettings, Setup};
-use serde::{Deserialize, Serialize};
+use crate::pipeline::{RunResults, SampleSettings, Setup};
+use serde::Serialize;
 use std::io::Write;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 /// Write `bytes` to `path` atomically (temporary file, fsync, rename).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    write_atomic_with(path, |w| w.write_all(bytes))
+}
+
+/// Write `path` atomically with `fill`, which streams the content into a buffered writer
+/// (temporary file `NAME.tmp`, fsync, rename; the temporary file is removed on failure).
+pub fn write_atomic_with(
+    path: &Path,
+    fill: impl FnOnce(&mut dyn Write) -> std::io::Result<()>,
+) -> Result<()> {
     let tmp = path.with_extension(match path.extension() {
         Some(e) => format!("{}.tmp", e.to_string_lossy()),
         None => "tmp".into(),
@@ -20,10 +30,16 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
         path: path.to_path_buf(),
         source,
     };
-    {
-        let mut f = std::fs::File::create(&tmp).map_err(werr)?;
-        f.write_all(bytes).map_err(werr)?;
-        f.sync_all().map_err(werr)?;
+    let result = (|| {
+        let f = std::fs::File::create(&tmp)?;
+        let mut w = std::io::BufWriter::with_capacity(1 << 20, f);
+        fill(&mut w)?;
+        let f = w.into_inner().map_err(|e| e.into_error())?;
+        f.sync_all()
+    })();
+    if let Err(e) = result {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(werr(e));
     }
     std::fs::rename(&tmp, path).map_err(werr)
 }
@@ -170,22 +186,6 @@ pub fn summary<'a>(
     }
 }
 
-/// A resumable checkpoint: the input it belongs to and the full run state.
-#[derive(Debug, Serialize, Deserialize)]
-pub struct Checkpoint {
-    pub format: String,
-    pub geometry: PathBuf,
-    /// The geometry path as the user typed it (shown in summaries, so that a resumed or merged
-    /// run writes the same summary as an uninterrupted one).
-    pub geometry_display: String,
-    /// FNV-1a 64 hash of the geometry file's bytes, hex.
-    pub geometry_hash: String,
-    pub run: RunState,
-}
-
-/// The checkpoint format name.
-pub const CHECKPOINT_FORMAT: &str = "fne-checkpoint-1";
-
 /// FNV-1a 64-bit hash, hex: identifies the input a checkpoint belongs to.
 pub fn fnv1a_hex(bytes: &[u8]) -> String {
     let mut h: u64 = 0xcbf29ce484222325;
@@ -194,32 +194,4 @@ pub fn fnv1a_hex(bytes: &[u8]) -> String {
         h = h.wrapping_mul(0x100000001b3);
     }
     format!("{h:016x}")
-}
-
-/// Write a checkpoint atomically.
-pub fn write_checkpoint(path: &Path, ck: &Checkpoint) -> Result<()> {
-    let bytes = serde_json::to_vec(ck).map_err(|e| FneError::Write {
-        path: path.to_path_buf(),
-        source: std::io::Error::other(e),
-    })?;
-    write_atomic(path, &bytes)
-}
-
-/// Read a checkpoint.
-pub fn read_checkpoint(path: &Path) -> Result<Checkpoint> {
-    let text = std::fs::read(path).map_err(|e| FneError::Resume {
-        path: path.to_path_buf(),
-        problem: format!("cannot read it: {e}"),
-    })?;
-    let ck: Checkpoint = serde_json::from_slice(&text).map_err(|e| FneError::Resume {
-        path: path.to_path_buf(),
-        problem: format!("it is not a valid checkpoint: {e}"),
-    })?;
-    if ck.format != CHECKPOINT_FORMAT {
-        return Err(FneError::Resume {
-            path: path.to_path_buf(),
-            problem: format!("format {} is not {CHECKPOINT_FORMAT}", ck.format),
-        });
-    }
-    Ok(ck)
 }

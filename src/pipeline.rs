@@ -672,6 +672,93 @@ impl RunState {
         }
     }
 
+    /// Check that a run read from a file fits `setup` (the same geometry and settings) and is
+    /// internally consistent, so that continuing it cannot index out of range. The message
+    /// names what does not fit.
+    pub fn check_against(&self, setup: &Setup) -> std::result::Result<(), String> {
+        let s = &self.settings;
+        let n = setup.network.n_forces();
+        let k = setup.polytope.n_directions();
+        let m = setup.polytope.inequalities.len();
+        if self.first_chain + self.chains.len() > s.chains {
+            return Err(format!(
+                "chains {}..{} are outside the run's {} chains",
+                self.first_chain,
+                self.first_chain + self.chains.len(),
+                s.chains
+            ));
+        }
+        for (c, ch) in self.chains.iter().enumerate() {
+            if ch.a.len() != k || ch.f.len() != n || ch.slack.len() != m {
+                return Err(format!(
+                    "chain {c} has {} coordinates, {} forces and {} slacks; the geometry gives {k}, {n} and {m}",
+                    ch.a.len(),
+                    ch.f.len(),
+                    ch.slack.len()
+                ));
+            }
+        }
+        if !self.burned_in {
+            return if self.observations.is_empty() {
+                Ok(())
+            } else {
+                Err("observations before burn-in".into())
+            };
+        }
+        let spec = self.spec.as_ref().ok_or("no histogram specification after burn-in")?;
+        let nc = setup.classes.len();
+        if spec.n_forces != n
+            || spec.members != setup.classes.members
+            || spec.upper.len() != nc
+            || spec.class_names.len() != nc
+            || spec.n_bins != s.n_bins
+            || spec.n_batches != s.n_batches
+            || spec.trace_cap < 2
+            || spec.trace_cap % 2 != 0
+        {
+            return Err("the histogram specification does not fit the geometry and settings".into());
+        }
+        if self.observations.len() != self.chains.len() {
+            return Err(format!(
+                "{} observation sets for {} chains",
+                self.observations.len(),
+                self.chains.len()
+            ));
+        }
+        let nb = spec.n_bins;
+        let samples = self.samples_done();
+        for (c, o) in self.observations.iter().enumerate() {
+            let slots = o.samples.div_ceil(o.batch_len.max(1)) as usize;
+            let traces_ok = o.trace_mean.len() == nc
+                && o.trace_m2.len() == nc
+                && o
+                    .trace_mean
+                    .iter()
+                    .chain(&o.trace_m2)
+                    .all(|t| t.0.len() <= spec.trace_cap);
+            let ok = o.samples == samples
+                && o.batch_len.is_power_of_two()
+                && o.trace_stride.is_power_of_two()
+                && slots <= 2 * spec.n_batches
+                && o.counts.len() == nc * nb
+                && o.overflow.len() == nc
+                && [&o.sum, &o.sum2, &o.max_seen, &o.min_seen]
+                    .iter()
+                    .all(|v| v.len() == nc)
+                && o.batch_counts.len() == slots * nc * nb
+                && o.batch_mean_sum.len() == slots * nc
+                && o.force_batch_sum.len() == slots * n
+                && o.force_sum2.len() == n
+                && traces_ok;
+            if !ok {
+                return Err(format!(
+                    "the observations of chain {c} are inconsistent (sizes or batch state)"
+                ));
+            }
+        }
+        Ok(())
+    }
+
     /// Samples recorded per chain so far.
     pub fn samples_done(&self) -> u64 {
         self.observations.first().map_or(0, |o| o.samples)

@@ -1,5 +1,6 @@
-//! Kill-and-resume: a run SIGKILLed after a checkpoint and resumed gives byte-identical
-//! results to an uninterrupted run; resuming refuses a changed geometry; `--out` refuses a
+//! Kill-and-resume: a run (fixed length, or target ESS) SIGKILLed after a checkpoint and
+//! resumed gives byte-identical results to an uninterrupted run; resuming refuses a changed
+//! geometry, a truncated or corrupted checkpoint and an old JSON checkpoint; `--out` refuses a
 //! directory that already holds a run.
 
 use std::path::{Path, PathBuf};
@@ -23,32 +24,30 @@ fn run(c: &mut Command) -> Output {
     c.output().expect("run fne")
 }
 
-/// Samples per chain recorded in a checkpoint, if it is past burn-in.
-fn checkpoint_progress(path: &Path) -> Option<u64> {
-    let text = std::fs::read(path).ok()?;
-    let v: serde_json::Value = serde_json::from_slice(&text).ok()?;
-    if !v["run"]["burned_in"].as_bool()? {
-        return None;
-    }
-    v["run"]["observations"][0]["samples"].as_u64()
+/// Samples per chain recorded in a checkpoint and whether the run is complete, if it is past
+/// burn-in.
+fn checkpoint_progress(path: &Path) -> Option<(u64, bool)> {
+    let p = fne::checkpoint::peek(path).ok()?;
+    p.burned_in.then_some((p.samples_per_chain, p.complete))
 }
 
-#[test]
-fn killed_and_resumed_run_equals_uninterrupted_run() {
-    let d = scratch_dir("kill");
+/// SIGKILL `fne sample GEOMETRY ARGS` after its first checkpoint with more than `kill_after`
+/// samples per chain, before it is complete; resume it; compare with an uninterrupted run.
+fn kill_resume_compare(tag: &str, geometry: &str, extra: &[&str], kill_after: u64) {
+    let d = scratch_dir(tag);
     let (d1, d2) = (d.join("D1"), d.join("D2"));
     let args = |out: &Path| -> Vec<std::ffi::OsString> {
-        vec![
+        let mut v: Vec<std::ffi::OsString> = vec![
             "sample".into(),
-            "geometries/snooker-6.json".into(),
+            geometry.into(),
             "--out".into(),
             out.into(),
-            "--samples".into(),
-            "200000".into(),
             "--checkpoint-secs".into(),
             "0".into(),
             "--quiet".into(),
-        ]
+        ];
+        v.extend(extra.iter().map(|a| a.into()));
+        v
     };
     let mut child = fne()
         .args(args(&d1))
@@ -56,13 +55,17 @@ fn killed_and_resumed_run_equals_uninterrupted_run() {
         .stderr(Stdio::piped())
         .spawn()
         .expect("spawn");
-    let ck = d1.join("checkpoint.json");
+    let ck = d1.join("checkpoint.bin");
     let t0 = Instant::now();
     let mut killed_at = None;
     while t0.elapsed() < Duration::from_secs(120) {
-        if let Some(s) = checkpoint_progress(&ck) {
+        if let Some((s, complete)) = checkpoint_progress(&ck) {
+            assert!(
+                !complete,
+                "the run completed before it could be killed; make it longer"
+            );
             // burn-in checkpoint has 0 samples; one with samples is a rewrite after burn-in
-            if s > 0 {
+            if s > kill_after {
                 killed_at = Some(s);
                 break;
             }
@@ -83,10 +86,10 @@ fn killed_and_resumed_run_equals_uninterrupted_run() {
         !d1.join("summary.json").exists(),
         "killed run wrote results"
     );
-    let after_kill = checkpoint_progress(&ck).expect("checkpoint survives the kill");
+    let (after_kill, complete) = checkpoint_progress(&ck).expect("checkpoint survives the kill");
     assert!(
-        after_kill >= killed_at && after_kill < 200_000,
-        "checkpoint at {after_kill} samples"
+        after_kill >= killed_at && !complete,
+        "checkpoint at {after_kill} samples, complete {complete}"
     );
 
     let o = run(fne().arg("sample").arg("--resume").arg(&d1).arg("--quiet"));
@@ -97,13 +100,35 @@ fn killed_and_resumed_run_equals_uninterrupted_run() {
     );
     let o = run(fne().args(args(&d2)));
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    for f in ["histograms.csv", "summary.json"] {
+    for f in ["histograms.csv", "summary.json", "checkpoint.bin"] {
         let a = std::fs::read(d1.join(f)).expect("resumed output");
         let b = std::fs::read(d2.join(f)).expect("uninterrupted output");
         assert!(a == b, "{f} differs between the resumed run (killed at {after_kill} samples) and the uninterrupted one");
     }
-    eprintln!("killed at {after_kill} of 200000 samples per chain; outputs identical");
+    eprintln!("{tag}: killed at {after_kill} samples per chain; outputs identical");
     let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
+fn killed_and_resumed_run_equals_uninterrupted_run() {
+    kill_resume_compare(
+        "kill",
+        "geometries/snooker-6.json",
+        &["--samples", "200000"],
+        0,
+    );
+}
+
+/// A target-ESS run killed after some of its checks (at 200, 250, 313 and 392 samples per
+/// chain) resumes to the same stop and the same bytes.
+#[test]
+fn killed_and_resumed_target_ess_run_equals_uninterrupted_run() {
+    kill_resume_compare(
+        "kill-ess",
+        "geometries/hexagonal-16x16.json",
+        &["--target-ess", "150", "--samples", "200", "--bins", "20"],
+        400,
+    );
 }
 
 #[test]
@@ -184,5 +209,151 @@ fn resume_refuses_a_changed_geometry_and_out_refuses_an_existing_run() {
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(2), "{err}");
     assert!(err.contains("cannot resume"), "{err}");
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+/// Replace `from` by `to` (same length) in the header and re-sign the checksum.
+fn patch_header(bytes: &[u8], from: &str, to: &str) -> Vec<u8> {
+    assert_eq!(from.len(), to.len());
+    let mut b = bytes.to_vec();
+    let at = b
+        .windows(from.len())
+        .position(|w| w == from.as_bytes())
+        .unwrap_or_else(|| panic!("{from} not in the header"));
+    b[at..at + to.len()].copy_from_slice(to.as_bytes());
+    let n = b.len() - 8;
+    let h = fne::checkpoint::checksum(&b[..n]);
+    b[n..].copy_from_slice(&h.to_le_bytes());
+    b
+}
+
+#[test]
+fn resume_and_merge_refuse_damaged_old_or_foreign_checkpoints() {
+    let d = scratch_dir("damaged");
+    let out = d.join("run");
+    let o = run(fne()
+        .arg("sample")
+        .arg("geometries/snooker-3.json")
+        .arg("--out")
+        .arg(&out)
+        .args(["--samples", "300", "--quiet"]));
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let good = std::fs::read(out.join("checkpoint.bin")).expect("checkpoint");
+    let mut flipped = good.clone();
+    let mid = good.len() / 2;
+    flipped[mid] ^= 0x10;
+    let cases: Vec<(&str, Vec<u8>, &str)> = vec![
+        ("flipped", flipped, "checksum does not match"),
+        ("half", good[..good.len() / 2].to_vec(), "truncated"),
+        ("odd", good[..good.len() - 3].to_vec(), "truncated"),
+        ("header-only", good[..20].to_vec(), "truncated"),
+        ("empty", Vec::new(), "not an fne checkpoint"),
+        ("foreign", b"GIF89a, not a checkpoint".to_vec(), "not an fne checkpoint"),
+        (
+            "old-json",
+            br#"{"format":"fne-checkpoint-1","run":{}}"#.to_vec(),
+            "JSON checkpoint of an earlier fne",
+        ),
+        (
+            "other-version",
+            patch_header(&good, "\"fne_version\":\"0.1.0\"", "\"fne_version\":\"0.0.9\""),
+            "written by fne 0.0.9",
+        ),
+        (
+            "other-format",
+            patch_header(&good, "\"version\":2,", "\"version\":7,"),
+            "format version 7",
+        ),
+    ];
+    for (name, bytes, want) in &cases {
+        let dir = d.join(name);
+        std::fs::create_dir_all(&dir).expect("mkdir");
+        std::fs::write(dir.join("checkpoint.bin"), bytes).expect("write");
+        let o = run(fne().arg("sample").arg("--resume").arg(&dir).arg("--quiet"));
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{name}: {err}");
+        assert!(
+            err.contains(want) && err.contains("checkpoint.bin") && !err.contains("panicked"),
+            "{name}: {err}"
+        );
+        let left: Vec<_> = std::fs::read_dir(&dir)
+            .expect("ls")
+            .map(|e| e.expect("entry").file_name())
+            .collect();
+        assert_eq!(left, vec!["checkpoint.bin"], "{name}: partial output");
+        assert_eq!(&std::fs::read(dir.join("checkpoint.bin")).expect("read"), bytes);
+        let merged = d.join(format!("{name}-merged"));
+        let o = run(fne()
+            .args(["merge", "--quiet", "--out"])
+            .arg(&merged)
+            .arg(&dir));
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "merge {name}: {err}");
+        assert!(err.contains(want), "merge {name}: {err}");
+        assert!(!merged.join("summary.json").exists(), "merge {name} wrote results");
+    }
+    // A directory with only an old checkpoint.json: resume explains, --out refuses it.
+    let old = d.join("legacy");
+    std::fs::create_dir_all(&old).expect("mkdir");
+    std::fs::write(old.join("checkpoint.json"), b"{\"format\":\"fne-checkpoint-1\"}").expect("w");
+    let o = run(fne().arg("sample").arg("--resume").arg(&old).arg("--quiet"));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("earlier fne") && err.contains("checkpoint.json"), "{err}");
+    let o = run(fne()
+        .arg("sample")
+        .arg("geometries/snooker-3.json")
+        .arg("--out")
+        .arg(&old)
+        .args(["--samples", "300", "--quiet"]));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("already holds a run (checkpoint.json)"), "{err}");
+    // the undamaged checkpoint still resumes (complete: results rewritten identically)
+    let summary = std::fs::read(out.join("summary.json")).expect("summary");
+    let o = run(fne().arg("sample").arg("--resume").arg(&out).arg("--quiet"));
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(std::fs::read(out.join("summary.json")).expect("summary"), summary);
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+/// The binary checkpoint holds the run bit for bit, mid-run and with a target ESS.
+#[test]
+fn binary_checkpoint_round_trips_the_run_state_exactly() {
+    use fne::checkpoint::{read, write, Input};
+    use fne::constraints::ForceNetwork;
+    use fne::geometry::Packing;
+    use fne::pipeline::{prepare, RunState, SampleSettings};
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("geometries/snooker-6.json");
+    let net = ForceNetwork::from_packing(&Packing::load(&path).unwrap()).unwrap();
+    let settings = SampleSettings {
+        samples_per_chain: 300,
+        target_ess: Some(5000.0),
+        ..Default::default()
+    };
+    let setup = prepare(net, &settings).unwrap();
+    let mut state = RunState::new(&setup, &settings);
+    state.burn_in(&setup).unwrap();
+    for _ in 0..5 {
+        state.advance(&setup, 97).unwrap();
+    }
+    assert!(!state.control.checks.is_empty() && !state.is_complete());
+    let d = scratch_dir("roundtrip");
+    let input = Input {
+        geometry: path.clone(),
+        geometry_display: "snooker-6".into(),
+        geometry_hash: "0123".into(),
+    };
+    let f = d.join("checkpoint.bin");
+    let bytes = write(&f, &input, &state).unwrap();
+    assert_eq!(bytes, std::fs::metadata(&f).unwrap().len());
+    let back = read(&f).unwrap();
+    assert!(back.run == state, "the run read back differs");
+    assert_eq!(back.input, input);
+    state.check_against(&setup).unwrap();
+    // a run advanced by one more sample is a different checkpoint
+    let mut other = back.run.clone();
+    other.advance(&setup, 1).unwrap();
+    assert!(other != state);
     let _ = std::fs::remove_dir_all(&d);
 }
