@@ -1,7 +1,8 @@
 //! Calibration of the batch-means standard errors on short runs: R independent runs of the
 //! 3-ball triangle (exact P(f): interparticle (2/3)(√3 − f) on [0, √3], wall tent on [0, 2]),
 //! each of S samples per chain (4 chains); for every bin with at least 2% of the mass,
-//! z = (density − exact) / SE. With honest errors the z's have standard deviation ≈ 1.
+//! z = (density − exact) / SE. With honest errors the z's have root mean square ("sd(z)", about
+//! 0) ≈ 1.
 //!
 //! Three SEs of the same density: `fixed20`, the estimator before growable batches (20 batches
 //! per chain of S/20 samples, plain variance of batch means; computed here by pairing the 40
@@ -45,9 +46,9 @@ fn cdf(scene: &str, class: &str, f: f64) -> f64 {
     }
 }
 
+/// Root mean square of the z-scores (about 0, so that a bias counts too).
 fn sd(v: &[f64]) -> f64 {
-    let m = v.iter().sum::<f64>() / v.len() as f64;
-    (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (v.len() as f64 - 1.0)).sqrt()
+    (v.iter().map(|x| x * x).sum::<f64>() / v.len() as f64).sqrt()
 }
 
 fn main() {

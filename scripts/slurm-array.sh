@@ -5,7 +5,7 @@
 #
 # submits
 #   1. an array job of SHARDS tasks; task i runs `fne sample --shard i/SHARDS` into
-#      OUTDIR/shard-i (on requeue or resubmission it continues from OUTDIR/shard-i/checkpoint.json
+#      OUTDIR/shard-i (on requeue or resubmission it continues from OUTDIR/shard-i/checkpoint.bin
 #      with `fne sample --resume`), and
 #   2. a merge job, started only when every task has succeeded (afterok), running
 #      `fne merge --out OUTDIR/merged OUTDIR/shard-*`.
@@ -55,7 +55,7 @@ array_id=$(sbatch --parsable ${SBATCH_ARGS:-} \
   --wrap 'set -euo pipefail
     export RAYON_NUM_THREADS="${SLURM_CPUS_PER_TASK:-1}"
     dir="$FNE_OUT/shard-$SLURM_ARRAY_TASK_ID"
-    if [ -f "$dir/checkpoint.json" ]; then
+    if [ -f "$dir/checkpoint.bin" ]; then
       echo "continuing $dir from its checkpoint (restart ${SLURM_RESTART_COUNT:-0})"
       exec "$FNE_BIN" sample --resume "$dir" --quiet
     fi

@@ -153,8 +153,9 @@ impl SampleSettings {
                 return Err(FneError::setting(
                     "target-ess",
                     format!(
-                        "{x} is more than {} chains can show: the traces behind the bulk ESS keep at most {} points per chain, so at most {most} is reachable; use more --chains",
+                        "{x} is more than {most} ({} chains x {}), the most the rule can be sure to reach: the bulk ESS is measured on traces of at most {} points per chain; use more --chains",
                         self.chains,
+                        observe::TRACE_CAP / 4,
                         observe::TRACE_CAP
                     ),
                 ));
