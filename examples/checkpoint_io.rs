@@ -44,7 +44,9 @@ fn main() {
         let mut run = RunState::new(&setup, &settings);
         run.burn_in(&setup).expect("burn-in");
         run.advance(&setup, n).expect("advance");
-        let slots = run.observations[0].samples.div_ceil(run.observations[0].batch_len);
+        let slots = run.observations[0]
+            .samples
+            .div_ceil(run.observations[0].batch_len);
         println!(
             "hexagonal {l}x{l}: {} forces, 4 chains, {n} samples per chain, {slots} batch slots",
             setup.network.n_forces()

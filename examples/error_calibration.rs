@@ -78,14 +78,18 @@ fn main() {
         let mean = 2.0 * (l * l) as f64 * 3f64.sqrt() / 2.0 / (3 * l * l) as f64;
         (net, 5.0 * mean, vec!["all"])
     } else if let Some(n) = scene.strip_prefix("stress-") {
-            let n: usize = n.parse().expect("stress-N");
-            // sum f = 1: the bins cover [0, 4/n]
-            (ForceNetwork::stress_only(n, 1.0).expect("stress-only"), 4.0 / n as f64, vec!["all"])
-        } else {
-            let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("geometries/snooker-3.json");
-            let net = ForceNetwork::from_packing(&Packing::load(&path).expect("load")).expect("net");
-            (net, UPPER, vec!["interparticle", "wall"])
-        };
+        let n: usize = n.parse().expect("stress-N");
+        // sum f = 1: the bins cover [0, 4/n]
+        (
+            ForceNetwork::stress_only(n, 1.0).expect("stress-only"),
+            4.0 / n as f64,
+            vec!["all"],
+        )
+    } else {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("geometries/snooker-3.json");
+        let net = ForceNetwork::from_packing(&Packing::load(&path).expect("load")).expect("net");
+        (net, UPPER, vec!["interparticle", "wall"])
+    };
     let base = SampleSettings {
         chains: 4,
         n_bins: BINS,
@@ -104,7 +108,9 @@ fn main() {
         sample(net.clone(), &settings).expect("reference").2
     });
     println!("{scene}, 4 chains, {BINS} bins on [0, {upper}], R = {r} runs per row");
-    println!("S/chain  batch_len  batches/chain  sd(z) fixed20  sd(z) plain  sd(z) corrected  bins");
+    println!(
+        "S/chain  batch_len  batches/chain  sd(z) fixed20  sd(z) plain  sd(z) corrected  bins"
+    );
     for &s in &counts {
         let mut z_fixed = Vec::new();
         let mut z_plain = Vec::new();
@@ -151,10 +157,13 @@ fn main() {
                         let bl = if pair { 2 * b } else { b } as f64;
                         for o in &run.observations {
                             for j in 0..mm {
-                                let cnt = |jj: usize| {
-                                    o.batch_counts[(jj * nc + c) * BINS + bi] as f64
+                                let cnt =
+                                    |jj: usize| o.batch_counts[(jj * nc + c) * BINS + bi] as f64;
+                                let x = if pair {
+                                    cnt(2 * j) + cnt(2 * j + 1)
+                                } else {
+                                    cnt(j)
                                 };
-                                let x = if pair { cnt(2 * j) + cnt(2 * j + 1) } else { cnt(j) };
                                 v.push(x / (bl * k * w));
                             }
                         }
@@ -162,7 +171,8 @@ fn main() {
                     };
                     let (v, mm, bl) = series(false);
                     let bv = batch_means_variance_flat(&v, mm);
-                    let se_plain = (bl * bv.uncorrected_variance_of_mean() * bv.n as f64 / nt).sqrt();
+                    let se_plain =
+                        (bl * bv.uncorrected_variance_of_mean() * bv.n as f64 / nt).sqrt();
                     let se_corr = bin.density_se;
                     if s % 20 == 0 && m == 40 {
                         let (v2, mm2, bl2) = series(true);

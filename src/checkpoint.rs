@@ -159,7 +159,10 @@ fn arrays(run: &RunState) -> Vec<(String, Arr<'_>)> {
         v.push((format!("obs{c}.batch_counts"), Arr::U64(&o.batch_counts)));
         v.push((format!("obs{c}.sum"), Arr::F64(&o.sum)));
         v.push((format!("obs{c}.sum2"), Arr::F64(&o.sum2)));
-        v.push((format!("obs{c}.batch_mean_sum"), Arr::F64(&o.batch_mean_sum)));
+        v.push((
+            format!("obs{c}.batch_mean_sum"),
+            Arr::F64(&o.batch_mean_sum),
+        ));
         v.push((format!("obs{c}.max_seen"), Arr::F64(&o.max_seen)));
         v.push((format!("obs{c}.min_seen"), Arr::F64(&o.min_seen)));
         for (k, t) in o.trace_mean.iter().enumerate() {
@@ -168,7 +171,10 @@ fn arrays(run: &RunState) -> Vec<(String, Arr<'_>)> {
         for (k, t) in o.trace_m2.iter().enumerate() {
             v.push((format!("obs{c}.trace_m2_{k}"), Arr::F64(&t.0)));
         }
-        v.push((format!("obs{c}.force_batch_sum"), Arr::F64(&o.force_batch_sum)));
+        v.push((
+            format!("obs{c}.force_batch_sum"),
+            Arr::F64(&o.force_batch_sum),
+        ));
         v.push((format!("obs{c}.force_sum2"), Arr::F64(&o.force_sum2)));
     }
     v
@@ -185,7 +191,10 @@ fn arrays_mut(run: &mut RunState) -> Vec<(String, ArrMut<'_>)> {
     for (c, o) in run.observations.iter_mut().enumerate() {
         v.push((format!("obs{c}.counts"), ArrMut::U64(&mut o.counts)));
         v.push((format!("obs{c}.overflow"), ArrMut::U64(&mut o.overflow)));
-        v.push((format!("obs{c}.batch_counts"), ArrMut::U64(&mut o.batch_counts)));
+        v.push((
+            format!("obs{c}.batch_counts"),
+            ArrMut::U64(&mut o.batch_counts),
+        ));
         v.push((format!("obs{c}.sum"), ArrMut::F64(&mut o.sum)));
         v.push((format!("obs{c}.sum2"), ArrMut::F64(&mut o.sum2)));
         v.push((
@@ -381,7 +390,7 @@ fn open_bytes<'a>(path: &Path, bytes: &'a [u8], verify: bool) -> Result<(Header,
         .filter(|&e| e <= bytes.len())
         .ok_or_else(truncated)?;
     if verify {
-        if bytes.len() % 8 != 0 || bytes.len() < hend + 8 {
+        if !bytes.len().is_multiple_of(8) || bytes.len() < hend + 8 {
             return Err(truncated());
         }
         let (body, tail) = bytes.split_at(bytes.len() - 8);
@@ -412,7 +421,10 @@ fn open_bytes<'a>(path: &Path, bytes: &'a [u8], verify: bool) -> Result<(Header,
             ),
         ));
     }
-    Ok((header, &bytes[hend..bytes.len().saturating_sub(8).max(hend)]))
+    Ok((
+        header,
+        &bytes[hend..bytes.len().saturating_sub(8).max(hend)],
+    ))
 }
 
 /// Read and check a checkpoint: magic, checksum, format version, fne version, array table.
@@ -442,7 +454,11 @@ pub fn read(path: &Path) -> Result<Checkpoint> {
             "its array table does not match the run it describes",
         ));
     }
-    let need: u64 = header.arrays.iter().map(|a| a.len.saturating_mul(8)).fold(0, u64::saturating_add);
+    let need: u64 = header
+        .arrays
+        .iter()
+        .map(|a| a.len.saturating_mul(8))
+        .fold(0, u64::saturating_add);
     if need != data.len() as u64 {
         return Err(bad(
             path,
@@ -463,12 +479,7 @@ pub fn read(path: &Path) -> Result<Checkpoint> {
         match (slot, info.kind) {
             (ArrMut::F64(v), Kind::F64) => *v = words.map(f64::from_bits).collect(),
             (ArrMut::U64(v), Kind::U64) => *v = words.collect(),
-            _ => {
-                return Err(bad(
-                    path,
-                    format!("array {} has the wrong type", info.name),
-                ))
-            }
+            _ => return Err(bad(path, format!("array {} has the wrong type", info.name))),
         }
         at += 8 * n;
     }

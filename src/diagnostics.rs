@@ -625,7 +625,8 @@ pub fn batch_means_variance_flat(data: &[f64], m: usize) -> BatchVariance {
     };
     let g0 = gamma(0);
     let var_batch = g0 * total as f64 / (total - 1) as f64;
-    if !(g0.sqrt() > 1e-12 * mu.abs()) {
+    let fluctuates = g0.sqrt() > 1e-12 * mu.abs();
+    if !fluctuates {
         // constant up to round-off: no correlation to estimate
         return BatchVariance {
             n: total,
@@ -638,7 +639,7 @@ pub fn batch_means_variance_flat(data: &[f64], m: usize) -> BatchVariance {
     let mut k = 0;
     while 2 * k + 1 < m {
         let pair = (gamma(2 * k) + gamma(2 * k + 1)) / g0;
-        if !(pair > 0.0) {
+        if pair.is_nan() || pair <= 0.0 {
             break;
         }
         let pair = pair.min(prev);

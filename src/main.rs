@@ -2,10 +2,10 @@
 //! an impossible target, 1 for other failures.
 
 use clap::{Args, Parser, Subcommand};
+use fne::checkpoint::{self, Checkpoint, Input, CHECKPOINT_FILE, LEGACY_CHECKPOINT_FILE};
 use fne::constraints::ForceNetwork;
 use fne::error::FneError;
 use fne::geometry::Packing;
-use fne::checkpoint::{self, Checkpoint, Input, CHECKPOINT_FILE, LEGACY_CHECKPOINT_FILE};
 use fne::output;
 use fne::pipeline::{self, RunState, SampleSettings};
 use fne::sampler::MoveKind;
@@ -609,10 +609,11 @@ fn sample(args: SampleArgs) -> fne::Result<()> {
     let setup = pipeline::prepare(net, &settings)?;
     let ck_path = out.join(CHECKPOINT_FILE);
     if let Some(r) = &run {
-        r.check_against(&setup).map_err(|problem| FneError::Resume {
-            path: ck_path.clone(),
-            problem,
-        })?;
+        r.check_against(&setup)
+            .map_err(|problem| FneError::Resume {
+                path: ck_path.clone(),
+                problem,
+            })?;
     }
     if run.is_none() {
         for name in [CHECKPOINT_FILE, LEGACY_CHECKPOINT_FILE] {
@@ -789,10 +790,12 @@ fn merge(out: &Path, dirs: &[PathBuf], quiet: bool) -> fne::Result<()> {
         path: out.to_path_buf(),
         source,
     })?;
-    merged.check_against(&setup).map_err(|problem| FneError::Resume {
-        path: out.join(CHECKPOINT_FILE),
-        problem: format!("the merged shards do not fit the geometry: {problem}"),
-    })?;
+    merged
+        .check_against(&setup)
+        .map_err(|problem| FneError::Resume {
+            path: out.join(CHECKPOINT_FILE),
+            problem: format!("the merged shards do not fit the geometry: {problem}"),
+        })?;
     checkpoint::write(
         &out.join(CHECKPOINT_FILE),
         &Input {

@@ -144,14 +144,19 @@ impl ChainObservations {
             self.batch_mean_sum.resize((slot + 1) * nc, 0.0);
             self.force_batch_sum.resize((slot + 1) * spec.n_forces, 0.0);
         }
-        let mut keep = t % self.trace_stride == 0;
-        if keep && self.trace_mean.first().is_some_and(|tr| tr.0.len() >= spec.trace_cap) {
+        let mut keep = t.is_multiple_of(self.trace_stride);
+        if keep
+            && self
+                .trace_mean
+                .first()
+                .is_some_and(|tr| tr.0.len() >= spec.trace_cap)
+        {
             for tr in self.trace_mean.iter_mut().chain(self.trace_m2.iter_mut()) {
                 let kept: Vec<f64> = tr.0.iter().step_by(2).cloned().collect();
                 tr.0 = kept;
             }
             self.trace_stride *= 2;
-            keep = t % self.trace_stride == 0;
+            keep = t.is_multiple_of(self.trace_stride);
         }
         (slot, keep)
     }
@@ -261,9 +266,23 @@ pub struct BatchReport {
     pub batch_tau_max: f64,
 }
 
+/// Set `max` to `x` if `x` is finite and larger (or `max` is NaN); whether it was.
+fn raise(max: &mut f64, x: f64) -> bool {
+    let up = x.is_finite() && (max.is_nan() || x > *max);
+    if up {
+        *max = x;
+    }
+    up
+}
+
 /// Batch means of one quantity: per chain, the first `m` completed batches, stored one chain
 /// after another, and the variance of their pooled mean.
-fn batch_variance(buf: &mut Vec<f64>, chains: &[ChainObservations], m: usize, value: impl Fn(&ChainObservations, usize) -> f64) -> diagnostics::BatchVariance {
+fn batch_variance(
+    buf: &mut Vec<f64>,
+    chains: &[ChainObservations],
+    m: usize,
+    value: impl Fn(&ChainObservations, usize) -> f64,
+) -> diagnostics::BatchVariance {
     buf.clear();
     for ch in chains {
         buf.extend((0..m).map(|j| value(ch, j)));
@@ -284,11 +303,16 @@ pub fn summarise(
     let nt = total_samples as f64;
     let first = chains.first();
     let blen = first.map_or(1, |c| c.batch_len);
-    let m = chains.iter().map(|c| c.completed_batches()).min().unwrap_or(0);
+    let m = chains
+        .iter()
+        .map(|c| c.completed_batches())
+        .min()
+        .unwrap_or(0);
     let bf = blen as f64;
     // standard error of an all-sample mean from the batch means of the same quantity:
     // asymptotic variance per sample b s_b^2 tau_b, over all samples
-    let se_of = |v: &diagnostics::BatchVariance| (bf * v.variance_of_mean() * v.n as f64 / nt).sqrt();
+    let se_of =
+        |v: &diagnostics::BatchVariance| (bf * v.variance_of_mean() * v.n as f64 / nt).sqrt();
     let mut buf = Vec::new();
     let mut results = Vec::with_capacity(nc);
     let mut batch_tau_max: f64 = f64::NAN;
@@ -310,9 +334,7 @@ pub fn summarise(
                 let v = batch_variance(&mut buf, chains, m, |ch, j| {
                     ch.batch_counts[(j * nc + c) * nb + b] as f64 * norm
                 });
-                if v.tau.is_finite() && !(v.tau <= batch_tau_max) {
-                    batch_tau_max = v.tau;
-                }
+                raise(&mut batch_tau_max, v.tau);
                 Bin {
                     lo: b as f64 * width,
                     hi: (b + 1) as f64 * width,
@@ -325,9 +347,7 @@ pub fn summarise(
         let vm = batch_variance(&mut buf, chains, m, |ch, j| {
             ch.batch_mean_sum[j * nc + c] / bf
         });
-        if vm.tau.is_finite() && !(vm.tau <= batch_tau_max) {
-            batch_tau_max = vm.tau;
-        }
+        raise(&mut batch_tau_max, vm.tau);
         let tm: Vec<&[f64]> = chains
             .iter()
             .map(|ch| ch.trace_mean[c].0.as_slice())
@@ -363,8 +383,7 @@ pub fn summarise(
     let mut tau_max = f64::NAN;
     let mut tau_max_of = String::new();
     let mut consider = |tau: f64, what: String| {
-        if tau.is_finite() && !(tau <= tau_max) {
-            tau_max = tau;
+        if raise(&mut tau_max, tau) {
             tau_max_of = what;
         }
     };

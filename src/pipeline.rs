@@ -42,7 +42,8 @@ pub const AUTO_DENSE_MAX_FORCES: usize = 500;
 /// Settings of a sampling run. Defaults are documented on each field.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct SampleSettings {
-    /// Recorded samples per chain. Default 10000.
+    /// Recorded samples per chain; with `target_ess` the minimum (the first check). Default
+    /// 10000.
     pub samples_per_chain: u64,
     /// Independent chains. Default 4.
     pub chains: usize,
@@ -568,7 +569,13 @@ impl EssReached {
         EssReached {
             class_mean: min(&mut classes.iter().map(|c| c.mean_diag.ess_bulk)),
             class_second_moment: min(&mut classes.iter().map(|c| c.second_moment_diag.ess_bulk)),
-            slowest_force: slowest.map_or(f64::INFINITY, |s| if s.ess.is_nan() { f64::INFINITY } else { s.ess }),
+            slowest_force: slowest.map_or(f64::INFINITY, |s| {
+                if s.ess.is_nan() {
+                    f64::INFINITY
+                } else {
+                    s.ess
+                }
+            }),
         }
     }
 
@@ -706,7 +713,10 @@ impl RunState {
                 Err("observations before burn-in".into())
             };
         }
-        let spec = self.spec.as_ref().ok_or("no histogram specification after burn-in")?;
+        let spec = self
+            .spec
+            .as_ref()
+            .ok_or("no histogram specification after burn-in")?;
         let nc = setup.classes.len();
         if spec.n_forces != n
             || spec.members != setup.classes.members
@@ -717,7 +727,9 @@ impl RunState {
             || spec.trace_cap < 2
             || spec.trace_cap % 2 != 0
         {
-            return Err("the histogram specification does not fit the geometry and settings".into());
+            return Err(
+                "the histogram specification does not fit the geometry and settings".into(),
+            );
         }
         if self.observations.len() != self.chains.len() {
             return Err(format!(
@@ -732,8 +744,7 @@ impl RunState {
             let slots = o.samples.div_ceil(o.batch_len.max(1)) as usize;
             let traces_ok = o.trace_mean.len() == nc
                 && o.trace_m2.len() == nc
-                && o
-                    .trace_mean
+                && o.trace_mean
                     .iter()
                     .chain(&o.trace_m2)
                     .all(|t| t.0.len() <= spec.trace_cap);
@@ -779,7 +790,9 @@ impl RunState {
     /// is at `samples_per_chain`; each next one a quarter later (rounded up), the last at
     /// `max_samples_per_chain`.
     pub fn check_points(settings: &SampleSettings) -> impl Iterator<Item = u64> {
-        let max = settings.max_samples_per_chain.max(settings.samples_per_chain);
+        let max = settings
+            .max_samples_per_chain
+            .max(settings.samples_per_chain);
         let mut next = Some(settings.samples_per_chain.max(1));
         std::iter::from_fn(move || {
             let s = next?;
@@ -945,7 +958,10 @@ impl RunState {
             return Ok(());
         }
         let goal = self.next_goal();
-        self.record(setup, max_samples.min(goal.saturating_sub(self.samples_done())))?;
+        self.record(
+            setup,
+            max_samples.min(goal.saturating_sub(self.samples_done())),
+        )?;
         if self.settings.target_ess.is_some() && self.samples_done() == goal {
             self.check(goal)?;
         }

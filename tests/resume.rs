@@ -248,7 +248,11 @@ fn resume_and_merge_refuse_damaged_old_or_foreign_checkpoints() {
         ("odd", good[..good.len() - 3].to_vec(), "truncated"),
         ("header-only", good[..20].to_vec(), "truncated"),
         ("empty", Vec::new(), "not an fne checkpoint"),
-        ("foreign", b"GIF89a, not a checkpoint".to_vec(), "not an fne checkpoint"),
+        (
+            "foreign",
+            b"GIF89a, not a checkpoint".to_vec(),
+            "not an fne checkpoint",
+        ),
         (
             "old-json",
             br#"{"format":"fne-checkpoint-1","run":{}}"#.to_vec(),
@@ -256,7 +260,11 @@ fn resume_and_merge_refuse_damaged_old_or_foreign_checkpoints() {
         ),
         (
             "other-version",
-            patch_header(&good, "\"fne_version\":\"0.1.0\"", "\"fne_version\":\"0.0.9\""),
+            patch_header(
+                &good,
+                "\"fne_version\":\"0.1.0\"",
+                "\"fne_version\":\"0.0.9\"",
+            ),
             "written by fne 0.0.9",
         ),
         (
@@ -281,7 +289,10 @@ fn resume_and_merge_refuse_damaged_old_or_foreign_checkpoints() {
             .map(|e| e.expect("entry").file_name())
             .collect();
         assert_eq!(left, vec!["checkpoint.bin"], "{name}: partial output");
-        assert_eq!(&std::fs::read(dir.join("checkpoint.bin")).expect("read"), bytes);
+        assert_eq!(
+            &std::fs::read(dir.join("checkpoint.bin")).expect("read"),
+            bytes
+        );
         let merged = d.join(format!("{name}-merged"));
         let o = run(fne()
             .args(["merge", "--quiet", "--out"])
@@ -290,16 +301,26 @@ fn resume_and_merge_refuse_damaged_old_or_foreign_checkpoints() {
         let err = String::from_utf8_lossy(&o.stderr);
         assert_eq!(o.status.code(), Some(2), "merge {name}: {err}");
         assert!(err.contains(want), "merge {name}: {err}");
-        assert!(!merged.join("summary.json").exists(), "merge {name} wrote results");
+        assert!(
+            !merged.join("summary.json").exists(),
+            "merge {name} wrote results"
+        );
     }
     // A directory with only an old checkpoint.json: resume explains, --out refuses it.
     let old = d.join("legacy");
     std::fs::create_dir_all(&old).expect("mkdir");
-    std::fs::write(old.join("checkpoint.json"), b"{\"format\":\"fne-checkpoint-1\"}").expect("w");
+    std::fs::write(
+        old.join("checkpoint.json"),
+        b"{\"format\":\"fne-checkpoint-1\"}",
+    )
+    .expect("w");
     let o = run(fne().arg("sample").arg("--resume").arg(&old).arg("--quiet"));
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(2), "{err}");
-    assert!(err.contains("earlier fne") && err.contains("checkpoint.json"), "{err}");
+    assert!(
+        err.contains("earlier fne") && err.contains("checkpoint.json"),
+        "{err}"
+    );
     let o = run(fne()
         .arg("sample")
         .arg("geometries/snooker-3.json")
@@ -308,12 +329,18 @@ fn resume_and_merge_refuse_damaged_old_or_foreign_checkpoints() {
         .args(["--samples", "300", "--quiet"]));
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(2), "{err}");
-    assert!(err.contains("already holds a run (checkpoint.json)"), "{err}");
+    assert!(
+        err.contains("already holds a run (checkpoint.json)"),
+        "{err}"
+    );
     // the undamaged checkpoint still resumes (complete: results rewritten identically)
     let summary = std::fs::read(out.join("summary.json")).expect("summary");
     let o = run(fne().arg("sample").arg("--resume").arg(&out).arg("--quiet"));
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    assert_eq!(std::fs::read(out.join("summary.json")).expect("summary"), summary);
+    assert_eq!(
+        std::fs::read(out.join("summary.json")).expect("summary"),
+        summary
+    );
     let _ = std::fs::remove_dir_all(&d);
 }
 

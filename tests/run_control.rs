@@ -57,11 +57,18 @@ fn target_ess_run_stops_at_the_first_check_that_reaches_the_target() {
         .collect();
     assert_eq!(
         schedule,
-        checks.iter().map(|c| c.samples_per_chain).collect::<Vec<_>>()
+        checks
+            .iter()
+            .map(|c| c.samples_per_chain)
+            .collect::<Vec<_>>()
     );
     assert_eq!(&schedule[..3], &[500, 625, 782]);
     let (last, before) = checks.split_last().unwrap();
-    assert!(last.ess.min() >= target, "stopped with ESS {}", last.ess.min());
+    assert!(
+        last.ess.min() >= target,
+        "stopped with ESS {}",
+        last.ess.min()
+    );
     for c in before {
         assert!(
             c.ess.min() < target,
@@ -94,7 +101,15 @@ fn target_ess_stop_is_the_same_for_any_thread_count_and_the_cap_is_reported() {
             .arg("geometries/snooker-6.json")
             .arg("--out")
             .arg(out)
-            .args(["--target-ess", "2000", "--seed", "5", "--chains", "3", "--quiet"])
+            .args([
+                "--target-ess",
+                "2000",
+                "--seed",
+                "5",
+                "--chains",
+                "3",
+                "--quiet",
+            ])
             .args(extra)
             .env("RAYON_NUM_THREADS", threads));
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
@@ -126,11 +141,10 @@ fn target_ess_stop_is_the_same_for_any_thread_count_and_the_cap_is_reported() {
     assert_eq!(st["samples_per_chain"], 1500);
     assert!(st["ess_min"].as_f64().unwrap() < 2000.0);
     assert!(
-        s["warnings"]
-            .as_array()
+        s["warnings"].as_array().unwrap().iter().any(|w| w
+            .as_str()
             .unwrap()
-            .iter()
-            .any(|w| w.as_str().unwrap().contains("target ESS 2000 was not reached")),
+            .contains("target ESS 2000 was not reached")),
         "{}",
         s["warnings"]
     );
@@ -147,7 +161,14 @@ fn bad_target_ess_settings_are_refused_with_the_flag_named() {
         (&["--target-ess", "NaN"], "target-ess"),
         (&["--target-ess", "1e9"], "use more --chains"),
         (
-            &["--target-ess", "100", "--samples", "5000", "--max-samples", "1000"],
+            &[
+                "--target-ess",
+                "100",
+                "--samples",
+                "5000",
+                "--max-samples",
+                "1000",
+            ],
             "max-samples",
         ),
         (&["--target-ess", "100", "--shard", "0/2"], "--shard"),
@@ -164,7 +185,10 @@ fn bad_target_ess_settings_are_refused_with_the_flag_named() {
             .args(*extra));
         let err = String::from_utf8_lossy(&o.stderr);
         assert_eq!(o.status.code(), Some(2), "{extra:?}: {err}");
-        assert!(err.contains(want) && !err.contains("panicked"), "{extra:?}: {err}");
+        assert!(
+            err.contains(want) && !err.contains("panicked"),
+            "{extra:?}: {err}"
+        );
         assert!(!out.join("checkpoint.bin").exists(), "{extra:?} left a run");
     }
 }
