@@ -1359,4 +1359,51 @@ mod tests {
         assert_rel(b.variance(), a.variance(), 1e-6, "variance");
         assert_rel(b.mean() - 1e8, a.mean(), 1e-6, "mean");
     }
+
+    /// Batch means of AR(1) chains (φ = 0.9, τ = 19) in batches of b = 19: adjacent batch
+    /// means are correlated, and the exact factor is
+    /// τ_b = σ²τ / (b Var(batch mean)) = 19 / (19 − 2φ(1 − φ^b)/(1 − φ)²/b) ≈ 1.76.
+    #[test]
+    fn batch_means_variance_corrects_for_correlated_batches() {
+        let (phi, b, m, chains) = (0.9f64, 19usize, 40usize, 200usize);
+        let tau = (1.0 + phi) / (1.0 - phi);
+        let exact =
+            tau / (tau - 2.0 * phi * (1.0 - phi.powi(b as i32)) / (1.0 - phi).powi(2) / b as f64);
+        let mut r = rng(17);
+        let mut means = Vec::new();
+        for _ in 0..chains {
+            let x = ar1_chain(&mut r, b * m, phi);
+            means.extend(x.chunks_exact(b).map(mean));
+        }
+        let v = batch_means_variance_flat(&means, m);
+        assert_eq!(v.n, chains * m);
+        assert!(
+            (v.tau - exact).abs() < 0.15 * exact,
+            "tau_b {} vs exact {exact}",
+            v.tau
+        );
+        // long batches (b = 50 tau) are nearly uncorrelated: tau_b ~ 1 + 2 rho_1 ~ 1.02
+        let mut means = Vec::new();
+        for _ in 0..chains {
+            let x = ar1_chain(&mut r, 950 * m, phi);
+            means.extend(x.chunks_exact(950).map(mean));
+        }
+        let v = batch_means_variance_flat(&means, m);
+        assert!(v.tau < 1.15, "long batches: tau_b {}", v.tau);
+        assert_rel(
+            v.variance_of_mean() / v.tau,
+            v.uncorrected_variance_of_mean(),
+            1e-12,
+            "uncorrected",
+        );
+        // degenerate input
+        assert!(batch_means_variance(&[&[1.0]]).tau.is_nan());
+        assert_eq!(
+            batch_means_variance(&[&[2.0, 2.0, 2.0], &[2.0, 2.0]]).tau,
+            1.0
+        );
+        assert!(batch_means_variance(&[&[1.0, f64::NAN, 2.0]])
+            .var_batch
+            .is_nan());
+    }
 }
