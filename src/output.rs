@@ -1,17 +1,27 @@
-//! Result files: atomic writes, the histogram CSV, the JSON summary and the checkpoint.
+//! Result files: atomic writes, the histogram CSV and the JSON summary (checkpoints:
+//! [`crate::checkpoint`]).
 //!
 //! Every file is written to `NAME.tmp` and renamed into place, so a crash never leaves a
 //! half-written result. Summaries contain no wall-clock times (those go to `timing.json`), so
 //! the same input, seed and settings give byte-identical `summary.json` and `histograms.csv`.
 
 use crate::error::{FneError, Result};
-use crate::pipeline::{RunResults, RunState, SampleSettings, Setup};
-use serde::{Deserialize, Serialize};
+use crate::pipeline::{RunResults, SampleSettings, Setup};
+use serde::Serialize;
 use std::io::Write;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 /// Write `bytes` to `path` atomically (temporary file, fsync, rename).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    write_atomic_with(path, |w| w.write_all(bytes))
+}
+
+/// Write `path` atomically with `fill`, which streams the content into a buffered writer
+/// (temporary file `NAME.tmp`, fsync, rename; the temporary file is removed on failure).
+pub fn write_atomic_with(
+    path: &Path,
+    fill: impl FnOnce(&mut dyn Write) -> std::io::Result<()>,
+) -> Result<()> {
     let tmp = path.with_extension(match path.extension() {
         Some(e) => format!("{}.tmp", e.to_string_lossy()),
         None => "tmp".into(),
@@ -20,10 +30,16 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
         path: path.to_path_buf(),
         source,
     };
-    {
-        let mut f = std::fs::File::create(&tmp).map_err(werr)?;
-        f.write_all(bytes).map_err(werr)?;
-        f.sync_all().map_err(werr)?;
+    let result = (|| {
+        let f = std::fs::File::create(&tmp)?;
+        let mut w = std::io::BufWriter::with_capacity(1 << 20, f);
+        fill(&mut w)?;
+        let f = w.into_inner().map_err(|e| e.into_error())?;
+        f.sync_all()
+    })();
+    if let Err(e) = result {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(werr(e));
     }
     std::fs::rename(&tmp, path).map_err(werr)
 }
@@ -100,9 +116,29 @@ pub struct Summary<'a> {
     pub warnings: Vec<String>,
 }
 
-/// Warnings a user should see: R-hat above 1.01, histogram overflow, zero chords.
+/// Batches shorter than this many integrated autocorrelation times get a warning.
+pub const MIN_BATCH_TAUS: f64 = 10.0;
+
+/// Warnings a user should see: R-hat above 1.01, histogram overflow, batches shorter than
+/// [`MIN_BATCH_TAUS`] autocorrelation times, a target ESS not reached.
 pub fn warnings(res: &RunResults) -> Vec<String> {
     let mut w = Vec::new();
+    let st = &res.stopping;
+    if st.stopped_because == "max_samples" {
+        w.push(format!(
+            "the target ESS {} was not reached within --max-samples {} per chain (smallest ESS {:.1}): the errors are those of the samples taken",
+            st.target_ess.unwrap_or(f64::NAN),
+            st.max_samples_per_chain.unwrap_or(0),
+            st.ess_min
+        ));
+    }
+    let b = &res.batches;
+    if b.tau_max.is_finite() && (b.batch_len as f64) < MIN_BATCH_TAUS * b.tau_max {
+        w.push(format!(
+            "batches of {} samples are shorter than {MIN_BATCH_TAUS} x the integrated autocorrelation time ({:.1} samples, {}): the batch-means errors are corrected for the correlation between batches but can still be too small; run longer (more samples, or --target-ess)",
+            b.batch_len, b.tau_max, b.tau_max_of
+        ));
+    }
     for c in &res.classes {
         for (what, d) in [
             ("mean", &c.mean_diag),
@@ -150,22 +186,6 @@ pub fn summary<'a>(
     }
 }
 
-/// A resumable checkpoint: the input it belongs to and the full run state.
-#[derive(Debug, Serialize, Deserialize)]
-pub struct Checkpoint {
-    pub format: String,
-    pub geometry: PathBuf,
-    /// The geometry path as the user typed it (shown in summaries, so that a resumed or merged
-    /// run writes the same summary as an uninterrupted one).
-    pub geometry_display: String,
-    /// FNV-1a 64 hash of the geometry file's bytes, hex.
-    pub geometry_hash: String,
-    pub run: RunState,
-}
-
-/// The checkpoint format name.
-pub const CHECKPOINT_FORMAT: &str = "fne-checkpoint-1";
-
 /// FNV-1a 64-bit hash, hex: identifies the input a checkpoint belongs to.
 pub fn fnv1a_hex(bytes: &[u8]) -> String {
     let mut h: u64 = 0xcbf29ce484222325;
@@ -174,32 +194,4 @@ pub fn fnv1a_hex(bytes: &[u8]) -> String {
         h = h.wrapping_mul(0x100000001b3);
     }
     format!("{h:016x}")
-}
-
-/// Write a checkpoint atomically.
-pub fn write_checkpoint(path: &Path, ck: &Checkpoint) -> Result<()> {
-    let bytes = serde_json::to_vec(ck).map_err(|e| FneError::Write {
-        path: path.to_path_buf(),
-        source: std::io::Error::other(e),
-    })?;
-    write_atomic(path, &bytes)
-}
-
-/// Read a checkpoint.
-pub fn read_checkpoint(path: &Path) -> Result<Checkpoint> {
-    let text = std::fs::read(path).map_err(|e| FneError::Resume {
-        path: path.to_path_buf(),
-        problem: format!("cannot read it: {e}"),
-    })?;
-    let ck: Checkpoint = serde_json::from_slice(&text).map_err(|e| FneError::Resume {
-        path: path.to_path_buf(),
-        problem: format!("it is not a valid checkpoint: {e}"),
-    })?;
-    if ck.format != CHECKPOINT_FORMAT {
-        return Err(FneError::Resume {
-            path: path.to_path_buf(),
-            problem: format!("format {} is not {CHECKPOINT_FORMAT}", ck.format),
-        });
-    }
-    Ok(ck)
 }
