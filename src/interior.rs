@@ -99,8 +99,17 @@ pub fn check_bounded(net: &ForceNetwork, settings: &InteriorSettings) -> Result<
     if has_positive_row(net) {
         return Ok(());
     }
-    let n = net.n_forces();
     let (eq, _) = lp_equalities(net, settings.rank_rtol)?;
+    check_bounded_with(net, eq)
+}
+
+/// [`check_bounded`] with independent equality rows chosen by the caller (equivalent to
+/// `A f = b`, as for [`max_min_force_with`]).
+pub fn check_bounded_with(net: &ForceNetwork, eq: Vec<Vec<(usize, f64)>>) -> Result<()> {
+    if has_positive_row(net) {
+        return Ok(());
+    }
+    let n = net.n_forces();
     let mut lp = LinearProgram::new(n);
     for row in eq {
         lp.add_eq(row, 0.0);
@@ -205,9 +214,20 @@ pub fn max_min_force_with(
 /// able to be positive. Terminates when an LP shows no further force can be positive: then
 /// the optimum 0 proves every remaining force is zero in every solution.
 pub fn implicit_zeros(net: &ForceNetwork, settings: &InteriorSettings) -> Result<Vec<usize>> {
+    let (eq, eq_rhs) = lp_equalities(net, settings.rank_rtol)?;
+    implicit_zeros_with(net, eq, eq_rhs, settings)
+}
+
+/// [`implicit_zeros`] with independent equality rows chosen by the caller (as for
+/// [`max_min_force_with`]).
+pub fn implicit_zeros_with(
+    net: &ForceNetwork,
+    eq: Vec<Vec<(usize, f64)>>,
+    eq_rhs: Vec<f64>,
+    settings: &InteriorSettings,
+) -> Result<Vec<usize>> {
     let n = net.n_forces();
     let unit = net.force_unit;
-    let (eq, eq_rhs) = lp_equalities(net, settings.rank_rtol)?;
     let mut pinned = vec![false; n];
     for &p in &net.pins {
         pinned[p] = true;

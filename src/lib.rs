@@ -22,6 +22,7 @@ pub mod nullspace;
 pub mod observe;
 pub mod output;
 pub mod pipeline;
+pub mod projected;
 pub mod plot;
 pub mod random;
 pub mod sampler;

@@ -269,9 +269,14 @@ struct SampleArgs {
     /// Move kind (default: isotropic for orthonormal bases up to dimension 16, coordinate otherwise).
     #[arg(long, value_enum)]
     moves: Option<MoveKind>,
-    /// Null-space route: dense (SVD), local (wheel basis of a triangulated packing), or auto.
+    /// Null-space route: dense (SVD), local (wheel basis of a triangulated packing), projected
+    /// (sparse Cholesky projector, any packing), or auto.
     #[arg(long, value_enum, default_value = "auto")]
     basis: pipeline::BasisKind,
+    /// Moves per sweep (default: the number of directions; for the projected route the
+    /// dimension D). Shortens sweeps of very large scenes.
+    #[arg(long)]
+    sweep_moves: Option<u64>,
     /// Seconds between checkpoints (0: after every segment).
     #[arg(long, default_value_t = 30.0)]
     checkpoint_secs: f64,
@@ -468,10 +473,12 @@ fn info(path: &Path, json: bool) -> fne::Result<()> {
         "equations        {} ({} balance, {} scale/stress {:?}, {} pinned)",
         ns.n_equations, ns.balance_rows, ns.scale_rows, setup.network.scale_names, ns.pinned_rows
     );
-    let how = if ns.rank_tol > 0.0 {
-        format!("SVD, tolerance {:.2e}", ns.rank_tol)
-    } else {
-        "from the wheel-basis span check, no SVD".to_string()
+    let how = match ns.basis {
+        pipeline::BasisKind::Projected => {
+            "from the pivots of the sparse Cholesky factor of A Aᵀ, no SVD".to_string()
+        }
+        _ if ns.rank_tol > 0.0 => format!("SVD, tolerance {:.2e}", ns.rank_tol),
+        _ => "from the wheel-basis span check, no SVD".to_string(),
     };
     println!(
         "rank             {} (balance block {}), {how}",
@@ -479,6 +486,12 @@ fn info(path: &Path, json: bool) -> fne::Result<()> {
     );
     println!("dimension        {} = forces - rank", ns.dimension);
     println!("basis            {:?} ({})", ns.basis, ns.basis_note);
+    if let fne::sampler::DirectionSource::Projected(p) = &setup.polytope.source {
+        println!(
+            "projector        A Aᵀ formed, ordered and factored in {:.3} s",
+            p.report.factor_seconds
+        );
+    }
     println!(
         "residuals        |AV| {:.1e}, |Af0-b|/|b| {:.1e}",
         ns.residual_basis, ns.residual_particular
@@ -585,6 +598,7 @@ fn sample(args: SampleArgs) -> fne::Result<()> {
             n_bins: args.bins,
             n_batches: args.batches,
             basis: args.basis,
+            sweep_moves: args.sweep_moves,
             ..Default::default()
         },
     };
@@ -664,7 +678,12 @@ fn sample(args: SampleArgs) -> fne::Result<()> {
     save(run)?;
     bar.finish_and_clear();
     write_results(&setup, &settings, run, &out, &display, args.quiet)?;
-    let timing = serde_json::json!({"setup_seconds": setup.setup_seconds, "chain_seconds_this_process": chain_seconds, "wall_seconds_this_process": t0.elapsed().as_secs_f64()});
+    // Times live here, not in summary.json (which is byte-reproducible).
+    let factor_seconds = match &setup.polytope.source {
+        fne::sampler::DirectionSource::Projected(p) => Some(p.report.factor_seconds),
+        fne::sampler::DirectionSource::Columns(_) => None,
+    };
+    let timing = serde_json::json!({"setup_seconds": setup.setup_seconds, "projector_factor_seconds": factor_seconds, "chain_seconds_this_process": chain_seconds, "wall_seconds_this_process": t0.elapsed().as_secs_f64()});
     output::write_atomic(&out.join("timing.json"), timing.to_string().as_bytes())
 }
 

@@ -142,7 +142,7 @@ pub fn summary<'a>(
         interior: &setup.interior,
         settings,
         moves: setup.chain.moves,
-        moves_per_sweep: setup.polytope.n_directions(),
+        moves_per_sweep: settings.moves_per_sweep(setup) as usize,
         resync_every: setup.chain.resync_every,
         chain_range: (0, settings.chains),
         results: res,

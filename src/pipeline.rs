@@ -13,11 +13,15 @@ use crate::interior::{self, InteriorSettings};
 use crate::local::{self, LocalBasis, LocalSettings};
 use crate::nullspace::{self, NullSpaceSettings};
 use crate::observe::{self, ChainObservations, ClassResult, HistogramSpec, SlowestForce};
+use crate::projected::{ProjectionWork, Projector, ProjectorSettings};
 use crate::sampler::{
-    chain_rng, ChainSettings, ChainState, Directions, MoveKind, Polytope, Scratch,
+    chain_rng, ChainSettings, ChainState, Directions, DirectionSource, MoveKind, Polytope,
+    Scratch,
 };
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
+use rand::{RngExt, SeedableRng};
+use std::sync::Arc;
 use std::time::Instant;
 
 /// Which null-space route to use.
@@ -29,8 +33,11 @@ pub enum BasisKind {
     /// Sparse wheel basis of a triangulated packing ([`crate::local`]), 12 non-zeros per
     /// direction; coordinate moves.
     Local,
+    /// No stored basis: isotropic directions projected onto null(A) with a sparse Cholesky
+    /// factor of A Aᵀ ([`crate::projected`]); any packing, O(n + nnz L) per move.
+    Projected,
     /// Dense up to [`AUTO_DENSE_MAX_FORCES`] forces, else local where the wheels are
-    /// verified, else dense (within its memory limit).
+    /// verified, else projected above [`AUTO_PROJECTED_MIN_FORCES`] forces, else dense.
     Auto,
 }
 
@@ -38,6 +45,12 @@ pub enum BasisKind {
 pub const ISOTROPIC_MAX_DIMENSION: usize = 16;
 /// `BasisKind::Auto` uses the dense basis up to this many forces.
 pub const AUTO_DENSE_MAX_FORCES: usize = 500;
+/// `BasisKind::Auto` uses the projected route, where the local basis does not exist, above
+/// this many forces: the dense basis (n x D doubles, D ~ n/3) and its SVD (O(n^3), seconds at
+/// 3000 forces) grow out of hand, while a projected move costs O(n + nnz L) like a dense one.
+pub const AUTO_PROJECTED_MIN_FORCES: usize = 3000;
+/// Moves between resyncs on the projected route (each resync is one solve).
+pub const PROJECTED_RESYNC_EVERY: u64 = 1000;
 
 /// Settings of a sampling run. Defaults are documented on each field.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
@@ -69,6 +82,11 @@ pub struct SampleSettings {
     /// can be compared bin by bin). Default None.
     #[serde(default)]
     pub histogram_upper: Option<f64>,
+    /// Moves per sweep, overriding K (the number of directions; for the projected route the
+    /// dimension D). A sweep of D isotropic moves costs O(n D); this makes short runs of
+    /// very large scenes possible. Default None.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sweep_moves: Option<u64>,
 }
 
 impl Default for SampleSettings {
@@ -85,6 +103,7 @@ impl Default for SampleSettings {
             basis: BasisKind::Auto,
             exact_fmax_limit: 400,
             histogram_upper: None,
+            sweep_moves: None,
         }
     }
 }
@@ -124,7 +143,16 @@ impl SampleSettings {
         if self.thin_sweeps == 0 {
             return Err(FneError::setting("thin", "must be at least 1 sweep"));
         }
+        if self.sweep_moves == Some(0) {
+            return Err(FneError::setting("sweep-moves", "must be at least 1 move"));
+        }
         Ok(())
+    }
+
+    /// Moves per sweep on `setup`: `sweep_moves`, else the number of directions K.
+    pub fn moves_per_sweep(&self, setup: &Setup) -> u64 {
+        self.sweep_moves
+            .unwrap_or(setup.polytope.n_directions() as u64)
     }
 }
 
@@ -147,9 +175,10 @@ pub struct Setup {
 /// Null-space facts reported in summaries.
 #[derive(Debug, Clone, Serialize)]
 pub struct NullSpaceSummary {
-    /// The route used (dense or local, never auto).
+    /// The route used (dense, local or projected, never auto).
     pub basis: BasisKind,
-    /// Why this route was chosen, and how the local basis was checked.
+    /// Why this route was chosen, and how the local basis was checked (projected: the
+    /// factorisation, its time, nnz(L), refinement solves and achieved |A p|/|p|).
     pub basis_note: String,
     pub n_forces: usize,
     pub n_equations: usize,
@@ -190,10 +219,11 @@ pub fn prepare(net: ForceNetwork, settings: &SampleSettings) -> Result<Setup> {
     let isettings = InteriorSettings::default();
     let n = net.n_forces();
     let lsettings = LocalSettings::default();
-    let (local, note) = match settings.basis {
-        BasisKind::Dense => (None, "dense: requested".to_string()),
+    let route = match settings.basis {
+        BasisKind::Dense => Route::Dense("dense: requested".to_string()),
+        BasisKind::Projected => Route::Projected("projected: requested".to_string()),
         BasisKind::Local => match local::wheel_basis(&net, &lsettings) {
-            Ok(b) => (Some(b), "local: requested".to_string()),
+            Ok(b) => Route::Local(b, "local: requested".to_string()),
             Err(reason) => {
                 return Err(FneError::setting(
                     "basis",
@@ -201,29 +231,30 @@ pub fn prepare(net: ForceNetwork, settings: &SampleSettings) -> Result<Setup> {
                 ))
             }
         },
-        BasisKind::Auto if n <= AUTO_DENSE_MAX_FORCES => (
-            None,
-            format!("dense: auto, {n} <= {AUTO_DENSE_MAX_FORCES} forces"),
-        ),
+        BasisKind::Auto if n <= AUTO_DENSE_MAX_FORCES => {
+            Route::Dense(format!("dense: auto, {n} <= {AUTO_DENSE_MAX_FORCES} forces"))
+        }
         BasisKind::Auto => match local::wheel_basis(&net, &lsettings) {
-            Ok(b) => (
-                Some(b),
+            Ok(b) => Route::Local(
+                b,
                 format!(
                     "local: auto, {n} > {AUTO_DENSE_MAX_FORCES} forces and the wheels span null(A)"
                 ),
             ),
-            Err(reason) => (
-                None,
-                format!("dense: auto, the local basis is not available ({reason})"),
-            ),
+            Err(reason) if n > AUTO_PROJECTED_MIN_FORCES => Route::Projected(format!(
+                "projected: auto, the local basis is not available ({reason}) and {n} > {AUTO_PROJECTED_MIN_FORCES} forces"
+            )),
+            Err(reason) => Route::Dense(format!(
+                "dense: auto, the local basis is not available ({reason})"
+            )),
         },
     };
-    let parts = match local {
-        Some(b) => {
+    let parts = match route {
+        Route::Local(b, note) => {
             interior::check_bounded(&net, &isettings)?;
             prepare_local(net, b, note, &isettings)?
         }
-        None => {
+        Route::Dense(note) => {
             // The null space first: it reports an inconsistent A f = b (e.g. a load on a
             // cluster that no wall holds) as such. The LPs see only independent rows and
             // would misreport it.
@@ -231,11 +262,19 @@ pub fn prepare(net: ForceNetwork, settings: &SampleSettings) -> Result<Setup> {
             interior::check_bounded(&net, &isettings)?;
             prepare_dense(net, note, &isettings, ns)?
         }
+        Route::Projected(note) => prepare_projected(net, note, &isettings)?,
     };
     finish(parts, settings, &isettings, t0)
 }
 
-/// What the two routes hand to [`finish`].
+/// The null-space route chosen, with the reason.
+enum Route {
+    Dense(String),
+    Local(LocalBasis, String),
+    Projected(String),
+}
+
+/// What the routes hand to [`finish`].
 struct Parts {
     net: ForceNetwork,
     nullspace: NullSpaceSummary,
@@ -255,20 +294,8 @@ fn prepare_local(
     let n = net.n_forces();
     let rows = net.rows();
     let b = net.rhs();
-    let (offset, interior) = match local::class_uniform_point(&net, 1e-10) {
-        Some((f, res)) => {
-            let margin = f.iter().cloned().fold(f64::INFINITY, f64::min);
-            let interior = InteriorSummary {
-                margin,
-                margin_relative: margin / net.force_unit,
-                margin_full: margin,
-                lp_status: "not needed: class-uniform solution".into(),
-                primal_residual: res,
-                dual_residual: 0.0,
-                iterations: 0,
-            };
-            (f, interior)
-        }
+    let (offset, interior) = match class_uniform_interior(&net) {
+        Some(x) => x,
         None => {
             let (eq, rhs) = local::reduced_equalities(&net);
             let ip = interior::max_min_force_with(&net, eq, rhs)?;
@@ -278,15 +305,7 @@ fn prepare_local(
                     "the polytope has implicit zeros (max-min force 0), which the local route does not handle; use --basis dense",
                 ));
             }
-            let interior = InteriorSummary {
-                margin: ip.margin,
-                margin_relative: ip.margin / net.force_unit,
-                margin_full: ip.margin,
-                lp_status: ip.lp.status.clone(),
-                primal_residual: ip.lp.primal_residual,
-                dual_residual: ip.lp.dual_residual,
-                iterations: ip.lp.iterations,
-            };
+            let interior = interior_summary(&ip, ip.margin, net.force_unit);
             (ip.forces, interior)
         }
     };
@@ -325,23 +344,59 @@ fn prepare_local(
     })
 }
 
-/// Dense route: LP interior point (implicit zeros pinned), SVD basis.
-fn prepare_dense(
-    mut net: ForceNetwork,
-    note: String,
+/// A class-uniform solution of `A f = b` ([`local::class_uniform_point`]) as an interior
+/// point, when there is one: no LP needed.
+fn class_uniform_interior(net: &ForceNetwork) -> Option<(Vec<f64>, InteriorSummary)> {
+    let (f, res) = local::class_uniform_point(net, 1e-10)?;
+    let margin = f.iter().cloned().fold(f64::INFINITY, f64::min);
+    let interior = InteriorSummary {
+        margin,
+        margin_relative: margin / net.force_unit,
+        margin_full: margin,
+        lp_status: "not needed: class-uniform solution".into(),
+        primal_residual: res,
+        dual_residual: 0.0,
+        iterations: 0,
+    };
+    Some((f, interior))
+}
+
+/// Summary of an LP interior point; `margin_full` is the margin before pinning.
+fn interior_summary(
+    ip: &interior::InteriorPoint,
+    margin_full: f64,
+    force_unit: f64,
+) -> InteriorSummary {
+    InteriorSummary {
+        margin: ip.margin,
+        margin_relative: ip.margin / force_unit,
+        margin_full,
+        lp_status: ip.lp.status.clone(),
+        primal_residual: ip.lp.primal_residual,
+        dual_residual: ip.lp.dual_residual,
+        iterations: ip.lp.iterations,
+    }
+}
+
+/// The max-min-force interior point with implicit zeros pinned into `net` (dense and
+/// projected routes). `equalities` gives independent equality rows of a network with its
+/// current pins. Returns the point, the margin before pinning and the implicit zeros.
+fn pinned_interior_point(
+    net: &mut ForceNetwork,
     isettings: &InteriorSettings,
-    ns_before_pins: nullspace::NullSpace,
-) -> Result<Parts> {
-    let isettings = *isettings;
-    let mut ip = interior::max_min_force(&net, &isettings)?;
+    mut equalities: impl FnMut(&ForceNetwork) -> Result<(Vec<Vec<(usize, f64)>>, Vec<f64>)>,
+) -> Result<(interior::InteriorPoint, f64, Vec<usize>)> {
+    let (eq, rhs) = equalities(net)?;
+    let mut ip = interior::max_min_force_with(net, eq.clone(), rhs.clone())?;
     let margin_full = ip.margin;
     let mut implicit_zeros = Vec::new();
     if ip.margin <= isettings.margin_rtol * net.force_unit {
-        implicit_zeros = interior::implicit_zeros(&net, &isettings)?;
+        implicit_zeros = interior::implicit_zeros_with(net, eq, rhs, isettings)?;
         net.pins.extend(implicit_zeros.iter().cloned());
         net.pins.sort_unstable();
         net.pins.dedup();
-        ip = interior::max_min_force(&net, &isettings)?;
+        let (eq, rhs) = equalities(net)?;
+        ip = interior::max_min_force_with(net, eq, rhs)?;
         if ip.margin <= isettings.margin_rtol * net.force_unit && net.pins.len() < net.n_forces() {
             return Err(FneError::Numerical {
                 stage: "interior point".into(),
@@ -354,6 +409,20 @@ fn prepare_dense(
             });
         }
     }
+    Ok((ip, margin_full, implicit_zeros))
+}
+
+/// Dense route: LP interior point (implicit zeros pinned), SVD basis.
+fn prepare_dense(
+    mut net: ForceNetwork,
+    note: String,
+    isettings: &InteriorSettings,
+    ns_before_pins: nullspace::NullSpace,
+) -> Result<Parts> {
+    let isettings = *isettings;
+    let (ip, margin_full, implicit_zeros) = pinned_interior_point(&mut net, &isettings, |n| {
+        interior::lp_equalities(n, isettings.rank_rtol)
+    })?;
     let ns = if implicit_zeros.is_empty() {
         ns_before_pins
     } else {
@@ -398,15 +467,99 @@ fn prepare_dense(
         residual_basis: ns.residual_basis,
         residual_particular: ns.residual_particular,
     };
-    let interior = InteriorSummary {
-        margin: ip.margin,
-        margin_relative: ip.margin / net.force_unit,
-        margin_full,
-        lp_status: ip.lp.status.clone(),
-        primal_residual: ip.lp.primal_residual,
-        dual_residual: ip.lp.dual_residual,
-        iterations: ip.lp.iterations,
+    let interior = interior_summary(&ip, margin_full, net.force_unit);
+    Ok(Parts {
+        net,
+        nullspace,
+        interior,
+        implicit_zeros,
+        polytope,
+    })
+}
+
+/// Projected route: sparse Cholesky projector, interior point from a class-uniform solution
+/// or the LP on the projector's independent rows (implicit zeros pinned, the projector then
+/// rebuilt without the pinned columns), projected onto `A f = b`.
+fn prepare_projected(
+    mut net: ForceNetwork,
+    note: String,
+    isettings: &InteriorSettings,
+) -> Result<Parts> {
+    let psettings = ProjectorSettings::default();
+    let mut proj = Projector::new(&net, &psettings)?;
+    let mut work = ProjectionWork::default();
+    // Consistency first, as on the dense route: the LPs see only independent rows.
+    let (least_norm, _) = proj.least_norm_solution(&mut work)?;
+    let miss = net.rows().relative_residual(&least_norm, &net.rhs());
+    if !(miss <= 1e-8) {
+        return Err(FneError::Inconsistent(format!(
+            "the closest solution of A f = b misses by {miss:.3e} (relative): the stress/scale rows contradict force balance"
+        )));
+    }
+    interior::check_bounded_with(&net, proj.lp_equalities(&net).0)?;
+    let (start, interior, implicit_zeros) = match class_uniform_interior(&net) {
+        Some((f, s)) => (f, s, Vec::new()),
+        None => {
+            let (ip, margin_full, zeros) = pinned_interior_point(&mut net, isettings, |nw| {
+                if proj.pins() != nw.pins.as_slice() {
+                    proj = Projector::new(nw, &psettings)?;
+                }
+                Ok(proj.lp_equalities(nw))
+            })?;
+            let s = interior_summary(&ip, margin_full, net.force_unit);
+            (ip.forces, s, zeros)
+        }
     };
+    let mut offset = start;
+    proj.correct(&mut offset, &mut work)?;
+    // One batch of directions from a fixed stream, to report the projector's accuracy.
+    let n = net.n_forces();
+    let b = proj.batch_size();
+    let mut test_rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(0x9e37_79b9_7f4a_7c15);
+    let mut dirs: Vec<f64> = (0..n * b)
+        .map(|_| test_rng.sample::<f64, _>(rand_distr::StandardNormal))
+        .collect();
+    let test = proj.project(&mut dirs, b, &mut work)?;
+    let rows = net.rows();
+    let r = &proj.report;
+    let basis_note = format!(
+        "{note}; sparse Cholesky of A Aᵀ ({} rows, AMD on the balance block, scale rows last, {}{}): nnz(A Aᵀ) {}, nnz(L) {}, {} dependent rows ({} balance), smallest kept pivot {:.2e} (tolerance {:.0e}); batches of {b}: {} solve(s) per projection, max |A p|/|p| {:.1e}",
+        r.n_rows,
+        if r.supernodal { "supernodal" } else { "simplicial" },
+        if r.detection_pass { ", after a simplicial pass found the dependent rows" } else { "" },
+        r.nnz_aat,
+        r.nnz_l,
+        r.dependent_rows,
+        r.dependent_balance_rows,
+        r.smallest_kept_pivot,
+        psettings.pivot_tol,
+        test.solves,
+        test.residual,
+    );
+    let nullspace = NullSpaceSummary {
+        basis: BasisKind::Projected,
+        basis_note,
+        n_forces: n,
+        n_equations: rows.n_rows(),
+        balance_rows: net.balance.n_rows(),
+        scale_rows: net.scale.n_rows(),
+        pinned_rows: net.pins.len(),
+        rank: proj.rank(),
+        balance_rank: proj.balance_rank(),
+        dimension: proj.dimension(),
+        sigma_max: 0.0,
+        rank_tol: 0.0,
+        smallest_kept_sigma: 0.0,
+        largest_dropped_sigma: 0.0,
+        residual_basis: test.residual,
+        residual_particular: rows.relative_residual(&offset, &net.rhs()),
+    };
+    let polytope = Polytope::projected(
+        offset,
+        Arc::new(proj),
+        net.inequalities.clone(),
+        net.force_unit,
+    );
     Ok(Parts {
         net,
         nullspace,
@@ -435,22 +588,35 @@ fn finish(
     let isettings = *isettings;
     // Isotropic moves cost O(n D) each, coordinate moves O(nnz of one column): isotropic for
     // low-dimensional polytopes (as in the thesis's construction), coordinate above.
-    let default_moves = if polytope.directions.orthonormal && dimension <= ISOTROPIC_MAX_DIMENSION {
-        MoveKind::Isotropic
-    } else {
-        MoveKind::Coordinate
+    // The projected route has only isotropic moves.
+    let default_moves = match &polytope.source {
+        DirectionSource::Projected(_) => MoveKind::Isotropic,
+        DirectionSource::Columns(d) if d.orthonormal && dimension <= ISOTROPIC_MAX_DIMENSION => {
+            MoveKind::Isotropic
+        }
+        DirectionSource::Columns(_) => MoveKind::Coordinate,
     };
     let moves = settings.moves.unwrap_or(default_moves);
-    if moves == MoveKind::Isotropic && !polytope.directions.orthonormal {
+    if moves == MoveKind::Isotropic && !polytope.isotropic_available() {
         return Err(FneError::setting(
             "moves",
             "isotropic moves need an orthonormal basis",
         ));
     }
+    if moves == MoveKind::Coordinate && polytope.columns().is_none() {
+        return Err(FneError::setting(
+            "moves",
+            "the projected route stores no directions: use isotropic moves",
+        ));
+    }
     let k = polytope.n_directions().max(1) as u64;
+    let resync_every = match &polytope.source {
+        DirectionSource::Projected(_) => PROJECTED_RESYNC_EVERY,
+        DirectionSource::Columns(_) => (64 * k).max(1000),
+    };
     let chain = ChainSettings {
         moves,
-        resync_every: (64 * k).max(1000),
+        resync_every,
     };
     let force_max = if n <= settings.exact_fmax_limit && dimension > 0 {
         let mut fm = vec![0.0; n];
@@ -563,7 +729,7 @@ impl RunState {
         if self.burned_in {
             return Ok(());
         }
-        let k = setup.polytope.n_directions() as u64;
+        let k = self.settings.moves_per_sweep(setup);
         let sweeps = self.settings.burn_in_sweeps.max(2);
         let chain = setup.chain;
         let p = &setup.polytope;
@@ -695,7 +861,7 @@ impl RunState {
             .as_ref()
             .ok_or_else(|| FneError::setting("run", "burn in first"))?;
         let todo = max_samples.min(self.settings.samples_per_chain - self.samples_done());
-        let k = setup.polytope.n_directions() as u64;
+        let k = self.settings.moves_per_sweep(setup);
         let moves = self.settings.thin_sweeps * k;
         let chain = setup.chain;
         let p = &setup.polytope;

@@ -1,23 +1,34 @@
 //! Hit-and-run on the repulsive force polytope
 //! `P = { f = f0 + W a : f >= 0, g.f <= h }`, uniform in `f` (Eq. 6.2.14).
 //!
-//! `W` is any set of directions spanning null(A), stored as sparse columns: a dense orthonormal
-//! basis (small scenes), or a local basis with O(1) non-zeros per column (lattices). Since
-//! `a -> f` is affine, uniform in `a` is uniform in `f`, and a move along any column is a valid
-//! hit-and-run step (the uniform-on-chord kernel is symmetric), so mixing over the columns
-//! leaves the uniform measure invariant.
+//! The directions come from a [`DirectionSource`]:
+//! - stored columns `W` spanning null(A): a dense orthonormal basis (small scenes), or a local
+//!   basis with O(1) non-zeros per column (lattices). Since `a -> f` is affine, uniform in `a`
+//!   is uniform in `f`, and a move along any column is a valid hit-and-run step (the
+//!   uniform-on-chord kernel is symmetric), so mixing over the columns leaves the uniform
+//!   measure invariant;
+//! - a [`Projector`] onto null(A): isotropic directions `P g`, `g ~ N(0, I)`, projected in
+//!   batches of B; there is no coefficient vector, `f` itself is the state.
 //!
-//! Invariants of a [`ChainState`]: `f = f0 + W a` up to round-off that is removed every
-//! `resync_every` moves by recomputing `f` (and the slacks `h - g.f`) from `a`; the ratio test
-//! treats tiny negative round-off as 0, so a chord always contains the current point and the
-//! chain never leaves the polytope by more than round-off.
+//! Invariants of a [`ChainState`]: `A f = b` up to round-off that is removed every
+//! `resync_every` moves (columns: `f` recomputed from `a`; projector: `f` re-projected onto
+//! `A f = b`), and the slacks `h - g.f` recomputed; the ratio test treats tiny negative
+//! round-off as 0, so a chord always contains the current point and the chain never leaves
+//! the polytope by more than round-off.
+//!
+//! Reproducibility of the projected moves: the Gaussian vectors of a batch are drawn from the
+//! chain's direction stream at the batch start (`ChainState::direction_rng`, advanced once per
+//! completed batch), the chord positions from the chain stream. A chain interrupted inside a
+//! batch regenerates that batch from the stored stream state, so checkpoints may fall anywhere.
 
 use crate::constraints::Inequality;
 use crate::error::{FneError, Result};
+use crate::projected::{ProjectionWork, Projector};
 use rand::{RngExt, SeedableRng};
 use rand_distr::StandardNormal;
 use rand_xoshiro::Xoshiro256PlusPlus;
 use serde::{Deserialize, Serialize};
+use std::sync::Arc;
 
 /// Sparse columns spanning null(A) in force space.
 #[derive(Debug, Clone, Default)]
@@ -110,20 +121,31 @@ pub enum MoveKind {
     Coordinate,
 }
 
+/// Where the moves' directions come from.
+#[derive(Debug, Clone)]
+pub enum DirectionSource {
+    /// Stored sparse columns spanning null(A) (dense or local basis).
+    Columns(Directions),
+    /// Isotropic directions `P g` projected onto null(A) on demand, in batches
+    /// ([`crate::projected`]).
+    Projected(Arc<Projector>),
+}
+
 /// The polytope a chain samples: offset, directions, extra inequality rows.
 #[derive(Debug, Clone)]
 pub struct Polytope {
-    /// `f0`, a point with `A f0 = b` (the sampler starts at `a = 0`, so it should be interior).
+    /// `f0`, a point with `A f0 = b` (chains start here, so it should be interior).
     pub offset: Vec<f64>,
-    pub directions: Directions,
+    pub source: DirectionSource,
     pub inequalities: Vec<Inequality>,
-    /// `g_r . w_k`, stored per column: index `k * m + r`.
+    /// `g_r . w_k`, stored per column: index `k * m + r` (columns only).
     ineq_dir: Vec<f64>,
     /// Typical force, the unit of tolerances.
     pub force_unit: f64,
 }
 
 impl Polytope {
+    /// A polytope whose directions are the stored columns `directions`.
     pub fn new(
         offset: Vec<f64>,
         directions: Directions,
@@ -155,9 +177,26 @@ impl Polytope {
         }
         Polytope {
             offset,
-            directions,
+            source: DirectionSource::Columns(directions),
             inequalities,
             ineq_dir,
+            force_unit,
+        }
+    }
+
+    /// A polytope sampled with isotropic directions projected by `projector`; `offset`
+    /// must satisfy `A f0 = b` with the projector's pins at 0.
+    pub fn projected(
+        offset: Vec<f64>,
+        projector: Arc<Projector>,
+        inequalities: Vec<Inequality>,
+        force_unit: f64,
+    ) -> Polytope {
+        Polytope {
+            offset,
+            source: DirectionSource::Projected(projector),
+            inequalities,
+            ineq_dir: Vec::new(),
             force_unit,
         }
     }
@@ -166,15 +205,37 @@ impl Polytope {
         self.offset.len()
     }
 
-    /// Number of directions K (moves per sweep).
+    /// Number of directions K (moves per sweep): the stored columns, or for the projector
+    /// the dimension of the polytope.
     pub fn n_directions(&self) -> usize {
-        self.directions.len()
+        match &self.source {
+            DirectionSource::Columns(d) => d.len(),
+            DirectionSource::Projected(p) => p.dimension(),
+        }
     }
 
-    /// `f = f0 + W a`.
+    /// The stored columns, if the directions are stored.
+    pub fn columns(&self) -> Option<&Directions> {
+        match &self.source {
+            DirectionSource::Columns(d) => Some(d),
+            DirectionSource::Projected(_) => None,
+        }
+    }
+
+    /// Whether isotropic moves are available (orthonormal columns, or the projector).
+    pub fn isotropic_available(&self) -> bool {
+        match &self.source {
+            DirectionSource::Columns(d) => d.orthonormal,
+            DirectionSource::Projected(_) => true,
+        }
+    }
+
+    /// `f = f0 + W a` (the offset itself for the projector, which has no coefficients).
     pub fn forces_of(&self, a: &[f64]) -> Vec<f64> {
         let mut f = self.offset.clone();
-        self.directions.add_mul(a, 1.0, &mut f);
+        if let DirectionSource::Columns(d) = &self.source {
+            d.add_mul(a, 1.0, &mut f);
+        }
         f
     }
 
@@ -186,9 +247,15 @@ impl Polytope {
             .collect()
     }
 
-    /// A fresh chain at `a = 0` with its own random stream.
-    pub fn start_chain(&self, rng: Xoshiro256PlusPlus) -> ChainState {
-        let a = vec![0.0; self.n_directions()];
+    /// A fresh chain at `f0` (`a = 0`) with its own random stream. On the projected route
+    /// the direction stream is seeded from the first 256 bits of the chain stream.
+    pub fn start_chain(&self, mut rng: Xoshiro256PlusPlus) -> ChainState {
+        let (a, direction_rng) = match &self.source {
+            DirectionSource::Columns(d) => (vec![0.0; d.len()], None),
+            DirectionSource::Projected(_) => {
+                (Vec::new(), Some(Xoshiro256PlusPlus::from_rng(&mut rng)))
+            }
+        };
         let f = self.forces_of(&a);
         let slack = self.slacks_of(&f);
         ChainState {
@@ -199,6 +266,7 @@ impl Polytope {
             moves: 0,
             zero_chords: 0,
             max_drift: 0.0,
+            direction_rng,
         }
     }
 }
@@ -230,6 +298,10 @@ pub struct ChainState {
     /// Largest |f_incremental - f_recomputed| / force_unit seen at a resync.
     #[serde(with = "crate::bits::scalar")]
     pub max_drift: f64,
+    /// Projected route: the direction stream at the start of the current batch (batch
+    /// `moves / B`); None on the column routes.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub direction_rng: Option<Xoshiro256PlusPlus>,
 }
 
 /// Settings of the Markov chain.
@@ -240,18 +312,41 @@ pub struct ChainSettings {
     pub resync_every: u64,
 }
 
-/// Scratch space for isotropic moves.
+/// Scratch space for isotropic moves (one per chain; a batch cached here is only used by
+/// the chain whose direction stream made it).
 #[derive(Debug, Default)]
 pub struct Scratch {
     d: Vec<f64>,
     w: Vec<f64>,
     gw: Vec<f64>,
+    batch: Batch,
+}
+
+/// A batch of projected directions.
+#[derive(Debug, Default)]
+struct Batch {
+    /// Direction stream at the batch start (identifies the batch) and after it.
+    tag: Option<Xoshiro256PlusPlus>,
+    next: Option<Xoshiro256PlusPlus>,
+    /// B directions, n x B column-major.
+    dirs: Vec<f64>,
+    /// `g_r . d_k` at index `k * m + r`.
+    gw: Vec<f64>,
+    work: ProjectionWork,
 }
 
 impl ChainState {
-    /// Recompute f and the slacks from a, recording the drift.
-    pub fn resync(&mut self, p: &Polytope) {
-        let f = p.forces_of(&self.a);
+    /// Remove round-off drift: recompute f from a (columns) or re-project f onto `A f = b`
+    /// (projector), recompute the slacks, and record the drift.
+    pub fn resync(&mut self, p: &Polytope, scratch: &mut Scratch) -> Result<()> {
+        let f = match &p.source {
+            DirectionSource::Columns(_) => p.forces_of(&self.a),
+            DirectionSource::Projected(pr) => {
+                let mut f = self.f.clone();
+                pr.correct(&mut f, &mut scratch.batch.work)?;
+                f
+            }
+        };
         let drift = f
             .iter()
             .zip(&self.f)
@@ -260,6 +355,7 @@ impl ChainState {
         self.max_drift = self.max_drift.max(drift);
         self.f = f;
         self.slack = p.slacks_of(&self.f);
+        Ok(())
     }
 
     /// Make `n` hit-and-run moves.
@@ -276,13 +372,24 @@ impl ChainState {
             return Ok(());
         }
         for _ in 0..n {
-            match settings.moves {
-                MoveKind::Coordinate => self.coordinate_move(p)?,
-                MoveKind::Isotropic => self.isotropic_move(p, scratch)?,
+            match (&p.source, settings.moves) {
+                (DirectionSource::Columns(_), MoveKind::Coordinate) => self.coordinate_move(p)?,
+                (DirectionSource::Columns(_), MoveKind::Isotropic) => {
+                    self.isotropic_move(p, scratch)?
+                }
+                (DirectionSource::Projected(pr), MoveKind::Isotropic) => {
+                    self.projected_move(p, pr, scratch)?
+                }
+                (DirectionSource::Projected(_), MoveKind::Coordinate) => {
+                    return Err(FneError::setting(
+                        "moves",
+                        "the projected route stores no directions: only isotropic moves",
+                    ))
+                }
             }
             self.moves += 1;
             if self.moves % settings.resync_every == 0 {
-                self.resync(p);
+                self.resync(p, scratch)?;
             }
         }
         Ok(())
@@ -320,9 +427,12 @@ impl ChainState {
     }
 
     fn coordinate_move(&mut self, p: &Polytope) -> Result<()> {
-        let k = p.n_directions();
+        let Some(dirs) = p.columns() else {
+            return Err(FneError::setting("moves", "coordinate moves need stored directions"));
+        };
+        let k = dirs.len();
         let c = self.rng.random_range(0..k);
-        let (rows, vals) = p.directions.column(c);
+        let (rows, vals) = dirs.column(c);
         let (mut lo, mut hi) = (f64::NEG_INFINITY, f64::INFINITY);
         for (&i, &w) in rows.iter().zip(vals) {
             Self::chord_end(&mut lo, &mut hi, self.f[i as usize], w);
@@ -346,7 +456,10 @@ impl ChainState {
     }
 
     fn isotropic_move(&mut self, p: &Polytope, s: &mut Scratch) -> Result<()> {
-        let k = p.n_directions();
+        let Some(dirs) = p.columns() else {
+            return Err(FneError::setting("moves", "isotropic column moves need stored directions"));
+        };
+        let k = dirs.len();
         let n = p.n_forces();
         let m = p.inequalities.len();
         s.d.resize(k, 0.0);
@@ -357,7 +470,7 @@ impl ChainState {
         for j in 0..k {
             s.d[j] = self.rng.sample(StandardNormal);
         }
-        p.directions.add_mul(&s.d, 1.0, &mut s.w);
+        dirs.add_mul(&s.d, 1.0, &mut s.w);
         for j in 0..k {
             let gwj = &p.ineq_dir[j * m..(j + 1) * m];
             for r in 0..m {
@@ -381,6 +494,60 @@ impl ChainState {
             for j in 0..k {
                 self.a[j] += lambda * s.d[j];
             }
+        }
+        Ok(())
+    }
+
+    /// One isotropic move along the next direction of the current projected batch.
+    fn projected_move(&mut self, p: &Polytope, pr: &Projector, s: &mut Scratch) -> Result<()> {
+        let n = p.n_forces();
+        let m = p.inequalities.len();
+        let b = pr.batch_size();
+        let j = (self.moves % b as u64) as usize;
+        let tag = self.direction_rng.as_ref().ok_or_else(|| {
+            FneError::setting(
+                "run",
+                "the chain has no direction stream: it was started on another null-space route",
+            )
+        })?;
+        if s.batch.tag.as_ref() != Some(tag) {
+            let mut rng = tag.clone();
+            s.batch.dirs.clear();
+            s.batch.dirs.resize(n * b, 0.0);
+            for x in s.batch.dirs.iter_mut() {
+                *x = rng.sample(StandardNormal);
+            }
+            pr.project(&mut s.batch.dirs, b, &mut s.batch.work)?;
+            s.batch.gw.clear();
+            s.batch.gw.resize(m * b, 0.0);
+            for k in 0..b {
+                let d = &s.batch.dirs[k * n..(k + 1) * n];
+                for (r, g) in p.inequalities.iter().enumerate() {
+                    s.batch.gw[k * m + r] = g.coeffs.iter().map(|&(i, c)| c * d[i]).sum();
+                }
+            }
+            s.batch.tag = Some(tag.clone());
+            s.batch.next = Some(rng);
+        }
+        let d = &s.batch.dirs[j * n..(j + 1) * n];
+        let gw = &s.batch.gw[j * m..(j + 1) * m];
+        let (mut lo, mut hi) = (f64::NEG_INFINITY, f64::INFINITY);
+        for i in 0..n {
+            Self::chord_end(&mut lo, &mut hi, self.f[i], d[i]);
+        }
+        for r in 0..m {
+            Self::chord_end(&mut lo, &mut hi, self.slack[r], -gw[r]);
+        }
+        if let Some(lambda) = self.pick(lo, hi)? {
+            for i in 0..n {
+                self.f[i] += lambda * d[i];
+            }
+            for r in 0..m {
+                self.slack[r] -= lambda * gw[r];
+            }
+        }
+        if j + 1 == b {
+            self.direction_rng = s.batch.next.clone();
         }
         Ok(())
     }

@@ -270,7 +270,7 @@ fn sample_window(
     };
     let setup = pipeline::prepare(net, &settings)?;
     let p = &setup.polytope;
-    let k = p.n_directions() as u64;
+    let k = settings.moves_per_sweep(&setup);
     let chains: Vec<(Vec<u64>, Vec<Vec<u64>>)> = (0..s.chains)
         .into_par_iter()
         .map(|c| -> Result<(Vec<u64>, Vec<Vec<u64>>)> {
