@@ -487,6 +487,9 @@ fn prepare_projected(
 ) -> Result<Parts> {
     let psettings = ProjectorSettings::default();
     let mut proj = Projector::new(&net, &psettings)?;
+    // The balance rank is reported for the network as given (as on the dense route), before
+    // implicit zeros are removed as columns.
+    let balance_rank = proj.balance_rank();
     let mut work = ProjectionWork::default();
     // Consistency first, as on the dense route: the LPs see only independent rows.
     let (least_norm, _) = proj.least_norm_solution(&mut work)?;
@@ -545,7 +548,7 @@ fn prepare_projected(
         scale_rows: net.scale.n_rows(),
         pinned_rows: net.pins.len(),
         rank: proj.rank(),
-        balance_rank: proj.balance_rank(),
+        balance_rank,
         dimension: proj.dimension(),
         sigma_max: 0.0,
         rank_tol: 0.0,

@@ -1,7 +1,10 @@
-//! The dense (SVD, isotropic moves) and local (wheel, coordinate moves) routes sample the
-//! same ensemble: on the hexagonal 8x8 lattice at isotropic stress, P(f) of all forces agrees
-//! bin by bin within 5 combined standard errors, while the P(f) of the same lattice at
-//! anisotropy 0.3 (a different ensemble) is rejected.
+//! The dense (SVD, isotropic moves), local (wheel, coordinate moves) and projected (sparse
+//! Cholesky projector, batched isotropic moves) routes sample the same ensemble: on the
+//! hexagonal 8x8 lattice at isotropic stress, P(f) of all forces agrees bin by bin within 5
+//! combined standard errors, while the P(f) of the same lattice at anisotropy 0.3 (a
+//! different ensemble) is rejected. The projected route also agrees with the dense one on a
+//! walled scene (snooker-6), on an umbrella window of a biaxial scan (extra inequality rows)
+//! and on a diluted lattice, where no local basis exists.
 
 use fne::constraints::ForceNetwork;
 use fne::generate;
@@ -24,11 +27,24 @@ fn run(
     seed: u64,
     upper: f64,
 ) -> (Setup, RunResults) {
+    run_with(net, basis, samples, seed, upper, None)
+}
+
+/// [`run`] with an optional number of moves per sweep.
+fn run_with(
+    net: ForceNetwork,
+    basis: BasisKind,
+    samples: u64,
+    seed: u64,
+    upper: f64,
+    sweep_moves: Option<u64>,
+) -> (Setup, RunResults) {
     let settings = SampleSettings {
         samples_per_chain: samples,
         seed,
         basis,
         exact_fmax_limit: 0,
+        sweep_moves,
         ..Default::default()
     };
     let setup = prepare(net, &settings).unwrap();
@@ -132,6 +148,183 @@ fn auto_chooses_local_for_large_lattices_and_dense_for_boxed_scenes() {
         &SampleSettings {
             basis: BasisKind::Local,
             ..settings
+        },
+    )
+    .unwrap_err();
+    assert!(matches!(e, fne::FneError::Setting { .. }), "{e}");
+}
+
+fn class<'a>(res: &'a RunResults, name: &str) -> &'a ClassResult {
+    res.classes.iter().find(|c| c.name == name).unwrap()
+}
+
+/// Invariants of a projected run: the offset and directions are exact to round-off and the
+/// chains stay on A f = b, with no negative force recorded.
+fn check_projected(setup: &Setup, res: &RunResults) {
+    assert_eq!(
+        setup.nullspace.basis,
+        BasisKind::Projected,
+        "{}",
+        setup.nullspace.basis_note
+    );
+    assert_eq!(setup.chain.moves, fne::sampler::MoveKind::Isotropic);
+    assert!(
+        setup.nullspace.residual_basis < 1e-13,
+        "{}",
+        setup.nullspace.residual_basis
+    );
+    assert!(
+        setup.nullspace.residual_particular < 1e-12,
+        "{}",
+        setup.nullspace.residual_particular
+    );
+    assert!(res.final_residual < 1e-11, "{}", res.final_residual);
+    assert!(res.min_force_seen_relative >= -1e-12);
+    for c in &res.chains {
+        assert!(c.zero_chords * 100 < c.moves, "{c:?}");
+        assert!(c.max_drift < 1e-10, "{c:?}");
+    }
+}
+
+#[test]
+fn projected_route_gives_the_lattice_force_distribution() {
+    let unit = 1.0 / 3f64.sqrt();
+    let upper = 4.0 * unit;
+    let (sd, dense) = run(hex(0.0), BasisKind::Dense, 6000, 3, upper);
+    let (sl, local) = run(hex(0.0), BasisKind::Local, 6000, 4, upper);
+    let (sp, proj) = run(hex(0.0), BasisKind::Projected, 3000, 6, upper);
+    check_projected(&sp, &proj);
+    assert_eq!(sp.nullspace.dimension, 63);
+    assert_eq!(sp.nullspace.rank, sd.nullspace.rank);
+    assert_eq!(sp.nullspace.balance_rank, sd.nullspace.balance_rank);
+    assert_eq!(sp.polytope.n_directions(), 63);
+    for (name, other) in [("dense", &dense), ("local", &local)] {
+        let (z, used) = max_z(all(other), all(&proj));
+        eprintln!("{name} vs projected: max z {z:.2} over {used} bins");
+        assert!(used >= 25, "only {used} bins compared");
+        assert!(z < 5.0, "{name} and projected P(f) differ by {z:.2} combined sigma");
+    }
+    let _ = sl;
+    let (_, aniso) = run(hex(0.3), BasisKind::Dense, 6000, 5, upper);
+    let (zw, _) = max_z(all(&aniso), all(&proj));
+    eprintln!("anisotropic reference vs projected: max z {zw:.2}");
+    assert!(
+        zw > 5.0,
+        "the anisotropic P(f) was not rejected by the projected run (max z {zw:.2})"
+    );
+}
+
+#[test]
+fn projected_route_on_walls_and_on_an_umbrella_window() {
+    // snooker-6: walls, a wall-load target, five dimensions.
+    let p = Packing::from_file(generate::snooker(6).unwrap(), Path::new("s6")).unwrap();
+    let snooker = ForceNetwork::from_packing(&p).unwrap();
+    let upper = 3.0;
+    let (sd, dense) = run(snooker.clone(), BasisKind::Dense, 40_000, 7, upper);
+    let (sp, proj) = run(snooker, BasisKind::Projected, 40_000, 8, upper);
+    check_projected(&sp, &proj);
+    assert_eq!(sp.nullspace.dimension, sd.nullspace.dimension);
+    assert_eq!(sp.nullspace.rank, sd.nullspace.rank);
+    for name in ["wall", "interparticle"] {
+        let (z, used) = max_z(class(&dense, name), class(&proj, name));
+        eprintln!("snooker-6 {name}: dense vs projected max z {z:.2} over {used} bins");
+        assert!(used >= 20 && z < 5.0, "{name}: max z {z:.2} over {used} bins");
+    }
+    // The wrong reference: the wall forces against the interparticle ones.
+    let (zw, _) = max_z(class(&dense, "interparticle"), class(&proj, "wall"));
+    assert!(zw > 5.0, "wall vs interparticle not rejected ({zw:.2})");
+
+    // An umbrella window 0.1 <= tau <= 0.2 of the lattice's biaxial scan: two extra
+    // inequality rows; the free polytope has one more dimension (64).
+    let file = generate::hexagonal(8, 8, 0.0, 1.0).unwrap();
+    let packing = Packing::from_file(file, Path::new("hex8")).unwrap();
+    let an = fne::scan::Anisotropy::of(&packing).unwrap();
+    let unit = 1.0 / 3f64.sqrt();
+    let upper = 4.0 * unit;
+    let (_, dense) = run(an.window(0.1, 0.2), BasisKind::Dense, 6000, 9, upper);
+    let (sp, proj) = run(an.window(0.1, 0.2), BasisKind::Projected, 3000, 10, upper);
+    check_projected(&sp, &proj);
+    assert_eq!(sp.nullspace.dimension, 64);
+    assert_eq!(sp.polytope.inequalities.len(), 2);
+    let (z, used) = max_z(class(&dense, "bond0"), class(&proj, "bond0"));
+    eprintln!("window: dense vs projected bond0 max z {z:.2} over {used} bins");
+    assert!(used >= 20 && z < 5.0, "window bond0: max z {z:.2} over {used} bins");
+    // The wrong reference: the neighbouring window 0.2 <= tau <= 0.3.
+    let (_, shifted) = run(an.window(0.2, 0.3), BasisKind::Dense, 6000, 11, upper);
+    let (zw, _) = max_z(class(&shifted, "bond0"), class(&proj, "bond0"));
+    eprintln!("shifted window vs projected: max z {zw:.2}");
+    assert!(zw > 5.0, "the shifted window was not rejected ({zw:.2})");
+}
+
+#[test]
+fn projected_route_on_a_diluted_lattice_without_local_basis() {
+    // 12 x 12 at dilution 0.2, seed 3: 9 bonds carry no force in any solution (pinned).
+    let net = |seed| {
+        let file = fne::disorder::disordered(12, seed, 0.2).unwrap();
+        let p = Packing::from_file(file, Path::new("diluted")).unwrap();
+        ForceNetwork::from_packing(&p).unwrap()
+    };
+    // no wheel basis: asking for it is a typed error
+    let e = prepare(
+        net(3),
+        &SampleSettings {
+            basis: BasisKind::Local,
+            samples_per_chain: 100,
+            ..Default::default()
+        },
+    )
+    .unwrap_err();
+    assert!(matches!(e, fne::FneError::Setting { .. }), "{e}");
+    let unit = 0.6;
+    let upper = 5.0 * unit;
+    let (sd, dense) = run(net(3), BasisKind::Dense, 6000, 12, upper);
+    let (sp, proj) = run(net(3), BasisKind::Projected, 3000, 13, upper);
+    check_projected(&sp, &proj);
+    assert_eq!(sp.nullspace.dimension, sd.nullspace.dimension);
+    assert_eq!(sp.nullspace.rank, sd.nullspace.rank);
+    assert_eq!(sp.nullspace.balance_rank, sd.nullspace.balance_rank);
+    assert_eq!(sp.implicit_zeros.len(), 9);
+    assert_eq!(sp.implicit_zeros, sd.implicit_zeros);
+    let (z, used) = max_z(all(&dense), all(&proj));
+    eprintln!("diluted: dense vs projected max z {z:.2} over {used} bins");
+    assert!(used >= 25 && z < 5.0, "max z {z:.2} over {used} bins");
+    // The wrong reference: the undiluted lattice.
+    let (_, full) = run(hex(0.0), BasisKind::Dense, 6000, 14, upper);
+    let (zw, _) = max_z(all(&full), all(&proj));
+    eprintln!("undiluted reference vs diluted projected: max z {zw:.2}");
+    assert!(zw > 5.0, "the undiluted P(f) was not rejected ({zw:.2})");
+}
+
+#[test]
+fn auto_chooses_projected_for_large_scenes_without_local_basis() {
+    // diluted 40x40 at dilution 0.05: 4560 forces, no wheels -> projected.
+    let settings = SampleSettings {
+        samples_per_chain: 100,
+        exact_fmax_limit: 0,
+        ..Default::default()
+    };
+    let net = |l| {
+        let file = fne::disorder::disordered(l, 1, 0.05).unwrap();
+        let p = Packing::from_file(file, Path::new("diluted")).unwrap();
+        ForceNetwork::from_packing(&p).unwrap()
+    };
+    let big = net(40);
+    assert!(big.n_forces() > fne::pipeline::AUTO_PROJECTED_MIN_FORCES);
+    let setup = prepare(big, &settings).unwrap();
+    assert_eq!(setup.nullspace.basis, BasisKind::Projected);
+    assert!(
+        setup.nullspace.basis_note.starts_with("projected: auto, the local basis is not available"),
+        "{}",
+        setup.nullspace.basis_note
+    );
+    assert_eq!(setup.nullspace.dimension, setup.polytope.n_directions());
+    // coordinate moves do not exist on the projected route: a typed error
+    let e = prepare(
+        net(8),
+        &SampleSettings {
+            basis: BasisKind::Projected,
+            moves: Some(fne::sampler::MoveKind::Coordinate),
+            ..settings.clone()
         },
     )
     .unwrap_err();

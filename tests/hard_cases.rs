@@ -203,6 +203,30 @@ fn implicit_zeros_are_found_and_the_face_is_the_known_simplex() {
 }
 
 #[test]
+fn implicit_zeros_on_the_projected_route() {
+    // The same face sampled with the sparse projector: the LP on the projector's independent
+    // rows finds the same dead forces, which are removed as columns.
+    let net = row_scene([0.5; 3], 0.0, true, 8.0);
+    let s = SampleSettings {
+        basis: pipeline::BasisKind::Projected,
+        ..settings(20_000)
+    };
+    let (setup, res) = check_run(&net, &s, 1e-12);
+    assert_eq!(setup.nullspace.basis, pipeline::BasisKind::Projected);
+    let dead: Vec<usize> = (0..net.n_forces())
+        .filter(|&i| net.labels[i].as_deref() == Some("dead"))
+        .collect();
+    assert_eq!(setup.implicit_zeros, dead);
+    assert_eq!(setup.nullspace.dimension, 2);
+    assert_eq!(common::class(&res.classes, "dead").f_max_seen, 0.0);
+    let chain = common::class(&res.classes, "chain");
+    let (z, used) = common::max_abs_z(chain, chain_cdf(8.0, 2), 50);
+    assert!(used >= 20 && z < 5.0, "projected: chain forces vs Beta(1,2): max |z| {z:.2} over {used} bins");
+    let (zw, _) = common::max_abs_z(chain, chain_cdf(8.0, 3), 50);
+    assert!(zw > 5.0, "projected: Beta(1,3) not rejected ({zw:.2})");
+}
+
+#[test]
 fn exactly_collinear_contacts_and_radii_ratio_ten() {
     // The middle disk is held by two exactly collinear contacts only; radii 0.5, 5, 0.5.
     // Branch lengths do not enter a total-force target, so the ensemble is the same simplex.
