@@ -1,6 +1,7 @@
 //! Kill-and-resume: a run SIGKILLed after a checkpoint and resumed gives byte-identical
-//! results to an uninterrupted run; resuming refuses a changed geometry; `--out` refuses a
-//! directory that already holds a run.
+//! results to an uninterrupted run (also on the projected route, killed inside a batch of
+//! directions); resuming refuses a changed geometry; `--out` refuses a directory that already
+//! holds a run.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
@@ -35,20 +36,46 @@ fn checkpoint_progress(path: &Path) -> Option<u64> {
 
 #[test]
 fn killed_and_resumed_run_equals_uninterrupted_run() {
-    let d = scratch_dir("kill");
+    kill_and_resume("kill", "geometries/snooker-6.json", 200_000, &[]);
+}
+
+#[test]
+fn killed_and_resumed_projected_run_equals_uninterrupted_run() {
+    // 37 moves per sample against batches of 64 directions: every checkpoint (one per
+    // segment of 40 samples) falls inside a batch, which the resumed chain regenerates.
+    let ck = kill_and_resume(
+        "kill-projected",
+        "geometries/diluted-16x16.json",
+        4000,
+        &["--basis", "projected", "--sweep-moves", "37", "--chains", "2"],
+    );
+    let v: serde_json::Value = serde_json::from_slice(&ck).expect("checkpoint json");
+    for c in v["run"]["chains"].as_array().expect("chains") {
+        assert!(c["direction_rng"].is_object(), "a projected chain stores its direction stream");
+        assert_eq!(c["a"].as_array().map(|a| a.len()), Some(0));
+    }
+}
+
+/// Run `geometry` with `samples` per chain and `extra` arguments, SIGKILL it after the first
+/// checkpoint past burn-in, resume, and compare with an uninterrupted run. Returns the final
+/// checkpoint's bytes.
+fn kill_and_resume(tag: &str, geometry: &str, samples: u64, extra: &[&str]) -> Vec<u8> {
+    let d = scratch_dir(tag);
     let (d1, d2) = (d.join("D1"), d.join("D2"));
     let args = |out: &Path| -> Vec<std::ffi::OsString> {
-        vec![
+        let mut a: Vec<std::ffi::OsString> = vec![
             "sample".into(),
-            "geometries/snooker-6.json".into(),
+            geometry.into(),
             "--out".into(),
             out.into(),
             "--samples".into(),
-            "200000".into(),
+            samples.to_string().into(),
             "--checkpoint-secs".into(),
             "0".into(),
             "--quiet".into(),
-        ]
+        ];
+        a.extend(extra.iter().map(|x| x.into()));
+        a
     };
     let mut child = fne()
         .args(args(&d1))
@@ -85,7 +112,7 @@ fn killed_and_resumed_run_equals_uninterrupted_run() {
     );
     let after_kill = checkpoint_progress(&ck).expect("checkpoint survives the kill");
     assert!(
-        after_kill >= killed_at && after_kill < 200_000,
+        after_kill >= killed_at && after_kill < samples,
         "checkpoint at {after_kill} samples"
     );
 
@@ -102,8 +129,10 @@ fn killed_and_resumed_run_equals_uninterrupted_run() {
         let b = std::fs::read(d2.join(f)).expect("uninterrupted output");
         assert!(a == b, "{f} differs between the resumed run (killed at {after_kill} samples) and the uninterrupted one");
     }
-    eprintln!("killed at {after_kill} of 200000 samples per chain; outputs identical");
+    eprintln!("{geometry}: killed at {after_kill} of {samples} samples per chain; outputs identical");
+    let ck = std::fs::read(d1.join("checkpoint.json")).expect("checkpoint");
     let _ = std::fs::remove_dir_all(&d);
+    ck
 }
 
 #[test]
@@ -185,4 +214,46 @@ fn resume_refuses_a_changed_geometry_and_out_refuses_an_existing_run() {
     assert_eq!(o.status.code(), Some(2), "{err}");
     assert!(err.contains("cannot resume"), "{err}");
     let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
+fn projected_chains_do_not_depend_on_segment_boundaries() {
+    // The CLI always cuts a run into the same segments, so the kill test above cannot see a
+    // chain that depends on where a segment (a fresh scratch) starts. Here one run goes in
+    // a single segment and another in segments of 3 samples (37 moves each, batches of 64),
+    // each segment starting from a JSON round trip of the state, as after a resume.
+    use fne::constraints::ForceNetwork;
+    use fne::geometry::Packing;
+    use fne::pipeline::{prepare, BasisKind, RunState, SampleSettings};
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("geometries/diluted-16x16.json");
+    let net = ForceNetwork::from_packing(&Packing::load(&path).expect("load")).expect("net");
+    let settings = SampleSettings {
+        samples_per_chain: 60,
+        chains: 2,
+        burn_in_sweeps: 5,
+        basis: BasisKind::Projected,
+        sweep_moves: Some(37),
+        exact_fmax_limit: 0,
+        ..Default::default()
+    };
+    let setup = prepare(net, &settings).expect("prepare");
+    let mut whole = RunState::new(&setup, &settings);
+    whole.burn_in(&setup).expect("burn in");
+    whole.advance(&setup, 60).expect("advance");
+    let mut cut = RunState::new(&setup, &settings);
+    cut.burn_in(&setup).expect("burn in");
+    while !cut.is_complete() {
+        let text = serde_json::to_string(&cut).expect("serialise");
+        cut = serde_json::from_str(&text).expect("deserialise");
+        cut.advance(&setup, 3).expect("advance");
+    }
+    assert!(whole.chains[0].moves % 64 != 0);
+    assert!(
+        whole == cut,
+        "the chains differ when the run is cut into segments"
+    );
+    assert_eq!(
+        serde_json::to_string(&whole.results(&setup).expect("results")).expect("json"),
+        serde_json::to_string(&cut.results(&setup).expect("results")).expect("json")
+    );
 }
