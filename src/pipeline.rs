@@ -15,12 +15,11 @@ use crate::nullspace::{self, NullSpaceSettings};
 use crate::observe::{self, ChainObservations, ClassResult, HistogramSpec, SlowestForce};
 use crate::projected::{ProjectionWork, Projector, ProjectorSettings};
 use crate::sampler::{
-    chain_rng, ChainSettings, ChainState, Directions, DirectionSource, MoveKind, Polytope,
-    Scratch,
+    chain_rng, ChainSettings, ChainState, DirectionSource, Directions, MoveKind, Polytope, Scratch,
 };
+use rand::{RngExt, SeedableRng};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
-use rand::{RngExt, SeedableRng};
 use std::sync::Arc;
 use std::time::Instant;
 
@@ -494,7 +493,7 @@ fn prepare_projected(
     // Consistency first, as on the dense route: the LPs see only independent rows.
     let (least_norm, _) = proj.least_norm_solution(&mut work)?;
     let miss = net.rows().relative_residual(&least_norm, &net.rhs());
-    if !(miss <= 1e-8) {
+    if miss.is_nan() || miss > 1e-8 {
         return Err(FneError::Inconsistent(format!(
             "the closest solution of A f = b misses by {miss:.3e} (relative): the stress/scale rows contradict force balance"
         )));

@@ -28,11 +28,11 @@ use crate::error::{FneError, Result};
 use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
 use faer::linalg::cholesky::llt::factor::LltRegularization;
 use faer::perm::PermRef;
-use faer::sparse::linalg::{amd, SupernodalThreshold};
 use faer::sparse::linalg::cholesky::{
     factorize_symbolic_cholesky, supernodal, CholeskySymbolicParams, LltRef, SymbolicCholesky,
     SymbolicCholeskyRaw, SymmetricOrdering,
 };
+use faer::sparse::linalg::{amd, SupernodalThreshold};
 use faer::sparse::{SparseColMat, SymbolicSparseColMat};
 use faer::{Conj, MatMut, Par, Side};
 use serde::Serialize;
@@ -188,7 +188,7 @@ impl Projector {
                     .map(|(&j, &x)| (j, x))
                     .collect();
                 let norm = entries.iter().map(|e| e.1 * e.1).sum::<f64>().sqrt();
-                if !(norm > 0.0) {
+                if norm.is_nan() || norm <= 0.0 {
                     if b != 0.0 {
                         return Err(FneError::Inconsistent(format!(
                             "equality row {} has right-hand side {b:e} but no free force",
@@ -414,10 +414,18 @@ impl Projector {
 
     /// Project the k columns of `g` (n x k, column-major) onto null(A) in place, with
     /// iterative refinement; pinned entries are set to 0 first.
-    pub fn project(&self, g: &mut [f64], k: usize, work: &mut ProjectionWork) -> Result<Refinement> {
+    pub fn project(
+        &self,
+        g: &mut [f64],
+        k: usize,
+        work: &mut ProjectionWork,
+    ) -> Result<Refinement> {
         let (n, m) = (self.n_forces, self.rows.n_rows());
         if g.len() != n * k {
-            return Err(numerical("projection", format!("{} values for {k} directions of {n} forces", g.len())));
+            return Err(numerical(
+                "projection",
+                format!("{} values for {k} directions of {n} forces", g.len()),
+            ));
         }
         for c in 0..k {
             for (i, x) in g[c * n..(c + 1) * n].iter_mut().enumerate() {
@@ -433,8 +441,16 @@ impl Projector {
             self.apply(g, k, &mut r);
             let mut worst: f64 = 0.0;
             for c in 0..k {
-                let rn = r[c * m..(c + 1) * m].iter().map(|x| x * x).sum::<f64>().sqrt();
-                let pn = g[c * n..(c + 1) * n].iter().map(|x| x * x).sum::<f64>().sqrt();
+                let rn = r[c * m..(c + 1) * m]
+                    .iter()
+                    .map(|x| x * x)
+                    .sum::<f64>()
+                    .sqrt();
+                let pn = g[c * n..(c + 1) * n]
+                    .iter()
+                    .map(|x| x * x)
+                    .sum::<f64>()
+                    .sqrt();
                 if pn > 0.0 {
                     worst = worst.max(rn / pn);
                 }
@@ -448,7 +464,7 @@ impl Projector {
             out.solves += 1;
         }
         work.r = r;
-        if !(out.residual <= self.settings.fail_tol) {
+        if out.residual.is_nan() || out.residual > self.settings.fail_tol {
             return Err(numerical(
                 "projection onto null(A)",
                 format!(
@@ -466,14 +482,23 @@ impl Projector {
     pub fn correct(&self, f: &mut [f64], work: &mut ProjectionWork) -> Result<Refinement> {
         let (n, m) = (self.n_forces, self.rows.n_rows());
         if f.len() != n {
-            return Err(numerical("correction", format!("{} forces, expected {n}", f.len())));
+            return Err(numerical(
+                "correction",
+                format!("{} forces, expected {n}", f.len()),
+            ));
         }
         for (i, x) in f.iter_mut().enumerate() {
             if self.pinned[i] {
                 *x = 0.0;
             }
         }
-        let bn = self.rhs.iter().map(|x| x * x).sum::<f64>().sqrt().max(f64::MIN_POSITIVE);
+        let bn = self
+            .rhs
+            .iter()
+            .map(|x| x * x)
+            .sum::<f64>()
+            .sqrt()
+            .max(f64::MIN_POSITIVE);
         let mut r = std::mem::take(&mut work.r);
         r.resize(m, 0.0);
         let mut out = Refinement::default();
@@ -485,7 +510,10 @@ impl Projector {
             }
             let res = r.iter().map(|x| x * x).sum::<f64>().sqrt() / bn;
             out.residual = res;
-            if res < self.settings.refine_tol || res >= 0.5 * last || out.solves >= self.settings.max_solves {
+            if res < self.settings.refine_tol
+                || res >= 0.5 * last
+                || out.solves >= self.settings.max_solves
+            {
                 break;
             }
             last = res;
@@ -607,11 +635,11 @@ impl Factor {
             let mut b_ptr = vec![0usize];
             let mut b_rows = Vec::new();
             for j in 0..n_balance {
-                for k in m_ptr[j]..m_ptr[j + 1] {
-                    if m_rows[k] < n_balance {
-                        b_rows.push(m_rows[k]);
-                    }
-                }
+                b_rows.extend(
+                    m_rows[m_ptr[j]..m_ptr[j + 1]]
+                        .iter()
+                        .filter(|&&i| i < n_balance),
+                );
                 b_ptr.push(b_rows.len());
             }
             let nnz = b_rows.len();
@@ -619,10 +647,9 @@ impl Factor {
                 SymbolicSparseColMat::new_checked(n_balance, n_balance, b_ptr, None, b_rows);
             let mut perm = vec![0usize; n_balance];
             let mut perm_inv = vec![0usize; n_balance];
-            let mut mem = MemBuffer::try_new(amd::order_maybe_unsorted_scratch::<usize>(
-                n_balance, nnz,
-            ))
-            .map_err(|_| numerical("projector (AMD ordering)", "out of memory"))?;
+            let mut mem =
+                MemBuffer::try_new(amd::order_maybe_unsorted_scratch::<usize>(n_balance, nnz))
+                    .map_err(|_| numerical("projector (AMD ordering)", "out of memory"))?;
             amd::order_maybe_unsorted(
                 &mut perm,
                 &mut perm_inv,
@@ -659,8 +686,8 @@ impl Factor {
         values.resize(symbolic.len_val(), 0.0);
         let supernodal = matches!(symbolic.raw(), SymbolicCholeskyRaw::Supernodal(_));
         let req = symbolic.factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default());
-        let mut mem =
-            MemBuffer::try_new(req).map_err(|_| numerical("projector (Cholesky)", "out of memory"))?;
+        let mut mem = MemBuffer::try_new(req)
+            .map_err(|_| numerical("projector (Cholesky)", "out of memory"))?;
         let outcome = symbolic.factorize_numeric_llt(
             &mut values,
             mat.as_ref(),
@@ -703,7 +730,7 @@ impl Factor {
                 dependent[perm_fwd[k]] = true;
                 clean = false;
             } else {
-                if !(pivot > pivot_tol) {
+                if pivot.is_nan() || pivot <= pivot_tol {
                     clean = false;
                 }
                 smallest_kept_pivot = smallest_kept_pivot.min(pivot);
@@ -761,8 +788,11 @@ mod tests {
     use std::path::Path;
 
     fn hex(l: usize) -> ForceNetwork {
-        let p = Packing::from_file(generate::hexagonal(l, l, 17.0, 1.0).unwrap(), Path::new("h"))
-            .unwrap();
+        let p = Packing::from_file(
+            generate::hexagonal(l, l, 17.0, 1.0).unwrap(),
+            Path::new("h"),
+        )
+        .unwrap();
         ForceNetwork::from_packing(&p).unwrap()
     }
 
@@ -835,7 +865,8 @@ mod tests {
         net.periodic = false;
         let (c, v) = net.scale.row(0);
         let row: Vec<(usize, f64)> = c.iter().cloned().zip(v.iter().cloned()).collect();
-        net.scale.push_row(row.iter().map(|&(j, x)| (j, 2.0 * x)).collect());
+        net.scale
+            .push_row(row.iter().map(|&(j, x)| (j, 2.0 * x)).collect());
         net.scale_rhs.push(2.0 * net.scale_rhs[0]);
         net.scale_names.push("pressure again".into());
         let pr = Projector::new(&net, &ProjectorSettings::default()).unwrap();
@@ -855,7 +886,10 @@ mod tests {
         clean
             .project(&mut q, 8, &mut ProjectionWork::default())
             .unwrap();
-        let err = p.iter().zip(&q).fold(0.0f64, |m, (x, y)| m.max((x - y).abs()));
+        let err = p
+            .iter()
+            .zip(&q)
+            .fold(0.0f64, |m, (x, y)| m.max((x - y).abs()));
         assert!(err < 1e-11, "{err:e}");
         // LP rows: independent, as many as the rank
         assert_eq!(pr.lp_equalities(&net).0.len(), pr.rank());

@@ -428,7 +428,10 @@ impl ChainState {
 
     fn coordinate_move(&mut self, p: &Polytope) -> Result<()> {
         let Some(dirs) = p.columns() else {
-            return Err(FneError::setting("moves", "coordinate moves need stored directions"));
+            return Err(FneError::setting(
+                "moves",
+                "coordinate moves need stored directions",
+            ));
         };
         let k = dirs.len();
         let c = self.rng.random_range(0..k);
@@ -457,7 +460,10 @@ impl ChainState {
 
     fn isotropic_move(&mut self, p: &Polytope, s: &mut Scratch) -> Result<()> {
         let Some(dirs) = p.columns() else {
-            return Err(FneError::setting("moves", "isotropic column moves need stored directions"));
+            return Err(FneError::setting(
+                "moves",
+                "isotropic column moves need stored directions",
+            ));
         };
         let k = dirs.len();
         let n = p.n_forces();
@@ -532,18 +538,18 @@ impl ChainState {
         let d = &s.batch.dirs[j * n..(j + 1) * n];
         let gw = &s.batch.gw[j * m..(j + 1) * m];
         let (mut lo, mut hi) = (f64::NEG_INFINITY, f64::INFINITY);
-        for i in 0..n {
-            Self::chord_end(&mut lo, &mut hi, self.f[i], d[i]);
+        for (&f, &di) in self.f.iter().zip(d) {
+            Self::chord_end(&mut lo, &mut hi, f, di);
         }
-        for r in 0..m {
-            Self::chord_end(&mut lo, &mut hi, self.slack[r], -gw[r]);
+        for (&sl, &g) in self.slack.iter().zip(gw) {
+            Self::chord_end(&mut lo, &mut hi, sl, -g);
         }
         if let Some(lambda) = self.pick(lo, hi)? {
-            for i in 0..n {
-                self.f[i] += lambda * d[i];
+            for (f, &di) in self.f.iter_mut().zip(d) {
+                *f += lambda * di;
             }
-            for r in 0..m {
-                self.slack[r] -= lambda * gw[r];
+            for (sl, &g) in self.slack.iter_mut().zip(gw) {
+                *sl -= lambda * g;
             }
         }
         if j + 1 == b {

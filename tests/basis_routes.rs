@@ -202,7 +202,10 @@ fn projected_route_gives_the_lattice_force_distribution() {
         let (z, used) = max_z(all(other), all(&proj));
         eprintln!("{name} vs projected: max z {z:.2} over {used} bins");
         assert!(used >= 25, "only {used} bins compared");
-        assert!(z < 5.0, "{name} and projected P(f) differ by {z:.2} combined sigma");
+        assert!(
+            z < 5.0,
+            "{name} and projected P(f) differ by {z:.2} combined sigma"
+        );
     }
     let _ = sl;
     let (_, aniso) = run(hex(0.3), BasisKind::Dense, 6000, 5, upper);
@@ -228,7 +231,10 @@ fn projected_route_on_walls_and_on_an_umbrella_window() {
     for name in ["wall", "interparticle"] {
         let (z, used) = max_z(class(&dense, name), class(&proj, name));
         eprintln!("snooker-6 {name}: dense vs projected max z {z:.2} over {used} bins");
-        assert!(used >= 20 && z < 5.0, "{name}: max z {z:.2} over {used} bins");
+        assert!(
+            used >= 20 && z < 5.0,
+            "{name}: max z {z:.2} over {used} bins"
+        );
     }
     // The wrong reference: the wall forces against the interparticle ones.
     let (zw, _) = max_z(class(&dense, "interparticle"), class(&proj, "wall"));
@@ -248,7 +254,10 @@ fn projected_route_on_walls_and_on_an_umbrella_window() {
     assert_eq!(sp.polytope.inequalities.len(), 2);
     let (z, used) = max_z(class(&dense, "bond0"), class(&proj, "bond0"));
     eprintln!("window: dense vs projected bond0 max z {z:.2} over {used} bins");
-    assert!(used >= 20 && z < 5.0, "window bond0: max z {z:.2} over {used} bins");
+    assert!(
+        used >= 20 && z < 5.0,
+        "window bond0: max z {z:.2} over {used} bins"
+    );
     // The wrong reference: the neighbouring window 0.2 <= tau <= 0.3.
     let (_, shifted) = run(an.window(0.2, 0.3), BasisKind::Dense, 6000, 11, upper);
     let (zw, _) = max_z(class(&shifted, "bond0"), class(&proj, "bond0"));
@@ -313,7 +322,10 @@ fn auto_chooses_projected_for_large_scenes_without_local_basis() {
     let setup = prepare(big, &settings).unwrap();
     assert_eq!(setup.nullspace.basis, BasisKind::Projected);
     assert!(
-        setup.nullspace.basis_note.starts_with("projected: auto, the local basis is not available"),
+        setup
+            .nullspace
+            .basis_note
+            .starts_with("projected: auto, the local basis is not available"),
         "{}",
         setup.nullspace.basis_note
     );

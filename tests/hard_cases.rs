@@ -221,7 +221,10 @@ fn implicit_zeros_on_the_projected_route() {
     assert_eq!(common::class(&res.classes, "dead").f_max_seen, 0.0);
     let chain = common::class(&res.classes, "chain");
     let (z, used) = common::max_abs_z(chain, chain_cdf(8.0, 2), 50);
-    assert!(used >= 20 && z < 5.0, "projected: chain forces vs Beta(1,2): max |z| {z:.2} over {used} bins");
+    assert!(
+        used >= 20 && z < 5.0,
+        "projected: chain forces vs Beta(1,2): max |z| {z:.2} over {used} bins"
+    );
     let (zw, _) = common::max_abs_z(chain, chain_cdf(8.0, 3), 50);
     assert!(zw > 5.0, "projected: Beta(1,3) not rejected ({zw:.2})");
 }

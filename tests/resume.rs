@@ -47,11 +47,21 @@ fn killed_and_resumed_projected_run_equals_uninterrupted_run() {
         "kill-projected",
         "geometries/diluted-16x16.json",
         4000,
-        &["--basis", "projected", "--sweep-moves", "37", "--chains", "2"],
+        &[
+            "--basis",
+            "projected",
+            "--sweep-moves",
+            "37",
+            "--chains",
+            "2",
+        ],
     );
     let v: serde_json::Value = serde_json::from_slice(&ck).expect("checkpoint json");
     for c in v["run"]["chains"].as_array().expect("chains") {
-        assert!(c["direction_rng"].is_object(), "a projected chain stores its direction stream");
+        assert!(
+            c["direction_rng"].is_object(),
+            "a projected chain stores its direction stream"
+        );
         assert_eq!(c["a"].as_array().map(|a| a.len()), Some(0));
     }
 }
@@ -129,7 +139,9 @@ fn kill_and_resume(tag: &str, geometry: &str, samples: u64, extra: &[&str]) -> V
         let b = std::fs::read(d2.join(f)).expect("uninterrupted output");
         assert!(a == b, "{f} differs between the resumed run (killed at {after_kill} samples) and the uninterrupted one");
     }
-    eprintln!("{geometry}: killed at {after_kill} of {samples} samples per chain; outputs identical");
+    eprintln!(
+        "{geometry}: killed at {after_kill} of {samples} samples per chain; outputs identical"
+    );
     let ck = std::fs::read(d1.join("checkpoint.json")).expect("checkpoint");
     let _ = std::fs::remove_dir_all(&d);
     ck
@@ -247,7 +259,7 @@ fn projected_chains_do_not_depend_on_segment_boundaries() {
         cut = serde_json::from_str(&text).expect("deserialise");
         cut.advance(&setup, 3).expect("advance");
     }
-    assert!(whole.chains[0].moves % 64 != 0);
+    assert!(!whole.chains[0].moves.is_multiple_of(64));
     assert!(
         whole == cut,
         "the chains differ when the run is cut into segments"
