@@ -29,6 +29,10 @@ SCENES=(
   "hex-4096|hex:64|local|1000|200"
   "hex-16384|hex:128|local|400|100"
   "hex-65536|hex:256|local|200|50"
+  "hex-256-projected|hex:16|projected|200|50"
+  "hex-1024-projected|hex:32|projected|100|20"
+  "diluted-16-dense|geometries/diluted-16x16.json|dense|400|50"
+  "diluted-16-projected|geometries/diluted-16x16.json|projected|400|50"
 )
 
 row() { # name dir time-file

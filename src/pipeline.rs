@@ -1,5 +1,5 @@
 //! The sampling pipeline end to end: constraint system → boundedness and interior point
-//! (implicit equalities pinned) → null-space basis → polytope → chains in parallel, in
+//! (implicit equalities pinned) → null-space basis (or projector) → polytope → chains in parallel, in
 //! segments that can be checkpointed → pooled observables.
 //!
 //! Reproducibility: chain `c` uses stream `chain_rng(seed, c)`; chains never share state and
@@ -45,9 +45,11 @@ pub const ISOTROPIC_MAX_DIMENSION: usize = 16;
 /// `BasisKind::Auto` uses the dense basis up to this many forces.
 pub const AUTO_DENSE_MAX_FORCES: usize = 500;
 /// `BasisKind::Auto` uses the projected route, where the local basis does not exist, above
-/// this many forces: the dense basis (n x D doubles, D ~ n/3) and its SVD (O(n^3), seconds at
-/// 3000 forces) grow out of hand, while a projected move costs O(n + nnz L) like a dense one.
-pub const AUTO_PROJECTED_MIN_FORCES: usize = 3000;
+/// this many forces: the dense setup (full SVD, O(m n^2) time, O(n^2) memory) took 26 s and
+/// 0.4 GB at 3072 forces and 134 s and 1 GB at 4560 (docs/benchmarks.md), the projected one
+/// about a second. Dense moves stay cheaper (O(n) against O(n + nnz L)), so long runs below
+/// the dense limit may still prefer `--basis dense`.
+pub const AUTO_PROJECTED_MIN_FORCES: usize = 4000;
 /// Moves between resyncs on the projected route (each resync is one solve).
 pub const PROJECTED_RESYNC_EVERY: u64 = 1000;
 

@@ -476,9 +476,10 @@ impl Projector {
         Ok(out)
     }
 
-    /// Move `f` onto `A f = b` by the least-norm correction `f -= Aᵀ (A Aᵀ)⁻¹ (A f - b)`,
-    /// repeated until `|A f - b| / |b|` (scaled rows) is below the refinement target or stops
-    /// improving; pinned forces are set to 0.
+    /// Move `f` onto `A f = b` by the least-norm correction `f -= Aᵀ (A Aᵀ)⁻¹ (A f - b)`:
+    /// always one solve (unless the residual is exactly 0), then more while
+    /// `|A f - b| / |b|` (scaled rows) is above the refinement target and still halving;
+    /// pinned forces are set to 0.
     pub fn correct(&self, f: &mut [f64], work: &mut ProjectionWork) -> Result<Refinement> {
         let (n, m) = (self.n_forces, self.rows.n_rows());
         if f.len() != n {
@@ -510,7 +511,8 @@ impl Projector {
             }
             let res = r.iter().map(|x| x * x).sum::<f64>().sqrt() / bn;
             out.residual = res;
-            if res < self.settings.refine_tol
+            if res == 0.0
+                || (out.solves > 0 && res < self.settings.refine_tol)
                 || res >= 0.5 * last
                 || out.solves >= self.settings.max_solves
             {

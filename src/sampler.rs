@@ -115,7 +115,8 @@ impl Directions {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "snake_case")]
 pub enum MoveKind {
-    /// A uniformly random isotropic direction in null(A) (needs orthonormal columns): O(nnz W).
+    /// A uniformly random isotropic direction in null(A) (needs orthonormal columns: O(nnz W);
+    /// or the projector: O(nnz A + nnz L) amortised over a batch, plus O(n)).
     Isotropic,
     /// A uniformly random column of W: O(nnz of one column).
     Coordinate,
