@@ -117,6 +117,7 @@ fn skeleton(run: &RunState) -> RunState {
                 moves: c.moves,
                 zero_chords: c.zero_chords,
                 max_drift: c.max_drift,
+                direction_rng: c.direction_rng.clone(),
             })
             .collect(),
         observations: run

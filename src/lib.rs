@@ -26,6 +26,7 @@ pub mod observe;
 pub mod output;
 pub mod pipeline;
 pub mod plot;
+pub mod projected;
 pub mod random;
 pub mod sampler;
 pub mod scan;

@@ -1,5 +1,6 @@
-//! Kill-and-resume: a run (fixed length, or target ESS) SIGKILLed after a checkpoint and
-//! resumed gives byte-identical results to an uninterrupted run; resuming refuses a changed
+//! Kill-and-resume: a run (fixed length, or target ESS, or on the projected route killed
+//! inside a batch of directions) SIGKILLed after a checkpoint and resumed gives byte-identical
+//! results to an uninterrupted run; resuming refuses a changed
 //! geometry, a truncated or corrupted checkpoint and an old JSON checkpoint; `--out` refuses a
 //! directory that already holds a run.
 
@@ -383,4 +384,67 @@ fn binary_checkpoint_round_trips_the_run_state_exactly() {
     other.advance(&setup, 1).unwrap();
     assert!(other != state);
     let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
+fn killed_and_resumed_projected_run_equals_uninterrupted_run() {
+    // 37 moves per sample against batches of 64 directions: every checkpoint falls inside a
+    // batch, which the resumed chain regenerates.
+    kill_resume_compare(
+        "kill-projected",
+        "geometries/diluted-16x16.json",
+        &[
+            "--samples",
+            "4000",
+            "--basis",
+            "projected",
+            "--sweep-moves",
+            "37",
+            "--chains",
+            "2",
+        ],
+        0,
+    );
+}
+
+#[test]
+fn projected_chains_do_not_depend_on_segment_boundaries() {
+    // The CLI always cuts a run into the same segments, so the kill test above cannot see a
+    // chain that depends on where a segment (a fresh scratch) starts. Here one run goes in
+    // a single segment and another in segments of 3 samples (37 moves each, batches of 64),
+    // each segment starting from a JSON round trip of the state, as after a resume.
+    use fne::constraints::ForceNetwork;
+    use fne::geometry::Packing;
+    use fne::pipeline::{prepare, BasisKind, RunState, SampleSettings};
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("geometries/diluted-16x16.json");
+    let net = ForceNetwork::from_packing(&Packing::load(&path).expect("load")).expect("net");
+    let settings = SampleSettings {
+        samples_per_chain: 60,
+        chains: 2,
+        burn_in_sweeps: 5,
+        basis: BasisKind::Projected,
+        sweep_moves: Some(37),
+        exact_fmax_limit: 0,
+        ..Default::default()
+    };
+    let setup = prepare(net, &settings).expect("prepare");
+    let mut whole = RunState::new(&setup, &settings);
+    whole.burn_in(&setup).expect("burn in");
+    whole.advance(&setup, 60).expect("advance");
+    let mut cut = RunState::new(&setup, &settings);
+    cut.burn_in(&setup).expect("burn in");
+    while !cut.is_complete() {
+        let text = serde_json::to_string(&cut).expect("serialise");
+        cut = serde_json::from_str(&text).expect("deserialise");
+        cut.advance(&setup, 3).expect("advance");
+    }
+    assert!(!whole.chains[0].moves.is_multiple_of(64));
+    assert!(
+        whole == cut,
+        "the chains differ when the run is cut into segments"
+    );
+    assert_eq!(
+        serde_json::to_string(&whole.results(&setup).expect("results")).expect("json"),
+        serde_json::to_string(&cut.results(&setup).expect("results")).expect("json")
+    );
 }
