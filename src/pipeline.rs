@@ -877,7 +877,8 @@ impl RunState {
     pub fn check_against(&self, setup: &Setup) -> std::result::Result<(), String> {
         let s = &self.settings;
         let n = setup.network.n_forces();
-        let k = setup.polytope.n_directions();
+        // coefficients: one per stored column (none on the projected route)
+        let k = setup.polytope.columns().map_or(0, |d| d.len());
         let m = setup.polytope.inequalities.len();
         if self.first_chain + self.chains.len() > s.chains {
             return Err(format!(
