@@ -9,7 +9,7 @@
 #
 # Environment:
 #   SAMPLES  recorded samples per chain of the snooker runs (default 400000; "small" = 2000).
-#            The 16x16 lattice uses SAMPLES/80 per chain, the ln Omega scan SAMPLES/200 per
+#            The 16x16 lattice uses SAMPLES/80 per chain, the ln Omega scan SAMPLES/200 (at least 2000) per
 #            window and per tau (at least 200 and 1000).
 #   FNE      the fne binary (default: built with `cargo build --release`, target/release/fne).
 #   WORK     directory for the runs' outputs (default: a fresh temporary directory, removed
@@ -36,7 +36,7 @@ case "$samples" in
 esac
 max() { if [ "$1" -gt "$2" ]; then echo "$1"; else echo "$2"; fi; }
 hex_samples=$(max $((samples / 80)) 200)
-scan_samples=$(max $((samples / 200)) 1000)
+scan_samples=$(max $((samples / 200)) 2000)
 
 if [ -z "$out" ]; then
   if [ "$check" = 1 ]; then out="$(mktemp -d)/figures"; else out=docs/figures; fi
