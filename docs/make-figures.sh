@@ -9,8 +9,8 @@
 #
 # Environment:
 #   SAMPLES  recorded samples per chain of the snooker runs (default 400000; "small" = 2000).
-#            The 16x16 lattice uses SAMPLES/80 per chain, the ln Omega scan SAMPLES/200 (at least 2000) per
-#            window and per tau (at least 200 and 1000).
+#            The 16x16 lattice uses SAMPLES/80 per chain, the ln Omega scan SAMPLES/200 per
+#            window and per tau (at least 200 and 2000).
 #   FNE      the fne binary (default: built with `cargo build --release`, target/release/fne).
 #   WORK     directory for the runs' outputs (default: a fresh temporary directory, removed
 #            at the end).
