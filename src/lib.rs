@@ -25,6 +25,7 @@ pub mod output;
 pub mod pipeline;
 pub mod plot;
 pub mod random;
+pub mod rounding;
 pub mod sampler;
 pub mod scan;
 pub mod threshold;

@@ -276,6 +276,11 @@ struct SampleArgs {
     /// only. They relax the long-wavelength force fluctuations that wheels alone relax slowly.
     #[arg(long, default_value_t = 8)]
     coarse_levels: usize,
+    /// Dense route: covariance rounding of the directions by a pilot chain (off, auto: when
+    /// the pilot's covariance condition number exceeds 100, on). For thin polytopes near a
+    /// failure threshold.
+    #[arg(long, value_enum, default_value = "off")]
+    rounding: fne::rounding::Rounding,
     /// Seconds between checkpoints (0: after every segment).
     #[arg(long, default_value_t = 30.0)]
     checkpoint_secs: f64,
@@ -590,6 +595,7 @@ fn sample(args: SampleArgs) -> fne::Result<()> {
             n_batches: args.batches,
             basis: args.basis,
             coarse_levels: args.coarse_levels,
+            rounding: args.rounding,
             ..Default::default()
         },
     };
@@ -669,7 +675,7 @@ fn sample(args: SampleArgs) -> fne::Result<()> {
     save(run)?;
     bar.finish_and_clear();
     write_results(&setup, &settings, run, &out, &display, args.quiet)?;
-    let timing = serde_json::json!({"setup_seconds": setup.setup_seconds, "chain_seconds_this_process": chain_seconds, "wall_seconds_this_process": t0.elapsed().as_secs_f64()});
+    let timing = serde_json::json!({"setup_seconds": setup.setup_seconds, "rounding_seconds": setup.rounding_seconds, "chain_seconds_this_process": chain_seconds, "wall_seconds_this_process": t0.elapsed().as_secs_f64()});
     output::write_atomic(&out.join("timing.json"), timing.to_string().as_bytes())
 }
 

@@ -94,6 +94,8 @@ pub struct Summary<'a> {
     pub moves: crate::sampler::MoveKind,
     pub moves_per_sweep: usize,
     pub resync_every: u64,
+    /// Covariance rounding of the dense route (its seconds are in timing.json).
+    pub rounding: &'a crate::rounding::RoundingSummary,
     /// Global chain range [first, last) this result covers (a shard covers part of the run).
     pub chain_range: (usize, usize),
     pub results: &'a RunResults,
@@ -144,6 +146,7 @@ pub fn summary<'a>(
         moves: setup.chain.moves,
         moves_per_sweep: setup.polytope.n_directions(),
         resync_every: setup.chain.resync_every,
+        rounding: &setup.rounding,
         chain_range: (0, settings.chains),
         results: res,
         warnings: warnings(res),

@@ -14,6 +14,7 @@ use crate::multiscale::{self, LevelSummary};
 use crate::local::{self, LocalBasis, LocalSettings};
 use crate::nullspace::{self, NullSpaceSettings};
 use crate::observe::{self, ChainObservations, ClassResult, HistogramSpec, SlowestForce};
+use crate::rounding::{self, Rounding, RoundingSummary};
 use crate::sampler::{
     chain_rng, ChainSettings, ChainState, Directions, MoveKind, Polytope, Scratch,
 };
@@ -74,6 +75,10 @@ pub struct SampleSettings {
     /// [`crate::multiscale`]); 0 gives wheels only. Default 8 (as many as the packing fits).
     #[serde(default = "default_coarse_levels")]
     pub coarse_levels: usize,
+    /// Dense route: covariance rounding of the directions ([`crate::rounding`]). Default off
+    /// (also for checkpoints written before the field existed).
+    #[serde(default)]
+    pub rounding: Rounding,
 }
 
 fn default_coarse_levels() -> usize {
@@ -95,6 +100,7 @@ impl Default for SampleSettings {
             exact_fmax_limit: 400,
             histogram_upper: None,
             coarse_levels: default_coarse_levels(),
+            rounding: Rounding::Off,
         }
     }
 }
@@ -151,6 +157,10 @@ pub struct Setup {
     pub chain: ChainSettings,
     /// Exact maximum of each force (LP), when computed.
     pub force_max: Option<Vec<f64>>,
+    /// What covariance rounding did ([`crate::rounding`]).
+    pub rounding: RoundingSummary,
+    /// Seconds of rounding (pilots, factorisations, `W L`), included in `setup_seconds`.
+    pub rounding_seconds: f64,
     pub setup_seconds: f64,
 }
 
@@ -472,6 +482,10 @@ fn finish(
         moves,
         resync_every: (64 * k).max(1000),
     };
+    // Moves were chosen for the orthonormal basis; rounding keeps them (W L g for isotropic).
+    let dense = nullspace.basis == BasisKind::Dense;
+    let (polytope, rounded) =
+        rounding::apply(polytope, settings.rounding, dense, settings.seed)?;
     let force_max = if n <= settings.exact_fmax_limit && dimension > 0 {
         let mut fm = vec![0.0; n];
         let mut pinned = vec![false; n];
@@ -497,6 +511,8 @@ fn finish(
         polytope,
         chain,
         force_max,
+        rounding: rounded.summary,
+        rounding_seconds: rounded.seconds,
         setup_seconds: t0.elapsed().as_secs_f64(),
     })
 }
