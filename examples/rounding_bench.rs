@@ -5,7 +5,9 @@
 //!
 //! `cargo run --release --example rounding_bench -- SCENE.json [SAMPLES [CHAINS [SEED [VARIANTS]]]]`
 //! with VARIANTS a comma list of off, cov (covariance rounds only, the pilot in the
-//! orthonormal basis first), affine (affine scaling at f0 only), default (`--rounding on`).
+//! orthonormal basis first; up to 4 while the pilot's condition number is above 100),
+//! affine (affine scaling at f0 = `--rounding on`), mean (affine at f0, then at the pilot's
+//! mean forces), affcovN (affine at f0, then one covariance round from pilots of N sweeps).
 //! CPU seconds are the process's user + system time (/proc/self/stat), so they count every
 //! thread; the machine may be loaded.
 
@@ -34,7 +36,7 @@ fn main() {
     let samples = num(2, 10_000);
     let chains = num(3, 4) as usize;
     let seed = num(4, 1);
-    let variants = args.get(5).cloned().unwrap_or("off,cov,affine,default".into());
+    let variants = args.get(5).cloned().unwrap_or("off,cov,affine".into());
     let packing = Packing::load(Path::new(path)).expect("scene");
     let net = ForceNetwork::from_packing(&packing).expect("network");
     let settings = SampleSettings {
@@ -48,11 +50,12 @@ fn main() {
     let base = pipeline::prepare(net, &settings).expect("prepare");
     let setup_cpu = cpu_seconds() - c0;
     println!(
-        "# {path}: {} forces, D = {}, margin/unit {:.3e}, moves {:?}, setup CPU {setup_cpu:.2} s, {chains} chains x {samples} samples, seed {seed}",
+        "# {path}: {} forces, D = {}, margin/unit {:.3e}, moves {:?}, setup CPU {setup_cpu:.2} s, {chains} chains x {samples} samples, seed {seed}, Dikin condition {:.3e}",
         base.network.n_forces(),
         base.nullspace.dimension,
         base.interior.margin_relative,
-        base.chain.moves
+        base.chain.moves,
+        rounding::dikin_condition(&base.polytope).expect("dikin")
     );
     println!("variant | kappa pilots | rounding CPU s | chain CPU s | ESS slowest | ESS <f^2> bulk | ESS/CPU-s slowest | ESS/CPU-s <f^2> | R-hat <f^2>");
     for v in variants.split(',') {
@@ -61,13 +64,21 @@ fn main() {
             "cov" => Some(RoundingParams {
                 affine_scaling: false,
                 min_rounds: 1,
+                max_rounds: 4,
                 ..Default::default()
             }),
-            "affine" => Some(RoundingParams {
-                threshold: f64::INFINITY,
+            "affine" => Some(RoundingParams::default()),
+            "mean" => Some(RoundingParams {
+                mean_scaling: true,
                 ..Default::default()
             }),
-            "default" => Some(RoundingParams::default()),
+            // affine scaling, then one covariance round from a pilot of N sweeps
+            v if v.starts_with("affcov") => Some(RoundingParams {
+                min_rounds: 1,
+                max_rounds: 1,
+                pilot_sweeps: v[6..].parse().expect("affcovN"),
+                ..Default::default()
+            }),
             other => panic!("unknown variant {other}"),
         };
         let mut setup = base.clone();

@@ -10,8 +10,8 @@
 use crate::constraints::{ForceClasses, ForceNetwork};
 use crate::error::{FneError, Result};
 use crate::interior::{self, InteriorSettings};
-use crate::multiscale::{self, LevelSummary};
 use crate::local::{self, LocalBasis, LocalSettings};
+use crate::multiscale::{self, LevelSummary};
 use crate::nullspace::{self, NullSpaceSettings};
 use crate::observe::{self, ChainObservations, ClassResult, HistogramSpec, SlowestForce};
 use crate::rounding::{self, Rounding, RoundingSummary};
@@ -339,12 +339,7 @@ fn prepare_local(
         residual_particular,
         levels,
     };
-    let polytope = Polytope::new(
-        offset,
-        directions,
-        net.inequalities.clone(),
-        net.force_unit,
-    );
+    let polytope = Polytope::new(offset, directions, net.inequalities.clone(), net.force_unit);
     Ok(Parts {
         net,
         nullspace,
@@ -484,8 +479,7 @@ fn finish(
     };
     // Moves were chosen for the orthonormal basis; rounding keeps them (W L g for isotropic).
     let dense = nullspace.basis == BasisKind::Dense;
-    let (polytope, rounded) =
-        rounding::apply(polytope, settings.rounding, dense, settings.seed)?;
+    let (polytope, rounded) = rounding::apply(polytope, settings.rounding, dense, settings.seed)?;
     let force_max = if n <= settings.exact_fmax_limit && dimension > 0 {
         let mut fm = vec![0.0; n];
         let mut pinned = vec![false; n];

@@ -1,13 +1,30 @@
-//! Covariance rounding (preconditioning) of the dense route's directions.
+//! Rounding (preconditioning) of the dense route's directions for badly conditioned
+//! polytopes, e.g. thin slivers near a failure threshold.
 //!
-//! Near a failure threshold the repulsive polytope is a thin sliver: in an orthonormal basis
-//! `W` every direction crosses the thin extent, so hit-and-run takes tiny steps and the long
-//! directions mix slowly. A pilot chain estimates the covariance `S` (D x D) of the
-//! coefficients `a`; with `S = L L^T` the directions become `W' = W L` (dense n x D), in
-//! which the polytope's covariance is about the identity. This is repeated in the rounded
-//! coordinates (the pilot continues from where it stood, `a' = L^-1 a`) while the new
-//! pilot's covariance is still worse conditioned than [`CONDITION_THRESHOLD`], at most
-//! [`MAX_ROUNDS`] times; `W' = W L_1 L_2 ...`.
+//! Near tau_c most forces are O(eps) and a few O(1): in the orthonormal SVD basis `W` every
+//! direction crosses the thin extent, so hit-and-run takes O(eps) steps along the long
+//! directions too and mixes in ~1/eps^2 moves. Two transformations of the directions
+//! (both dense n x D, same span, so the ensemble is unchanged):
+//!
+//! 1. Affine scaling at the interior point f0 (default): `W' = F0 Q`, `F0 = diag(f0)`, `Q`
+//!    an orthonormal basis of `F0^-1 range(W)`. The Dikin ellipsoid of the log barrier
+//!    `-sum log f_i` at f0, `{W a : |F0^-1 W a| <= 1}`, becomes the unit ball: each force
+//!    moves in proportion to its size at f0. Deterministic, O(n D^2), no pilot needed.
+//! 2. Covariance rounds (off by default: [`RoundingParams::max_rounds`]): a pilot estimates
+//!    the covariance `S` of the coefficients, `S + ridge = L L^T`, `W <- W L`; repeated in
+//!    the new coordinates (the pilot continues from where it stood, `a' = L^-1 a`).
+//!
+//! Measured (docs/benchmarks.md, "Rounding"): affine scaling raises the ESS of the class
+//! second moment 100-1000x on lattices within 1e-3 and 1e-6 of tau_c; covariance rounds from
+//! 200-sweep pilots do not help there (the pilot never sees the long directions) and lose
+//! up to 4x on well-conditioned scenes (the estimate's noise feeds back: directions it
+//! underestimates get shorter moves and are explored less by the next pilot).
+//!
+//! The pilots also report a condition number (largest / smallest eigenvalue of the ridged
+//! pilot covariance): `condition_before` in the orthonormal basis, `condition_after` in the
+//! final coordinates. It grows with the pilot's length on slivers and is dominated by
+//! estimation noise at larger D (fcc-2, D = 93, measures ~600 with nothing to round), so
+//! `auto` decides by the Dikin ellipsoid instead ([`AUTO_DIKIN_THRESHOLD`]).
 //!
 //! Why the rounded chain is still exact. A move draws a line through the current point `x`
 //! from a law that does not depend on `x` (a column of `W'` chosen uniformly, or `W' g` with
@@ -17,26 +34,29 @@
 //! `y` and from `y` to `x`: it is symmetric, hence reversible for the uniform measure on
 //! `P`, and so is any fixed mixture over `d` (antipodal symmetry of the law is not even
 //! needed, since a line and its reverse are the same chord). Uniform in `a'` is uniform in
-//! `f`, because `a' -> f = f0 + W' a'` is affine with constant Jacobian (`L` is
-//! non-singular). Irreducibility holds because the directions span null(A). Rounding is
-//! decided before any chain starts, by a pilot on its own random stream ([`rounding_rng`]):
-//! the chains' kernel is fixed (not adapted during the run), so they are ordinary Markov
-//! chains with the uniform invariant measure.
+//! `f`, because `a' -> f = f0 + W' a'` is affine and injective (constant Jacobian).
+//! Irreducibility holds because the directions span null(A). Rounding is decided before any
+//! chain starts, by a pilot on its own random stream ([`rounding_rng`]): the chains' kernel
+//! is fixed (not adapted during the run), so they are ordinary Markov chains with the
+//! uniform invariant measure.
 //!
 //! Reproducibility: the pilot's stream comes from the run's seed, and every product,
 //! factorisation and eigenvalue computation is sequential (`Par::Seq`), so the same input
 //! and seed give the same `W'` bit for bit; checkpointed `a` (in rounded coordinates) stay
 //! valid on `--resume`, which recomputes the setup.
 //!
-//! Cost (reported as [`RoundingReport::seconds`], part of the setup time): per pilot
-//! `sweeps * D` coordinate moves of O(n) each plus the covariance O(m D^2) with `m` pilot
-//! samples, then per round a Cholesky O(D^3 / 3), eigenvalues O(D^3) and `W L` O(n D^2).
+//! Cost (seconds in [`RoundingReport::seconds`], timing.json `rounding_seconds`, included in
+//! the setup time): QR of `F0^-1 W` O(n D^2) and eigenvalues O(D^3); per pilot `sweeps * D`
+//! coordinate moves of O(n) and the covariance O(m D^2) with `m` pilot samples; per
+//! covariance round a Cholesky O(D^3 / 3) and `W L` O(n D^2).
 
 use crate::error::{FneError, Result};
-use crate::sampler::{chain_rng, ChainSettings, ChainState, Directions, MoveKind, Polytope, Scratch};
+use crate::sampler::{
+    chain_rng, ChainSettings, ChainState, Directions, MoveKind, Polytope, Scratch,
+};
+use faer::diag::Diag;
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::matmul::matmul;
-use faer::diag::Diag;
 use faer::{Accum, Mat, Par};
 use rand_xoshiro::Xoshiro256PlusPlus;
 use serde::{Deserialize, Serialize};
@@ -49,28 +69,28 @@ pub enum Rounding {
     /// Never (the default; old checkpoints have no field and mean this).
     #[default]
     Off,
-    /// Round the dense route when the first pilot's covariance condition number exceeds
-    /// [`CONDITION_THRESHOLD`].
+    /// Round the dense route when the Dikin ellipsoid at f0 is worse conditioned than
+    /// [`AUTO_DIKIN_THRESHOLD`].
     Auto,
     /// Always round the dense route (an error on the local route).
     On,
 }
 
-/// Least number of pilot sweeps (a sweep is D moves). The pilot makes
+/// Least number of pilot sweeps (a sweep is D moves). A pilot makes
 /// `max(PILOT_SWEEPS, 2 * stride)` sweeps, recording `a` every `stride = max(1, D / 8)` moves,
 /// so it has at least `2 D` samples (a full-rank covariance) and about `8 * sweeps`.
 pub const PILOT_SWEEPS: u64 = 200;
-/// Condition number (largest / smallest eigenvalue of the pilot covariance) above which
-/// `auto` rounds, and above which a rounded basis is rounded once more. Chosen from the
-/// measurements in docs/benchmarks.md ("Rounding"): well-posed scenes measure below ~30,
-/// near-threshold slivers above 10^4.
+/// `auto` rounds when the Dikin condition number ([`dikin_condition`]) exceeds this.
+/// Measured: 1 on uniform interior points (lattices, fcc) and <= 2 on snooker scenes, where
+/// rounding is about a rotation and changes nothing; 25 on the diluted 16x16 lattice (2-3x
+/// ESS of the class second moment); 1e5-1e13 within 1e-2..1e-6 of tau_c (100-1000x).
+pub const AUTO_DIKIN_THRESHOLD: f64 = 10.0;
+/// Covariance rounds repeat while the pilot's condition number exceeds this.
 pub const CONDITION_THRESHOLD: f64 = 100.0;
-/// Most rounding steps (each followed by a pilot in the new coordinates).
-pub const MAX_ROUNDS: usize = 4;
 /// Largest dimension D rounded (memory D^2 and n D, time O(n D^2)); `on` refuses above.
 pub const MAX_DIMENSION: usize = 4000;
-/// Ridge added to the covariance before factorising, relative to its mean eigenvalue
-/// `tr S / D`; multiplied by 100 (up to 1e-4) while the Cholesky fails.
+/// Ridge added to a pilot covariance before factorising, relative to its mean eigenvalue
+/// `tr S / D`; raised (up to 1e-4) while the Cholesky fails.
 pub const RIDGE_RTOL: f64 = 1e-12;
 
 /// What rounding did, for summary.json. Deterministic (no timings; those are in
@@ -78,27 +98,28 @@ pub const RIDGE_RTOL: f64 = 1e-12;
 #[derive(Debug, Clone, Default, Serialize, PartialEq)]
 pub struct RoundingSummary {
     pub mode: Rounding,
-    /// Whether the directions were replaced by `W L`.
+    /// Whether the directions were replaced.
     pub applied: bool,
     /// Why (or why not).
     pub note: String,
-    /// Whether the affine scaling at f0 came first.
+    /// Squared axis ratio of the Dikin ellipsoid at f0 (None when not computed).
+    pub dikin_condition: Option<f64>,
+    /// Whether the affine scaling at f0 was done.
     pub affine_scaling: bool,
-    /// Covariance rounds done after it (0 when not applied).
+    /// Covariance rounds done.
     pub rounds: usize,
-    /// Sweeps (of D moves) per pilot, and samples of `a` recorded per pilot.
+    /// Sweeps (of D moves) per pilot, and samples of `a` recorded per pilot (0: no pilot).
     pub pilot_sweeps: u64,
     pub pilot_samples: usize,
     /// Condition number of the first pilot's covariance (orthonormal coordinates).
     pub condition_before: Option<f64>,
-    /// Condition number of the last pilot's covariance, measured in the final rounded
-    /// coordinates (None when not applied).
+    /// Condition number of the last pilot's covariance, in the final coordinates.
     pub condition_after: Option<f64>,
     /// Condition number of every pilot, in order.
     pub conditions: Vec<f64>,
 }
 
-/// A [`RoundingSummary`] and the seconds it took (pilots, factorisations, `W L`).
+/// A [`RoundingSummary`] and the seconds it took (QR, pilots, factorisations, products).
 #[derive(Debug, Clone, Default)]
 pub struct RoundingReport {
     pub summary: RoundingSummary,
@@ -119,33 +140,38 @@ fn stride_of(d: usize) -> u64 {
     (d as u64 / 8).max(1)
 }
 
-/// Sweeps per pilot for dimension `d`.
-pub fn pilot_sweeps(d: usize) -> u64 {
-    PILOT_SWEEPS.max(2 * stride_of(d))
+/// Sweeps per pilot for dimension `d`, at least `least`.
+pub fn pilot_sweeps(d: usize, least: u64) -> u64 {
+    least.max(2 * stride_of(d))
 }
 
-/// How rounding proceeds; [`RoundingParams::default`] is what `--rounding` uses, the other
-/// values are for measurements and tests.
+/// How rounding proceeds. [`RoundingParams::default`] is what `--rounding` uses; the other
+/// values are for measurements (examples/rounding_bench.rs) and tests.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RoundingParams {
-    /// Start with the affine scaling at f0. Default true.
+    /// Affine scaling at f0. Default true.
     pub affine_scaling: bool,
-    /// `auto` rounds above it; covariance rounds repeat while the pilot is above it.
-    /// Default [`CONDITION_THRESHOLD`].
-    pub threshold: f64,
-    /// Most covariance rounds. Default [`MAX_ROUNDS`].
-    pub max_rounds: usize,
-    /// Least covariance rounds once rounding is applied. Default 0.
+    /// After it, scale again at the pilot's mean forces. Default false (mixed results).
+    pub mean_scaling: bool,
+    /// Least and most covariance rounds; between them, rounds go on while the pilot's
+    /// condition number exceeds [`CONDITION_THRESHOLD`]. Default 0 and 0.
     pub min_rounds: usize,
+    pub max_rounds: usize,
+    /// Least sweeps per pilot. Default [`PILOT_SWEEPS`].
+    pub pilot_sweeps: u64,
+    /// Run the diagnostic pilots (condition numbers before and after). Default true.
+    pub pilots: bool,
 }
 
 impl Default for RoundingParams {
     fn default() -> Self {
         RoundingParams {
             affine_scaling: true,
-            threshold: CONDITION_THRESHOLD,
-            max_rounds: MAX_ROUNDS,
+            mean_scaling: false,
             min_rounds: 0,
+            max_rounds: 0,
+            pilot_sweeps: PILOT_SWEEPS,
+            pilots: true,
         }
     }
 }
@@ -176,7 +202,7 @@ pub fn apply_with(
         mode,
         ..Default::default()
     };
-    let not_applied = |mut s: RoundingSummary, note: String, p: Polytope| {
+    let done = |mut s: RoundingSummary, note: String, p: Polytope| {
         s.note = note;
         Ok((
             p,
@@ -187,91 +213,94 @@ pub fn apply_with(
         ))
     };
     if mode == Rounding::Off {
-        return not_applied(summary, "off".into(), polytope);
+        return done(summary, "off".into(), polytope);
     }
-    let refuse = |why: String| -> Result<(Polytope, RoundingReport)> {
-        Err(FneError::setting("rounding", why))
-    };
+    let on = mode == Rounding::On;
     if !eligible {
-        if mode == Rounding::On {
-            return refuse("rounding needs the dense route (use --basis dense)".into());
-        }
-        return not_applied(summary, "auto: not the dense route".into(), polytope);
-    }
-    if d < 2 {
-        return not_applied(summary, format!("dimension {d}: nothing to round"), polytope);
-    }
-    if d > MAX_DIMENSION {
-        if mode == Rounding::On {
-            return refuse(format!(
-                "dimension {d} is above the rounding limit {MAX_DIMENSION}"
+        if on {
+            return Err(FneError::setting(
+                "rounding",
+                "rounding needs the dense route (use --basis dense)",
             ));
         }
-        return not_applied(
+        return done(summary, "auto: not the dense route".into(), polytope);
+    }
+    if d < 2 {
+        return done(
+            summary,
+            format!("dimension {d}: nothing to round"),
+            polytope,
+        );
+    }
+    if d > MAX_DIMENSION {
+        if on {
+            return Err(FneError::setting(
+                "rounding",
+                format!("dimension {d} is above the rounding limit {MAX_DIMENSION}"),
+            ));
+        }
+        return done(
             summary,
             format!("auto: dimension {d} > {MAX_DIMENSION}"),
             polytope,
         );
     }
-    let sweeps = pilot_sweeps(d);
-    let stride = stride_of(d);
-    summary.pilot_sweeps = sweeps;
-    summary.pilot_samples = (sweeps * d as u64 / stride) as usize;
-
-    let mut pilot = polytope.start_chain(rounding_rng(seed));
-    let cov = pilot_covariance(&polytope, &mut pilot, sweeps, stride)?;
-    let (mut cov, kappa) = ridged(cov)?;
-    summary.condition_before = Some(kappa);
-    summary.conditions.push(kappa);
-    if mode == Rounding::Auto && kappa <= params.threshold {
-        return not_applied(
+    let (x0, q0, dikin) = scaled_basis(&polytope, &polytope.offset)?;
+    summary.dikin_condition = Some(dikin);
+    if !on && dikin <= AUTO_DIKIN_THRESHOLD {
+        return done(
             summary,
-            format!("auto: condition number {kappa:.3e} <= {}", params.threshold),
+            format!("auto: Dikin condition number {dikin:.3e} <= {AUTO_DIKIN_THRESHOLD}"),
             polytope,
         );
     }
-    let n = polytope.n_forces();
-    let mut wcur = dense_columns(&polytope.directions);
-    let mut current = polytope.clone();
-    if params.affine_scaling {
-        // Affine scaling at the interior point f0 (the log barrier's Dikin ellipsoid there
-        // becomes the unit ball): W_0 = F0 Q, Q an orthonormal basis of F0^-1 range(W).
-        let f0 = &polytope.offset;
-        let scaled = Mat::from_fn(n, d, |i, j| {
-            if f0[i] > 0.0 && wcur[(i, j)] != 0.0 {
-                wcur[(i, j)] / f0[i]
-            } else {
-                0.0
-            }
-        });
-        let q = thin_q(scaled);
-        wcur = Mat::from_fn(n, d, |i, j| f0[i] * q[(i, j)]);
-        current = polytope_with(&polytope, &wcur);
-        // The pilot continues in the new coordinates: F0^-1 (f - f0) = Q a'.
-        pilot.a = (0..d)
-            .map(|j| {
-                (0..n)
-                    .filter(|&i| f0[i] > 0.0)
-                    .map(|i| q[(i, j)] * (pilot.f[i] - f0[i]) / f0[i])
-                    .sum()
-            })
-            .collect();
-        pilot.resync(&current);
-        let (c, kappa) = ridged(pilot_covariance(&current, &mut pilot, sweeps, stride)?)?;
-        summary.conditions.push(kappa);
-        cov = c;
+    let sweeps = pilot_sweeps(d, params.pilot_sweeps);
+    let stride = stride_of(d);
+    let need_pilot = params.pilots || params.mean_scaling || params.max_rounds > 0;
+    let mut pilot = polytope.start_chain(rounding_rng(seed));
+    let mut cov = None;
+    let run_pilot = |p: &Polytope, pilot: &mut ChainState, s: &mut RoundingSummary| {
+        let (c, kappa, mean) = pilot_covariance(p, pilot, sweeps, stride)?;
+        s.conditions.push(kappa);
+        Ok::<_, FneError>((c, mean))
+    };
+    if need_pilot {
+        summary.pilot_sweeps = sweeps;
+        summary.pilot_samples = (sweeps * d as u64 / stride) as usize;
+        cov = Some(run_pilot(&polytope, &mut pilot, &mut summary)?.0);
     }
-    // Covariance rounds: W <- W L with S = L L^T the pilot covariance in the current
-    // coordinates, while it is worse conditioned than the threshold.
+    let mut current = polytope.clone();
+    let mut w = dense_columns(&polytope.directions);
+    if params.affine_scaling {
+        (w, current) = affine(&polytope, &x0, &q0, &mut pilot);
+        if need_pilot {
+            let (c, mean) = run_pilot(&current, &mut pilot, &mut summary)?;
+            cov = Some(c);
+            if params.mean_scaling {
+                let (x, q, _) = scaled_basis(&polytope, &mean)?;
+                (w, current) = affine(&polytope, &x, &q, &mut pilot);
+                cov = Some(run_pilot(&current, &mut pilot, &mut summary)?.0);
+            }
+        }
+    }
     for round in 1..=params.max_rounds {
-        if round > params.min_rounds && kappa_of(&summary) <= params.threshold {
+        let last = summary.conditions.last().copied().unwrap_or(f64::INFINITY);
+        let Some(c) = cov.as_ref() else { break };
+        if round > params.min_rounds && last <= CONDITION_THRESHOLD {
             break;
         }
-        let l = cholesky(&cov)?;
-        let mut next = Mat::<f64>::zeros(n, d);
-        matmul(next.as_mut(), Accum::Replace, wcur.as_ref(), l.as_ref(), 1.0, Par::Seq);
-        wcur = next;
-        current = polytope_with(&polytope, &wcur);
+        let l = cholesky(c)?;
+        let mut next = Mat::<f64>::zeros(w.nrows(), d);
+        matmul(
+            next.as_mut(),
+            Accum::Replace,
+            w.as_ref(),
+            l.as_ref(),
+            1.0,
+            Par::Seq,
+        );
+        w = next;
+        current = polytope_with(&polytope, &w);
         // The pilot continues in the new coordinates: a' = L^-1 a.
         let mut a = Mat::from_fn(d, 1, |i, _| pilot.a[i]);
         faer::linalg::triangular_solve::solve_lower_triangular_in_place(
@@ -281,39 +310,119 @@ pub fn apply_with(
         );
         pilot.a = (0..d).map(|i| a[(i, 0)]).collect();
         pilot.resync(&current);
-        let (c, kappa) = ridged(pilot_covariance(&current, &mut pilot, sweeps, stride)?)?;
+        cov = Some(run_pilot(&current, &mut pilot, &mut summary)?.0);
         summary.rounds = round;
-        summary.conditions.push(kappa);
-        cov = c;
     }
     summary.applied = params.affine_scaling || summary.rounds > 0;
     summary.affine_scaling = params.affine_scaling;
-    summary.condition_after = summary.conditions.last().copied();
-    let before = summary.condition_before.unwrap_or(f64::NAN);
-    let after = summary.condition_after.unwrap_or(f64::NAN);
-    summary.note = format!(
-        "{}: condition number {before:.3e} -> {after:.3e} ({}{} covariance round(s))",
-        if mode == Rounding::On { "on" } else { "auto" },
-        if params.affine_scaling { "affine scaling and " } else { "" },
-        summary.rounds
+    summary.condition_before = summary.conditions.first().copied();
+    if summary.applied && summary.conditions.len() > 1 {
+        summary.condition_after = summary.conditions.last().copied();
+    }
+    let kappa = |k: Option<f64>| k.map_or("-".to_string(), |k| format!("{k:.3e}"));
+    let note = format!(
+        "{}: Dikin condition number {dikin:.3e}; {}{} covariance round(s); pilot condition number {} -> {}",
+        if on { "on" } else { "auto" },
+        if params.affine_scaling { "affine scaling at f0, " } else { "" },
+        summary.rounds,
+        kappa(summary.condition_before),
+        kappa(summary.condition_after),
     );
-    Ok((
-        current,
-        RoundingReport {
-            summary,
-            seconds: t0.elapsed().as_secs_f64(),
-        },
-    ))
+    let out = if summary.applied { current } else { polytope };
+    done(summary, note, out)
 }
 
-/// Run the pilot `sweeps` sweeps of coordinate moves, recording `a` every `stride` moves;
-/// the sample covariance (D x D) of the records.
+/// The forces at which to scale: `x`, with every free force (non-zero row of W) at least
+/// the smallest positive free value (a free force at or below 0 would freeze).
+fn scale_point(p: &Polytope, x: &[f64]) -> Result<Vec<f64>> {
+    let d = &p.directions;
+    let mut free = vec![false; p.n_forces()];
+    for &r in &d.rows {
+        free[r as usize] = true;
+    }
+    let floor = x
+        .iter()
+        .zip(&free)
+        .filter(|(&v, &fr)| fr && v > 0.0)
+        .map(|(&v, _)| v)
+        .fold(f64::INFINITY, f64::min);
+    if !floor.is_finite() {
+        return Err(FneError::Numerical {
+            stage: "rounding".into(),
+            detail: "no free force is positive at the scaling point".into(),
+        });
+    }
+    Ok(x.iter()
+        .zip(&free)
+        .map(|(&v, &fr)| if fr { v.max(floor) } else { 0.0 })
+        .collect())
+}
+
+/// For the scaling point `x` ([`scale_point`] applied): an orthonormal basis Q (n x D) of
+/// `X^-1 range(W)`, `X = diag(x)`, and the Dikin condition number at x: largest / smallest
+/// eigenvalue of `(X Q)^T (X Q)`, the squared axis ratio of the Dikin ellipsoid of the log
+/// barrier at x in orthonormal coordinates (1 when x is uniform).
+fn scaled_basis(p: &Polytope, x: &[f64]) -> Result<(Vec<f64>, Mat<f64>, f64)> {
+    let (n, d) = (p.n_forces(), p.n_directions());
+    let x = scale_point(p, x)?;
+    let w = dense_columns(&p.directions);
+    let q = thin_q(Mat::from_fn(n, d, |i, j| {
+        if x[i] > 0.0 {
+            w[(i, j)] / x[i]
+        } else {
+            0.0
+        }
+    }));
+    let xq = Mat::from_fn(n, d, |i, j| x[i] * q[(i, j)]);
+    let mut g = Mat::<f64>::zeros(d, d);
+    matmul(
+        g.as_mut(),
+        Accum::Replace,
+        xq.transpose(),
+        xq.as_ref(),
+        1.0,
+        Par::Seq,
+    );
+    let ev = eigenvalues(&g)?;
+    let (lo, hi) = ev.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), &e| {
+        (lo.min(e), hi.max(e))
+    });
+    Ok((x, q, hi / lo.max(hi * 1e-16)))
+}
+
+/// The Dikin condition number at the polytope's interior point f0 (see [`scaled_basis`]).
+pub fn dikin_condition(p: &Polytope) -> Result<f64> {
+    Ok(scaled_basis(p, &p.offset)?.2)
+}
+
+/// Directions `X Q` for the scaling point `x` and its basis `q` ([`scaled_basis`]); the
+/// pilot's coordinates follow: `X^-1 (f - f0) = Q a'`, so `a' = Q^T X^-1 (f - f0)`.
+fn affine(p: &Polytope, x: &[f64], q: &Mat<f64>, pilot: &mut ChainState) -> (Mat<f64>, Polytope) {
+    let (n, d) = (p.n_forces(), p.n_directions());
+    let xq = Mat::from_fn(n, d, |i, j| x[i] * q[(i, j)]);
+    let current = polytope_with(p, &xq);
+    let f0 = &p.offset;
+    pilot.a = (0..d)
+        .map(|j| {
+            (0..n)
+                .filter(|&i| x[i] > 0.0)
+                .map(|i| q[(i, j)] * (pilot.f[i] - f0[i]) / x[i])
+                .sum()
+        })
+        .collect();
+    pilot.resync(&current);
+    (xq, current)
+}
+
+/// Run the pilot `sweeps` sweeps of coordinate moves, recording `a` every `stride` moves:
+/// the ridged sample covariance (D x D) of the records, its condition number, and the mean
+/// forces over the records.
 fn pilot_covariance(
     p: &Polytope,
     state: &mut ChainState,
     sweeps: u64,
     stride: u64,
-) -> Result<Mat<f64>> {
+) -> Result<(Mat<f64>, f64, Vec<f64>)> {
     let d = p.n_directions();
     let chain = ChainSettings {
         moves: MoveKind::Coordinate,
@@ -322,11 +431,18 @@ fn pilot_covariance(
     let m = (sweeps * d as u64 / stride) as usize;
     let mut x = Mat::<f64>::zeros(m, d);
     let mut s = Scratch::default();
+    let mut mean_f = vec![0.0; p.n_forces()];
     for i in 0..m {
         state.advance(p, &chain, stride, &mut s)?;
         for (j, &aj) in state.a.iter().enumerate() {
             x[(i, j)] = aj;
         }
+        for (mf, &f) in mean_f.iter_mut().zip(&state.f) {
+            *mf += f;
+        }
+    }
+    for mf in mean_f.iter_mut() {
+        *mf /= m as f64;
     }
     for j in 0..d {
         let mean = (0..m).map(|i| x[(i, j)]).sum::<f64>() / m as f64;
@@ -343,7 +459,8 @@ fn pilot_covariance(
         1.0 / (m as f64 - 1.0),
         Par::Seq,
     );
-    Ok(cov)
+    let (cov, kappa) = ridged(cov)?;
+    Ok((cov, kappa, mean_f))
 }
 
 /// Add the ridge `RIDGE_RTOL * tr S / D` to the diagonal; the condition number
@@ -368,9 +485,9 @@ fn ridged(mut cov: Mat<f64>) -> Result<(Mat<f64>, f64)> {
         eprintln!("eig top {:?}", &e[..e.len().min(10)]);
         eprintln!("eig bottom {:?}", &e[e.len().saturating_sub(5)..]);
     }
-    let (lo, hi) = ev
-        .iter()
-        .fold((f64::INFINITY, 0.0f64), |(lo, hi), &e| (lo.min(e), hi.max(e)));
+    let (lo, hi) = ev.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), &e| {
+        (lo.min(e), hi.max(e))
+    });
     // Round-off can push the smallest eigenvalue below the ridge; it is at least the ridge.
     Ok((cov, hi / lo.max(ridge)))
 }
@@ -380,7 +497,8 @@ fn eigenvalues(a: &Mat<f64>) -> Result<Vec<f64>> {
     use faer::linalg::evd::{self_adjoint_evd, self_adjoint_evd_scratch, ComputeEigenvectors};
     let d = a.nrows();
     let mut s = Diag::<f64>::zeros(d);
-    let req = self_adjoint_evd_scratch::<f64>(d, ComputeEigenvectors::No, Par::Seq, Default::default());
+    let req =
+        self_adjoint_evd_scratch::<f64>(d, ComputeEigenvectors::No, Par::Seq, Default::default());
     let mut buf = MemBuffer::new(req);
     self_adjoint_evd(
         a.as_ref(),
@@ -436,11 +554,6 @@ fn cholesky(cov: &Mat<f64>) -> Result<Mat<f64>> {
             });
         }
     }
-}
-
-/// Condition number of the last pilot.
-fn kappa_of(s: &RoundingSummary) -> f64 {
-    s.conditions.last().copied().unwrap_or(f64::INFINITY)
 }
 
 /// `p` with its directions replaced by the dense columns of `w` (n x D).
@@ -513,7 +626,14 @@ mod tests {
         let a = Mat::from_fn(3, 3, |i, j| if i == j { 4.0 } else { 1.0 });
         let l = cholesky(&a).expect("chol");
         let mut p = Mat::<f64>::zeros(3, 3);
-        matmul(p.as_mut(), Accum::Replace, l.as_ref(), l.transpose(), 1.0, Par::Seq);
+        matmul(
+            p.as_mut(),
+            Accum::Replace,
+            l.as_ref(),
+            l.transpose(),
+            1.0,
+            Par::Seq,
+        );
         for i in 0..3 {
             for j in 0..3 {
                 assert!((p[(i, j)] - a[(i, j)]).abs() < 1e-12);
@@ -523,7 +643,9 @@ mod tests {
             }
         }
         let ev = eigenvalues(&a).expect("evd");
-        let (lo, hi) = ev.iter().fold((9.0f64, 0.0f64), |(l, h), &e| (l.min(e), h.max(e)));
+        let (lo, hi) = ev
+            .iter()
+            .fold((9.0f64, 0.0f64), |(l, h), &e| (l.min(e), h.max(e)));
         assert!((lo - 3.0).abs() < 1e-12 && (hi - 6.0).abs() < 1e-12);
     }
 }
