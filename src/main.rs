@@ -276,9 +276,9 @@ struct SampleArgs {
     /// only. They relax the long-wavelength force fluctuations that wheels alone relax slowly.
     #[arg(long, default_value_t = 8)]
     coarse_levels: usize,
-    /// Dense route: covariance rounding of the directions by a pilot chain (off, auto: when
-    /// the pilot's covariance condition number exceeds 100, on). For thin polytopes near a
-    /// failure threshold.
+    /// Dense route: rounding of the directions (affine scaling at the interior point) for thin
+    /// polytopes near a failure threshold: off, auto (when the Dikin ellipsoid's condition
+    /// number exceeds 10), on.
     #[arg(long, value_enum, default_value = "off")]
     rounding: fne::rounding::Rounding,
     /// Seconds between checkpoints (0: after every segment).
@@ -1016,6 +1016,12 @@ fn print_summary(
         ns.dimension,
         setup.interior.margin_relative
     );
+    if setup.rounding.mode != fne::rounding::Rounding::Off {
+        println!(
+            "rounding: {} ({:.2} s)",
+            setup.rounding.note, setup.rounding_seconds
+        );
+    }
     println!(
         "{:<16} {:>6} {:>12} {:>10} {:>12} {:>10} {:>8} {:>8}",
         "class", "forces", "<f>", "+-", "var", "f_max", "ESS", "R-hat"

@@ -94,7 +94,7 @@ pub struct Summary<'a> {
     pub moves: crate::sampler::MoveKind,
     pub moves_per_sweep: usize,
     pub resync_every: u64,
-    /// Covariance rounding of the dense route (its seconds are in timing.json).
+    /// Rounding of the dense route (its seconds are in timing.json).
     pub rounding: &'a crate::rounding::RoundingSummary,
     /// Global chain range [first, last) this result covers (a shard covers part of the run).
     pub chain_range: (usize, usize),

@@ -10,8 +10,8 @@
 use crate::constraints::{ForceClasses, ForceNetwork};
 use crate::error::{FneError, Result};
 use crate::interior::{self, InteriorSettings};
-use crate::local::{self, LocalBasis, LocalSettings};
 use crate::multiscale::{self, LevelSummary};
+use crate::local::{self, LocalBasis, LocalSettings};
 use crate::nullspace::{self, NullSpaceSettings};
 use crate::observe::{self, ChainObservations, ClassResult, HistogramSpec, SlowestForce};
 use crate::rounding::{self, Rounding, RoundingSummary};
@@ -75,8 +75,8 @@ pub struct SampleSettings {
     /// [`crate::multiscale`]); 0 gives wheels only. Default 8 (as many as the packing fits).
     #[serde(default = "default_coarse_levels")]
     pub coarse_levels: usize,
-    /// Dense route: covariance rounding of the directions ([`crate::rounding`]). Default off
-    /// (also for checkpoints written before the field existed).
+    /// Dense route: rounding of the directions for thin polytopes ([`crate::rounding`]).
+    /// Default off (also for checkpoints written before the field existed).
     #[serde(default)]
     pub rounding: Rounding,
 }
@@ -157,9 +157,9 @@ pub struct Setup {
     pub chain: ChainSettings,
     /// Exact maximum of each force (LP), when computed.
     pub force_max: Option<Vec<f64>>,
-    /// What covariance rounding did ([`crate::rounding`]).
+    /// What rounding did ([`crate::rounding`]).
     pub rounding: RoundingSummary,
-    /// Seconds of rounding (pilots, factorisations, `W L`), included in `setup_seconds`.
+    /// Seconds of rounding (QR, pilots, products), included in `setup_seconds`.
     pub rounding_seconds: f64,
     pub setup_seconds: f64,
 }
@@ -339,7 +339,12 @@ fn prepare_local(
         residual_particular,
         levels,
     };
-    let polytope = Polytope::new(offset, directions, net.inequalities.clone(), net.force_unit);
+    let polytope = Polytope::new(
+        offset,
+        directions,
+        net.inequalities.clone(),
+        net.force_unit,
+    );
     Ok(Parts {
         net,
         nullspace,
@@ -477,7 +482,7 @@ fn finish(
         moves,
         resync_every: (64 * k).max(1000),
     };
-    // Moves were chosen for the orthonormal basis; rounding keeps them (W L g for isotropic).
+    // Moves were chosen for the orthonormal basis; rounding keeps them (isotropic: W' g).
     let dense = nullspace.basis == BasisKind::Dense;
     let (polytope, rounded) = rounding::apply(polytope, settings.rounding, dense, settings.seed)?;
     let force_max = if n <= settings.exact_fmax_limit && dimension > 0 {
