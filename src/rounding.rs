@@ -395,12 +395,25 @@ pub fn dikin_condition(p: &Polytope) -> Result<f64> {
     Ok(scaled_basis(p, &p.offset)?.2)
 }
 
-/// Directions `X Q` for the scaling point `x` and its basis `q` ([`scaled_basis`]); the
-/// pilot's coordinates follow: `X^-1 (f - f0) = Q a'`, so `a' = Q^T X^-1 (f - f0)`.
-fn affine(p: &Polytope, x: &[f64], q: &Mat<f64>, pilot: &mut ChainState) -> (Mat<f64>, Polytope) {
+/// Directions `W M`, `M = W^T X Q` (D x D), for the scaling point `x` and its basis `q`
+/// ([`scaled_basis`]): `X Q` projected onto range(W) again, since Q carries round-off
+/// relative to the largest row of `X^-1 W` (forces of 1e-6 f_max would leave A f = b by
+/// ~1e-10). `W` must be orthonormal (the dense route). The pilot's coordinates follow:
+/// `X^-1 (f - f0) = Q a'`, so `a' = Q^T X^-1 (f - f0)`.
+fn affine(
+    p: &Polytope,
+    x: &[f64],
+    q: &Mat<f64>,
+    pilot: &mut ChainState,
+) -> (Mat<f64>, Polytope) {
     let (n, d) = (p.n_forces(), p.n_directions());
+    let w = dense_columns(&p.directions);
     let xq = Mat::from_fn(n, d, |i, j| x[i] * q[(i, j)]);
-    let current = polytope_with(p, &xq);
+    let mut m = Mat::<f64>::zeros(d, d);
+    matmul(m.as_mut(), Accum::Replace, w.transpose(), xq.as_ref(), 1.0, Par::Seq);
+    let mut wm = Mat::<f64>::zeros(n, d);
+    matmul(wm.as_mut(), Accum::Replace, w.as_ref(), m.as_ref(), 1.0, Par::Seq);
+    let current = polytope_with(p, &wm);
     let f0 = &p.offset;
     pilot.a = (0..d)
         .map(|j| {
@@ -411,7 +424,7 @@ fn affine(p: &Polytope, x: &[f64], q: &Mat<f64>, pilot: &mut ChainState) -> (Mat
         })
         .collect();
     pilot.resync(&current);
-    (xq, current)
+    (wm, current)
 }
 
 /// Run the pilot `sweeps` sweeps of coordinate moves, recording `a` every `stride` moves:
