@@ -6,8 +6,9 @@
 //! `cargo run --release --example rounding_bench -- SCENE.json [SAMPLES [CHAINS [SEED [VARIANTS]]]]`
 //! with VARIANTS a comma list of off, cov (covariance rounds only, the pilot in the
 //! orthonormal basis first; up to 4 while the pilot's condition number is above 100),
-//! affine (affine scaling at f0 = `--rounding on`), mean (affine at f0, then at the pilot's
-//! mean forces), affcovN (affine at f0, then one covariance round from pilots of N sweeps).
+//! affine (affine scaling at f0 only), meanK (affine at f0, then K times at the previous
+//! pilot's mean forces), on (`--rounding on`: mean4), affcovN (affine at f0, then one
+//! covariance round from pilots of N sweeps).
 //! CPU seconds are the process's user + system time (/proc/self/stat), so they count every
 //! thread; the machine may be loaded.
 
@@ -36,7 +37,7 @@ fn main() {
     let samples = num(2, 10_000);
     let chains = num(3, 4) as usize;
     let seed = num(4, 1);
-    let variants = args.get(5).cloned().unwrap_or("off,cov,affine".into());
+    let variants = args.get(5).cloned().unwrap_or("off,cov,affine,on".into());
     let packing = Packing::load(Path::new(path)).expect("scene");
     let net = ForceNetwork::from_packing(&packing).expect("network");
     let settings = SampleSettings {
@@ -65,17 +66,23 @@ fn main() {
                 affine_scaling: false,
                 min_rounds: 1,
                 max_rounds: 4,
+                mean_scalings: 0,
                 ..Default::default()
             }),
-            "affine" => Some(RoundingParams::default()),
-            "mean" => Some(RoundingParams {
-                mean_scaling: true,
+            "affine" => Some(RoundingParams {
+                mean_scalings: 0,
+                ..Default::default()
+            }),
+            "on" => Some(RoundingParams::default()),
+            v if v.starts_with("mean") => Some(RoundingParams {
+                mean_scalings: v[4..].parse().unwrap_or(1),
                 ..Default::default()
             }),
             // affine scaling, then one covariance round from a pilot of N sweeps
             v if v.starts_with("affcov") => Some(RoundingParams {
                 min_rounds: 1,
                 max_rounds: 1,
+                mean_scalings: 0,
                 pilot_sweeps: v[6..].parse().expect("affcovN"),
                 ..Default::default()
             }),

@@ -6,13 +6,19 @@
 //! directions too and mixes in ~1/eps^2 moves. Two transformations of the directions
 //! (both dense n x D, same span, so the ensemble is unchanged):
 //!
-//! 1. Affine scaling at the interior point f0 (default): `W' = F0 Q`, `F0 = diag(f0)`, `Q`
-//!    an orthonormal basis of `F0^-1 range(W)`. The Dikin ellipsoid of the log barrier
-//!    `-sum log f_i` at f0, `{W a : |F0^-1 W a| <= 1}`, becomes the unit ball: each force
-//!    moves in proportion to its size at f0. Deterministic, O(n D^2), no pilot needed.
+//! 1. Affine scaling (default): `W' = X Q`, `X = diag(x)`, `Q` an orthonormal basis of
+//!    `X^-1 range(W)`, first at the interior point `x = f0`, then [`MEAN_SCALINGS`] times at
+//!    the mean forces of a pilot run in the previous coordinates. The Dikin ellipsoid of the
+//!    log barrier `-sum log f_i` at x, `{f : |X^-1 (f - x)| <= 1, A f = b}`, becomes the unit
+//!    ball: each force moves in proportion to its typical size. The first step needs no
+//!    pilot; the mean scalings correct f0 where the max-min LP point misjudges a force's
+//!    size (a threshold vertex, polydisperse packings).
 //! 2. Covariance rounds (off by default: [`RoundingParams::max_rounds`]): a pilot estimates
 //!    the covariance `S` of the coefficients, `S + ridge = L L^T`, `W <- W L`; repeated in
 //!    the new coordinates (the pilot continues from where it stood, `a' = L^-1 a`).
+//!
+//! Every transformation is written as `W' = W M` with the orthonormal SVD basis `W` and a
+//! D x D matrix `M`, so the directions stay in null(A) to round-off.
 //!
 //! Measured (docs/benchmarks.md, "Rounding"): affine scaling raises the ESS of the class
 //! second moment 100-1000x on lattices within 1e-3 and 1e-6 of tau_c; covariance rounds from
@@ -46,9 +52,9 @@
 //! valid on `--resume`, which recomputes the setup.
 //!
 //! Cost (seconds in [`RoundingReport::seconds`], timing.json `rounding_seconds`, included in
-//! the setup time): QR of `F0^-1 W` O(n D^2) and eigenvalues O(D^3); per pilot `sweeps * D`
-//! coordinate moves of O(n) and the covariance O(m D^2) with `m` pilot samples; per
-//! covariance round a Cholesky O(D^3 / 3) and `W L` O(n D^2).
+//! the setup time): per affine scaling a QR of `X^-1 W`, two products O(n D^2) and
+//! eigenvalues O(D^3); per pilot `sweeps * D` coordinate moves of O(n) and the covariance
+//! O(m D^2) with `m` pilot samples; per covariance round a Cholesky O(D^3 / 3) and `W L`.
 
 use crate::error::{FneError, Result};
 use crate::sampler::{
@@ -85,6 +91,12 @@ pub const PILOT_SWEEPS: u64 = 200;
 /// rounding is about a rotation and changes nothing; 25 on the diluted 16x16 lattice (2-3x
 /// ESS of the class second moment); 1e5-1e13 within 1e-2..1e-6 of tau_c (100-1000x).
 pub const AUTO_DIKIN_THRESHOLD: f64 = 10.0;
+/// Affine scalings at the pilot's mean forces after the one at f0 (each with its own
+/// pilot). Measured: the jammed 256-disk packing near tau_max, where f0 (the max-min LP point)
+/// misjudges the sizes of the forces that vanish at the threshold vertex, went from 8x to
+/// 80x (class <f^2> ESS) with 4; lattice slivers, already well scaled at f0, stay within
+/// the run-to-run scatter.
+pub const MEAN_SCALINGS: usize = 4;
 /// Covariance rounds repeat while the pilot's condition number exceeds this.
 pub const CONDITION_THRESHOLD: f64 = 100.0;
 /// Largest dimension D rounded (memory D^2 and n D, time O(n D^2)); `on` refuses above.
@@ -151,8 +163,10 @@ pub fn pilot_sweeps(d: usize, least: u64) -> u64 {
 pub struct RoundingParams {
     /// Affine scaling at f0. Default true.
     pub affine_scaling: bool,
-    /// After it, scale again at the pilot's mean forces. Default false (mixed results).
-    pub mean_scaling: bool,
+    /// After it, this many affine scalings at the previous pilot's mean forces (each
+    /// force's typical size in the ensemble), each followed by a pilot. Default
+    /// [`MEAN_SCALINGS`].
+    pub mean_scalings: usize,
     /// Least and most covariance rounds; between them, rounds go on while the pilot's
     /// condition number exceeds [`CONDITION_THRESHOLD`]. Default 0 and 0.
     pub min_rounds: usize,
@@ -167,7 +181,7 @@ impl Default for RoundingParams {
     fn default() -> Self {
         RoundingParams {
             affine_scaling: true,
-            mean_scaling: false,
+            mean_scalings: MEAN_SCALINGS,
             min_rounds: 0,
             max_rounds: 0,
             pilot_sweeps: PILOT_SWEEPS,
@@ -245,7 +259,7 @@ pub fn apply_with(
             polytope,
         );
     }
-    let (x0, q0, dikin) = scaled_basis(&polytope, &polytope.offset)?;
+    let (x0, q0, dikin) = scaled_basis(&polytope, &polytope.offset, true)?;
     summary.dikin_condition = Some(dikin);
     if !on && dikin <= AUTO_DIKIN_THRESHOLD {
         return done(
@@ -256,7 +270,7 @@ pub fn apply_with(
     }
     let sweeps = pilot_sweeps(d, params.pilot_sweeps);
     let stride = stride_of(d);
-    let need_pilot = params.pilots || params.mean_scaling || params.max_rounds > 0;
+    let need_pilot = params.pilots || params.mean_scalings > 0 || params.max_rounds > 0;
     let mut pilot = polytope.start_chain(rounding_rng(seed));
     let mut cov = None;
     let run_pilot = |p: &Polytope, pilot: &mut ChainState, s: &mut RoundingSummary| {
@@ -274,12 +288,13 @@ pub fn apply_with(
     if params.affine_scaling {
         (w, current) = affine(&polytope, &x0, &q0, &mut pilot);
         if need_pilot {
-            let (c, mean) = run_pilot(&current, &mut pilot, &mut summary)?;
+            let (c, mut mean) = run_pilot(&current, &mut pilot, &mut summary)?;
             cov = Some(c);
-            if params.mean_scaling {
-                let (x, q, _) = scaled_basis(&polytope, &mean)?;
+            for _ in 0..params.mean_scalings {
+                let (x, q, _) = scaled_basis(&polytope, &mean, false)?;
                 (w, current) = affine(&polytope, &x, &q, &mut pilot);
-                cov = Some(run_pilot(&current, &mut pilot, &mut summary)?.0);
+                let (c, m) = run_pilot(&current, &mut pilot, &mut summary)?;
+                (cov, mean) = (Some(c), m);
             }
         }
     }
@@ -361,8 +376,8 @@ fn scale_point(p: &Polytope, x: &[f64]) -> Result<Vec<f64>> {
 /// For the scaling point `x` ([`scale_point`] applied): an orthonormal basis Q (n x D) of
 /// `X^-1 range(W)`, `X = diag(x)`, and the Dikin condition number at x: largest / smallest
 /// eigenvalue of `(X Q)^T (X Q)`, the squared axis ratio of the Dikin ellipsoid of the log
-/// barrier at x in orthonormal coordinates (1 when x is uniform).
-fn scaled_basis(p: &Polytope, x: &[f64]) -> Result<(Vec<f64>, Mat<f64>, f64)> {
+/// barrier at x in orthonormal coordinates (1 when x is uniform; NaN unless `kappa`).
+fn scaled_basis(p: &Polytope, x: &[f64], kappa: bool) -> Result<(Vec<f64>, Mat<f64>, f64)> {
     let (n, d) = (p.n_forces(), p.n_directions());
     let x = scale_point(p, x)?;
     let w = dense_columns(&p.directions);
@@ -373,6 +388,9 @@ fn scaled_basis(p: &Polytope, x: &[f64]) -> Result<(Vec<f64>, Mat<f64>, f64)> {
             0.0
         }
     }));
+    if !kappa {
+        return Ok((x, q, f64::NAN));
+    }
     let xq = Mat::from_fn(n, d, |i, j| x[i] * q[(i, j)]);
     let mut g = Mat::<f64>::zeros(d, d);
     matmul(
@@ -392,7 +410,7 @@ fn scaled_basis(p: &Polytope, x: &[f64]) -> Result<(Vec<f64>, Mat<f64>, f64)> {
 
 /// The Dikin condition number at the polytope's interior point f0 (see [`scaled_basis`]).
 pub fn dikin_condition(p: &Polytope) -> Result<f64> {
-    Ok(scaled_basis(p, &p.offset)?.2)
+    Ok(scaled_basis(p, &p.offset, true)?.2)
 }
 
 /// Directions `W M`, `M = W^T X Q` (D x D), for the scaling point `x` and its basis `q`
