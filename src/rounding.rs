@@ -120,14 +120,16 @@ pub struct RoundingSummary {
     pub affine_scaling: bool,
     /// Covariance rounds done.
     pub rounds: usize,
-    /// Sweeps (of D moves) per pilot, and samples of `a` recorded per pilot (0: no pilot).
+    /// Pilot runs, sweeps (of D moves) per pilot, and records per pilot (0: no pilot).
+    pub pilot_runs: usize,
     pub pilot_sweeps: u64,
     pub pilot_samples: usize,
     /// Condition number of the first pilot's covariance (orthonormal coordinates).
     pub condition_before: Option<f64>,
     /// Condition number of the last pilot's covariance, in the final coordinates.
     pub condition_after: Option<f64>,
-    /// Condition number of every pilot, in order.
+    /// Condition numbers of the pilots that estimated a covariance, in order (the mean
+    /// scalings' intermediate pilots only record mean forces).
     pub conditions: Vec<f64>,
 }
 
@@ -270,32 +272,41 @@ pub fn apply_with(
     }
     let sweeps = pilot_sweeps(d, params.pilot_sweeps);
     let stride = stride_of(d);
-    let need_pilot = params.pilots || params.mean_scalings > 0 || params.max_rounds > 0;
+    let want_end = params.pilots || params.max_rounds > 0;
     let mut pilot = polytope.start_chain(rounding_rng(seed));
     let mut cov = None;
-    let run_pilot = |p: &Polytope, pilot: &mut ChainState, s: &mut RoundingSummary| {
-        let (c, kappa, mean) = pilot_covariance(p, pilot, sweeps, stride)?;
-        s.conditions.push(kappa);
+    // One pilot run; its covariance (and condition number) only when `want` it.
+    let run_pilot = |p: &Polytope, pilot: &mut ChainState, s: &mut RoundingSummary, want: bool| {
+        let (c, mean) = pilot_run(p, pilot, sweeps, stride, want)?;
+        s.pilot_runs += 1;
+        s.pilot_sweeps = sweeps;
+        s.pilot_samples = (sweeps * d as u64 / stride) as usize;
+        let c = c.map(|(c, kappa)| {
+            s.conditions.push(kappa);
+            c
+        });
         Ok::<_, FneError>((c, mean))
     };
-    if need_pilot {
-        summary.pilot_sweeps = sweeps;
-        summary.pilot_samples = (sweeps * d as u64 / stride) as usize;
-        cov = Some(run_pilot(&polytope, &mut pilot, &mut summary)?.0);
+    if params.pilots || (!params.affine_scaling && params.max_rounds > 0) {
+        cov = run_pilot(&polytope, &mut pilot, &mut summary, true)?.0;
+        summary.condition_before = summary.conditions.first().copied();
     }
     let mut current = polytope.clone();
     let mut w = dense_columns(&polytope.directions);
     if params.affine_scaling {
         (w, current) = affine(&polytope, &x0, &q0, &mut pilot);
-        if need_pilot {
-            let (c, mut mean) = run_pilot(&current, &mut pilot, &mut summary)?;
-            cov = Some(c);
-            for _ in 0..params.mean_scalings {
-                let (x, q, _) = scaled_basis(&polytope, &mean, false)?;
-                (w, current) = affine(&polytope, &x, &q, &mut pilot);
-                let (c, m) = run_pilot(&current, &mut pilot, &mut summary)?;
-                (cov, mean) = (Some(c), m);
+        for k in 0..=params.mean_scalings {
+            let last = k == params.mean_scalings;
+            if last && !want_end {
+                break;
             }
+            let (c, mean) = run_pilot(&current, &mut pilot, &mut summary, last)?;
+            if last {
+                cov = c;
+                break;
+            }
+            let (x, q, _) = scaled_basis(&polytope, &mean, false)?;
+            (w, current) = affine(&polytope, &x, &q, &mut pilot);
         }
     }
     for round in 1..=params.max_rounds {
@@ -325,13 +336,12 @@ pub fn apply_with(
         );
         pilot.a = (0..d).map(|i| a[(i, 0)]).collect();
         pilot.resync(&current);
-        cov = Some(run_pilot(&current, &mut pilot, &mut summary)?.0);
+        cov = run_pilot(&current, &mut pilot, &mut summary, true)?.0;
         summary.rounds = round;
     }
     summary.applied = params.affine_scaling || summary.rounds > 0;
     summary.affine_scaling = params.affine_scaling;
-    summary.condition_before = summary.conditions.first().copied();
-    if summary.applied && summary.conditions.len() > 1 {
+    if summary.applied && summary.condition_before.is_some() && summary.conditions.len() > 1 {
         summary.condition_after = summary.conditions.last().copied();
     }
     let kappa = |k: Option<f64>| k.map_or("-".to_string(), |k| format!("{k:.3e}"));
@@ -445,28 +455,31 @@ fn affine(
     (wm, current)
 }
 
-/// Run the pilot `sweeps` sweeps of coordinate moves, recording `a` every `stride` moves:
-/// the ridged sample covariance (D x D) of the records, its condition number, and the mean
-/// forces over the records.
-fn pilot_covariance(
+/// Run the pilot `sweeps` sweeps of coordinate moves, recording every `stride` moves: the
+/// mean forces over the records and, if `want_cov`, the ridged sample covariance (D x D)
+/// of `a` with its condition number.
+fn pilot_run(
     p: &Polytope,
     state: &mut ChainState,
     sweeps: u64,
     stride: u64,
-) -> Result<(Mat<f64>, f64, Vec<f64>)> {
+    want_cov: bool,
+) -> Result<(Option<(Mat<f64>, f64)>, Vec<f64>)> {
     let d = p.n_directions();
     let chain = ChainSettings {
         moves: MoveKind::Coordinate,
         resync_every: (64 * d as u64).max(1000),
     };
     let m = (sweeps * d as u64 / stride) as usize;
-    let mut x = Mat::<f64>::zeros(m, d);
+    let mut x = Mat::<f64>::zeros(if want_cov { m } else { 0 }, d);
     let mut s = Scratch::default();
     let mut mean_f = vec![0.0; p.n_forces()];
     for i in 0..m {
         state.advance(p, &chain, stride, &mut s)?;
-        for (j, &aj) in state.a.iter().enumerate() {
-            x[(i, j)] = aj;
+        if want_cov {
+            for (j, &aj) in state.a.iter().enumerate() {
+                x[(i, j)] = aj;
+            }
         }
         for (mf, &f) in mean_f.iter_mut().zip(&state.f) {
             *mf += f;
@@ -474,6 +487,9 @@ fn pilot_covariance(
     }
     for mf in mean_f.iter_mut() {
         *mf /= m as f64;
+    }
+    if !want_cov {
+        return Ok((None, mean_f));
     }
     for j in 0..d {
         let mean = (0..m).map(|i| x[(i, j)]).sum::<f64>() / m as f64;
@@ -490,8 +506,7 @@ fn pilot_covariance(
         1.0 / (m as f64 - 1.0),
         Par::Seq,
     );
-    let (cov, kappa) = ridged(cov)?;
-    Ok((cov, kappa, mean_f))
+    Ok((Some(ridged(cov)?), mean_f))
 }
 
 /// Add the ridge `RIDGE_RTOL * tr S / D` to the diagonal; the condition number
