@@ -455,6 +455,9 @@ fn affine(
     (wm, current)
 }
 
+/// A ridged pilot covariance (D x D) and its condition number.
+type Covariance = (Mat<f64>, f64);
+
 /// Run the pilot `sweeps` sweeps of coordinate moves, recording every `stride` moves: the
 /// mean forces over the records and, if `want_cov`, the ridged sample covariance (D x D)
 /// of `a` with its condition number.
@@ -464,7 +467,7 @@ fn pilot_run(
     sweeps: u64,
     stride: u64,
     want_cov: bool,
-) -> Result<(Option<(Mat<f64>, f64)>, Vec<f64>)> {
+) -> Result<(Option<Covariance>, Vec<f64>)> {
     let d = p.n_directions();
     let chain = ChainSettings {
         moves: MoveKind::Coordinate,

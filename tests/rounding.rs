@@ -48,7 +48,7 @@ fn max_abs_z_between(a: &ClassResult, b: &ClassResult, min_count: u64) -> (f64, 
     for (x, y) in a.bins.iter().zip(&b.bins) {
         assert_eq!((x.lo, x.hi), (y.lo, y.hi), "histograms on different ranges");
         let se = (x.density_se.powi(2) + y.density_se.powi(2)).sqrt();
-        if x.count < min_count || y.count < min_count || !(se > 0.0) {
+        if x.count < min_count || y.count < min_count || se.is_nan() || se <= 0.0 {
             continue;
         }
         worst = worst.max((x.density - y.density).abs() / se);
@@ -304,18 +304,24 @@ fn cli_kill_and_resume_with_rounding_is_byte_identical() {
         v["run"]["observations"][0]["samples"].as_u64()
     };
     let t0 = Instant::now();
-    let mut killed = false;
+    let mut ended_early = None;
     while t0.elapsed() < Duration::from_secs(300) {
         if progress().is_some_and(|s| s > 0) {
-            child.kill().expect("SIGKILL");
-            killed = !child.wait().expect("wait").success();
             break;
         }
         if let Ok(Some(st)) = child.try_wait() {
-            panic!("run ended ({st}) before it could be killed; make it longer");
+            ended_early = Some(st);
+            break;
         }
         std::thread::sleep(Duration::from_millis(5));
     }
+    let _ = child.kill();
+    let status = child.wait().expect("wait");
+    assert!(
+        ended_early.is_none(),
+        "run ended before it could be killed; make it longer"
+    );
+    let killed = !status.success();
     assert!(killed, "the run was not interrupted");
     let at = progress().expect("checkpoint survives the kill");
     assert!(at < 60_000, "checkpoint at {at} samples");
