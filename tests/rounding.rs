@@ -154,9 +154,10 @@ fn rounded_and_unrounded_chains_agree_bin_by_bin() {
 
 #[test]
 fn rounding_raises_the_ess_near_tau_c() {
-    // 6x6 lattice at tau_c (1 - 1e-3), 0 degrees, D = 35, coordinate moves. Measured with
-    // seeds 1-4 (examples/rounding_bench.rs): slowest-force ESS 39 (the batch-means floor,
-    // chains x batches = 40) -> 770-2040, class <f^2> bulk ESS 2.6-6.8 -> 3300-7700.
+    // 6x6 lattice at tau_c (1 - 1e-3), 0 degrees, D = 35, coordinate moves, 2 chains x 10000
+    // samples. Measured with seeds 1-5 (examples/rounding_bench.rs): slowest-force ESS 39
+    // (the batch-means floor, chains x batches = 40) -> 600-710, class <f^2> bulk ESS
+    // 2.6-3.5 -> 2850-3850; the margins asserted (10x, 100x) leave room below both.
     let net = net_of(lattice_file(6, 0.0, 1.0 - 1e-3));
     let (_, off) = sample(&net, &settings(10_000, 2, 5, Rounding::Off));
     let (setup, on) = sample(&net, &settings(10_000, 2, 5, Rounding::On));
