@@ -554,6 +554,106 @@ pub fn batch_means_ess(series: &[f64], n_batches: usize) -> f64 {
     used.len() as f64 * var_x / (b as f64 * var_b)
 }
 
+/// Batch means of independent chains (equal batch length), with the correlation between
+/// adjacent batches taken into account: see [`batch_means_variance`].
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct BatchVariance {
+    /// Number of batch means M (all chains).
+    pub n: usize,
+    /// Sample variance of the M batch means (n − 1 divisor).
+    pub var_batch: f64,
+    /// τ_b = 1 + 2 Σ_k ρ_k of the batch-mean series (1 for uncorrelated batches, ≥ 1).
+    pub tau: f64,
+}
+
+impl BatchVariance {
+    /// Variance of the mean of the batch means: s_b² τ_b / M.
+    pub fn variance_of_mean(&self) -> f64 {
+        self.var_batch * self.tau / self.n as f64
+    }
+
+    /// The classical estimate s_b² / M, which assumes uncorrelated batches.
+    pub fn uncorrected_variance_of_mean(&self) -> f64 {
+        self.var_batch / self.n as f64
+    }
+}
+
+/// Variance of the pooled mean of batch means, `chains[c][j]` the mean of batch j of chain c
+/// (all batches of one length b; chains truncated to the shortest).
+///
+/// When b is not much longer than the integrated autocorrelation time of the draws, adjacent
+/// batch means are correlated and s_b²/M under-estimates the variance (by ~1 + τ/b). Here the
+/// batch means are treated as a series: autocovariances within each chain, centred on the
+/// pooled mean (so chains that disagree show up as correlation), 1/M normalised, summed with
+/// Geyer's initial positive and initial monotone sequences over lag pairs; τ_b is clamped at
+/// ≥ 1 (hit-and-run kernels are positive operators: true correlations are ≥ 0). For
+/// uncorrelated batches τ_b ≈ 1 and the classical estimate is recovered.
+///
+/// Fields are NaN with fewer than 2 batch means or non-finite input; τ_b is 1 for input that
+/// is constant up to round-off (standard deviation ≤ 1e-12 |mean|).
+pub fn batch_means_variance(chains: &[&[f64]]) -> BatchVariance {
+    let m = chains.iter().map(|c| c.len()).min().unwrap_or(0);
+    let mut data = Vec::with_capacity(m * chains.len());
+    for c in chains {
+        data.extend_from_slice(&c[..m]);
+    }
+    batch_means_variance_flat(&data, m)
+}
+
+/// [`batch_means_variance`] of chains stored one after another, `m` batches each.
+pub fn batch_means_variance_flat(data: &[f64], m: usize) -> BatchVariance {
+    let total = data.len();
+    let nan = BatchVariance {
+        n: total,
+        var_batch: f64::NAN,
+        tau: f64::NAN,
+    };
+    if total < 2 || m == 0 || data.iter().any(|x| !x.is_finite()) {
+        return nan;
+    }
+    let mu = mean(data);
+    let gamma = |k: usize| -> f64 {
+        let mut s = 0.0;
+        for c in data.chunks_exact(m) {
+            s += c[..m - k]
+                .iter()
+                .zip(&c[k..])
+                .map(|(a, b)| (a - mu) * (b - mu))
+                .sum::<f64>();
+        }
+        s / total as f64
+    };
+    let g0 = gamma(0);
+    let var_batch = g0 * total as f64 / (total - 1) as f64;
+    let fluctuates = g0.sqrt() > 1e-12 * mu.abs();
+    if !fluctuates {
+        // constant up to round-off: no correlation to estimate
+        return BatchVariance {
+            n: total,
+            var_batch,
+            tau: 1.0,
+        };
+    }
+    let mut tau = -1.0;
+    let mut prev = f64::INFINITY;
+    let mut k = 0;
+    while 2 * k + 1 < m {
+        let pair = (gamma(2 * k) + gamma(2 * k + 1)) / g0;
+        if pair.is_nan() || pair <= 0.0 {
+            break;
+        }
+        let pair = pair.min(prev);
+        prev = pair;
+        tau += 2.0 * pair;
+        k += 1;
+    }
+    BatchVariance {
+        n: total,
+        var_batch,
+        tau: tau.max(1.0),
+    }
+}
+
 /// Streaming batch means: accumulates draws into consecutive batches of fixed length without
 /// storing them (O(1) memory), for per-quantity ESS and standard errors over many quantities.
 ///
@@ -1258,5 +1358,52 @@ mod tests {
         assert_rel(b.ess(), a.ess(), 1e-6, "ess");
         assert_rel(b.variance(), a.variance(), 1e-6, "variance");
         assert_rel(b.mean() - 1e8, a.mean(), 1e-6, "mean");
+    }
+
+    /// Batch means of AR(1) chains (φ = 0.9, τ = 19) in batches of b = 19: adjacent batch
+    /// means are correlated, and the exact factor is
+    /// τ_b = σ²τ / (b Var(batch mean)) = 19 / (19 − 2φ(1 − φ^b)/(1 − φ)²/b) ≈ 1.76.
+    #[test]
+    fn batch_means_variance_corrects_for_correlated_batches() {
+        let (phi, b, m, chains) = (0.9f64, 19usize, 40usize, 200usize);
+        let tau = (1.0 + phi) / (1.0 - phi);
+        let exact =
+            tau / (tau - 2.0 * phi * (1.0 - phi.powi(b as i32)) / (1.0 - phi).powi(2) / b as f64);
+        let mut r = rng(17);
+        let mut means = Vec::new();
+        for _ in 0..chains {
+            let x = ar1_chain(&mut r, b * m, phi);
+            means.extend(x.chunks_exact(b).map(mean));
+        }
+        let v = batch_means_variance_flat(&means, m);
+        assert_eq!(v.n, chains * m);
+        assert!(
+            (v.tau - exact).abs() < 0.15 * exact,
+            "tau_b {} vs exact {exact}",
+            v.tau
+        );
+        // long batches (b = 50 tau) are nearly uncorrelated: tau_b ~ 1 + 2 rho_1 ~ 1.02
+        let mut means = Vec::new();
+        for _ in 0..chains {
+            let x = ar1_chain(&mut r, 950 * m, phi);
+            means.extend(x.chunks_exact(950).map(mean));
+        }
+        let v = batch_means_variance_flat(&means, m);
+        assert!(v.tau < 1.15, "long batches: tau_b {}", v.tau);
+        assert_rel(
+            v.variance_of_mean() / v.tau,
+            v.uncorrected_variance_of_mean(),
+            1e-12,
+            "uncorrected",
+        );
+        // degenerate input
+        assert!(batch_means_variance(&[&[1.0]]).tau.is_nan());
+        assert_eq!(
+            batch_means_variance(&[&[2.0, 2.0, 2.0], &[2.0, 2.0]]).tau,
+            1.0
+        );
+        assert!(batch_means_variance(&[&[1.0, f64::NAN, 2.0]])
+            .var_batch
+            .is_nan());
     }
 }

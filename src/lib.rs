@@ -7,6 +7,7 @@
 //! them in order.
 
 pub mod bits;
+pub mod checkpoint;
 pub mod constraints;
 pub mod diagnostics;
 pub mod disorder;
@@ -16,6 +17,7 @@ pub mod figures;
 pub mod generate;
 pub mod geometry;
 pub mod interior;
+pub mod jammed;
 pub mod local;
 pub mod multiscale;
 pub mod lp;
@@ -24,6 +26,7 @@ pub mod observe;
 pub mod output;
 pub mod pipeline;
 pub mod plot;
+pub mod projected;
 pub mod random;
 pub mod rounding;
 pub mod sampler;

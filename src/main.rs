@@ -2,10 +2,11 @@
 //! an impossible target, 1 for other failures.
 
 use clap::{Args, Parser, Subcommand};
+use fne::checkpoint::{self, Checkpoint, Input, CHECKPOINT_FILE, LEGACY_CHECKPOINT_FILE};
 use fne::constraints::ForceNetwork;
 use fne::error::FneError;
 use fne::geometry::Packing;
-use fne::output::{self, Checkpoint, CHECKPOINT_FORMAT};
+use fne::output;
 use fne::pipeline::{self, RunState, SampleSettings};
 use fne::sampler::MoveKind;
 use std::path::{Path, PathBuf};
@@ -25,7 +26,7 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
-    /// Write a packing file (snooker triangles, hexagonal lattices, 3D scenes).
+    /// Write a packing file (snooker triangles, lattices, jammed disks, 3D scenes).
     Generate {
         #[command(subcommand)]
         scene: Scene,
@@ -193,6 +194,34 @@ enum Scene {
         #[arg(long)]
         out: PathBuf,
     },
+    /// Disordered jammed soft-disk packing in a periodic box (FIRE quench, rattlers removed).
+    Jammed {
+        /// Number of disks (at least 16).
+        #[arg(long)]
+        n: usize,
+        /// Radius law: bidisperse (50:50, ratio 1.4), bidisperse:RATIO, uniform:P or
+        /// lognormal:P (P = std/mean of the radii).
+        #[arg(long, default_value = "bidisperse")]
+        radii: String,
+        /// Fixed packing fraction (one quench); default: the configuration's jamming point
+        /// plus --dphi.
+        #[arg(long, conflicts_with = "dphi")]
+        phi: Option<f64>,
+        /// Compression above the jamming point found by bisection (default 0.01).
+        #[arg(long)]
+        dphi: Option<f64>,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Stress target (pressure 1): measured (the soft forces' anisotropy and shear),
+        /// pressure (one row), isotropic (anisotropy 0, shear 0; may be infeasible).
+        #[arg(long, value_enum, default_value = "measured")]
+        stress: fne::jammed::StressChoice,
+        /// Also write the soft forces (contact,force; scaled to pressure 1) as CSV.
+        #[arg(long)]
+        forces_out: Option<PathBuf>,
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// Periodic fcc crystal of 4 n^3 spheres (3D).
     Fcc {
         #[arg(long)]
@@ -249,9 +278,18 @@ struct SampleArgs {
     /// Continue the run whose checkpoint is in this directory.
     #[arg(long, conflicts_with_all = ["geometry", "out"])]
     resume: Option<PathBuf>,
-    /// Recorded samples per chain.
-    #[arg(long, default_value_t = 10_000)]
-    samples: u64,
+    /// Recorded samples per chain (default 10000); with --target-ess the minimum, where the
+    /// first check is made (default 1000).
+    #[arg(long)]
+    samples: Option<u64>,
+    /// Sample until the smallest bulk ESS of the class means and second moments and the
+    /// slowest force's batch-means ESS are all at least this (checked at --samples and then
+    /// every quarter more samples). Not with --shard.
+    #[arg(long, conflicts_with = "shard")]
+    target_ess: Option<f64>,
+    /// With --target-ess: the most samples per chain (a warning in summary.json if reached).
+    #[arg(long, requires = "target_ess", default_value_t = pipeline::DEFAULT_MAX_SAMPLES)]
+    max_samples: u64,
     #[arg(long, default_value_t = 4)]
     chains: usize,
     #[arg(long, default_value_t = 1)]
@@ -269,7 +307,8 @@ struct SampleArgs {
     /// Move kind (default: isotropic for orthonormal bases up to dimension 16, coordinate otherwise).
     #[arg(long, value_enum)]
     moves: Option<MoveKind>,
-    /// Null-space route: dense (SVD), local (wheel basis of a triangulated packing), or auto.
+    /// Null-space route: dense (SVD), local (wheel basis of a triangulated packing), projected
+    /// (sparse Cholesky projector, any packing), or auto.
     #[arg(long, value_enum, default_value = "auto")]
     basis: pipeline::BasisKind,
     /// Local route: levels of coarse (multigrid) hat directions added to the wheels; 0 = wheels
@@ -281,6 +320,10 @@ struct SampleArgs {
     /// number exceeds 10), on.
     #[arg(long, value_enum, default_value = "off")]
     rounding: fne::rounding::Rounding,
+    /// Moves per sweep (default: the number of directions; for the projected route the
+    /// dimension D). Shortens sweeps of very large scenes.
+    #[arg(long)]
+    sweep_moves: Option<u64>,
     /// Seconds between checkpoints (0: after every segment).
     #[arg(long, default_value_t = 30.0)]
     checkpoint_secs: f64,
@@ -404,7 +447,32 @@ fn exit_code(e: &FneError) -> u8 {
 }
 
 fn generate(scene: Scene, quiet: bool) -> fne::Result<()> {
+    let mut extra: Option<(fne::jammed::JammedPacking, Option<PathBuf>, f64)> = None;
     let (file, out) = match scene {
+        Scene::Jammed {
+            n,
+            radii,
+            phi,
+            dphi,
+            seed,
+            stress,
+            forces_out,
+            out,
+        } => {
+            let t0 = Instant::now();
+            let mut s = fne::jammed::JammedSettings::new(n);
+            s.radii = fne::jammed::RadiusLaw::parse(&radii)?;
+            s.density = match (phi, dphi) {
+                (Some(p), _) => fne::jammed::Density::Phi(p),
+                (None, d) => fne::jammed::Density::AboveJamming(d.unwrap_or(0.01)),
+            };
+            s.seed = seed;
+            s.stress = stress;
+            let j = fne::jammed::jammed(&s)?;
+            let file = j.file.clone();
+            extra = Some((j, forces_out, t0.elapsed().as_secs_f64()));
+            (file, out)
+        }
         Scene::Snooker { rows, out } => (fne::generate::snooker(rows)?, out),
         Scene::Hexagonal {
             lx,
@@ -433,9 +501,41 @@ fn generate(scene: Scene, quiet: bool) -> fne::Result<()> {
         path: out.clone(),
         source: std::io::Error::other(e),
     })?;
+    if let Some((j, Some(fpath), _)) = &extra {
+        let mut csv = String::from("contact,force\n");
+        for (k, f) in j.forces.iter().enumerate() {
+            csv.push_str(&format!("{k},{f:e}\n"));
+        }
+        output::write_atomic(fpath, csv.as_bytes())?;
+    }
     output::write_atomic(&out, text.as_bytes())?;
     if quiet {
         return Ok(());
+    }
+    if let Some((j, _, secs)) = &extra {
+        let r = &j.report;
+        let pj = r
+            .phi_jamming
+            .map(|p| format!(" (phi_J {p:.5})"))
+            .unwrap_or_default();
+        eprintln!(
+            "jammed: N {}, phi {:.5}{pj}, rattlers {}, contacts {}, z {:.4}, z - 4(1 - 1/N') {:.4}, E/N {:.3e}, p {:.3e}, anisotropy {:.2e}, shear/p {:.2e}, residual {:.1e}, max overlap {:.2e}, {} FIRE steps in {} minimisations, {:.2} s",
+            r.n,
+            r.phi,
+            r.rattlers,
+            r.contacts,
+            r.z,
+            r.excess_z,
+            r.energy_per_disk,
+            r.soft_pressure,
+            r.anisotropy,
+            r.shear,
+            r.residual,
+            r.max_overlap,
+            r.fire_steps,
+            r.minimisations,
+            secs
+        );
     }
     eprintln!(
         "wrote {} ({} particles)",
@@ -477,10 +577,12 @@ fn info(path: &Path, json: bool) -> fne::Result<()> {
         "equations        {} ({} balance, {} scale/stress {:?}, {} pinned)",
         ns.n_equations, ns.balance_rows, ns.scale_rows, setup.network.scale_names, ns.pinned_rows
     );
-    let how = if ns.rank_tol > 0.0 {
-        format!("SVD, tolerance {:.2e}", ns.rank_tol)
-    } else {
-        "from the wheel-basis span check, no SVD".to_string()
+    let how = match ns.basis {
+        pipeline::BasisKind::Projected => {
+            "from the pivots of the sparse Cholesky factor of A Aᵀ, no SVD".to_string()
+        }
+        _ if ns.rank_tol > 0.0 => format!("SVD, tolerance {:.2e}", ns.rank_tol),
+        _ => "from the wheel-basis span check, no SVD".to_string(),
     };
     println!(
         "rank             {} (balance block {}), {how}",
@@ -488,6 +590,12 @@ fn info(path: &Path, json: bool) -> fne::Result<()> {
     );
     println!("dimension        {} = forces - rank", ns.dimension);
     println!("basis            {:?} ({})", ns.basis, ns.basis_note);
+    if let fne::sampler::DirectionSource::Projected(p) = &setup.polytope.source {
+        println!(
+            "projector        A Aᵀ formed, ordered and factored in {:.3} s",
+            p.report.factor_seconds
+        );
+    }
     println!(
         "residuals        |AV| {:.1e}, |Af0-b|/|b| {:.1e}",
         ns.residual_basis, ns.residual_particular
@@ -543,15 +651,17 @@ fn export(path: &Path, out: &Path, basis_out: Option<&Path>) -> fne::Result<()> 
 
 fn sample(args: SampleArgs) -> fne::Result<()> {
     let t0 = Instant::now();
+    let mut ck_read_seconds = 0.0;
     let (geometry, out, mut run, ck_hash, display) = match &args.resume {
         Some(dir) => {
-            let ck = output::read_checkpoint(&dir.join("checkpoint.json"))?;
+            let ck = read_checkpoint_in(dir)?;
+            ck_read_seconds = t0.elapsed().as_secs_f64();
             (
-                ck.geometry,
+                ck.input.geometry,
                 dir.clone(),
                 Some(ck.run),
-                Some(ck.geometry_hash),
-                Some(ck.geometry_display),
+                Some(ck.input.geometry_hash),
+                Some(ck.input.geometry_display),
             )
         }
         None => {
@@ -573,7 +683,7 @@ fn sample(args: SampleArgs) -> fne::Result<()> {
     if let Some(h) = &ck_hash {
         if *h != hash {
             return Err(FneError::Resume {
-                path: out.join("checkpoint.json"),
+                path: out.join(CHECKPOINT_FILE),
                 problem: format!("{} has changed since the run started", geometry.display()),
             });
         }
@@ -585,7 +695,13 @@ fn sample(args: SampleArgs) -> fne::Result<()> {
     let settings = match &run {
         Some(r) => r.settings.clone(),
         None => SampleSettings {
-            samples_per_chain: args.samples,
+            samples_per_chain: args.samples.unwrap_or(if args.target_ess.is_some() {
+                1000
+            } else {
+                10_000
+            }),
+            target_ess: args.target_ess,
+            max_samples_per_chain: args.max_samples,
             chains: args.chains,
             seed: args.seed,
             burn_in_sweeps: args.burn_in,
@@ -596,17 +712,27 @@ fn sample(args: SampleArgs) -> fne::Result<()> {
             basis: args.basis,
             coarse_levels: args.coarse_levels,
             rounding: args.rounding,
+            sweep_moves: args.sweep_moves,
             ..Default::default()
         },
     };
     let setup = pipeline::prepare(net, &settings)?;
-    let ck_path = out.join("checkpoint.json");
+    let ck_path = out.join(CHECKPOINT_FILE);
+    if let Some(r) = &run {
+        r.check_against(&setup)
+            .map_err(|problem| FneError::Resume {
+                path: ck_path.clone(),
+                problem,
+            })?;
+    }
     if run.is_none() {
-        if ck_path.exists() {
-            return Err(FneError::setting(
-                "out",
-                format!("{} already holds a run (checkpoint.json); continue it with --resume {0}, or choose another --out", out.display()),
-            ));
+        for name in [CHECKPOINT_FILE, LEGACY_CHECKPOINT_FILE] {
+            if out.join(name).exists() {
+                return Err(FneError::setting(
+                    "out",
+                    format!("{} already holds a run ({name}); continue it with --resume {0}, or choose another --out", out.display()),
+                ));
+            }
         }
         std::fs::create_dir_all(&out).map_err(|source| FneError::Write {
             path: out.clone(),
@@ -624,19 +750,25 @@ fn sample(args: SampleArgs) -> fne::Result<()> {
         }
     };
     let geometry_abs = std::fs::canonicalize(&geometry).unwrap_or(geometry.clone());
-    let save = |run: &RunState| -> fne::Result<()> {
-        output::write_checkpoint(
-            &ck_path,
-            &Checkpoint {
-                format: CHECKPOINT_FORMAT.into(),
-                geometry: geometry_abs.clone(),
-                geometry_display: display.clone(),
-                geometry_hash: hash.clone(),
-                run: run.clone(),
-            },
-        )
+    let input = Input {
+        geometry: geometry_abs,
+        geometry_display: display.clone(),
+        geometry_hash: hash.clone(),
     };
-    let total = settings.samples_per_chain;
+    let mut ck_seconds = 0.0;
+    let mut ck_writes = 0u32;
+    let mut ck_bytes = 0u64;
+    let mut save = |run: &RunState| -> fne::Result<()> {
+        let t = Instant::now();
+        ck_bytes = checkpoint::write(&ck_path, &input, run)?;
+        ck_seconds += t.elapsed().as_secs_f64();
+        ck_writes += 1;
+        Ok(())
+    };
+    let total = match settings.target_ess {
+        Some(_) => settings.max_samples_per_chain,
+        None => settings.samples_per_chain,
+    };
     let bar = if args.quiet {
         indicatif::ProgressBar::hidden()
     } else {
@@ -660,10 +792,10 @@ fn sample(args: SampleArgs) -> fne::Result<()> {
         save(run)?;
         last_ck = Instant::now();
     }
-    let segment = (total / 100).max(1);
     bar.set_position(run.samples_done());
     while !run.is_complete() {
         let ta = Instant::now();
+        let segment = (run.samples_done().max(settings.samples_per_chain) / 100).max(1);
         run.advance(&setup, segment)?;
         chain_seconds += ta.elapsed().as_secs_f64();
         bar.set_position(run.samples_done());
@@ -675,7 +807,12 @@ fn sample(args: SampleArgs) -> fne::Result<()> {
     save(run)?;
     bar.finish_and_clear();
     write_results(&setup, &settings, run, &out, &display, args.quiet)?;
-    let timing = serde_json::json!({"setup_seconds": setup.setup_seconds, "rounding_seconds": setup.rounding_seconds, "chain_seconds_this_process": chain_seconds, "wall_seconds_this_process": t0.elapsed().as_secs_f64()});
+    // Times live here, not in summary.json (which is byte-reproducible).
+    let factor_seconds = match &setup.polytope.source {
+        fne::sampler::DirectionSource::Projected(p) => Some(p.report.factor_seconds),
+        fne::sampler::DirectionSource::Columns(_) => None,
+    };
+    let timing = serde_json::json!({"setup_seconds": setup.setup_seconds, "rounding_seconds": setup.rounding_seconds, "projector_factor_seconds": factor_seconds, "chain_seconds_this_process": chain_seconds, "checkpoint_seconds_this_process": ck_seconds, "checkpoints_written": ck_writes, "checkpoint_bytes": ck_bytes, "checkpoint_read_seconds": ck_read_seconds, "wall_seconds_this_process": t0.elapsed().as_secs_f64()});
     output::write_atomic(&out.join("timing.json"), timing.to_string().as_bytes())
 }
 
@@ -710,22 +847,35 @@ fn write_results(
     Ok(())
 }
 
+/// The checkpoint of a run directory; an old `checkpoint.json` alone gets a clear refusal.
+fn read_checkpoint_in(dir: &Path) -> fne::Result<Checkpoint> {
+    let bin = dir.join(CHECKPOINT_FILE);
+    let legacy = dir.join(LEGACY_CHECKPOINT_FILE);
+    if !bin.exists() && legacy.exists() {
+        return Err(FneError::Resume {
+            path: legacy,
+            problem: "this checkpoint was written by an earlier fne (JSON, format fne-checkpoint-1); this fne writes checkpoint.bin (binary, growable batches) and cannot continue it: finish that run with the fne version that started it, or start it again".into(),
+        });
+    }
+    checkpoint::read(&bin)
+}
+
 fn merge(out: &Path, dirs: &[PathBuf], quiet: bool) -> fne::Result<()> {
     let mut parts = Vec::new();
     let mut geometry: Option<(PathBuf, String, String)> = None;
     for d in dirs {
-        let ck = output::read_checkpoint(&d.join("checkpoint.json"))?;
+        let ck = read_checkpoint_in(d)?;
         match &geometry {
             None => {
                 geometry = Some((
-                    ck.geometry.clone(),
-                    ck.geometry_hash.clone(),
-                    ck.geometry_display.clone(),
+                    ck.input.geometry.clone(),
+                    ck.input.geometry_hash.clone(),
+                    ck.input.geometry_display.clone(),
                 ))
             }
-            Some((_, h, _)) if *h != ck.geometry_hash => {
+            Some((_, h, _)) if *h != ck.input.geometry_hash => {
                 return Err(FneError::Resume {
-                    path: d.join("checkpoint.json"),
+                    path: d.join(CHECKPOINT_FILE),
                     problem: "this shard was run on a different geometry file".into(),
                 })
             }
@@ -755,15 +905,20 @@ fn merge(out: &Path, dirs: &[PathBuf], quiet: bool) -> fne::Result<()> {
         path: out.to_path_buf(),
         source,
     })?;
-    output::write_checkpoint(
-        &out.join("checkpoint.json"),
-        &Checkpoint {
-            format: CHECKPOINT_FORMAT.into(),
+    merged
+        .check_against(&setup)
+        .map_err(|problem| FneError::Resume {
+            path: out.join(CHECKPOINT_FILE),
+            problem: format!("the merged shards do not fit the geometry: {problem}"),
+        })?;
+    checkpoint::write(
+        &out.join(CHECKPOINT_FILE),
+        &Input {
             geometry: gpath.clone(),
             geometry_display: gdisplay.clone(),
             geometry_hash: ghash,
-            run: merged.clone(),
         },
+        &merged,
     )?;
     write_results(&setup, &settings, &merged, out, &gdisplay, quiet)
 }

@@ -1,5 +1,5 @@
 //! The sampling pipeline end to end: constraint system → boundedness and interior point
-//! (implicit equalities pinned) → null-space basis → polytope → chains in parallel, in
+//! (implicit equalities pinned) → null-space basis (or projector) → polytope → chains in parallel, in
 //! segments that can be checkpointed → pooled observables.
 //!
 //! Reproducibility: chain `c` uses stream `chain_rng(seed, c)`; chains never share state and
@@ -15,11 +15,14 @@ use crate::local::{self, LocalBasis, LocalSettings};
 use crate::nullspace::{self, NullSpaceSettings};
 use crate::observe::{self, ChainObservations, ClassResult, HistogramSpec, SlowestForce};
 use crate::rounding::{self, Rounding, RoundingSummary};
+use crate::projected::{ProjectionWork, Projector, ProjectorSettings};
 use crate::sampler::{
-    chain_rng, ChainSettings, ChainState, Directions, MoveKind, Polytope, Scratch,
+    chain_rng, ChainSettings, ChainState, DirectionSource, Directions, MoveKind, Polytope, Scratch,
 };
+use rand::{RngExt, SeedableRng};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
+use std::sync::Arc;
 use std::time::Instant;
 
 /// Which null-space route to use.
@@ -31,8 +34,11 @@ pub enum BasisKind {
     /// Sparse wheel basis of a triangulated packing ([`crate::local`]), 12 non-zeros per
     /// direction; coordinate moves.
     Local,
+    /// No stored basis: isotropic directions projected onto null(A) with a sparse Cholesky
+    /// factor of A Aᵀ ([`crate::projected`]); any packing, O(n + nnz L) per move.
+    Projected,
     /// Dense up to [`AUTO_DENSE_MAX_FORCES`] forces, else local where the wheels are
-    /// verified, else dense (within its memory limit).
+    /// verified, else projected above [`AUTO_PROJECTED_MIN_FORCES`] forces, else dense.
     Auto,
 }
 
@@ -40,11 +46,20 @@ pub enum BasisKind {
 pub const ISOTROPIC_MAX_DIMENSION: usize = 16;
 /// `BasisKind::Auto` uses the dense basis up to this many forces.
 pub const AUTO_DENSE_MAX_FORCES: usize = 500;
+/// `BasisKind::Auto` uses the projected route, where the local basis does not exist, above
+/// this many forces: the dense setup (full SVD, O(m n^2) time, O(n^2) memory) took 26 s and
+/// 0.4 GB at 3072 forces and 134 s and 1 GB at 4560 (docs/benchmarks.md), the projected one
+/// about a second. Dense moves stay cheaper (O(n) against O(n + nnz L)), so long runs below
+/// the dense limit may still prefer `--basis dense`.
+pub const AUTO_PROJECTED_MIN_FORCES: usize = 4000;
+/// Moves between resyncs on the projected route (each resync is one solve).
+pub const PROJECTED_RESYNC_EVERY: u64 = 1000;
 
 /// Settings of a sampling run. Defaults are documented on each field.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct SampleSettings {
-    /// Recorded samples per chain. Default 10000.
+    /// Recorded samples per chain; with `target_ess` the minimum (the first check). Default
+    /// 10000.
     pub samples_per_chain: u64,
     /// Independent chains. Default 4.
     pub chains: usize,
@@ -79,10 +94,30 @@ pub struct SampleSettings {
     /// Default off (also for checkpoints written before the field existed).
     #[serde(default)]
     pub rounding: Rounding,
+    /// Run control: stop when every ESS of [`EssReached`] is at least this, checked at
+    /// [`RunState::check_points`]; `samples_per_chain` is then the minimum. Default None
+    /// (exactly `samples_per_chain`).
+    #[serde(default)]
+    pub target_ess: Option<f64>,
+    /// With `target_ess`: the most samples per chain. Default [`DEFAULT_MAX_SAMPLES`].
+    #[serde(default = "default_max_samples")]
+    pub max_samples_per_chain: u64,
+    /// Moves per sweep, overriding K (the number of directions; for the projected route the
+    /// dimension D). A sweep of D isotropic moves costs O(n D); this makes short runs of
+    /// very large scenes possible. Default None.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sweep_moves: Option<u64>,
 }
 
 fn default_coarse_levels() -> usize {
     8
+}
+
+/// Default [`SampleSettings::max_samples_per_chain`].
+pub const DEFAULT_MAX_SAMPLES: u64 = 1_000_000;
+
+fn default_max_samples() -> u64 {
+    DEFAULT_MAX_SAMPLES
 }
 
 impl Default for SampleSettings {
@@ -101,6 +136,9 @@ impl Default for SampleSettings {
             histogram_upper: None,
             coarse_levels: default_coarse_levels(),
             rounding: Rounding::Off,
+            target_ess: None,
+            max_samples_per_chain: DEFAULT_MAX_SAMPLES,
+            sweep_moves: None,
         }
     }
 }
@@ -140,7 +178,45 @@ impl SampleSettings {
         if self.thin_sweeps == 0 {
             return Err(FneError::setting("thin", "must be at least 1 sweep"));
         }
+        if self.sweep_moves == Some(0) {
+            return Err(FneError::setting("sweep-moves", "must be at least 1 move"));
+        }
+        if let Some(x) = self.target_ess {
+            let most = self.chains as f64 * (observe::TRACE_CAP / 4) as f64;
+            if !(x.is_finite() && x > 0.0) {
+                return Err(FneError::setting(
+                    "target-ess",
+                    "must be positive and finite",
+                ));
+            }
+            if x > most {
+                return Err(FneError::setting(
+                    "target-ess",
+                    format!(
+                        "{x} is more than {most} ({} chains x {}), the most the rule can be sure to reach: the bulk ESS is measured on traces of at most {} points per chain; use more --chains",
+                        self.chains,
+                        observe::TRACE_CAP / 4,
+                        observe::TRACE_CAP
+                    ),
+                ));
+            }
+            if self.max_samples_per_chain < self.samples_per_chain {
+                return Err(FneError::setting(
+                    "max-samples",
+                    format!(
+                        "{} is below the minimum of {} samples per chain (--samples)",
+                        self.max_samples_per_chain, self.samples_per_chain
+                    ),
+                ));
+            }
+        }
         Ok(())
+    }
+
+    /// Moves per sweep on `setup`: `sweep_moves`, else the number of directions K.
+    pub fn moves_per_sweep(&self, setup: &Setup) -> u64 {
+        self.sweep_moves
+            .unwrap_or(setup.polytope.n_directions() as u64)
     }
 }
 
@@ -167,9 +243,10 @@ pub struct Setup {
 /// Null-space facts reported in summaries.
 #[derive(Debug, Clone, Serialize)]
 pub struct NullSpaceSummary {
-    /// The route used (dense or local, never auto).
+    /// The route used (dense, local or projected, never auto).
     pub basis: BasisKind,
-    /// Why this route was chosen, and how the local basis was checked.
+    /// Why this route was chosen, and how the local basis was checked (projected: the
+    /// factorisation, its time, nnz(L), refinement solves and achieved |A p|/|p|).
     pub basis_note: String,
     pub n_forces: usize,
     pub n_equations: usize,
@@ -213,10 +290,11 @@ pub fn prepare(net: ForceNetwork, settings: &SampleSettings) -> Result<Setup> {
     let isettings = InteriorSettings::default();
     let n = net.n_forces();
     let lsettings = LocalSettings::default();
-    let (local, note) = match settings.basis {
-        BasisKind::Dense => (None, "dense: requested".to_string()),
+    let route = match settings.basis {
+        BasisKind::Dense => Route::Dense("dense: requested".to_string()),
+        BasisKind::Projected => Route::Projected("projected: requested".to_string()),
         BasisKind::Local => match local::wheel_basis(&net, &lsettings) {
-            Ok(b) => (Some(b), "local: requested".to_string()),
+            Ok(b) => Route::Local(b, "local: requested".to_string()),
             Err(reason) => {
                 return Err(FneError::setting(
                     "basis",
@@ -224,29 +302,30 @@ pub fn prepare(net: ForceNetwork, settings: &SampleSettings) -> Result<Setup> {
                 ))
             }
         },
-        BasisKind::Auto if n <= AUTO_DENSE_MAX_FORCES => (
-            None,
-            format!("dense: auto, {n} <= {AUTO_DENSE_MAX_FORCES} forces"),
-        ),
+        BasisKind::Auto if n <= AUTO_DENSE_MAX_FORCES => {
+            Route::Dense(format!("dense: auto, {n} <= {AUTO_DENSE_MAX_FORCES} forces"))
+        }
         BasisKind::Auto => match local::wheel_basis(&net, &lsettings) {
-            Ok(b) => (
-                Some(b),
+            Ok(b) => Route::Local(
+                b,
                 format!(
                     "local: auto, {n} > {AUTO_DENSE_MAX_FORCES} forces and the wheels span null(A)"
                 ),
             ),
-            Err(reason) => (
-                None,
-                format!("dense: auto, the local basis is not available ({reason})"),
-            ),
+            Err(reason) if n > AUTO_PROJECTED_MIN_FORCES => Route::Projected(format!(
+                "projected: auto, the local basis is not available ({reason}) and {n} > {AUTO_PROJECTED_MIN_FORCES} forces"
+            )),
+            Err(reason) => Route::Dense(format!(
+                "dense: auto, the local basis is not available ({reason})"
+            )),
         },
     };
-    let parts = match local {
-        Some(b) => {
+    let parts = match route {
+        Route::Local(b, note) => {
             interior::check_bounded(&net, &isettings)?;
             prepare_local(net, b, note, &isettings, settings.coarse_levels)?
         }
-        None => {
+        Route::Dense(note) => {
             // The null space first: it reports an inconsistent A f = b (e.g. a load on a
             // cluster that no wall holds) as such. The LPs see only independent rows and
             // would misreport it.
@@ -254,11 +333,19 @@ pub fn prepare(net: ForceNetwork, settings: &SampleSettings) -> Result<Setup> {
             interior::check_bounded(&net, &isettings)?;
             prepare_dense(net, note, &isettings, ns)?
         }
+        Route::Projected(note) => prepare_projected(net, note, &isettings)?,
     };
     finish(parts, settings, &isettings, t0)
 }
 
-/// What the two routes hand to [`finish`].
+/// The null-space route chosen, with the reason.
+enum Route {
+    Dense(String),
+    Local(LocalBasis, String),
+    Projected(String),
+}
+
+/// What the routes hand to [`finish`].
 struct Parts {
     net: ForceNetwork,
     nullspace: NullSpaceSummary,
@@ -279,20 +366,8 @@ fn prepare_local(
     let n = net.n_forces();
     let rows = net.rows();
     let b = net.rhs();
-    let (offset, interior) = match local::class_uniform_point(&net, 1e-10) {
-        Some((f, res)) => {
-            let margin = f.iter().cloned().fold(f64::INFINITY, f64::min);
-            let interior = InteriorSummary {
-                margin,
-                margin_relative: margin / net.force_unit,
-                margin_full: margin,
-                lp_status: "not needed: class-uniform solution".into(),
-                primal_residual: res,
-                dual_residual: 0.0,
-                iterations: 0,
-            };
-            (f, interior)
-        }
+    let (offset, interior) = match class_uniform_interior(&net) {
+        Some(x) => x,
         None => {
             let (eq, rhs) = local::reduced_equalities(&net);
             let ip = interior::max_min_force_with(&net, eq, rhs)?;
@@ -302,15 +377,7 @@ fn prepare_local(
                     "the polytope has implicit zeros (max-min force 0), which the local route does not handle; use --basis dense",
                 ));
             }
-            let interior = InteriorSummary {
-                margin: ip.margin,
-                margin_relative: ip.margin / net.force_unit,
-                margin_full: ip.margin,
-                lp_status: ip.lp.status.clone(),
-                primal_residual: ip.lp.primal_residual,
-                dual_residual: ip.lp.dual_residual,
-                iterations: ip.lp.iterations,
-            };
+            let interior = interior_summary(&ip, ip.margin, net.force_unit);
             (ip.forces, interior)
         }
     };
@@ -354,23 +421,59 @@ fn prepare_local(
     })
 }
 
-/// Dense route: LP interior point (implicit zeros pinned), SVD basis.
-fn prepare_dense(
-    mut net: ForceNetwork,
-    note: String,
+/// A class-uniform solution of `A f = b` ([`local::class_uniform_point`]) as an interior
+/// point, when there is one: no LP needed.
+fn class_uniform_interior(net: &ForceNetwork) -> Option<(Vec<f64>, InteriorSummary)> {
+    let (f, res) = local::class_uniform_point(net, 1e-10)?;
+    let margin = f.iter().cloned().fold(f64::INFINITY, f64::min);
+    let interior = InteriorSummary {
+        margin,
+        margin_relative: margin / net.force_unit,
+        margin_full: margin,
+        lp_status: "not needed: class-uniform solution".into(),
+        primal_residual: res,
+        dual_residual: 0.0,
+        iterations: 0,
+    };
+    Some((f, interior))
+}
+
+/// Summary of an LP interior point; `margin_full` is the margin before pinning.
+fn interior_summary(
+    ip: &interior::InteriorPoint,
+    margin_full: f64,
+    force_unit: f64,
+) -> InteriorSummary {
+    InteriorSummary {
+        margin: ip.margin,
+        margin_relative: ip.margin / force_unit,
+        margin_full,
+        lp_status: ip.lp.status.clone(),
+        primal_residual: ip.lp.primal_residual,
+        dual_residual: ip.lp.dual_residual,
+        iterations: ip.lp.iterations,
+    }
+}
+
+/// The max-min-force interior point with implicit zeros pinned into `net` (dense and
+/// projected routes). `equalities` gives independent equality rows of a network with its
+/// current pins. Returns the point, the margin before pinning and the implicit zeros.
+fn pinned_interior_point(
+    net: &mut ForceNetwork,
     isettings: &InteriorSettings,
-    ns_before_pins: nullspace::NullSpace,
-) -> Result<Parts> {
-    let isettings = *isettings;
-    let mut ip = interior::max_min_force(&net, &isettings)?;
+    mut equalities: impl FnMut(&ForceNetwork) -> Result<(Vec<Vec<(usize, f64)>>, Vec<f64>)>,
+) -> Result<(interior::InteriorPoint, f64, Vec<usize>)> {
+    let (eq, rhs) = equalities(net)?;
+    let mut ip = interior::max_min_force_with(net, eq.clone(), rhs.clone())?;
     let margin_full = ip.margin;
     let mut implicit_zeros = Vec::new();
     if ip.margin <= isettings.margin_rtol * net.force_unit {
-        implicit_zeros = interior::implicit_zeros(&net, &isettings)?;
+        implicit_zeros = interior::implicit_zeros_with(net, eq, rhs, isettings)?;
         net.pins.extend(implicit_zeros.iter().cloned());
         net.pins.sort_unstable();
         net.pins.dedup();
-        ip = interior::max_min_force(&net, &isettings)?;
+        let (eq, rhs) = equalities(net)?;
+        ip = interior::max_min_force_with(net, eq, rhs)?;
         if ip.margin <= isettings.margin_rtol * net.force_unit && net.pins.len() < net.n_forces() {
             return Err(FneError::Numerical {
                 stage: "interior point".into(),
@@ -383,6 +486,20 @@ fn prepare_dense(
             });
         }
     }
+    Ok((ip, margin_full, implicit_zeros))
+}
+
+/// Dense route: LP interior point (implicit zeros pinned), SVD basis.
+fn prepare_dense(
+    mut net: ForceNetwork,
+    note: String,
+    isettings: &InteriorSettings,
+    ns_before_pins: nullspace::NullSpace,
+) -> Result<Parts> {
+    let isettings = *isettings;
+    let (ip, margin_full, implicit_zeros) = pinned_interior_point(&mut net, &isettings, |n| {
+        interior::lp_equalities(n, isettings.rank_rtol)
+    })?;
     let ns = if implicit_zeros.is_empty() {
         ns_before_pins
     } else {
@@ -428,15 +545,103 @@ fn prepare_dense(
         residual_particular: ns.residual_particular,
         levels: Vec::new(),
     };
-    let interior = InteriorSummary {
-        margin: ip.margin,
-        margin_relative: ip.margin / net.force_unit,
-        margin_full,
-        lp_status: ip.lp.status.clone(),
-        primal_residual: ip.lp.primal_residual,
-        dual_residual: ip.lp.dual_residual,
-        iterations: ip.lp.iterations,
+    let interior = interior_summary(&ip, margin_full, net.force_unit);
+    Ok(Parts {
+        net,
+        nullspace,
+        interior,
+        implicit_zeros,
+        polytope,
+    })
+}
+
+/// Projected route: sparse Cholesky projector, interior point from a class-uniform solution
+/// or the LP on the projector's independent rows (implicit zeros pinned, the projector then
+/// rebuilt without the pinned columns), projected onto `A f = b`.
+fn prepare_projected(
+    mut net: ForceNetwork,
+    note: String,
+    isettings: &InteriorSettings,
+) -> Result<Parts> {
+    let psettings = ProjectorSettings::default();
+    let mut proj = Projector::new(&net, &psettings)?;
+    // The balance rank is reported for the network as given (as on the dense route), before
+    // implicit zeros are removed as columns.
+    let balance_rank = proj.balance_rank();
+    let mut work = ProjectionWork::default();
+    // Consistency first, as on the dense route: the LPs see only independent rows.
+    let (least_norm, _) = proj.least_norm_solution(&mut work)?;
+    let miss = net.rows().relative_residual(&least_norm, &net.rhs());
+    if miss.is_nan() || miss > 1e-8 {
+        return Err(FneError::Inconsistent(format!(
+            "the closest solution of A f = b misses by {miss:.3e} (relative): the stress/scale rows contradict force balance"
+        )));
+    }
+    interior::check_bounded_with(&net, proj.lp_equalities(&net).0)?;
+    let (start, interior, implicit_zeros) = match class_uniform_interior(&net) {
+        Some((f, s)) => (f, s, Vec::new()),
+        None => {
+            let (ip, margin_full, zeros) = pinned_interior_point(&mut net, isettings, |nw| {
+                if proj.pins() != nw.pins.as_slice() {
+                    proj = Projector::new(nw, &psettings)?;
+                }
+                Ok(proj.lp_equalities(nw))
+            })?;
+            let s = interior_summary(&ip, margin_full, net.force_unit);
+            (ip.forces, s, zeros)
+        }
     };
+    let mut offset = start;
+    proj.correct(&mut offset, &mut work)?;
+    // One batch of directions from a fixed stream, to report the projector's accuracy.
+    let n = net.n_forces();
+    let b = proj.batch_size();
+    let mut test_rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(0x9e37_79b9_7f4a_7c15);
+    let mut dirs: Vec<f64> = (0..n * b)
+        .map(|_| test_rng.sample::<f64, _>(rand_distr::StandardNormal))
+        .collect();
+    let test = proj.project(&mut dirs, b, &mut work)?;
+    let rows = net.rows();
+    let r = &proj.report;
+    let basis_note = format!(
+        "{note}; sparse Cholesky of A Aᵀ ({} rows, AMD on the balance block, scale rows last, {}{}): nnz(A Aᵀ) {}, nnz(L) {}, {} dependent rows ({} balance), smallest kept pivot {:.2e} (tolerance {:.0e}); batches of {b}: {} solve(s) per projection, max |A p|/|p| {:.1e}",
+        r.n_rows,
+        if r.supernodal { "supernodal" } else { "simplicial" },
+        if r.detection_pass { ", after a simplicial pass found the dependent rows" } else { "" },
+        r.nnz_aat,
+        r.nnz_l,
+        r.dependent_rows,
+        r.dependent_balance_rows,
+        r.smallest_kept_pivot,
+        psettings.pivot_tol,
+        test.solves,
+        test.residual,
+    );
+    let nullspace = NullSpaceSummary {
+        basis: BasisKind::Projected,
+        basis_note,
+        n_forces: n,
+        n_equations: rows.n_rows(),
+        balance_rows: net.balance.n_rows(),
+        scale_rows: net.scale.n_rows(),
+        pinned_rows: net.pins.len(),
+        rank: proj.rank(),
+        balance_rank,
+        dimension: proj.dimension(),
+        sigma_max: 0.0,
+        rank_tol: 0.0,
+        smallest_kept_sigma: 0.0,
+        largest_dropped_sigma: 0.0,
+        residual_basis: test.residual,
+        residual_particular: rows.relative_residual(&offset, &net.rhs()),
+        levels: Vec::new(),
+    };
+    let polytope = Polytope::projected(
+        offset,
+        Arc::new(proj),
+        net.inequalities.clone(),
+        net.force_unit,
+    );
     Ok(Parts {
         net,
         nullspace,
@@ -465,22 +670,35 @@ fn finish(
     let isettings = *isettings;
     // Isotropic moves cost O(n D) each, coordinate moves O(nnz of one column): isotropic for
     // low-dimensional polytopes (as in the thesis's construction), coordinate above.
-    let default_moves = if polytope.directions.orthonormal && dimension <= ISOTROPIC_MAX_DIMENSION {
-        MoveKind::Isotropic
-    } else {
-        MoveKind::Coordinate
+    // The projected route has only isotropic moves.
+    let default_moves = match &polytope.source {
+        DirectionSource::Projected(_) => MoveKind::Isotropic,
+        DirectionSource::Columns(d) if d.orthonormal && dimension <= ISOTROPIC_MAX_DIMENSION => {
+            MoveKind::Isotropic
+        }
+        DirectionSource::Columns(_) => MoveKind::Coordinate,
     };
     let moves = settings.moves.unwrap_or(default_moves);
-    if moves == MoveKind::Isotropic && !polytope.directions.orthonormal {
+    if moves == MoveKind::Isotropic && !polytope.isotropic_available() {
         return Err(FneError::setting(
             "moves",
             "isotropic moves need an orthonormal basis",
         ));
     }
+    if moves == MoveKind::Coordinate && polytope.columns().is_none() {
+        return Err(FneError::setting(
+            "moves",
+            "the projected route stores no directions: use isotropic moves",
+        ));
+    }
     let k = polytope.n_directions().max(1) as u64;
+    let resync_every = match &polytope.source {
+        DirectionSource::Projected(_) => PROJECTED_RESYNC_EVERY,
+        DirectionSource::Columns(_) => (64 * k).max(1000),
+    };
     let chain = ChainSettings {
         moves,
-        resync_every: (64 * k).max(1000),
+        resync_every,
     };
     // Moves were chosen for the orthonormal basis; rounding keeps them (isotropic: W' g).
     let dense = nullspace.basis == BasisKind::Dense;
@@ -529,6 +747,93 @@ pub struct RunState {
     pub observations: Vec<ChainObservations>,
     /// Whether burn-in is complete.
     pub burned_in: bool,
+    /// With a target ESS: the checks so far and the decision.
+    #[serde(default)]
+    pub control: RunControl,
+}
+
+/// The ESS values a target-ESS run stops on (the ones summary.json reports): the smallest
+/// bulk ESS of a class mean and of a class second moment (classes whose value does not
+/// fluctuate are skipped), and the slowest force's batch-means ESS. Infinite when there is
+/// nothing to measure (e.g. a zero-dimensional polytope).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct EssReached {
+    #[serde(with = "crate::bits::scalar")]
+    pub class_mean: f64,
+    #[serde(with = "crate::bits::scalar")]
+    pub class_second_moment: f64,
+    #[serde(with = "crate::bits::scalar")]
+    pub slowest_force: f64,
+}
+
+impl EssReached {
+    /// From pooled results.
+    pub fn of(classes: &[ClassResult], slowest: Option<&SlowestForce>) -> EssReached {
+        let min = |it: &mut dyn Iterator<Item = f64>| {
+            it.filter(|x| !x.is_nan()).fold(f64::INFINITY, f64::min)
+        };
+        EssReached {
+            class_mean: min(&mut classes.iter().map(|c| c.mean_diag.ess_bulk)),
+            class_second_moment: min(&mut classes.iter().map(|c| c.second_moment_diag.ess_bulk)),
+            slowest_force: slowest.map_or(f64::INFINITY, |s| {
+                if s.ess.is_nan() {
+                    f64::INFINITY
+                } else {
+                    s.ess
+                }
+            }),
+        }
+    }
+
+    /// The smallest of the three.
+    pub fn min(&self) -> f64 {
+        self.class_mean
+            .min(self.class_second_moment)
+            .min(self.slowest_force)
+    }
+}
+
+/// One target-ESS check.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct EssCheck {
+    pub samples_per_chain: u64,
+    pub ess: EssReached,
+}
+
+/// Why a target-ESS run stopped.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum StopReason {
+    /// Every ESS reached the target.
+    TargetReached,
+    /// `max_samples_per_chain` was reached first.
+    MaxSamples,
+}
+
+/// State of a target-ESS run (empty for a fixed-length run).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+pub struct RunControl {
+    pub checks: Vec<EssCheck>,
+    pub stopped: Option<StopReason>,
+}
+
+/// How the run ended, for summary.json.
+#[derive(Debug, Clone, Serialize)]
+pub struct Stopping {
+    /// The rule in words.
+    pub rule: String,
+    pub samples_per_chain: u64,
+    pub target_ess: Option<f64>,
+    pub max_samples_per_chain: Option<u64>,
+    /// `fixed`, `target_reached` or `max_samples`.
+    pub stopped_because: String,
+    /// ESS of the final result (see [`EssReached`]) and its smallest value.
+    pub ess_class_mean: f64,
+    pub ess_class_second_moment: f64,
+    pub ess_slowest_force: f64,
+    pub ess_min: f64,
+    /// With a target: (samples per chain, smallest ESS) at every check.
+    pub checks: Vec<(u64, f64)>,
 }
 
 /// The random stream of the pilot chain that fixes the histogram ranges: the seeded stream
@@ -577,7 +882,106 @@ impl RunState {
                 .collect(),
             observations: Vec::new(),
             burned_in: false,
+            control: RunControl::default(),
         }
+    }
+
+    /// Check that a run read from a file fits `setup` (the same geometry and settings) and is
+    /// internally consistent, so that continuing it cannot index out of range. The message
+    /// names what does not fit.
+    pub fn check_against(&self, setup: &Setup) -> std::result::Result<(), String> {
+        let s = &self.settings;
+        let n = setup.network.n_forces();
+        // coefficients: one per stored column (none on the projected route)
+        let k = setup.polytope.columns().map_or(0, |d| d.len());
+        let m = setup.polytope.inequalities.len();
+        if self.first_chain + self.chains.len() > s.chains {
+            return Err(format!(
+                "chains {}..{} are outside the run's {} chains",
+                self.first_chain,
+                self.first_chain + self.chains.len(),
+                s.chains
+            ));
+        }
+        for (c, ch) in self.chains.iter().enumerate() {
+            if ch.a.len() != k || ch.f.len() != n || ch.slack.len() != m {
+                return Err(format!(
+                    "chain {c} has {} coordinates, {} forces and {} slacks; the geometry gives {k}, {n} and {m}",
+                    ch.a.len(),
+                    ch.f.len(),
+                    ch.slack.len()
+                ));
+            }
+            // The coordinates must mean the same directions (e.g. the same rounding).
+            if k > 0 && crate::rounding::coordinate_mismatch(&setup.polytope, ch) > 1e-6 {
+                return Err(format!(
+                    "chain {c}: its forces are not f0 + W a for this setup's directions (a different rounding?)"
+                ));
+            }
+        }
+        if !self.burned_in {
+            return if self.observations.is_empty() {
+                Ok(())
+            } else {
+                Err("observations before burn-in".into())
+            };
+        }
+        let spec = self
+            .spec
+            .as_ref()
+            .ok_or("no histogram specification after burn-in")?;
+        let nc = setup.classes.len();
+        if spec.n_forces != n
+            || spec.members != setup.classes.members
+            || spec.upper.len() != nc
+            || spec.class_names.len() != nc
+            || spec.n_bins != s.n_bins
+            || spec.n_batches != s.n_batches
+            || spec.trace_cap < 2
+            || spec.trace_cap % 2 != 0
+        {
+            return Err(
+                "the histogram specification does not fit the geometry and settings".into(),
+            );
+        }
+        if self.observations.len() != self.chains.len() {
+            return Err(format!(
+                "{} observation sets for {} chains",
+                self.observations.len(),
+                self.chains.len()
+            ));
+        }
+        let nb = spec.n_bins;
+        let samples = self.samples_done();
+        for (c, o) in self.observations.iter().enumerate() {
+            let slots = o.samples.div_ceil(o.batch_len.max(1)) as usize;
+            let traces_ok = o.trace_mean.len() == nc
+                && o.trace_m2.len() == nc
+                && o.trace_mean
+                    .iter()
+                    .chain(&o.trace_m2)
+                    .all(|t| t.0.len() <= spec.trace_cap);
+            let ok = o.samples == samples
+                && o.batch_len.is_power_of_two()
+                && o.trace_stride.is_power_of_two()
+                && slots <= 2 * spec.n_batches
+                && o.counts.len() == nc * nb
+                && o.overflow.len() == nc
+                && [&o.sum, &o.sum2, &o.max_seen, &o.min_seen]
+                    .iter()
+                    .all(|v| v.len() == nc)
+                && o.batch_counts.len() == slots * nc * nb
+                && o.batch_mean_sum.len() == slots * nc
+                && o.force_batch_sum.len() == slots * n
+                && o.force_sum2.len() == n
+                && traces_ok;
+            if !ok {
+                return Err(format!(
+                    "the observations of chain {c} are inconsistent (sizes or batch state)"
+                ));
+            }
+        }
+        Ok(())
     }
 
     /// Samples recorded per chain so far.
@@ -585,9 +989,41 @@ impl RunState {
         self.observations.first().map_or(0, |o| o.samples)
     }
 
-    /// Whether every chain has all its samples.
+    /// Whether sampling is over: the fixed number of samples is recorded, or the target-ESS
+    /// rule has stopped the run.
     pub fn is_complete(&self) -> bool {
-        self.burned_in && self.samples_done() >= self.settings.samples_per_chain
+        self.burned_in
+            && match self.settings.target_ess {
+                None => self.samples_done() >= self.settings.samples_per_chain,
+                Some(_) => self.control.stopped.is_some(),
+            }
+    }
+
+    /// With a target ESS: the samples per chain at which the rule is checked. The first check
+    /// is at `samples_per_chain`; each next one a quarter later (rounded up), the last at
+    /// `max_samples_per_chain`.
+    pub fn check_points(settings: &SampleSettings) -> impl Iterator<Item = u64> {
+        let max = settings
+            .max_samples_per_chain
+            .max(settings.samples_per_chain);
+        let mut next = Some(settings.samples_per_chain.max(1));
+        std::iter::from_fn(move || {
+            let s = next?;
+            next = (s < max).then(|| (s + s.div_ceil(4)).min(max));
+            Some(s)
+        })
+    }
+
+    /// Samples per chain at which sampling pauses next: the end of a fixed run, or the next
+    /// target-ESS check.
+    fn next_goal(&self) -> u64 {
+        if self.settings.target_ess.is_none() {
+            return self.settings.samples_per_chain;
+        }
+        let done = self.samples_done();
+        Self::check_points(&self.settings)
+            .find(|&s| s >= done && !self.control.checks.iter().any(|c| c.samples_per_chain == s))
+            .unwrap_or(done)
     }
 
     /// Burn in all chains and fix the histogram ranges. The ranges come from a pilot chain of
@@ -598,7 +1034,7 @@ impl RunState {
         if self.burned_in {
             return Ok(());
         }
-        let k = setup.polytope.n_directions() as u64;
+        let k = self.settings.moves_per_sweep(setup);
         let sweeps = self.settings.burn_in_sweeps.max(2);
         let chain = setup.chain;
         let p = &setup.polytope;
@@ -653,15 +1089,13 @@ impl RunState {
             })
             .collect();
         let s = &self.settings;
-        let batch_len = s.samples_per_chain / s.n_batches as u64;
         let spec = HistogramSpec {
             class_names: classes.names.clone(),
             members: classes.members.clone(),
             upper,
             n_bins: s.n_bins,
             n_batches: s.n_batches,
-            batch_len,
-            trace_stride: s.samples_per_chain.div_ceil(4000).max(1),
+            trace_cap: observe::TRACE_CAP,
             n_forces: setup.network.n_forces(),
         };
         self.observations = (0..self.chains.len())
@@ -681,6 +1115,11 @@ impl RunState {
         }
         parts.sort_by_key(|p| p.first_chain);
         let first = &parts[0];
+        if first.settings.target_ess.is_some() && parts.len() > 1 {
+            return Err(bad(
+                "target-ESS runs stop on all chains together and cannot be sharded; run the shards with a fixed --samples",
+            ));
+        }
         for p in &parts {
             if p.settings != first.settings {
                 return Err(bad(
@@ -723,14 +1162,53 @@ impl RunState {
         Ok(merged)
     }
 
-    /// Record up to `max_samples` more samples per chain.
+    /// Record up to `max_samples` more samples per chain, never past the end of a fixed run
+    /// or the next target-ESS check; at a check, apply the stopping rule. A complete run does
+    /// nothing. The chains and the decision depend only on the samples, not on how the run is
+    /// cut into calls.
     pub fn advance(&mut self, setup: &Setup, max_samples: u64) -> Result<()> {
+        if self.is_complete() {
+            return Ok(());
+        }
+        let goal = self.next_goal();
+        self.record(
+            setup,
+            max_samples.min(goal.saturating_sub(self.samples_done())),
+        )?;
+        if self.settings.target_ess.is_some() && self.samples_done() == goal {
+            self.check(goal)?;
+        }
+        Ok(())
+    }
+
+    /// The target-ESS check at `goal` samples per chain.
+    fn check(&mut self, goal: u64) -> Result<()> {
         let spec = self
             .spec
             .as_ref()
             .ok_or_else(|| FneError::setting("run", "burn in first"))?;
-        let todo = max_samples.min(self.settings.samples_per_chain - self.samples_done());
-        let k = setup.polytope.n_directions() as u64;
+        let (classes, slowest, _) = observe::summarise(spec, &self.observations, &[]);
+        let ess = EssReached::of(&classes, slowest.as_ref());
+        self.control.checks.push(EssCheck {
+            samples_per_chain: goal,
+            ess,
+        });
+        let target = self.settings.target_ess.unwrap_or(0.0);
+        if ess.min() >= target {
+            self.control.stopped = Some(StopReason::TargetReached);
+        } else if goal >= self.settings.max_samples_per_chain {
+            self.control.stopped = Some(StopReason::MaxSamples);
+        }
+        Ok(())
+    }
+
+    /// Record `todo` more samples per chain.
+    fn record(&mut self, setup: &Setup, todo: u64) -> Result<()> {
+        let spec = self
+            .spec
+            .as_ref()
+            .ok_or_else(|| FneError::setting("run", "burn in first"))?;
+        let k = self.settings.moves_per_sweep(setup);
         let moves = self.settings.thin_sweeps * k;
         let chain = setup.chain;
         let p = &setup.polytope;
@@ -763,7 +1241,8 @@ impl RunState {
                 })
             })
             .collect();
-        let (classes, slowest) = observe::summarise(spec, &self.observations, &exact);
+        let (classes, slowest, batches) = observe::summarise(spec, &self.observations, &exact);
+        let stopping = self.stopping(&classes, slowest.as_ref());
         // invariants on the final states
         let rows = setup.network.rows();
         let b = setup.network.rhs();
@@ -776,6 +1255,8 @@ impl RunState {
         }
         let min_seen = classes.first().map_or(f64::NAN, |c| c.f_min_seen);
         Ok(RunResults {
+            stopping,
+            batches,
             classes,
             slowest_force: slowest,
             chains: self
@@ -794,6 +1275,48 @@ impl RunState {
     }
 }
 
+impl RunState {
+    /// How the run ended (see [`Stopping`]).
+    fn stopping(&self, classes: &[ClassResult], slowest: Option<&SlowestForce>) -> Stopping {
+        let s = &self.settings;
+        let ess = EssReached::of(classes, slowest);
+        let (rule, because) = match s.target_ess {
+            None => (
+                format!("fixed: {} samples per chain", s.samples_per_chain),
+                "fixed".to_string(),
+            ),
+            Some(x) => (
+                format!(
+                    "target ESS {x}: stop at the first check where the smallest bulk ESS of the class means and second moments and the slowest force's batch-means ESS are all >= {x}; checks at {} samples per chain and then every quarter more, at most {}",
+                    s.samples_per_chain, s.max_samples_per_chain
+                ),
+                match self.control.stopped {
+                    Some(StopReason::TargetReached) => "target_reached".into(),
+                    Some(StopReason::MaxSamples) => "max_samples".into(),
+                    None => "not_stopped".into(),
+                },
+            ),
+        };
+        Stopping {
+            rule,
+            samples_per_chain: self.samples_done(),
+            target_ess: s.target_ess,
+            max_samples_per_chain: s.target_ess.map(|_| s.max_samples_per_chain),
+            stopped_because: because,
+            ess_class_mean: ess.class_mean,
+            ess_class_second_moment: ess.class_second_moment,
+            ess_slowest_force: ess.slowest_force,
+            ess_min: ess.min(),
+            checks: self
+                .control
+                .checks
+                .iter()
+                .map(|c| (c.samples_per_chain, c.ess.min()))
+                .collect(),
+        }
+    }
+}
+
 /// Per-chain counters.
 #[derive(Debug, Clone, Serialize)]
 pub struct ChainReport {
@@ -806,6 +1329,10 @@ pub struct ChainReport {
 /// Pooled results of a run.
 #[derive(Debug, Clone, Serialize)]
 pub struct RunResults {
+    /// The stopping rule and the ESS reached.
+    pub stopping: Stopping,
+    /// The batches behind the standard errors.
+    pub batches: observe::BatchReport,
     pub classes: Vec<ClassResult>,
     pub slowest_force: Option<SlowestForce>,
     pub chains: Vec<ChainReport>,
@@ -816,7 +1343,8 @@ pub struct RunResults {
     pub min_force_seen_relative: f64,
 }
 
-/// Prepare and run to completion without checkpoints (library convenience).
+/// Prepare and run to completion without checkpoints (library convenience); with
+/// `settings.target_ess` this is the target-ESS run.
 pub fn sample(
     net: ForceNetwork,
     settings: &SampleSettings,
@@ -824,7 +1352,9 @@ pub fn sample(
     let setup = prepare(net, settings)?;
     let mut run = RunState::new(&setup, settings);
     run.burn_in(&setup)?;
-    run.advance(&setup, settings.samples_per_chain)?;
+    while !run.is_complete() {
+        run.advance(&setup, u64::MAX)?;
+    }
     let res = run.results(&setup)?;
     Ok((setup, run, res))
 }

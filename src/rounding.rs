@@ -232,7 +232,7 @@ pub fn apply_with(
         return done(summary, "off".into(), polytope);
     }
     let on = mode == Rounding::On;
-    if !eligible {
+    if !eligible || polytope.columns().is_none() {
         if on {
             return Err(FneError::setting(
                 "rounding",
@@ -292,9 +292,9 @@ pub fn apply_with(
         summary.condition_before = summary.conditions.first().copied();
     }
     let mut current = polytope.clone();
-    let mut w = dense_columns(&polytope.directions);
+    let mut w = dense_columns(stored(&polytope)?);
     if params.affine_scaling {
-        (w, current) = affine(&polytope, &x0, &q0, &mut pilot);
+        (w, current) = affine(&polytope, &x0, &q0, &mut pilot)?;
         for k in 0..=params.mean_scalings {
             let last = k == params.mean_scalings;
             if last && !want_end {
@@ -306,7 +306,7 @@ pub fn apply_with(
                 break;
             }
             let (x, q, _) = scaled_basis(&polytope, &mean, false)?;
-            (w, current) = affine(&polytope, &x, &q, &mut pilot);
+            (w, current) = affine(&polytope, &x, &q, &mut pilot)?;
         }
     }
     for round in 1..=params.max_rounds {
@@ -335,7 +335,7 @@ pub fn apply_with(
             Par::Seq,
         );
         pilot.a = (0..d).map(|i| a[(i, 0)]).collect();
-        pilot.resync(&current);
+        pilot.resync(&current, &mut Scratch::default())?;
         cov = run_pilot(&current, &mut pilot, &mut summary, true)?.0;
         summary.rounds = round;
     }
@@ -360,7 +360,7 @@ pub fn apply_with(
 /// The forces at which to scale: `x`, with every free force (non-zero row of W) at least
 /// the smallest positive free value (a free force at or below 0 would freeze).
 fn scale_point(p: &Polytope, x: &[f64]) -> Result<Vec<f64>> {
-    let d = &p.directions;
+    let d = stored(p)?;
     let mut free = vec![false; p.n_forces()];
     for &r in &d.rows {
         free[r as usize] = true;
@@ -390,7 +390,7 @@ fn scale_point(p: &Polytope, x: &[f64]) -> Result<Vec<f64>> {
 fn scaled_basis(p: &Polytope, x: &[f64], kappa: bool) -> Result<(Vec<f64>, Mat<f64>, f64)> {
     let (n, d) = (p.n_forces(), p.n_directions());
     let x = scale_point(p, x)?;
-    let w = dense_columns(&p.directions);
+    let w = dense_columns(stored(p)?);
     let q = thin_q(Mat::from_fn(n, d, |i, j| {
         if x[i] > 0.0 {
             w[(i, j)] / x[i]
@@ -433,9 +433,9 @@ fn affine(
     x: &[f64],
     q: &Mat<f64>,
     pilot: &mut ChainState,
-) -> (Mat<f64>, Polytope) {
+) -> Result<(Mat<f64>, Polytope)> {
     let (n, d) = (p.n_forces(), p.n_directions());
-    let w = dense_columns(&p.directions);
+    let w = dense_columns(stored(p)?);
     let xq = Mat::from_fn(n, d, |i, j| x[i] * q[(i, j)]);
     let mut m = Mat::<f64>::zeros(d, d);
     matmul(m.as_mut(), Accum::Replace, w.transpose(), xq.as_ref(), 1.0, Par::Seq);
@@ -451,8 +451,8 @@ fn affine(
                 .sum()
         })
         .collect();
-    pilot.resync(&current);
-    (wm, current)
+    pilot.resync(&current, &mut Scratch::default())?;
+    Ok((wm, current))
 }
 
 /// A ridged pilot covariance (D x D) and its condition number.
@@ -652,6 +652,27 @@ fn thin_q(mut a: Mat<f64>) -> Mat<f64> {
         MemStack::new(&mut MemBuffer::new(req)),
     );
     q
+}
+
+/// `max_i |f0 + W a - f|_i / force_unit` of a chain state against the polytope's stored
+/// directions (0 on the projected route): round-off for a chain of this polytope, O(1) when
+/// its coordinates belong to other directions (a checkpoint of a differently rounded setup).
+pub fn coordinate_mismatch(p: &Polytope, c: &ChainState) -> f64 {
+    if p.columns().is_none() || c.a.len() != p.n_directions() || c.f.len() != p.n_forces() {
+        return 0.0;
+    }
+    p.forces_of(&c.a)
+        .iter()
+        .zip(&c.f)
+        .fold(0.0f64, |m, (x, y)| m.max((x - y).abs()))
+        / p.force_unit
+}
+
+/// The stored columns of `p` (the dense route always stores them).
+fn stored(p: &Polytope) -> Result<&Directions> {
+    p.columns().ok_or_else(|| {
+        FneError::setting("rounding", "rounding needs stored directions (the dense route)")
+    })
 }
 
 /// The columns of `dirs` as a dense n x K matrix.

@@ -193,10 +193,8 @@ pub fn fixed_tau_points(an: &Anisotropy, packing: &Packing, s: &ScanSettings) ->
                 let mut mean_f = vec![0.0; n];
                 let total: f64 = run.observations.iter().map(|o| o.samples as f64).sum();
                 for o in &run.observations {
-                    for j in 0..s.sample.n_batches {
-                        for i in 0..n {
-                            mean_f[i] += o.force_batch_sum[j * n + i] / total;
-                        }
+                    for (m, t) in mean_f.iter_mut().zip(o.force_totals(n)) {
+                        *m += t / total;
                     }
                 }
                 let (c, sn) = (angle.cos(), angle.sin());
@@ -270,7 +268,7 @@ fn sample_window(
     };
     let setup = pipeline::prepare(net, &settings)?;
     let p = &setup.polytope;
-    let k = p.n_directions() as u64;
+    let k = settings.moves_per_sweep(&setup);
     let chains: Vec<(Vec<u64>, Vec<Vec<u64>>)> = (0..s.chains)
         .into_par_iter()
         .map(|c| -> Result<(Vec<u64>, Vec<Vec<u64>>)> {

@@ -225,31 +225,44 @@ fn auto_rounds_slivers_only_and_on_needs_the_dense_route() {
 
 #[test]
 fn resumed_rounded_run_equals_uninterrupted_run() {
-    // Library level: stop after 1500 of 4000 samples, serialise the run (the chains' `a` are
-    // in rounded coordinates), prepare the setup again from scratch, continue.
+    // Library level: stop after 1500 of 4000 samples, write a checkpoint (the chains' `a` are
+    // in rounded coordinates), prepare the setup again from scratch, read it, continue.
     let net = net_of(lattice_file(4, 15.0, (1.0 / 3f64.sqrt()) * (1.0 - 1e-6)));
     let s = settings(4000, 2, 3, Rounding::On);
     let (setup, _, whole) = pipeline::sample(net.clone(), &s).expect("whole");
     let mut run = RunState::new(&setup, &s);
     run.burn_in(&setup).expect("burn-in");
     run.advance(&setup, 1500).expect("advance");
-    let bytes = serde_json::to_vec(&run).expect("checkpoint");
+    let d = scratch_dir("lib");
+    let ck = d.join(fne::checkpoint::CHECKPOINT_FILE);
+    let input = fne::checkpoint::Input {
+        geometry: d.join("generated.json"),
+        geometry_display: "generated.json".into(),
+        geometry_hash: "0".into(),
+    };
+    fne::checkpoint::write(&ck, &input, &run).expect("write checkpoint");
     let again = pipeline::prepare(net.clone(), &s).expect("prepare again");
-    assert_eq!(again.polytope.directions.vals, setup.polytope.directions.vals);
+    let cols = |st: &pipeline::Setup| st.polytope.columns().expect("columns").vals.clone();
+    assert_eq!(cols(&again), cols(&setup), "re-prepared directions differ");
     assert_eq!(again.rounding, setup.rounding);
-    let mut resumed: RunState = serde_json::from_slice(&bytes).expect("read checkpoint");
+    let mut resumed = fne::checkpoint::read(&ck).expect("read checkpoint").run;
+    resumed.check_against(&again).expect("fits");
+    // The unrounded setup does not fit the rounded coordinates.
+    let plain = pipeline::prepare(net.clone(), &settings(4000, 2, 3, Rounding::Off)).expect("off");
+    assert!(resumed.check_against(&plain).is_err(), "unrounded setup accepted");
     resumed.advance(&again, 4000).expect("advance");
     let a = serde_json::to_string(&resumed.results(&again).expect("results")).expect("json");
     let b = serde_json::to_string(&whole).expect("json");
     assert!(a == b, "the resumed run differs from the uninterrupted one");
     // A checkpoint written before the field existed reads as rounding off.
-    let mut v: serde_json::Value = serde_json::from_slice(&bytes).expect("json");
+    let mut v = serde_json::to_value(&run).expect("json");
     v["settings"]
         .as_object_mut()
         .expect("settings")
         .remove("rounding");
     let old: RunState = serde_json::from_value(v).expect("old checkpoint");
     assert_eq!(old.settings.rounding, Rounding::Off);
+    let _ = std::fs::remove_dir_all(&d);
 }
 
 fn scratch_dir(tag: &str) -> PathBuf {
@@ -296,13 +309,10 @@ fn cli_kill_and_resume_with_rounding_is_byte_identical() {
         .stderr(Stdio::null())
         .spawn()
         .expect("spawn");
-    let ck = d1.join("checkpoint.json");
+    let ck = d1.join(fne::checkpoint::CHECKPOINT_FILE);
     let progress = || -> Option<u64> {
-        let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&ck).ok()?).ok()?;
-        if !v["run"]["burned_in"].as_bool()? {
-            return None;
-        }
-        v["run"]["observations"][0]["samples"].as_u64()
+        let p = fne::checkpoint::peek(&ck).ok()?;
+        p.burned_in.then_some(p.samples_per_chain)
     };
     let t0 = Instant::now();
     let mut ended_early = None;
@@ -342,7 +352,7 @@ fn cli_kill_and_resume_with_rounding_is_byte_identical() {
         .output()
         .expect("run");
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    for f in ["histograms.csv", "summary.json"] {
+    for f in ["histograms.csv", "summary.json", fne::checkpoint::CHECKPOINT_FILE] {
         let b = std::fs::read(d2.join(f)).expect("uninterrupted");
         assert!(
             std::fs::read(d1.join(f)).expect("resumed") == b,
