@@ -155,9 +155,9 @@ fn rounded_and_unrounded_chains_agree_bin_by_bin() {
 #[test]
 fn rounding_raises_the_ess_near_tau_c() {
     // 6x6 lattice at tau_c (1 - 1e-3), 0 degrees, D = 35, coordinate moves, 2 chains x 10000
-    // samples. Measured with seeds 1-5 (examples/rounding_bench.rs): slowest-force ESS 39
-    // (the batch-means floor, chains x batches = 40) -> 600-710, class <f^2> bulk ESS
-    // 2.6-3.5 -> 2850-3850; the margins asserted (10x, 100x) leave room below both.
+    // samples. Measured with seeds 1-5 (examples/rounding_bench.rs): slowest-force ESS
+    // 2.6-3.9 -> 310-500 (80-190x), class <f^2> bulk ESS 2.6-3.5 -> 3000-4500 (850-1600x);
+    // the margins asserted (30x, 300x) leave room below both.
     let net = net_of(lattice_file(6, 0.0, 1.0 - 1e-3));
     let (_, off) = sample(&net, &settings(10_000, 2, 5, Rounding::Off));
     let (setup, on) = sample(&net, &settings(10_000, 2, 5, Rounding::On));
@@ -166,13 +166,13 @@ fn rounding_raises_the_ess_near_tau_c() {
     let ess = |r: &RunResults| r.slowest_force.as_ref().expect("slowest").ess;
     let m2 = |r: &RunResults| r.classes[0].second_moment_diag.ess_bulk;
     assert!(
-        ess(&on) > 10.0 * ess(&off),
+        ess(&on) > 30.0 * ess(&off),
         "slowest-force ESS {} (rounded) vs {} (unrounded)",
         ess(&on),
         ess(&off)
     );
     assert!(
-        m2(&on) > 100.0 * m2(&off),
+        m2(&on) > 300.0 * m2(&off),
         "<f^2> ESS {} (rounded) vs {} (unrounded)",
         m2(&on),
         m2(&off)
