@@ -87,15 +87,16 @@ pub enum Rounding {
 /// so it has at least `2 D` samples (a full-rank covariance) and about `8 * sweeps`.
 pub const PILOT_SWEEPS: u64 = 200;
 /// `auto` rounds when the Dikin condition number ([`dikin_condition`]) exceeds this.
-/// Measured: 1 on uniform interior points (lattices, fcc) and <= 2 on snooker scenes, where
-/// rounding is about a rotation and changes nothing; 25 on the diluted 16x16 lattice (2-3x
-/// ESS of the class second moment); 1e5-1e13 within 1e-2..1e-6 of tau_c (100-1000x).
+/// Measured (docs/benchmarks.md, "Rounding"): 1 on uniform interior points (lattices, fcc)
+/// and <= 2 on snooker scenes, where rounding is about a rotation and changes nothing; 25-36
+/// on the diluted and jammed packings at their own stress (2-5x ESS per CPU-second of the
+/// class second moment); 7e2-9e12 within 1e-3..1e-6 of tau_c (50-1900x).
 pub const AUTO_DIKIN_THRESHOLD: f64 = 10.0;
 /// Affine scalings at the pilot's mean forces after the one at f0 (each with its own
-/// pilot). Measured: the jammed 256-disk packing near tau_max, where f0 (the max-min LP point)
-/// misjudges the sizes of the forces that vanish at the threshold vertex, went from 8x to
-/// 80x (class <f^2> ESS) with 4; lattice slivers, already well scaled at f0, stay within
-/// the run-to-run scatter.
+/// pilot). Measured: on the jammed 256-disk packing near tau_max, where f0 (the max-min LP
+/// point) misjudges the sizes of the forces that vanish at the threshold vertex, the gain in
+/// ESS per CPU-second of the class <f^2> goes from 1-3x (f0 only) to 50-180x with 4; lattice
+/// slivers, already well scaled at f0, stay within the run-to-run scatter.
 pub const MEAN_SCALINGS: usize = 4;
 /// Covariance rounds repeat while the pilot's condition number exceeds this.
 pub const CONDITION_THRESHOLD: f64 = 100.0;
