@@ -349,7 +349,11 @@ pub fn apply_with(
     let note = format!(
         "{}: Dikin condition number {dikin:.3e}; {}{} covariance round(s); pilot condition number {} -> {}",
         if on { "on" } else { "auto" },
-        if params.affine_scaling { "affine scaling at f0, " } else { "" },
+        if params.affine_scaling {
+            format!("affine scaling at f0 and {} pilot means, ", params.mean_scalings)
+        } else {
+            String::new()
+        },
         summary.rounds,
         kappa(summary.condition_before),
         kappa(summary.condition_after),
