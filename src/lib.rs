@@ -28,6 +28,7 @@ pub mod pipeline;
 pub mod plot;
 pub mod projected;
 pub mod random;
+pub mod rounding;
 pub mod sampler;
 pub mod scan;
 pub mod threshold;

@@ -315,6 +315,11 @@ struct SampleArgs {
     /// only. They relax the long-wavelength force fluctuations that wheels alone relax slowly.
     #[arg(long, default_value_t = 8)]
     coarse_levels: usize,
+    /// Dense route: rounding of the directions (affine scaling at the interior point) for thin
+    /// polytopes near a failure threshold: off, auto (when the Dikin ellipsoid's condition
+    /// number exceeds 10), on.
+    #[arg(long, value_enum, default_value = "off")]
+    rounding: fne::rounding::Rounding,
     /// Moves per sweep (default: the number of directions; for the projected route the
     /// dimension D). Shortens sweeps of very large scenes.
     #[arg(long)]
@@ -706,6 +711,7 @@ fn sample(args: SampleArgs) -> fne::Result<()> {
             n_batches: args.batches,
             basis: args.basis,
             coarse_levels: args.coarse_levels,
+            rounding: args.rounding,
             sweep_moves: args.sweep_moves,
             ..Default::default()
         },
@@ -806,7 +812,7 @@ fn sample(args: SampleArgs) -> fne::Result<()> {
         fne::sampler::DirectionSource::Projected(p) => Some(p.report.factor_seconds),
         fne::sampler::DirectionSource::Columns(_) => None,
     };
-    let timing = serde_json::json!({"setup_seconds": setup.setup_seconds, "projector_factor_seconds": factor_seconds, "chain_seconds_this_process": chain_seconds, "checkpoint_seconds_this_process": ck_seconds, "checkpoints_written": ck_writes, "checkpoint_bytes": ck_bytes, "checkpoint_read_seconds": ck_read_seconds, "wall_seconds_this_process": t0.elapsed().as_secs_f64()});
+    let timing = serde_json::json!({"setup_seconds": setup.setup_seconds, "rounding_seconds": setup.rounding_seconds, "projector_factor_seconds": factor_seconds, "chain_seconds_this_process": chain_seconds, "checkpoint_seconds_this_process": ck_seconds, "checkpoints_written": ck_writes, "checkpoint_bytes": ck_bytes, "checkpoint_read_seconds": ck_read_seconds, "wall_seconds_this_process": t0.elapsed().as_secs_f64()});
     output::write_atomic(&out.join("timing.json"), timing.to_string().as_bytes())
 }
 
@@ -1165,6 +1171,12 @@ fn print_summary(
         ns.dimension,
         setup.interior.margin_relative
     );
+    if setup.rounding.mode != fne::rounding::Rounding::Off {
+        println!(
+            "rounding: {} ({:.2} s)",
+            setup.rounding.note, setup.rounding_seconds
+        );
+    }
     println!(
         "{:<16} {:>6} {:>12} {:>10} {:>12} {:>10} {:>8} {:>8}",
         "class", "forces", "<f>", "+-", "var", "f_max", "ESS", "R-hat"

@@ -14,6 +14,7 @@ use crate::multiscale::{self, LevelSummary};
 use crate::local::{self, LocalBasis, LocalSettings};
 use crate::nullspace::{self, NullSpaceSettings};
 use crate::observe::{self, ChainObservations, ClassResult, HistogramSpec, SlowestForce};
+use crate::rounding::{self, Rounding, RoundingSummary};
 use crate::projected::{ProjectionWork, Projector, ProjectorSettings};
 use crate::sampler::{
     chain_rng, ChainSettings, ChainState, DirectionSource, Directions, MoveKind, Polytope, Scratch,
@@ -89,6 +90,10 @@ pub struct SampleSettings {
     /// [`crate::multiscale`]); 0 gives wheels only. Default 8 (as many as the packing fits).
     #[serde(default = "default_coarse_levels")]
     pub coarse_levels: usize,
+    /// Dense route: rounding of the directions for thin polytopes ([`crate::rounding`]).
+    /// Default off (also for checkpoints written before the field existed).
+    #[serde(default)]
+    pub rounding: Rounding,
     /// Run control: stop when every ESS of [`EssReached`] is at least this, checked at
     /// [`RunState::check_points`]; `samples_per_chain` is then the minimum. Default None
     /// (exactly `samples_per_chain`).
@@ -130,6 +135,7 @@ impl Default for SampleSettings {
             exact_fmax_limit: 400,
             histogram_upper: None,
             coarse_levels: default_coarse_levels(),
+            rounding: Rounding::Off,
             target_ess: None,
             max_samples_per_chain: DEFAULT_MAX_SAMPLES,
             sweep_moves: None,
@@ -227,6 +233,10 @@ pub struct Setup {
     pub chain: ChainSettings,
     /// Exact maximum of each force (LP), when computed.
     pub force_max: Option<Vec<f64>>,
+    /// What rounding did ([`crate::rounding`]).
+    pub rounding: RoundingSummary,
+    /// Seconds of rounding (QR, pilots, products), included in `setup_seconds`.
+    pub rounding_seconds: f64,
     pub setup_seconds: f64,
 }
 
@@ -690,6 +700,9 @@ fn finish(
         moves,
         resync_every,
     };
+    // Moves were chosen for the orthonormal basis; rounding keeps them (isotropic: W' g).
+    let dense = nullspace.basis == BasisKind::Dense;
+    let (polytope, rounded) = rounding::apply(polytope, settings.rounding, dense, settings.seed)?;
     let force_max = if n <= settings.exact_fmax_limit && dimension > 0 {
         let mut fm = vec![0.0; n];
         let mut pinned = vec![false; n];
@@ -715,6 +728,8 @@ fn finish(
         polytope,
         chain,
         force_max,
+        rounding: rounded.summary,
+        rounding_seconds: rounded.seconds,
         setup_seconds: t0.elapsed().as_secs_f64(),
     })
 }
@@ -895,6 +910,12 @@ impl RunState {
                     ch.a.len(),
                     ch.f.len(),
                     ch.slack.len()
+                ));
+            }
+            // The coordinates must mean the same directions (e.g. the same rounding).
+            if k > 0 && crate::rounding::coordinate_mismatch(&setup.polytope, ch) > 1e-6 {
+                return Err(format!(
+                    "chain {c}: its forces are not f0 + W a for this setup's directions (a different rounding?)"
                 ));
             }
         }
