@@ -435,12 +435,14 @@ impl SoftDisks {
     fn maybe_rebuild(&mut self) {
         if !self.needs_rebuild {
             let lim = 0.25 * self.skin * self.skin;
-            self.needs_rebuild = self.x.chunks_exact(2).zip(self.x_ref.chunks_exact(2)).any(
-                |(a, b)| {
-                    let (dx, dy) = (a[0] - b[0], a[1] - b[1]);
-                    dx * dx + dy * dy > lim
-                },
-            );
+            self.needs_rebuild =
+                self.x
+                    .chunks_exact(2)
+                    .zip(self.x_ref.chunks_exact(2))
+                    .any(|(a, b)| {
+                        let (dx, dy) = (a[0] - b[0], a[1] - b[1]);
+                        dx * dx + dy * dy > lim
+                    });
         }
         if self.needs_rebuild {
             self.rebuild();
@@ -908,7 +910,11 @@ fn build(
     let file = PackingFile {
         format: FORMAT_NAME.to_string(),
         version: FORMAT_VERSION,
-        name: format!("jammed-{n}-{}-s{}", s.radii.to_string().replace(':', ""), s.seed),
+        name: format!(
+            "jammed-{n}-{}-s{}",
+            s.radii.to_string().replace(':', ""),
+            s.seed
+        ),
         dimension: 2,
         periodic_box: Some(lbox.to_vec()),
         contact_tolerance: Some(tol),
@@ -934,8 +940,18 @@ mod tests {
         for (text, law) in [
             ("bidisperse", RadiusLaw::Bidisperse { ratio: 1.4 }),
             ("bidisperse:1.2", RadiusLaw::Bidisperse { ratio: 1.2 }),
-            ("uniform:0.2", RadiusLaw::Uniform { polydispersity: 0.2 }),
-            ("lognormal:0.3", RadiusLaw::LogNormal { polydispersity: 0.3 }),
+            (
+                "uniform:0.2",
+                RadiusLaw::Uniform {
+                    polydispersity: 0.2,
+                },
+            ),
+            (
+                "lognormal:0.3",
+                RadiusLaw::LogNormal {
+                    polydispersity: 0.3,
+                },
+            ),
         ] {
             let parsed = RadiusLaw::parse(text).unwrap();
             assert_eq!(parsed, law);
@@ -979,11 +995,7 @@ mod tests {
     /// The pair through the periodic boundary is found with its image.
     #[test]
     fn neighbour_list_wraps_around_the_box() {
-        let mut sys = SoftDisks::new(
-            10.0,
-            vec![0.5; 3],
-            vec![0.2, 5.0, 9.5, 5.0, 5.0, 5.0],
-        );
+        let mut sys = SoftDisks::new(10.0, vec![0.5; 3], vec![0.2, 5.0, 9.5, 5.0, 5.0, 5.0]);
         let mut f = vec![0.0; 6];
         let ev = sys.eval(&mut f);
         // disks 0 and 1 overlap through x = 0 (distance 0.7), disk 2 is alone.

@@ -10,12 +10,12 @@
 use crate::constraints::{ForceClasses, ForceNetwork};
 use crate::error::{FneError, Result};
 use crate::interior::{self, InteriorSettings};
-use crate::multiscale::{self, LevelSummary};
 use crate::local::{self, LocalBasis, LocalSettings};
+use crate::multiscale::{self, LevelSummary};
 use crate::nullspace::{self, NullSpaceSettings};
 use crate::observe::{self, ChainObservations, ClassResult, HistogramSpec, SlowestForce};
-use crate::rounding::{self, Rounding, RoundingSummary};
 use crate::projected::{ProjectionWork, Projector, ProjectorSettings};
+use crate::rounding::{self, Rounding, RoundingSummary};
 use crate::sampler::{
     chain_rng, ChainSettings, ChainState, DirectionSource, Directions, MoveKind, Polytope, Scratch,
 };
@@ -406,12 +406,7 @@ fn prepare_local(
         residual_particular,
         levels,
     };
-    let polytope = Polytope::new(
-        offset,
-        directions,
-        net.inequalities.clone(),
-        net.force_unit,
-    );
+    let polytope = Polytope::new(offset, directions, net.inequalities.clone(), net.force_unit);
     Ok(Parts {
         net,
         nullspace,

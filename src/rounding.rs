@@ -443,9 +443,23 @@ fn affine(
     let w = dense_columns(stored(p)?);
     let xq = Mat::from_fn(n, d, |i, j| x[i] * q[(i, j)]);
     let mut m = Mat::<f64>::zeros(d, d);
-    matmul(m.as_mut(), Accum::Replace, w.transpose(), xq.as_ref(), 1.0, Par::Seq);
+    matmul(
+        m.as_mut(),
+        Accum::Replace,
+        w.transpose(),
+        xq.as_ref(),
+        1.0,
+        Par::Seq,
+    );
     let mut wm = Mat::<f64>::zeros(n, d);
-    matmul(wm.as_mut(), Accum::Replace, w.as_ref(), m.as_ref(), 1.0, Par::Seq);
+    matmul(
+        wm.as_mut(),
+        Accum::Replace,
+        w.as_ref(),
+        m.as_ref(),
+        1.0,
+        Par::Seq,
+    );
     let current = polytope_with(p, &wm);
     let f0 = &p.offset;
     pilot.a = (0..d)
@@ -676,7 +690,10 @@ pub fn coordinate_mismatch(p: &Polytope, c: &ChainState) -> f64 {
 /// The stored columns of `p` (the dense route always stores them).
 fn stored(p: &Polytope) -> Result<&Directions> {
     p.columns().ok_or_else(|| {
-        FneError::setting("rounding", "rounding needs stored directions (the dense route)")
+        FneError::setting(
+            "rounding",
+            "rounding needs stored directions (the dense route)",
+        )
     })
 }
 

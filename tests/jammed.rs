@@ -73,7 +73,10 @@ fn soft_forces_are_a_balanced_member_and_the_ensemble_has_positive_dimension() {
         let live = n - rattlers;
         assert!((r.z - 2.0 * r.contacts as f64 / live as f64).abs() < 1e-12);
         // More contacts than the isostatic count plus the three stress rows.
-        assert!(r.contacts > 2 * live - 2 + 3, "n {n} seed {seed}: not hyperstatic");
+        assert!(
+            r.contacts > 2 * live - 2 + 3,
+            "n {n} seed {seed}: not hyperstatic"
+        );
         assert!(r.excess_z > 0.0);
 
         // Labels follow the radii.
@@ -142,7 +145,10 @@ fn isotropic_and_pressure_targets() {
     let miss = stress_residual(&net, &j.forces);
     // Row values at pressure 1: anisotropy row = a p, shear row = σxy / p.
     let own = j.report.anisotropy.abs().max(j.report.shear.abs());
-    assert!(miss > 1e-6 && (miss - own).abs() < 1e-9, "{miss:e} vs {own:e}");
+    assert!(
+        miss > 1e-6 && (miss - own).abs() < 1e-9,
+        "{miss:e} vs {own:e}"
+    );
 
     s.stress = StressChoice::Pressure;
     let j = jammed::jammed(&s).unwrap();
@@ -190,14 +196,22 @@ fn fixed_phi_and_unjammed_phi() {
     s.density = Density::Phi(0.70);
     let e = jammed::jammed(&s).unwrap_err();
     assert!(
-        matches!(&e, FneError::Setting { name, .. } if name == "phi") && e.to_string().contains("not jammed"),
+        matches!(&e, FneError::Setting { name, .. } if name == "phi")
+            && e.to_string().contains("not jammed"),
         "{e}"
     );
 }
 
 #[test]
 fn bad_settings_are_rejected() {
-    for law in ["gaussian:0.2", "uniform", "uniform:0.6", "lognormal:-1", "bidisperse:0.5", "uniform:x"] {
+    for law in [
+        "gaussian:0.2",
+        "uniform",
+        "uniform:0.6",
+        "lognormal:-1",
+        "bidisperse:0.5",
+        "uniform:x",
+    ] {
         assert!(
             matches!(RadiusLaw::parse(law), Err(FneError::Setting { .. })),
             "{law}"
@@ -231,7 +245,9 @@ fn cli_is_deterministic_by_seed_and_writes_forces() {
     let d = scratch("det");
     let run = |seed: &str, out: &str, extra: &[&str]| {
         let st = fne()
-            .args(["generate", "jammed", "--n", "64", "--seed", seed, "--quiet", "--out"])
+            .args([
+                "generate", "jammed", "--n", "64", "--seed", seed, "--quiet", "--out",
+            ])
             .arg(d.join(out))
             .args(extra)
             .status()
@@ -249,7 +265,10 @@ fn cli_is_deterministic_by_seed_and_writes_forces() {
     let mut s = JammedSettings::new(64);
     s.seed = 3;
     let j = jammed::jammed(&s).unwrap();
-    assert_eq!(a, (serde_json::to_string_pretty(&j.file).unwrap()).into_bytes());
+    assert_eq!(
+        a,
+        (serde_json::to_string_pretty(&j.file).unwrap()).into_bytes()
+    );
     let text = std::fs::read_to_string(&forces).unwrap();
     let f: Vec<f64> = text
         .lines()
@@ -291,7 +310,10 @@ fn cli_bad_input_fails_cleanly_without_output() {
         assert_eq!(o.status.code(), Some(2), "{args:?}");
         assert!(!o.stderr.is_empty());
         assert!(!out.exists(), "{args:?} left a file");
-        assert!(std::fs::read_dir(&d).unwrap().next().is_none(), "{args:?} left a temp file");
+        assert!(
+            std::fs::read_dir(&d).unwrap().next().is_none(),
+            "{args:?} left a temp file"
+        );
     }
     let _ = std::fs::remove_dir_all(&d);
 }

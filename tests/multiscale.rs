@@ -38,7 +38,11 @@ fn second_moment(
     };
     let setup = prepare(net, &settings).unwrap();
     if coarse_levels > 0 {
-        assert!(setup.nullspace.levels.len() >= 4, "{:?}", setup.nullspace.levels);
+        assert!(
+            setup.nullspace.levels.len() >= 4,
+            "{:?}",
+            setup.nullspace.levels
+        );
     }
     let mut state = RunState::new(&setup, &settings);
     state.burn_in(&setup).unwrap();
@@ -80,7 +84,10 @@ fn coarse_levels_and_a_long_wheel_chain_agree_on_the_second_moment() {
     let (zc, zw) = (z(coarse, reference), z(wrong, reference));
     eprintln!("z(coarse) = {zc:.2}, z(anisotropic reference) = {zw:.2}");
     assert!(zc.abs() < 5.0, "coarse-level chains disagree: z = {zc:.2}");
-    assert!(zw.abs() > 5.0, "the anisotropic <f^2> was not rejected: z = {zw:.2}");
+    assert!(
+        zw.abs() > 5.0,
+        "the anisotropic <f^2> was not rejected: z = {zw:.2}"
+    );
 }
 
 #[test]
@@ -96,8 +103,21 @@ fn wheels_alone_leave_a_burn_in_bias_that_coarse_levels_remove() {
     assert!(zc.abs() < 5.0, "coarse-level chains disagree: z = {zc:.2}");
     // The wheels-only chains are still drifting: R-hat flags them (and their estimate is low
     // by ~0.4%, about 4 of its own, drift-inflated, standard errors: shown, not asserted).
-    assert!(coarse.3 < 1.01 && reference.3 < 1.01, "coarse R-hat {:.3}", coarse.3);
-    assert!(wheels.3 > 1.01, "wheels-only R-hat {:.3} did not flag the drift", wheels.3);
+    assert!(
+        coarse.3 < 1.01 && reference.3 < 1.01,
+        "coarse R-hat {:.3}",
+        coarse.3
+    );
+    assert!(
+        wheels.3 > 1.01,
+        "wheels-only R-hat {:.3} did not flag the drift",
+        wheels.3
+    );
     // per sample the coarse levels mix <f^2> much faster
-    assert!(coarse.2 > 3.0 * wheels.2, "ESS {:.0} vs {:.0}", coarse.2, wheels.2);
+    assert!(
+        coarse.2 > 3.0 * wheels.2,
+        "ESS {:.0} vs {:.0}",
+        coarse.2,
+        wheels.2
+    );
 }

@@ -87,7 +87,11 @@ fn rounded_sliver_matches_the_exact_face_law() {
     assert!(zw > 5.0, "wrong reference Beta(1,4) not rejected ({zw:.2})");
     eprintln!("Beta(1,3): max |z| {z:.2} over {used} bins; Beta(1,4): {zw:.2}");
     assert!(res.min_force_seen_relative >= -1e-12);
-    assert!(res.final_residual < 1e-12, "residual {:e}", res.final_residual);
+    assert!(
+        res.final_residual < 1e-12,
+        "residual {:e}",
+        res.final_residual
+    );
 
     // Unrounded, same seed and length: the chain has not mixed (what is true, pinned).
     let (_, off) = sample(&net, &settings(20_000, 2, 7, Rounding::Off));
@@ -137,7 +141,10 @@ fn rounded_and_unrounded_chains_agree_bin_by_bin() {
     }
     // The inclined bonds are small (few bins on this range): compare their means.
     for name in ["bond60", "bond120"] {
-        let (a, b) = (common::class(&on.classes, name), common::class(&off.classes, name));
+        let (a, b) = (
+            common::class(&on.classes, name),
+            common::class(&off.classes, name),
+        );
         let z = (a.mean - b.mean).abs() / (a.mean_se.powi(2) + b.mean_se.powi(2)).sqrt();
         assert!(z < 5.0, "{name}: <f> {} vs {} (|z| {z:.2})", a.mean, b.mean);
     }
@@ -188,7 +195,10 @@ fn rounding_raises_the_ess_near_tau_c() {
     let r = &setup.rounding;
     assert!(r.dikin_condition.expect("dikin") > 1e6);
     assert_eq!(r.pilot_sweeps, fne::rounding::PILOT_SWEEPS);
-    let (before, after) = (r.condition_before.expect("before"), r.condition_after.expect("after"));
+    let (before, after) = (
+        r.condition_before.expect("before"),
+        r.condition_after.expect("after"),
+    );
     assert!(after < before, "pilot condition {before} -> {after}");
     assert!(setup.rounding_seconds > 0.0 && setup.rounding_seconds <= setup.setup_seconds);
 }
@@ -209,7 +219,10 @@ fn auto_rounds_slivers_only_and_on_needs_the_dense_route() {
     let s = prep(&iso, Rounding::Auto, BasisKind::Dense).expect("iso");
     assert!(!s.rounding.applied, "{}", s.rounding.note);
     assert!((s.rounding.dikin_condition.expect("dikin") - 1.0).abs() < 1e-9);
-    assert!(s.rounding.conditions.is_empty(), "no pilot when not applied");
+    assert!(
+        s.rounding.conditions.is_empty(),
+        "no pilot when not applied"
+    );
     let s = prep(&thin, Rounding::Auto, BasisKind::Dense).expect("thin");
     assert!(s.rounding.applied, "{}", s.rounding.note);
     let s = prep(&thin, Rounding::Off, BasisKind::Dense).expect("off");
@@ -219,7 +232,10 @@ fn auto_rounds_slivers_only_and_on_needs_the_dense_route() {
     assert!(!s.rounding.applied);
     match prep(&thin, Rounding::On, BasisKind::Local) {
         Err(FneError::Setting { name, .. }) => assert_eq!(name, "rounding"),
-        other => panic!("expected a setting error, got {:?}", other.map(|s| s.rounding)),
+        other => panic!(
+            "expected a setting error, got {:?}",
+            other.map(|s| s.rounding)
+        ),
     }
 }
 
@@ -249,7 +265,10 @@ fn resumed_rounded_run_equals_uninterrupted_run() {
     resumed.check_against(&again).expect("fits");
     // The unrounded setup does not fit the rounded coordinates.
     let plain = pipeline::prepare(net.clone(), &settings(4000, 2, 3, Rounding::Off)).expect("off");
-    assert!(resumed.check_against(&plain).is_err(), "unrounded setup accepted");
+    assert!(
+        resumed.check_against(&plain).is_err(),
+        "unrounded setup accepted"
+    );
     resumed.advance(&again, 4000).expect("advance");
     let a = serde_json::to_string(&resumed.results(&again).expect("results")).expect("json");
     let b = serde_json::to_string(&whole).expect("json");
@@ -352,7 +371,11 @@ fn cli_kill_and_resume_with_rounding_is_byte_identical() {
         .output()
         .expect("run");
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    for f in ["histograms.csv", "summary.json", fne::checkpoint::CHECKPOINT_FILE] {
+    for f in [
+        "histograms.csv",
+        "summary.json",
+        fne::checkpoint::CHECKPOINT_FILE,
+    ] {
         let b = std::fs::read(d2.join(f)).expect("uninterrupted");
         assert!(
             std::fs::read(d1.join(f)).expect("resumed") == b,
