@@ -122,14 +122,7 @@ pub fn disordered(n: usize, seed: u64, dilution: f64) -> Result<PackingFile> {
         .map(|(c, _)| c)
         .collect();
     file.name = format!("diluted-{n}x{n}-s{seed}-d{dilution}");
-    file.target = TargetSpec::Stress {
-        pressure: Some(1.0),
-        anisotropy: Some(0.0),
-        shear: Some(0.0),
-        angle_deg: Some(0.0),
-        tensor: None,
-        volume: None,
-    };
+    file.target = TargetSpec::isotropic(1.0);
     Ok(file)
 }
 

@@ -139,6 +139,20 @@ pub enum TargetSpec {
     },
 }
 
+impl TargetSpec {
+    /// Isotropic stress at pressure `pressure` (no anisotropy, no shear; the box volume).
+    pub fn isotropic(pressure: f64) -> TargetSpec {
+        TargetSpec::Stress {
+            pressure: Some(pressure),
+            anisotropy: Some(0.0),
+            shear: Some(0.0),
+            angle_deg: Some(0.0),
+            tensor: None,
+            volume: None,
+        }
+    }
+}
+
 /// Kind of a resolved contact.
 #[derive(Debug, Clone, PartialEq)]
 pub enum ContactKind {

@@ -851,14 +851,7 @@ fn build(
             tensor: None,
             volume: None,
         },
-        StressChoice::Isotropic => TargetSpec::Stress {
-            pressure: Some(1.0),
-            anisotropy: Some(0.0),
-            shear: Some(0.0),
-            angle_deg: Some(0.0),
-            tensor: None,
-            volume: None,
-        },
+        StressChoice::Isotropic => TargetSpec::isotropic(1.0),
     };
     let bidisperse = s.radii.is_bidisperse();
     let contacts = kept
