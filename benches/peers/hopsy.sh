@@ -11,6 +11,9 @@
 #   hopsy: process CPU time of its measured sampling call).
 #   HOPSY_BASIS=wheel: give hopsy fne's wheel basis (fne export --basis-out) instead of the
 #   dense orthonormal null space (scipy SVD, infeasible at N = 4096).
+#   HOPSY_START=fne: start hopsy's chains from equilibrated fne states (the last sample of two
+#   extra one-chain fne runs, seeds 101 and 102, START_BURN burn-in sweeps, default 2000)
+#   instead of the interior point x0: removes hopsy's burn-in transient (not charged to it).
 # Creates a venv in ${VENV:-/tmp/fne-hopsy-venv} with hopsy, numpy and scipy.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
@@ -35,6 +38,13 @@ fi
 /usr/bin/time -f "%U %S" -o "$TMP/fne-cpu.txt" \
   "$FNE" sample "$GEOM" --out "$TMP/fne" --basis "$BASIS" --samples "$SAMPLES" --burn-in 200 \
   --chains 2 --checkpoint-secs 1e9 --quiet ${FNE_ARGS:-}
+if [[ ${HOPSY_START:-x0} == fne ]]; then
+  for i in 1 2; do
+    "$FNE" sample "$GEOM" --out "$TMP/start-$i" --basis "$BASIS" --samples 20 --chains 1 \
+      --seed $((100 + i)) --burn-in "${START_BURN:-2000}" --checkpoint-secs 1e9 --quiet
+  done
+  EXTRA+=(--start "$TMP/start-1/last-sample.csv,$TMP/start-2/last-sample.csv")
+fi
 "$VENV/bin/python" benches/peers/hopsy_compare.py "$TMP/polytope.json" "$TMP/fne" \
   --budget "$BUDGET" --methods "$METHODS" --fne-cpu "$TMP/fne-cpu.txt" "${EXTRA[@]}"
 rm -rf "$TMP"

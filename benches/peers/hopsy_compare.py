@@ -71,6 +71,24 @@ def histogram(x, edges):
     return counts, dens, se
 
 
+def warm_start(path, x0, N, Ws):
+    """Coordinates z with x0 + N z = f for the forces f in `path` (contact,force CSV)."""
+    f = np.loadtxt(path, delimiter=",", skiprows=1)[:, 1]
+    if f.shape != x0.shape:
+        sys.exit(f"{path}: {f.shape[0]} forces, the export has {x0.shape[0]}")
+    if Ws is None:
+        z = N.T @ (f - x0)  # N orthonormal
+    else:
+        import scipy.sparse.linalg
+        z = scipy.sparse.linalg.spsolve((Ws.T @ Ws).tocsc(), Ws.T @ (f - x0))
+    r = np.abs(x0 + N @ z - f).max()
+    slack = (x0 + N @ z).min()
+    print(f"warm start {path}: |x0 + N z - f| = {r:.1e}, min force {slack:.3g}")
+    if r > 1e-9 or slack <= 0:
+        sys.exit(f"{path}: not a point of this polytope (residual {r:.1e}, min force {slack:.3g})")
+    return z
+
+
 def make_proposal(name, problem, x0, d):
     p = getattr(hopsy, name)
     if name in ("UniformCoordinateHitAndRunProposal", "UniformHitAndRunProposal"):
@@ -93,6 +111,8 @@ def main():
     ap.add_argument("--basis", help="wheel basis triplets from `fne export --basis-out` (skip the SVD)")
     ap.add_argument("--fne-cpu", help="file with fne's user and system CPU seconds")
     ap.add_argument("--thinning", type=int, default=0, help="steps per sample (0: D)")
+    ap.add_argument("--start", help="comma-separated force CSVs (fne's last-sample.csv), one per "
+                    "chain: warm starts drawn from fne's stationary chains instead of x0")
     a = ap.parse_args()
 
     e = json.load(open(a.export))
@@ -125,6 +145,12 @@ def main():
           f"({kind}, {t_null:.1f} s), |A x0 - b| = {res:.1e}, min x0 = {x0.min():.3g}")
     problem = hopsy.Problem(-N, x0.copy())
     z0 = np.zeros(d)
+    starts = [z0] * a.chains
+    if a.start:
+        files = a.start.split(",")
+        if len(files) != a.chains:
+            sys.exit(f"--start: {len(files)} files for {a.chains} chains")
+        starts = [warm_start(fn, x0, N, Ws) for fn in files]
     thin = a.thinning or d
 
     fne_s = json.load(open(f"{a.fne_run}/summary.json"))
@@ -150,7 +176,7 @@ def main():
     for name in a.methods.split(","):
         try:
             prop = make_proposal(name, problem, z0, d)
-            mk = lambda: [hopsy.MarkovChain(problem, prop, starting_point=z0) for _ in range(a.chains)]
+            mk = lambda: [hopsy.MarkovChain(problem, prop, starting_point=z) for z in starts]
             rngs = [hopsy.RandomNumberGenerator(seed=11 + i) for i in range(a.chains)]
             chains = mk()
             # calibration (doubling until 5 % of the budget), then burn-in of 10 % of the
