@@ -14,6 +14,7 @@
 #   HOPSY_START=fne: start hopsy's chains from equilibrated fne states (the last sample of two
 #   extra one-chain fne runs, seeds 101 and 102, START_BURN burn-in sweeps, default 2000)
 #   instead of the interior point x0: removes hopsy's burn-in transient (not charged to it).
+#   HOPSY_SAVE=PATH.npy: keep hopsy's forces (float32) for re-analysis.
 # Creates a venv in ${VENV:-/tmp/fne-hopsy-venv} with hopsy, numpy and scipy.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
@@ -45,6 +46,7 @@ if [[ ${HOPSY_START:-x0} == fne ]]; then
   done
   EXTRA+=(--start "$TMP/start-1/last-sample.csv,$TMP/start-2/last-sample.csv")
 fi
+[ -n "${HOPSY_SAVE:-}" ] && EXTRA+=(--save "$HOPSY_SAVE")
 "$VENV/bin/python" benches/peers/hopsy_compare.py "$TMP/polytope.json" "$TMP/fne" \
   --budget "$BUDGET" --methods "$METHODS" --fne-cpu "$TMP/fne-cpu.txt" "${EXTRA[@]}"
 rm -rf "$TMP"

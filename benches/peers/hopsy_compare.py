@@ -38,36 +38,69 @@ N_BATCHES = 20
 MIN_COUNT = 50
 
 
+def batch_tau(bm):
+    """bm: (chains, M, k) batch means of k quantities. Returns (var_batch, tau) per quantity:
+    the sample variance of all batch means about their pooled mean and tau_b = 1 + 2 sum rho
+    of the batch-mean series (autocovariances within chains, centred on the pooled mean, 1/M
+    normalised, Geyer initial positive + monotone sequence over lag pairs, clamped >= 1):
+    the estimator of fne's diagnostics::batch_means_variance, vectorised over quantities."""
+    c, m, k = bm.shape
+    total = c * m
+    mu = bm.reshape(-1, k).mean(axis=0)
+    d = bm - mu
+
+    def gamma(lag):
+        return (d[:, : m - lag, :] * d[:, lag:, :]).sum(axis=(0, 1)) / total
+
+    g0 = gamma(0)
+    var_batch = g0 * total / (total - 1)
+    tau = np.full(k, -1.0)
+    prev = np.full(k, np.inf)
+    alive = g0 > 0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        lag = 0
+        while 2 * lag + 1 < m:
+            pair = (gamma(2 * lag) + gamma(2 * lag + 1)) / g0
+            alive &= pair > 0
+            pair = np.minimum(pair, prev)
+            prev = np.where(alive, pair, prev)
+            tau = np.where(alive, tau + 2 * pair, tau)
+            lag += 1
+    return var_batch, np.maximum(tau, 1.0)
+
+
 def batch_means_ess(x):
-    """x: (chains, draws, n). ESS per column from batch means, pooled over chains (as fne)."""
+    """x: (chains, draws, n). ESS per column from batch means (N_BATCHES per chain), pooled
+    over chains and corrected for the correlation of the batch means (as fne)."""
     c, d, n = x.shape
     blen = d // N_BATCHES
     xs = x[:, : blen * N_BATCHES, :]
     total = c * blen * N_BATCHES
-    mean = xs.reshape(-1, n).mean(axis=0)
     var = xs.reshape(-1, n).var(axis=0)
-    bm = xs.reshape(c, N_BATCHES, blen, n).mean(axis=2).reshape(-1, n)
-    vb = blen * ((bm - mean) ** 2).sum(axis=0) / (bm.shape[0] - 1)
+    bm = xs.reshape(c, N_BATCHES, blen, n).mean(axis=2)
+    vb, tau = batch_tau(bm)
+    sigma2 = blen * vb * tau
     with np.errstate(divide="ignore", invalid="ignore"):
-        ess = np.where(vb > 0, total * var / vb, np.inf)
+        ess = np.where(sigma2 > 0, total * var / sigma2, np.inf)
     return ess
 
 
 def histogram(x, edges):
-    """Pooled density of all entries of x (chains, draws, n) on edges, batch-means errors."""
+    """Pooled density of all entries of x (chains, draws, n) on edges, batch-means errors
+    (corrected for batch-mean correlation, as fne)."""
     c, d, n = x.shape
     blen = d // N_BATCHES
     w = np.diff(edges)
     counts = np.zeros(len(w))
-    dens_b = []
+    dens_b = np.zeros((c, N_BATCHES, len(w)))
     for ch in range(c):
         for j in range(N_BATCHES):
             h, _ = np.histogram(x[ch, j * blen : (j + 1) * blen, :].ravel(), bins=edges)
             counts += h
-            dens_b.append(h / (blen * n * w))
-    dens_b = np.array(dens_b)
+            dens_b[ch, j] = h / (blen * n * w)
     dens = counts / (c * N_BATCHES * blen * n * w)
-    se = dens_b.std(axis=0, ddof=1) / np.sqrt(dens_b.shape[0])
+    vb, tau = batch_tau(dens_b)
+    se = np.sqrt(vb * tau / (c * N_BATCHES))
     return counts, dens, se
 
 
@@ -111,6 +144,7 @@ def main():
     ap.add_argument("--basis", help="wheel basis triplets from `fne export --basis-out` (skip the SVD)")
     ap.add_argument("--fne-cpu", help="file with fne's user and system CPU seconds")
     ap.add_argument("--thinning", type=int, default=0, help="steps per sample (0: D)")
+    ap.add_argument("--save", help="write hopsy's forces of the best method to this .npy")
     ap.add_argument("--start", help="comma-separated force CSVs (fne's last-sample.csv), one per "
                     "chain: warm starts drawn from fne's stationary chains instead of x0")
     a = ap.parse_args()
@@ -217,6 +251,9 @@ def main():
     if best is None:
         sys.exit("no hopsy method ran")
     name, rate, f, cpu_rate = best
+    if a.save:
+        np.save(a.save, f.astype(np.float32))
+        print(f"wrote {a.save} (float32 forces, shape {f.shape})")
     print(f"fne/hopsy ESS/s of the slowest force: {fne_rate / rate:.3g} (hopsy best: {name})")
     if fne_cpu:
         print(f"fne/hopsy ESS per CPU second: {fne_ess / fne_cpu / cpu_rate:.3g}")
