@@ -10,7 +10,9 @@
 #   CPU second (fne: user+sys of the whole `fne sample` process, setup and burn-in included;
 #   hopsy: process CPU time of its measured sampling call).
 #   HOPSY_BASIS=wheel: give hopsy fne's wheel basis (fne export --basis-out) instead of the
-#   dense orthonormal null space (scipy SVD, infeasible at N = 4096).
+#   dense orthonormal null space (scipy SVD, infeasible at N = 4096). HOPSY_BASIS=wheel-qr:
+#   an orthonormal basis from numpy's QR of the wheel basis (what a hopsy user would sample
+#   in, as with the SVD, but feasible at N = 4096).
 #   HOPSY_START=fne: start hopsy's chains from equilibrated fne states (the last sample of two
 #   extra one-chain fne runs, seeds 101 and 102, START_BURN burn-in sweeps, default 2000)
 #   instead of the interior point x0: removes hopsy's burn-in transient (not charged to it).
@@ -30,9 +32,10 @@ if [[ $GEOM == hex:* ]]; then
   GEOM=$TMP/geom.json
 fi
 EXTRA=()
-if [[ ${HOPSY_BASIS:-orthonormal} == wheel ]]; then
+if [[ ${HOPSY_BASIS:-orthonormal} == wheel || ${HOPSY_BASIS:-} == wheel-qr ]]; then
   "$FNE" export "$GEOM" --out "$TMP/polytope.json" --basis-out "$TMP/basis.json"
   EXTRA=(--basis "$TMP/basis.json")
+  [[ $HOPSY_BASIS == wheel-qr ]] && EXTRA+=(--orthonormalize)
 else
   "$FNE" export "$GEOM" --out "$TMP/polytope.json"
 fi

@@ -144,6 +144,8 @@ def main():
     ap.add_argument("--basis", help="wheel basis triplets from `fne export --basis-out` (skip the SVD)")
     ap.add_argument("--fne-cpu", help="file with fne's user and system CPU seconds")
     ap.add_argument("--thinning", type=int, default=0, help="steps per sample (0: D)")
+    ap.add_argument("--orthonormalize", action="store_true",
+                    help="with --basis: hand hopsy Q of the QR of W (orthonormal, like null_space)")
     ap.add_argument("--save", help="write hopsy's forces of the best method to this .npy")
     ap.add_argument("--start", help="comma-separated force CSVs (fne's last-sample.csv), one per "
                     "chain: warm starts drawn from fne's stationary chains instead of x0")
@@ -168,6 +170,10 @@ def main():
         aw = abs(A @ Ws).max()
         N = Ws.toarray()
         kind = f"wheel basis (dropped {wb['dropped']}), |A W| = {aw:.1e}"
+        if a.orthonormalize:
+            N, _ = np.linalg.qr(N)  # an orthonormal basis of null(A) without the dense SVD
+            Ws = None
+            kind += f", orthonormalised (QR), |A Q| = {abs(A @ N).max():.1e}"
     else:
         Ws = None
         N = scipy.linalg.null_space(A.toarray())
