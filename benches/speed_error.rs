@@ -28,7 +28,9 @@
 //! table and the SVG are assembled from every CSV in DATA, so scenes can be run separately.
 //!
 //! Usage: `cargo bench --bench speed_error -- [--quick] [--svg PATH] [--data DIR]
-//! [--only NAME[,NAME...]] [--skip NAME[,NAME...]]` (default SVG docs/figures/speed-error.svg;
+//! [--only NAME[,NAME...]] [--skip NAME[,NAME...]] [--render]` (default SVG
+//! docs/figures/speed-error.svg, and the CPU-time figure next to it with `-cpu`; `--render`
+//! runs nothing and redraws table and figures from the CSVs;
 //! `--quick` stops each sweep after its first two counts and uses 10x their largest for the
 //! reference).
 
@@ -455,41 +457,62 @@ fn main() {
         );
     }
 
-    let mut series = Vec::new();
-    for name in order {
-        let pts: Vec<&Point> = rows
-            .iter()
-            .filter(|r| r.scene == name)
-            .map(|r| &r.p)
-            .collect();
-        if pts.is_empty() {
-            continue;
+    // one figure against wall seconds (SVG), one against CPU seconds (SVG with `-cpu`)
+    let cpu_svg = svg.with_file_name(format!(
+        "{}-cpu.svg",
+        svg.file_stem()
+            .and_then(|s| s.to_str())
+            .unwrap_or("speed-error")
+    ));
+    for (path, cpu) in [(&svg, false), (&cpu_svg, true)] {
+        let t = |p: &Point| if cpu { p.cpu_seconds } else { p.seconds };
+        let mut series = Vec::new();
+        for name in order {
+            let pts: Vec<&Point> = rows
+                .iter()
+                .filter(|r| r.scene == name)
+                .map(|r| &r.p)
+                .collect();
+            if pts.is_empty() {
+                continue;
+            }
+            let x: Vec<f64> = pts.iter().map(|p| t(p).max(0.005)).collect();
+            let y: Vec<f64> = pts.iter().map(|p| p.l1).collect();
+            series.push(Series::line(name, x, y));
         }
-        let x: Vec<f64> = pts.iter().map(|p| p.seconds).collect();
-        let y: Vec<f64> = pts.iter().map(|p| p.l1).collect();
-        series.push(Series::line(name, x, y));
-    }
-    // guide: error ∝ t^(-1/2) through the first point of the first scene
-    if let Some(p) = rows.first().map(|r| &r.p) {
-        let t: Vec<f64> = [1.0, 1e4].iter().map(|k| p.seconds * k).collect();
-        let e: Vec<f64> = t
+        // guide: error ∝ t^(-1/2) through the last point of the first scene
+        if let Some(p) = rows
             .iter()
-            .map(|ti| p.l1 * (ti / p.seconds).powf(-0.5))
-            .collect();
-        series.push(Series::dashed("∝ t^(-1/2)", t, e));
+            .rev()
+            .find(|r| r.scene == rows[0].scene)
+            .map(|r| &r.p)
+        {
+            let t0 = t(p).max(0.005);
+            let ts: Vec<f64> = [1e-2, 1e3].iter().map(|k| t0 * k).collect();
+            let e: Vec<f64> = ts.iter().map(|ti| p.l1 * (ti / t0).powf(-0.5)).collect();
+            series.push(Series::dashed("∝ t^(-1/2)", ts, e));
+        }
+        let fig = Figure {
+            title: if cpu {
+                "L1 error of P(f/<f>) against CPU time (2 chains, both threads)".into()
+            } else {
+                "L1 error of P(f/<f>) against wall time (2 chains)".into()
+            },
+            x_label: if cpu {
+                "CPU seconds (setup + burn-in + sampling, both threads)".into()
+            } else {
+                "wall seconds (setup + burn-in + sampling)".into()
+            },
+            y_label: "L1 error".into(),
+            x_scale: Scale::Log,
+            y_scale: Scale::Log,
+            series,
+            ..Default::default()
+        };
+        if let Err(e) = render_svg(&fig, path) {
+            eprintln!("could not write {}: {e}", path.display());
+            std::process::exit(1);
+        }
+        eprintln!("wrote {}", path.display());
     }
-    let fig = Figure {
-        title: "L1 error of P(f/<f>) against wall time (2 chains)".into(),
-        x_label: "wall seconds (setup + burn-in + sampling)".into(),
-        y_label: "L1 error".into(),
-        x_scale: Scale::Log,
-        y_scale: Scale::Log,
-        series,
-        ..Default::default()
-    };
-    if let Err(e) = render_svg(&fig, &svg) {
-        eprintln!("could not write {}: {e}", svg.display());
-        std::process::exit(1);
-    }
-    eprintln!("wrote {}", svg.display());
 }
