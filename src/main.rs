@@ -315,6 +315,10 @@ struct SampleArgs {
     /// only. They relax the long-wavelength force fluctuations that wheels alone relax slowly.
     #[arg(long, default_value_t = 8)]
     coarse_levels: usize,
+    /// Coordinate moves: probability of an over-relaxed move that reflects the point through
+    /// the chord's midpoint instead of drawing on the chord (0 = plain hit-and-run).
+    #[arg(long, default_value_t = 0.0)]
+    reflect: f64,
     /// Dense route: rounding of the directions (affine scaling at the interior point) for thin
     /// polytopes near a failure threshold: off, auto (when the Dikin ellipsoid's condition
     /// number exceeds 10), on.
@@ -711,6 +715,7 @@ fn sample(args: SampleArgs) -> fne::Result<()> {
             n_batches: args.batches,
             basis: args.basis,
             coarse_levels: args.coarse_levels,
+            reflect: args.reflect,
             rounding: args.rounding,
             sweep_moves: args.sweep_moves,
             ..Default::default()

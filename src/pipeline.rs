@@ -90,6 +90,10 @@ pub struct SampleSettings {
     /// [`crate::multiscale`]); 0 gives wheels only. Default 8 (as many as the packing fits).
     #[serde(default = "default_coarse_levels")]
     pub coarse_levels: usize,
+    /// Probability of an over-relaxed (reflected) coordinate move, in [0, 1)
+    /// ([`ChainSettings::reflect`]). Default 0.
+    #[serde(default)]
+    pub reflect: f64,
     /// Dense route: rounding of the directions for thin polytopes ([`crate::rounding`]).
     /// Default off (also for checkpoints written before the field existed).
     #[serde(default)]
@@ -136,6 +140,7 @@ impl Default for SampleSettings {
             histogram_upper: None,
             coarse_levels: default_coarse_levels(),
             rounding: Rounding::Off,
+            reflect: 0.0,
             target_ess: None,
             max_samples_per_chain: DEFAULT_MAX_SAMPLES,
             sweep_moves: None,
@@ -177,6 +182,12 @@ impl SampleSettings {
         }
         if self.thin_sweeps == 0 {
             return Err(FneError::setting("thin", "must be at least 1 sweep"));
+        }
+        if !(0.0..1.0).contains(&self.reflect) {
+            return Err(FneError::setting(
+                "reflect",
+                format!("{} is not a probability in [0, 1)", self.reflect),
+            ));
         }
         if self.sweep_moves == Some(0) {
             return Err(FneError::setting("sweep-moves", "must be at least 1 move"));
@@ -694,6 +705,7 @@ fn finish(
     let chain = ChainSettings {
         moves,
         resync_every,
+        reflect: settings.reflect,
     };
     // Moves were chosen for the orthonormal basis; rounding keeps them (isotropic: W' g).
     let dense = nullspace.basis == BasisKind::Dense;

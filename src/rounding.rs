@@ -491,6 +491,7 @@ fn pilot_run(
     let chain = ChainSettings {
         moves: MoveKind::Coordinate,
         resync_every: (64 * d as u64).max(1000),
+        reflect: 0.0,
     };
     let m = (sweeps * d as u64 / stride) as usize;
     let mut x = Mat::<f64>::zeros(if want_cov { m } else { 0 }, d);

@@ -325,6 +325,12 @@ pub struct ChainSettings {
     pub moves: MoveKind,
     /// Recompute f from a every this many moves. Default: 64 sweeps' worth, at least 1000.
     pub resync_every: u64,
+    /// Probability that a coordinate move reflects the point through the chord's midpoint
+    /// (lambda = lo + hi: an involution of the chord that preserves length, so the uniform
+    /// measure stays invariant) instead of drawing uniformly on the chord (over-relaxation).
+    /// 0 (the default, and for checkpoints without the field) draws no extra random number.
+    #[serde(default)]
+    pub reflect: f64,
 }
 
 /// Scratch space for isotropic moves (one per chain; a batch cached here is only used by
@@ -388,7 +394,9 @@ impl ChainState {
         }
         for _ in 0..n {
             match (&p.source, settings.moves) {
-                (DirectionSource::Columns(_), MoveKind::Coordinate) => self.coordinate_move(p)?,
+                (DirectionSource::Columns(_), MoveKind::Coordinate) => {
+                    self.coordinate_move(p, settings.reflect)?
+                }
                 (DirectionSource::Columns(_), MoveKind::Isotropic) => {
                     self.isotropic_move(p, scratch)?
                 }
@@ -434,7 +442,19 @@ impl ChainState {
         Ok(Some(lo + (hi - lo) * u))
     }
 
-    fn coordinate_move(&mut self, p: &Polytope) -> Result<()> {
+    /// The mirror image of the current point (lambda = 0) in the chord `[lo, hi]`.
+    fn reflection(&mut self, lo: f64, hi: f64) -> Result<Option<f64>> {
+        if !(lo.is_finite() && hi.is_finite()) {
+            return self.pick(lo, hi);
+        }
+        if hi <= lo {
+            self.zero_chords += 1;
+            return Ok(None);
+        }
+        Ok(Some(lo + hi))
+    }
+
+    fn coordinate_move(&mut self, p: &Polytope, reflect: f64) -> Result<()> {
         let Some(dirs) = p.columns() else {
             return Err(FneError::setting(
                 "moves",
@@ -454,7 +474,12 @@ impl ChainState {
             // slack - lambda * gw >= 0
             Self::chord_end(&mut lo, &mut hi, self.slack[r], -gw[r], -1.0 / gw[r]);
         }
-        if let Some(lambda) = self.pick(lo, hi)? {
+        let lambda = if reflect > 0.0 && self.rng.random::<f64>() < reflect {
+            self.reflection(lo, hi)?
+        } else {
+            self.pick(lo, hi)?
+        };
+        if let Some(lambda) = lambda {
             for (&i, &w) in rows.iter().zip(vals) {
                 self.f[i as usize] += lambda * w;
             }

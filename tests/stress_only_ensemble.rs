@@ -5,18 +5,23 @@ mod common;
 use common::{class, max_abs_z};
 use fne::constraints::ForceNetwork;
 use fne::pipeline::{sample, SampleSettings};
+use fne::sampler::MoveKind;
 
 fn cdf(n: usize, total: f64) -> impl Fn(f64) -> f64 {
     move |x: f64| 1.0 - (1.0 - (x / total).clamp(0.0, 1.0)).powi(n as i32 - 1)
 }
 
 fn check(n: usize, samples: u64) {
+    check_with(n, samples, SampleSettings::default());
+}
+
+fn check_with(n: usize, samples: u64, base: SampleSettings) {
     let total = 2.5;
     let net = ForceNetwork::stress_only(n, total).unwrap();
     let settings = SampleSettings {
         samples_per_chain: samples,
         seed: 7,
-        ..Default::default()
+        ..base
     };
     let (setup, _, res) = sample(net, &settings).unwrap();
     assert_eq!(setup.nullspace.dimension, n - 1);
@@ -52,4 +57,21 @@ fn stress_only_ten_forces_follow_finite_size_boltzmann() {
 #[test]
 fn stress_only_hundred_forces_follow_finite_size_boltzmann() {
     check(100, 5_000);
+}
+
+/// Over-relaxed coordinate moves (reflection through the chord midpoint with probability
+/// 0.9) keep the uniform measure: the exact law holds, the wrong one is rejected.
+#[test]
+fn reflected_coordinate_moves_keep_the_finite_size_boltzmann_law() {
+    for n in [10, 100] {
+        check_with(
+            n,
+            5_000,
+            SampleSettings {
+                moves: Some(MoveKind::Coordinate),
+                reflect: 0.9,
+                ..Default::default()
+            },
+        );
+    }
 }
