@@ -45,6 +45,12 @@ pub enum FneError {
     #[error("numerical failure in {stage}: {detail}")]
     Numerical { stage: String, detail: String },
 
+    /// The adaptive umbrella windows of a biaxial scan (`fne scan`) cannot cover the range:
+    /// near `tau` the density of tau changes faster than the samples resolve within one bin,
+    /// or the window budget ran out there. `problem` says which and what to change.
+    #[error("ln Omega umbrella windows stuck at tau = {tau:.6}: {problem}")]
+    ScanWindows { tau: f64, problem: String },
+
     /// Settings or command-line values that do not make sense.
     #[error("invalid setting '{name}': {problem}")]
     Setting { name: String, problem: String },

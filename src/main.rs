@@ -250,11 +250,27 @@ struct ScanArgs {
     /// Fixed-tau ensembles sampled across the range (end points included).
     #[arg(long, default_value_t = 9)]
     steps: usize,
-    /// Umbrella windows for ln Omega (0: none).
+    /// Nominal umbrella windows for ln Omega (0: none); with --bins-per-window they set the tau
+    /// grid. The actual windows are placed adaptively (narrower and more of them where the
+    /// density of tau changes steeply) and listed in windows.csv.
     #[arg(long, default_value_t = 10)]
     windows: usize,
     #[arg(long, default_value_t = 8)]
     bins_per_window: usize,
+    /// Most umbrella windows the adaptive placement may use (default: 4 x --windows).
+    #[arg(long)]
+    max_windows: Option<usize>,
+    /// Counts wanted in the bins shared by consecutive windows, as a fraction of a window's
+    /// samples.
+    #[arg(long, default_value_t = fne::scan::DEFAULT_SHARED_FRACTION)]
+    shared_fraction: f64,
+    /// Fewest counts accepted in the shared bins where the fraction cannot be reached.
+    #[arg(long, default_value_t = fne::scan::DEFAULT_MIN_SHARED)]
+    min_shared: u64,
+    /// The fixed layout of earlier versions: exactly --windows windows advancing by 3/4 of
+    /// their bins (fails where the density of tau changes steeply within a window).
+    #[arg(long)]
+    fixed_windows: bool,
     /// Recorded samples per chain, for every tau and every window.
     #[arg(long, default_value_t = 5000)]
     samples: u64,
@@ -950,6 +966,12 @@ fn scan(args: ScanArgs) -> fne::Result<()> {
         steps: args.steps,
         windows: args.windows,
         bins_per_window: args.bins_per_window,
+        max_windows: args
+            .max_windows
+            .unwrap_or(fne::scan::DEFAULT_MAX_WINDOWS_FACTOR * args.windows.max(1)),
+        shared_fraction: args.shared_fraction,
+        min_shared: args.min_shared,
+        adaptive: !args.fixed_windows,
         sample,
     };
     let bar = if args.quiet {
@@ -963,7 +985,10 @@ fn scan(args: ScanArgs) -> fne::Result<()> {
     ));
     bar.enable_steady_tick(std::time::Duration::from_millis(200));
     let points = fixed_tau_points(&an, &packing, &settings);
-    bar.set_message(format!("ln Omega over {} umbrella windows", args.windows));
+    bar.set_message(format!(
+        "ln Omega over umbrella windows ({} nominal)",
+        args.windows
+    ));
     let curve = if args.windows > 0 {
         Some(omega_curve(&an, &settings)?)
     } else {
@@ -1011,6 +1036,26 @@ fn scan(args: ScanArgs) -> fne::Result<()> {
             ));
         }
         output::write_atomic(&args.out.join("omega.csv"), o.as_bytes())?;
+        let mut o = String::from(
+            "window,lo,hi,first_bin,bins,samples,narrowed,attempts,shared_bins,\
+             shared_counts_previous,shared_counts\n",
+        );
+        for (w, x) in c.windows.iter().enumerate() {
+            o.push_str(&format!(
+                "{w},{:.8},{:.8},{},{},{},{},{},{},{},{}\n",
+                x.lo,
+                x.hi,
+                x.first_bin,
+                x.bins,
+                x.samples,
+                x.narrowed,
+                x.attempts,
+                x.shared_bins,
+                x.shared_counts_previous,
+                x.shared_counts
+            ));
+        }
+        output::write_atomic(&args.out.join("windows.csv"), o.as_bytes())?;
     }
     let json = serde_json::json!({
         "geometry": args.geometry.display().to_string(),
@@ -1040,8 +1085,25 @@ fn scan(args: ScanArgs) -> fne::Result<()> {
                 None => println!("{:>10.5}  {}", p.tau, p.error.clone().unwrap_or_default()),
             }
         }
+        if let Some(c) = &curve {
+            let narrowed: Vec<&fne::scan::ScanWindow> =
+                c.windows.iter().filter(|x| x.narrowed).collect();
+            print!(
+                "ln Omega: {} umbrella windows ({} nominal), {} narrowed",
+                c.windows.len(),
+                args.windows,
+                narrowed.len()
+            );
+            match narrowed.iter().min_by_key(|x| x.bins) {
+                Some(x) => println!(
+                    " (narrowest: {} bins, tau in [{:.5}, {:.5}])",
+                    x.bins, x.lo, x.hi
+                ),
+                None => println!(),
+            }
+        }
         println!(
-            "results in {}/ (scan.csv, omega.csv, scan.json)",
+            "results in {}/ (scan.csv, omega.csv, windows.csv, scan.json)",
             args.out.display()
         );
     }

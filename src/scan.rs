@@ -123,6 +123,14 @@ impl Anisotropy {
     }
 }
 
+/// Default [`ScanSettings::shared_fraction`]: consecutive windows aim to share 1/8 of a
+/// window's samples (see [`omega_curve`] for why).
+pub const DEFAULT_SHARED_FRACTION: f64 = 0.125;
+/// Default [`ScanSettings::min_shared`].
+pub const DEFAULT_MIN_SHARED: u64 = 50;
+/// Default [`ScanSettings::max_windows`] as a multiple of the nominal `windows`.
+pub const DEFAULT_MAX_WINDOWS_FACTOR: usize = 4;
+
 /// Settings of a scan.
 #[derive(Debug, Clone, Serialize)]
 pub struct ScanSettings {
@@ -130,11 +138,45 @@ pub struct ScanSettings {
     pub from: f64,
     pub to: f64,
     pub steps: usize,
-    /// Umbrella windows spanning [from, to] for ln Omega; 0 disables.
+    /// Nominal umbrella windows spanning [from, to] for ln Omega; 0 disables. With
+    /// `bins_per_window` it sets the global tau grid (`(windows - 1) * step + bins_per_window`
+    /// bins, `step = bins_per_window - bins_per_window / 4`), which is also the layout used
+    /// where the density of tau is flat enough; the actual windows are placed adaptively.
     pub windows: usize,
-    /// tau bins per window (neighbouring windows share a quarter of their bins each side).
+    /// tau bins per (nominal) window (neighbouring windows share a quarter of their bins).
     pub bins_per_window: usize,
+    /// Most windows the adaptive placement may use before giving up with
+    /// [`FneError::ScanWindows`]; 0: [`DEFAULT_MAX_WINDOWS_FACTOR`] x `windows`.
+    pub max_windows: usize,
+    /// Counts wanted in the bins shared by consecutive windows, on each side, as a fraction of
+    /// a window's recorded samples (at least `min_shared`).
+    pub shared_fraction: f64,
+    /// Fewest counts accepted in the shared bins on either side when the fraction cannot be
+    /// reached even with one-bin advances or the narrowest window.
+    pub min_shared: u64,
+    /// Place the windows adaptively (default). `false`: the fixed nominal layout of earlier
+    /// versions (exactly `windows` windows, each advancing by the nominal step), which fails
+    /// where a window's shared bins are empty.
+    pub adaptive: bool,
     pub sample: SampleSettings,
+}
+
+impl Default for ScanSettings {
+    /// A scan over the (empty) range [0, 0]: set `from` and `to`.
+    fn default() -> Self {
+        ScanSettings {
+            from: 0.0,
+            to: 0.0,
+            steps: 9,
+            windows: 10,
+            bins_per_window: 8,
+            max_windows: 0,
+            shared_fraction: DEFAULT_SHARED_FRACTION,
+            min_shared: DEFAULT_MIN_SHARED,
+            adaptive: true,
+            sample: SampleSettings::default(),
+        }
+    }
 }
 
 /// Moments at one fixed anisotropy.
@@ -171,6 +213,30 @@ pub struct OmegaCurve {
     pub counts: Vec<u64>,
     /// tau at which ln Omega is set to 0 (the bin containing 0, else the first bin).
     pub tau_ref: f64,
+    /// The umbrella windows actually used, in placement order (lowest first).
+    pub windows: Vec<ScanWindow>,
+}
+
+/// One umbrella window of [`omega_curve`] as placed and sampled.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ScanWindow {
+    /// The window's walls: lo <= tau <= hi.
+    pub lo: f64,
+    pub hi: f64,
+    /// Its first bin on the global grid and its number of bins.
+    pub first_bin: usize,
+    pub bins: usize,
+    /// Recorded samples in the accepted sampling (chains x samples per chain).
+    pub samples: u64,
+    /// Fewer bins than the nominal window (other than clipped at the end of the grid).
+    pub narrowed: bool,
+    /// Samplings of this window: 1, plus one per narrowing and resampling.
+    pub attempts: usize,
+    /// Bins shared with the previous window (0 for the first window).
+    pub shared_bins: usize,
+    /// Counts of the previous window and of this window in those shared bins.
+    pub shared_counts_previous: u64,
+    pub shared_counts: u64,
 }
 
 /// Sample the fixed-anisotropy ensembles of a scan.
@@ -343,47 +409,222 @@ fn ln_density(w: &WindowHistogram) -> Vec<Option<(f64, f64)>> {
         .collect()
 }
 
-/// ln Omega(tau) over [from, to] by overlapping umbrella windows.
+/// Counts of a window in the global bins `[a, b)` (clipped to the window).
+fn counts_in(w: &WindowHistogram, a: usize, b: usize) -> u64 {
+    let top = w.first_bin + w.counts.len();
+    (a.max(w.first_bin)..b.min(top))
+        .map(|g| w.counts[g - w.first_bin])
+        .sum()
+}
+
+/// ln Omega(tau) over [from, to] by overlapping umbrella windows, placed adaptively.
+///
+/// The global grid is the nominal layout's: `windows` windows of `bins_per_window` bins,
+/// consecutive ones sharing a quarter of the bins, span [from, to]; its bin width is kept
+/// whatever the actual windows are, so curves of different runs are comparable. Windows are
+/// then placed one after the other from `from` upwards, window w drawing its chains from
+/// stream w (its placement order), so the result is a pure function of the input, the seed
+/// and the settings (not of the number of threads):
+///
+/// - After window w is sampled, window w+1 starts at the highest bin g of w whose counts in
+///   `[g, top of w]` are at least K = max(`min_shared`, `shared_fraction` x samples), so that
+///   the shared bins are populated on w's side even where the density falls steeply (near
+///   tau_max). The advance is at most the nominal step (for a narrowed window of n bins:
+///   n - max(1, n/4)) and at least one bin; a one-bin advance is accepted with as few as
+///   `min_shared` counts.
+/// - If window w+1 has fewer than K of its own counts in the shared bins (the density rises
+///   steeply, near tau_min), its number of bins is halved (but it keeps at least one bin
+///   above the shared ones, and at least 2) and it is resampled with the same stream; repeat.
+///   At the narrowest it is accepted with as few as `min_shared` shared counts. A window starts
+///   with at most twice the bins of the previous one (never more than nominal), so a run of
+///   narrow windows does not pay for a failed full-width attempt each time.
+/// - The offsets are inverse-variance weighted ln differences over the shared bins (the old
+///   stitching), and each bin combines every window covering it.
+///
+/// Why K = N/8: in a steep tail, a window of N samples advances by about
+/// x ln(1/q) / (m + 1) (density ~ x^m, q = K/N), and each offset has a variance ~ 2/(qN); the
+/// variance of ln Omega per unit of tau and of total samples is smallest at ln(1/q) = 2
+/// (q ~ 0.14) and flat around it. In a flat stretch the top quarter of a window holds 1/4 of its
+/// samples, so q = 1/8 keeps the nominal layout unless the density falls (or rises) by about a
+/// factor 2 across a window. The floor of 50 counts keeps the Poisson error of a shared bin
+/// below ~0.15 in ln and gives the batch-means errors a few counts per batch.
+///
+/// Errors ([`FneError::ScanWindows`], naming tau): fewer than `min_shared` counts leave the
+/// lowest bin of a window (the density falls by more than the samples resolve within a bin),
+/// a window narrowed to its minimum still has fewer than `min_shared` counts in the shared
+/// bins (it rises that steeply), or `max_windows` windows do not reach `to`.
 pub fn omega_curve(an: &Anisotropy, s: &ScanSettings) -> Result<OmegaCurve> {
     let nw = s.windows.max(1);
     let per = s.bins_per_window.max(4);
     let overlap = (per / 4).max(1);
-    let step = per - overlap; // bins by which consecutive windows advance
+    let step = per - overlap; // bins by which consecutive nominal windows advance
     let total_bins = step * (nw - 1) + per;
     let width = (s.to - s.from) / total_bins as f64;
-    let mut windows = Vec::new();
-    for w in 0..nw {
-        let first = w * step;
-        let lo = s.from + first as f64 * width;
-        let hi = lo + per as f64 * width;
-        windows.push(sample_window(
-            an, lo, hi, first, per, width, s.from, &s.sample, w,
-        )?);
+    let max_windows = if s.max_windows == 0 {
+        DEFAULT_MAX_WINDOWS_FACTOR * nw
+    } else {
+        s.max_windows
+    };
+    if max_windows < nw {
+        return Err(FneError::setting(
+            "max_windows",
+            format!("{max_windows} is fewer than the nominal {nw} windows"),
+        ));
     }
-    // stitch: offsets from inverse-variance weighted differences over the shared bins
-    let dens: Vec<Vec<Option<(f64, f64)>>> = windows.iter().map(ln_density).collect();
-    let mut offset = vec![(0.0f64, 0.0f64); nw]; // (value, variance)
-    for w in 1..nw {
-        let (mut num, mut den) = (0.0, 0.0);
-        for g in windows[w].first_bin..windows[w - 1].first_bin + per {
-            let a = dens[w - 1][g - windows[w - 1].first_bin];
-            let b = dens[w][g - windows[w].first_bin];
-            if let (Some((la, sa)), Some((lb, sb))) = (a, b) {
-                let v = sa * sa + sb * sb;
-                num += (la - lb) / v;
-                den += 1.0 / v;
+    if !(s.shared_fraction > 0.0 && s.shared_fraction < 1.0) {
+        return Err(FneError::setting(
+            "shared_fraction",
+            format!("must lie in (0, 1), got {}", s.shared_fraction),
+        ));
+    }
+    if s.min_shared == 0 {
+        return Err(FneError::setting("min_shared", "must be at least 1"));
+    }
+    let n_samples = s.sample.chains as u64 * s.sample.samples_per_chain;
+    let k_floor = s.min_shared;
+    let k_target = k_floor.max((s.shared_fraction * n_samples as f64).ceil() as u64);
+    let tau_at = |g: usize| s.from + g as f64 * width;
+    let advice = "use more samples per window (--samples), finer bins (more --windows or \
+                  --bins-per-window)";
+
+    let mut windows: Vec<WindowHistogram> = Vec::new();
+    let mut dens: Vec<Vec<Option<(f64, f64)>>> = Vec::new();
+    let mut offset: Vec<(f64, f64)> = Vec::new(); // (value, variance)
+    let mut reports: Vec<ScanWindow> = Vec::new();
+    let mut first = 0usize;
+    let mut start_bins = per;
+    loop {
+        let w = windows.len();
+        // bins [first, prev_top) are shared with the previous window
+        let prev_top = windows
+            .last()
+            .map_or(first, |p| p.first_bin + p.counts.len());
+        let shared = prev_top - first;
+        let room = total_bins - first;
+        let n_min = 2.max(shared + 1).min(room);
+        let mut n = start_bins.min(room).max(n_min);
+        let mut attempts = 0;
+        let (hist, own) = loop {
+            attempts += 1;
+            let lo = s.from + first as f64 * width;
+            let hi = lo + n as f64 * width;
+            let h = sample_window(an, lo, hi, first, n, width, s.from, &s.sample, w)?;
+            let own = counts_in(&h, first, prev_top);
+            if w == 0 || !s.adaptive || own >= k_target || n <= n_min {
+                break (h, own);
             }
-        }
-        if den == 0.0 {
-            return Err(FneError::Numerical {
-                stage: "ln Omega stitching".into(),
-                detail: format!(
-                    "windows {} and {w} share no populated bin: use more samples or fewer windows",
+            n = (n / 2).max(n_min);
+        };
+        if s.adaptive && w > 0 && own < k_floor {
+            return Err(FneError::ScanWindows {
+                tau: tau_at(prev_top),
+                problem: format!(
+                    "the density of tau rises faster than the samples resolve: window {w} \
+                     [{:.6}, {:.6}] ({n} bins) has {own} of its {n_samples} samples in the \
+                     {shared} bin(s) shared with window {} ({k_floor} needed); {advice}, or \
+                     start the scan higher (--from)",
+                    tau_at(first),
+                    tau_at(first + n),
                     w - 1
                 ),
             });
         }
-        offset[w] = (offset[w - 1].0 + num / den, offset[w - 1].1 + 1.0 / den);
+        let d = ln_density(&hist);
+        // stitch: offset from inverse-variance weighted differences over the shared bins
+        let mut off = (0.0, 0.0);
+        if w > 0 {
+            let (mut num, mut den) = (0.0, 0.0);
+            for g in first..prev_top {
+                let a = dens[w - 1][g - windows[w - 1].first_bin];
+                let b = d[g - first];
+                if let (Some((la, sa)), Some((lb, sb))) = (a, b) {
+                    let v = sa * sa + sb * sb;
+                    num += (la - lb) / v;
+                    den += 1.0 / v;
+                }
+            }
+            if den == 0.0 {
+                let fix = if s.adaptive {
+                    advice.to_string()
+                } else {
+                    "use more samples or fewer windows, or the adaptive placement (drop \
+                     --fixed-windows)"
+                        .to_string()
+                };
+                return Err(FneError::ScanWindows {
+                    tau: tau_at(first),
+                    problem: format!("windows {} and {w} share no populated bin: {fix}", w - 1),
+                });
+            }
+            off = (offset[w - 1].0 + num / den, offset[w - 1].1 + 1.0 / den);
+        }
+        reports.push(ScanWindow {
+            lo: s.from + first as f64 * width,
+            hi: s.from + first as f64 * width + n as f64 * width,
+            first_bin: first,
+            bins: n,
+            samples: n_samples,
+            narrowed: n < per.min(room),
+            attempts,
+            shared_bins: shared,
+            shared_counts_previous: windows.last().map_or(0, |p| counts_in(p, first, prev_top)),
+            shared_counts: if w > 0 { own } else { 0 },
+        });
+        windows.push(hist);
+        dens.push(d);
+        offset.push(off);
+        let top = first + n;
+        if top >= total_bins {
+            break;
+        }
+        if !s.adaptive {
+            first += step;
+            continue;
+        }
+        if windows.len() >= max_windows {
+            return Err(FneError::ScanWindows {
+                tau: tau_at(top),
+                problem: format!(
+                    "all {max_windows} windows (max_windows) were used and reached only tau = \
+                     {:.6} of [{}, {}]: the density changes steeply there; raise \
+                     --max-windows, {advice}, or end the scan lower (--to)",
+                    tau_at(top),
+                    s.from,
+                    s.to
+                ),
+            });
+        }
+        // next start: the highest bin g with >= K counts of this window in [g, top)
+        let c = &windows[w].counts;
+        let max_advance = n - (n / 4).max(1);
+        let mut tail = 0u64;
+        let mut advance = None;
+        for g in (first + 1..top).rev() {
+            tail += c[g - first];
+            if tail >= k_target {
+                advance = Some((g - first).min(max_advance));
+                break;
+            }
+        }
+        let advance = match advance {
+            Some(a) => a,
+            None if tail >= k_floor => 1,
+            None => {
+                return Err(FneError::ScanWindows {
+                    tau: tau_at(first + 1),
+                    problem: format!(
+                        "the density of tau falls faster than the samples resolve: window {w} \
+                         [{:.6}, {:.6}] has only {tail} of its {n_samples} samples above its \
+                         lowest bin ({k_floor} needed to place the next window); {advice}, or \
+                         end the scan lower (--to)",
+                        tau_at(first),
+                        tau_at(top)
+                    ),
+                });
+            }
+        };
+        first += advance;
+        start_bins = (2 * n).min(per);
     }
     let mut ln = vec![f64::NEG_INFINITY; total_bins];
     let mut se = vec![f64::NAN; total_bins];
@@ -391,7 +632,8 @@ pub fn omega_curve(an: &Anisotropy, s: &ScanSettings) -> Result<OmegaCurve> {
     for g in 0..total_bins {
         let (mut num, mut den, mut var_off) = (0.0, 0.0, 0.0);
         for (w, win) in windows.iter().enumerate() {
-            if g >= win.first_bin && g < win.first_bin + per {
+            let nb = win.counts.len();
+            if g >= win.first_bin && g < win.first_bin + nb {
                 counts[g] += win.counts[g - win.first_bin];
                 if let Some((l, e)) = dens[w][g - win.first_bin] {
                     let v = e * e;
@@ -424,11 +666,13 @@ pub fn omega_curve(an: &Anisotropy, s: &ScanSettings) -> Result<OmegaCurve> {
         ln_omega_se,
         counts,
         tau_ref: s.from + (gref as f64 + 0.5) * width,
+        windows: reports,
     })
 }
 
 /// Histogram of tau in the free polytope without windows (for cross-checks), as ln density
-/// relative to the bin of `tau_ref`, on the grid `[from, to)` with `nbins` bins.
+/// (ln of the fraction of the samples in each bin), with its standard error, and the counts,
+/// on the grid `[from, to)` with `nbins` bins.
 pub fn direct_ln_omega(
     an: &Anisotropy,
     from: f64,
@@ -436,9 +680,25 @@ pub fn direct_ln_omega(
     nbins: usize,
     s: &SampleSettings,
 ) -> Result<(Vec<f64>, Vec<f64>, Vec<u64>)> {
-    let width = (to - from) / nbins as f64;
     // |tau| <= 1 for every repulsive network, so the window [-1, 1] does not restrict it
-    let w = sample_window(an, -1.0, 1.0, 0, nbins, width, from, s, 1 << 20)?;
+    single_window_ln_omega(an, -1.0, 1.0, from, to, nbins, s)
+}
+
+/// Like [`direct_ln_omega`], but one window `lo <= tau <= hi` (for cross-checks of a scan
+/// over a stretch where the free polytope puts little weight): ln of the fraction of the
+/// window's samples in each bin of the grid `[from, to)` with `nbins` bins, its standard
+/// error and the counts. Up to a constant this is ln Omega on the bins inside the window.
+pub fn single_window_ln_omega(
+    an: &Anisotropy,
+    lo: f64,
+    hi: f64,
+    from: f64,
+    to: f64,
+    nbins: usize,
+    s: &SampleSettings,
+) -> Result<(Vec<f64>, Vec<f64>, Vec<u64>)> {
+    let width = (to - from) / nbins as f64;
+    let w = sample_window(an, lo, hi, 0, nbins, width, from, s, 1 << 20)?;
     let d = ln_density(&w);
     Ok((
         d.iter()

@@ -45,6 +45,7 @@ fn stitched_ln_omega_agrees_with_a_direct_histogram() {
         windows: 6,
         bins_per_window: 8,
         sample: sample_settings.clone(),
+        ..Default::default()
     };
     let curve = omega_curve(&an, &s).unwrap();
     let nb = curve.ln_omega.len();
