@@ -946,7 +946,7 @@ fn scan(args: ScanArgs) -> fne::Result<()> {
     let (tmin, tmax) = an.range()?;
     let from = args.from.unwrap_or(tmin);
     let to = args.to.unwrap_or(tmax);
-    if !(from < to) {
+    if from.is_nan() || to.is_nan() || from >= to {
         return Err(FneError::setting(
             "from/to",
             format!("need from < to, got {from} and {to}"),

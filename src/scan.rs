@@ -209,6 +209,8 @@ pub struct OmegaCurve {
     pub tau_lo: Vec<f64>,
     pub tau_hi: Vec<f64>,
     pub ln_omega: Vec<f64>,
+    /// Standard error of ln Omega(tau) - ln Omega(tau_ref): the two bins' own errors and the
+    /// errors of the stitching offsets between their windows (0 at the reference bin).
     pub ln_omega_se: Vec<f64>,
     pub counts: Vec<u64>,
     /// tau at which ln Omega is set to 0 (the bin containing 0, else the first bin).
@@ -379,34 +381,83 @@ fn sample_window(
 /// ln of the window-normalised density in each bin, with its standard error (batch means),
 /// or None for an empty bin.
 fn ln_density(w: &WindowHistogram) -> Vec<Option<(f64, f64)>> {
-    let nb = w.counts.len();
-    let totals: Vec<f64> = w
+    (0..w.counts.len())
+        .map(|b| ln_fraction(w, b..b + 1))
+        .collect()
+}
+
+/// ln of the fraction of a window's samples in its (local) bins `r`, with its standard error:
+/// batch means over all chains' batches of the fraction (so correlated neighbouring bins are
+/// counted once), but at least the error of independent samples, the multinomial
+/// sqrt((1 - p) / c) (not the Poisson 1/sqrt(c), which overstates it for bins holding most of
+/// a narrow window), and never 0. None if no sample fell there.
+fn ln_fraction(w: &WindowHistogram, r: std::ops::Range<usize>) -> Option<(f64, f64)> {
+    let count: u64 = w.counts[r.clone()].iter().sum();
+    if count == 0 {
+        return None;
+    }
+    let total: f64 = w.counts.iter().sum::<u64>() as f64;
+    let p = count as f64 / total;
+    let est: Vec<f64> = w
         .batch_counts
         .iter()
-        .map(|b| b.iter().sum::<u64>() as f64)
-        .collect();
-    let total: f64 = w.counts.iter().sum::<u64>() as f64;
-    (0..nb)
-        .map(|b| {
-            if w.counts[b] == 0 {
-                return None;
-            }
-            let p = w.counts[b] as f64 / total;
-            let est: Vec<f64> = w
-                .batch_counts
-                .iter()
-                .zip(&totals)
-                .filter(|(_, &t)| t > 0.0)
-                .map(|(bc, &t)| bc[b] as f64 / t)
-                .collect();
-            let m = est.len() as f64;
-            let mu = est.iter().sum::<f64>() / m;
-            let var = est.iter().map(|x| (x - mu).powi(2)).sum::<f64>() / (m - 1.0).max(1.0) / m;
-            // a bin seen only in one batch gets at least the Poisson error
-            let se = (var.sqrt() / p).max(1.0 / (w.counts[b] as f64).sqrt());
-            Some((p.ln(), se))
+        .filter_map(|bc| {
+            let t = bc.iter().sum::<u64>() as f64;
+            (t > 0.0).then(|| bc[r.clone()].iter().sum::<u64>() as f64 / t)
         })
-        .collect()
+        .collect();
+    let m = est.len() as f64;
+    let mu = est.iter().sum::<f64>() / m;
+    let var = est.iter().map(|x| (x - mu).powi(2)).sum::<f64>() / (m - 1.0).max(1.0) / m;
+    let c = count as f64;
+    let se = (var.sqrt() / p).max(((1.0 - p) / c).sqrt()).max(1.0 / c);
+    Some((p.ln(), se))
+}
+
+/// Variance of `sum_j c_j ln P(r_j)` for one window, P(r) the fraction of its samples in its
+/// (local) bins r (each term's bins populated): batch means over all chains' batches of the
+/// linearised combination `sum_j c_j (f_b(r_j) / P(r_j) - 1)`, f_b the batch's fraction,
+/// but at least the multinomial variance of independent samples,
+/// `sum_jk c_j c_k (P(r_j & r_k) / (P(r_j) P(r_k)) - 1) / N`.
+fn combination_variance(w: &WindowHistogram, terms: &[(std::ops::Range<usize>, f64)]) -> f64 {
+    if terms.is_empty() {
+        return 0.0;
+    }
+    let total: f64 = w.counts.iter().sum::<u64>() as f64;
+    let frac = |r: &std::ops::Range<usize>| w.counts[r.clone()].iter().sum::<u64>() as f64 / total;
+    let p: Vec<f64> = terms.iter().map(|(r, _)| frac(r)).collect();
+    let ys: Vec<f64> = w
+        .batch_counts
+        .iter()
+        .filter_map(|bc| {
+            let t = bc.iter().sum::<u64>() as f64;
+            (t > 0.0).then(|| {
+                terms
+                    .iter()
+                    .zip(&p)
+                    .map(|((r, c), &pj)| {
+                        c * (bc[r.clone()].iter().sum::<u64>() as f64 / t / pj - 1.0)
+                    })
+                    .sum::<f64>()
+            })
+        })
+        .collect();
+    let m = ys.len() as f64;
+    let mu = ys.iter().sum::<f64>() / m;
+    let batch = ys.iter().map(|y| (y - mu).powi(2)).sum::<f64>() / (m - 1.0).max(1.0) / m;
+    let mut multinomial = 0.0;
+    for (j, (rj, cj)) in terms.iter().enumerate() {
+        for (k, (rk, ck)) in terms.iter().enumerate() {
+            let both = rj.start.max(rk.start)..rj.end.min(rk.end);
+            let pjk = if both.start < both.end {
+                frac(&both)
+            } else {
+                0.0
+            };
+            multinomial += cj * ck * (pjk / (p[j] * p[k]) - 1.0);
+        }
+    }
+    batch.max(multinomial / total)
 }
 
 /// Counts of a window in the global bins `[a, b)` (clipped to the window).
@@ -438,8 +489,11 @@ fn counts_in(w: &WindowHistogram, a: usize, b: usize) -> u64 {
 ///   At the narrowest it is accepted with as few as `min_shared` shared counts. A window starts
 ///   with at most twice the bins of the previous one (never more than nominal), so a run of
 ///   narrow windows does not pay for a failed full-width attempt each time.
-/// - The offsets are inverse-variance weighted ln differences over the shared bins (the old
-///   stitching), and each bin combines every window covering it.
+/// - The offset of window w against w - 1 is ln P_{w-1}(S) - ln P_w(S), P the fraction of a
+///   window's samples in the shared bins S (with hard walls both are Z(S) over the window's
+///   Z); each bin is the inverse-variance weighted mean of the windows covering it. Its error relative to the reference bin counts
+///   the offsets between the two bins' windows once, and within each window the correlation
+///   of the fractions involved (batch means of their linear combination).
 ///
 /// Why K = N/8: in a steep tail, a window of N samples advances by about
 /// x ln(1/q) / (m + 1) (density ~ x^m, q = K/N), and each offset has a variance ~ 2/(qN); the
@@ -471,7 +525,13 @@ pub fn omega_curve(an: &Anisotropy, s: &ScanSettings) -> Result<OmegaCurve> {
             format!("{max_windows} is fewer than the nominal {nw} windows"),
         ));
     }
-    if !(s.shared_fraction > 0.0 && s.shared_fraction < 1.0) {
+    if !(s.from.is_finite() && s.to.is_finite()) || s.from >= s.to {
+        return Err(FneError::setting(
+            "from/to",
+            format!("need finite from < to, got {} and {}", s.from, s.to),
+        ));
+    }
+    if s.shared_fraction.is_nan() || s.shared_fraction <= 0.0 || s.shared_fraction >= 1.0 {
         return Err(FneError::setting(
             "shared_fraction",
             format!("must lie in (0, 1), got {}", s.shared_fraction),
@@ -489,7 +549,7 @@ pub fn omega_curve(an: &Anisotropy, s: &ScanSettings) -> Result<OmegaCurve> {
 
     let mut windows: Vec<WindowHistogram> = Vec::new();
     let mut dens: Vec<Vec<Option<(f64, f64)>>> = Vec::new();
-    let mut offset: Vec<(f64, f64)> = Vec::new(); // (value, variance)
+    let mut offset: Vec<f64> = Vec::new(); // ln offset of each window against window 0
     let mut reports: Vec<ScanWindow> = Vec::new();
     let mut first = 0usize;
     let mut start_bins = per;
@@ -530,33 +590,34 @@ pub fn omega_curve(an: &Anisotropy, s: &ScanSettings) -> Result<OmegaCurve> {
             });
         }
         let d = ln_density(&hist);
-        // stitch: offset from inverse-variance weighted differences over the shared bins
-        let mut off = (0.0, 0.0);
+        // stitch: with hard walls, the fractions of the two windows' samples in the shared
+        // bins S are Z(S)/Z(w-1) and Z(S)/Z(w), so their ln ratio is the offset of window w
+        let mut off = 0.0;
         if w > 0 {
-            let (mut num, mut den) = (0.0, 0.0);
-            for g in first..prev_top {
-                let a = dens[w - 1][g - windows[w - 1].first_bin];
-                let b = d[g - first];
-                if let (Some((la, sa)), Some((lb, sb))) = (a, b) {
-                    let v = sa * sa + sb * sb;
-                    num += (la - lb) / v;
-                    den += 1.0 / v;
+            let p = &windows[w - 1];
+            let a = ln_fraction(p, first - p.first_bin..prev_top - p.first_bin);
+            let b = ln_fraction(&hist, 0..prev_top - first);
+            match (a, b) {
+                (Some((la, _)), Some((lb, _))) => off = offset[w - 1] + la - lb,
+                _ => {
+                    let fix = if s.adaptive {
+                        advice.to_string()
+                    } else {
+                        "use more samples or fewer windows, or the adaptive placement (drop \
+                         --fixed-windows)"
+                            .to_string()
+                    };
+                    return Err(FneError::ScanWindows {
+                        tau: tau_at(first),
+                        problem: format!(
+                            "windows {} and {w} share no populated bin (no samples of window \
+                             {} in the {shared} shared bins): {fix}",
+                            w - 1,
+                            if a.is_none() { w - 1 } else { w }
+                        ),
+                    });
                 }
             }
-            if den == 0.0 {
-                let fix = if s.adaptive {
-                    advice.to_string()
-                } else {
-                    "use more samples or fewer windows, or the adaptive placement (drop \
-                     --fixed-windows)"
-                        .to_string()
-                };
-                return Err(FneError::ScanWindows {
-                    tau: tau_at(first),
-                    problem: format!("windows {} and {w} share no populated bin: {fix}", w - 1),
-                });
-            }
-            off = (offset[w - 1].0 + num / den, offset[w - 1].1 + 1.0 / den);
         }
         reports.push(ScanWindow {
             lo: s.from + first as f64 * width,
@@ -626,26 +687,42 @@ pub fn omega_curve(an: &Anisotropy, s: &ScanSettings) -> Result<OmegaCurve> {
         first += advance;
         start_bins = (2 * n).min(per);
     }
+    // Each bin is the inverse-variance weighted mean over the windows covering it (weights
+    // a_w(g), summing to 1) of ln p_w(g) + off_w, with off_w = d_1 + ... + d_w and
+    // d_i = ln P_{i-1}(S_i) - ln P_i(S_i). So ln[g] - ln[ref] is a sum over windows of
+    // linear combinations of ln fractions of that window's samples: a_w(g) ln p_w(g)
+    // - a_w(ref) ln p_w(ref) + (A_{w+1}(g) - A_{w+1}(ref)) ln P_w(S_{w+1})
+    // - (A_w(g) - A_w(ref)) ln P_w(S_w), where A_i = sum_{w >= i} a_w. Windows are
+    // independent; within a window these fractions are correlated (a chain that lingers at
+    // one end of the window moves them all), so each combination's variance is taken from
+    // batch means of the combination itself (see `combination_variance`).
+    let nwin = windows.len();
     let mut ln = vec![f64::NEG_INFINITY; total_bins];
-    let mut se = vec![f64::NAN; total_bins];
+    let mut weight = vec![vec![0.0f64; nwin]; total_bins]; // a_w(g)
+    let mut later_weight = vec![vec![0.0f64; nwin + 1]; total_bins]; // A_w(g)
     let mut counts = vec![0u64; total_bins];
     for g in 0..total_bins {
-        let (mut num, mut den, mut var_off) = (0.0, 0.0, 0.0);
+        let (mut num, mut den) = (0.0, 0.0);
         for (w, win) in windows.iter().enumerate() {
             let nb = win.counts.len();
             if g >= win.first_bin && g < win.first_bin + nb {
                 counts[g] += win.counts[g - win.first_bin];
                 if let Some((l, e)) = dens[w][g - win.first_bin] {
                     let v = e * e;
-                    num += (l + offset[w].0) / v;
+                    num += (l + offset[w]) / v;
                     den += 1.0 / v;
-                    var_off += offset[w].1 / v;
+                    weight[g][w] = 1.0 / v;
                 }
             }
         }
         if den > 0.0 {
             ln[g] = num / den;
-            se[g] = (1.0 / den + var_off / den).sqrt();
+            let mut acc = 0.0;
+            for w in (0..nwin).rev() {
+                weight[g][w] /= den;
+                acc += weight[g][w];
+                later_weight[g][w] = acc;
+            }
         }
     }
     // reference: the bin containing tau = 0, else the first populated bin
@@ -654,9 +731,41 @@ pub fn omega_curve(an: &Anisotropy, s: &ScanSettings) -> Result<OmegaCurve> {
     } else {
         ln.iter().position(|x| x.is_finite()).unwrap_or(0)
     };
-    let (lref, sref) = (ln[gref], se[gref]);
+    let lref = ln[gref];
     let ln_omega: Vec<f64> = ln.iter().map(|x| x - lref).collect();
-    let ln_omega_se: Vec<f64> = se.iter().map(|e| (e * e + sref * sref).sqrt()).collect();
+    let ln_omega_se: Vec<f64> = (0..total_bins)
+        .map(|g| {
+            if !ln[g].is_finite() || !lref.is_finite() {
+                return f64::NAN;
+            }
+            let mut var = 0.0;
+            for (w, win) in windows.iter().enumerate() {
+                let f = win.first_bin;
+                let nb = win.counts.len();
+                let mut terms: Vec<(std::ops::Range<usize>, f64)> = Vec::with_capacity(4);
+                for (bin, sign) in [(g, 1.0), (gref, -1.0)] {
+                    let a = weight[bin][w];
+                    if a != 0.0 {
+                        terms.push((bin - f..bin - f + 1, sign * a));
+                    }
+                }
+                if w + 1 < nwin {
+                    let c = later_weight[g][w + 1] - later_weight[gref][w + 1];
+                    if c != 0.0 {
+                        terms.push((windows[w + 1].first_bin - f..nb, c));
+                    }
+                }
+                if w > 0 {
+                    let c = later_weight[g][w] - later_weight[gref][w];
+                    if c != 0.0 {
+                        terms.push((0..reports[w].shared_bins, -c));
+                    }
+                }
+                var += combination_variance(win, &terms);
+            }
+            var.sqrt()
+        })
+        .collect();
     Ok(OmegaCurve {
         tau_lo: (0..total_bins).map(|g| s.from + g as f64 * width).collect(),
         tau_hi: (0..total_bins)
