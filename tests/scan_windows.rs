@@ -10,9 +10,11 @@
 //! lo <= tau <= hi, no stitching, so ln of its histogram is ln Omega up to a constant. The
 //! constant is fitted (inverse-variance weighted), and the scan is accepted when every bin
 //! with at least MIN_COUNT reference counts has |z| < 5 and chi^2 < n + 5 sqrt(2 n) (n bins,
-//! n - 1 degrees of freedom). The z use the reported standard errors, which include the error
-//! of the scan's reference bin common to every bin, so they are conservative; neighbouring
-//! bins of one window are correlated, so chi^2 is only roughly chi^2(n - 1).
+//! n - 1 degrees of freedom). The z use the reported standard errors of ln Omega relative to
+//! the scan's reference bin, whose stitching part is common to the bins of a stretch and
+//! absorbed by the fitted constant, so they are conservative there; neighbouring bins are
+//! correlated, so chi^2 is only roughly chi^2(n - 1). The errors themselves are checked
+//! against the scatter over seeds (`reported_ln_omega_errors_match_the_scatter_over_seeds`).
 
 use fne::error::FneError;
 use fne::generate;
