@@ -511,10 +511,12 @@ fn reported_ln_omega_errors_match_the_scatter_over_seeds() {
     let nb = runs[0].ln_omega.len();
     let mut ratios = Vec::new();
     for g in 0..nb {
-        if runs
-            .iter()
-            .any(|c| !c.ln_omega[g].is_finite() || !(c.ln_omega_se[g] > 0.0) || c.counts[g] < 20)
-        {
+        if runs.iter().any(|c| {
+            !c.ln_omega[g].is_finite()
+                || c.ln_omega_se[g].is_nan()
+                || c.ln_omega_se[g] <= 0.0
+                || c.counts[g] < 20
+        }) {
             continue;
         }
         let n = runs.len() as f64;
