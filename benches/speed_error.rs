@@ -409,8 +409,12 @@ fn main() {
     };
     let only = list(flag("--only"));
     let skip = list(flag("--skip"));
-    let want =
-        |n: &str| (only.is_empty() || only.iter().any(|o| o == n)) && !skip.iter().any(|o| o == n);
+    let render_only = args.iter().any(|a| a == "--render");
+    let want = |n: &str| {
+        !render_only
+            && (only.is_empty() || only.iter().any(|o| o == n))
+            && !skip.iter().any(|o| o == n)
+    };
 
     let order = [
         "snooker-3",
