@@ -358,6 +358,7 @@ fn long_chain(moves: u64) {
     let cs = ChainSettings {
         moves: MoveKind::Coordinate,
         resync_every: setup.chain.resync_every,
+        reflect: 0.0,
     };
     let mut chain = p.start_chain(chain_rng(11, 0));
     let mut scratch = Scratch::default();
