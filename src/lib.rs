@@ -2,11 +2,12 @@
 //!
 //! Pipeline, one module per stage: [`geometry`] (packing files) → [`constraints`] (balance and
 //! stress rows) → [`nullspace`] (basis of the solution space) → [`interior`] (LP interior point,
-//! implicit equalities) → [`sampler`] (hit-and-run on the repulsive polytope) → [`observe`]
+//! implicit equalities; [`centre`]: the analytic centre without an LP) → [`sampler`] (hit-and-run on the repulsive polytope) → [`observe`]
 //! (P(f) per force class, with errors) and [`diagnostics`] (R-hat, ESS); [`pipeline`] runs
 //! them in order.
 
 pub mod bits;
+pub mod centre;
 pub mod checkpoint;
 pub mod constraints;
 pub mod diagnostics;

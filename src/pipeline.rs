@@ -7,6 +7,7 @@
 //! whatever the number of threads. Checkpoints store every chain bit-exactly, and segment
 //! boundaries do not change the chains, so a resumed run equals an uninterrupted one.
 
+use crate::centre::{self, CentreSettings};
 use crate::constraints::{ForceClasses, ForceNetwork};
 use crate::error::{FneError, Result};
 use crate::interior::{self, InteriorSettings};
@@ -270,7 +271,9 @@ pub struct NullSpaceSummary {
 /// Interior-point facts reported in summaries.
 #[derive(Debug, Clone, Serialize)]
 pub struct InteriorSummary {
-    /// max-min force t of the LP on the sampled face.
+    /// Smallest force (and distance `(h − g.f)/|g|` to an inequality row) at the start on the
+    /// sampled face: the LP's max-min force t, or the start's own where no LP was needed
+    /// (class-uniform solution, analytic centre).
     pub margin: f64,
     /// margin / force_unit.
     pub margin_relative: f64,
@@ -450,26 +453,58 @@ fn interior_summary(
     }
 }
 
-/// The max-min-force interior point with implicit zeros pinned into `net` (dense and
-/// projected routes). `equalities` gives independent equality rows of a network with its
-/// current pins. Returns the point, the margin before pinning and the implicit zeros.
+/// What [`pinned_interior_point`] needs of a network with its current pins: independent
+/// equality rows for the LPs and, where the route has one, an interior point found without
+/// an LP (or why the attempt gave up).
+struct Face {
+    eq: Vec<Vec<(usize, f64)>>,
+    rhs: Vec<f64>,
+    start: Option<std::result::Result<interior::InteriorPoint, String>>,
+}
+
+/// An interior point with implicit zeros pinned into `net` (dense and projected routes).
+/// `face` gives the [`Face`] of a network with its current pins. A point from `face` with
+/// margin above `margin_rtol * force_unit` is taken as it is: a strictly positive solution
+/// proves that no force vanishes identically. Otherwise the max-min-force LP decides
+/// (infeasible, implicit zeros, or its point). Returns the point, the margin before pinning
+/// and the implicit zeros.
 fn pinned_interior_point(
     net: &mut ForceNetwork,
     isettings: &InteriorSettings,
-    mut equalities: impl FnMut(&ForceNetwork) -> Result<(Vec<Vec<(usize, f64)>>, Vec<f64>)>,
+    mut face: impl FnMut(&ForceNetwork) -> Result<Face>,
 ) -> Result<(interior::InteriorPoint, f64, Vec<usize>)> {
-    let (eq, rhs) = equalities(net)?;
-    let mut ip = interior::max_min_force_with(net, eq.clone(), rhs.clone())?;
+    let thin = isettings.margin_rtol * net.force_unit;
+    // The given point if it is clearly interior, else the LP (with the reason appended).
+    let point = |net: &ForceNetwork, f: Face| -> Result<interior::InteriorPoint> {
+        let note = match f.start {
+            Some(Ok(ip)) if ip.margin > thin => return Ok(ip),
+            Some(Ok(ip)) => Some(format!(
+                "analytic centre margin {:.1e} not above {:.0e} of the force unit",
+                ip.margin / net.force_unit,
+                isettings.margin_rtol
+            )),
+            Some(Err(reason)) => Some(reason),
+            None => None,
+        };
+        let mut ip = interior::max_min_force_with(net, f.eq, f.rhs)?;
+        if let Some(note) = note {
+            ip.lp.status = format!("{} (analytic centre not used: {note})", ip.lp.status);
+        }
+        Ok(ip)
+    };
+    let f = face(net)?;
+    let (eq, rhs) = (f.eq.clone(), f.rhs.clone());
+    let mut ip = point(net, f)?;
     let margin_full = ip.margin;
     let mut implicit_zeros = Vec::new();
-    if ip.margin <= isettings.margin_rtol * net.force_unit {
+    if ip.margin <= thin {
         implicit_zeros = interior::implicit_zeros_with(net, eq, rhs, isettings)?;
         net.pins.extend(implicit_zeros.iter().cloned());
         net.pins.sort_unstable();
         net.pins.dedup();
-        let (eq, rhs) = equalities(net)?;
-        ip = interior::max_min_force_with(net, eq, rhs)?;
-        if ip.margin <= isettings.margin_rtol * net.force_unit && net.pins.len() < net.n_forces() {
+        let f = face(net)?;
+        ip = point(net, f)?;
+        if ip.margin <= thin && net.pins.len() < net.n_forces() {
             return Err(FneError::Numerical {
                 stage: "interior point".into(),
                 detail: format!(
@@ -484,6 +519,47 @@ fn pinned_interior_point(
     Ok((ip, margin_full, implicit_zeros))
 }
 
+/// The analytic centre ([`centre::analytic_centre`]) on the projector's independent rows,
+/// corrected onto `A f = b`, as an interior point (the LP record says how it was found).
+fn centre_point(
+    net: &ForceNetwork,
+    proj: &Projector,
+    work: &mut ProjectionWork,
+) -> std::result::Result<interior::InteriorPoint, String> {
+    let t0 = Instant::now();
+    let (rows, rhs, n_balance) = proj.independent_rows(net);
+    let c = centre::analytic_centre(net, &rows, &rhs, n_balance, &CentreSettings::default())?;
+    let mut f = c.forces;
+    proj.correct(&mut f, work).map_err(|e| e.to_string())?;
+    let mut margin = f64::INFINITY;
+    for (i, &x) in f.iter().enumerate() {
+        if !proj.is_pinned(i) {
+            margin = margin.min(x);
+        }
+    }
+    for g in &net.inequalities {
+        margin = margin.min((g.upper - g.eval(&f)) / g.norm());
+    }
+    let residual = net.rows().relative_residual(&f, &net.rhs());
+    Ok(interior::InteriorPoint {
+        forces: f,
+        margin,
+        lp: crate::lp::LpSolution {
+            status: format!(
+                "not needed: analytic centre (Newton, {} iterations, decrement {:.2})",
+                c.iterations, c.decrement
+            ),
+            x: Vec::new(),
+            objective: -margin,
+            objective_dual: f64::NAN,
+            primal_residual: residual,
+            dual_residual: c.decrement,
+            iterations: c.iterations as u32,
+            solve_time_s: t0.elapsed().as_secs_f64(),
+        },
+    })
+}
+
 /// Dense route: LP interior point (implicit zeros pinned), SVD basis.
 fn prepare_dense(
     mut net: ForceNetwork,
@@ -493,7 +569,12 @@ fn prepare_dense(
 ) -> Result<Parts> {
     let isettings = *isettings;
     let (ip, margin_full, implicit_zeros) = pinned_interior_point(&mut net, &isettings, |n| {
-        interior::lp_equalities(n, isettings.rank_rtol)
+        let (eq, rhs) = interior::lp_equalities(n, isettings.rank_rtol)?;
+        Ok(Face {
+            eq,
+            rhs,
+            start: None,
+        })
     })?;
     let ns = if implicit_zeros.is_empty() {
         ns_before_pins
@@ -580,7 +661,9 @@ fn prepare_projected(
                 if proj.pins() != nw.pins.as_slice() {
                     proj = Projector::new(nw, &psettings)?;
                 }
-                Ok(proj.lp_equalities(nw))
+                let (eq, rhs) = proj.lp_equalities(nw);
+                let start = Some(centre_point(nw, &proj, &mut work));
+                Ok(Face { eq, rhs, start })
             })?;
             let s = interior_summary(&ip, margin_full, net.force_unit);
             (ip.forces, s, zeros)

@@ -355,6 +355,28 @@ impl Projector {
         )
     }
 
+    /// The independent factored rows (unit norm, on the free forces, balance rows first) with
+    /// their right-hand sides and the number of balance rows among them: equality rows
+    /// equivalent to `A f = b` on the free forces, for [`crate::centre`].
+    pub fn independent_rows(&self, net: &ForceNetwork) -> (SparseRows, Vec<f64>, usize) {
+        let mb = net.balance.n_rows();
+        let mut rows = SparseRows::new(self.n_forces);
+        let mut rhs = Vec::new();
+        let mut n_balance = 0;
+        for k in 0..self.rows.n_rows() {
+            if self.dependent[k] {
+                continue;
+            }
+            let (c, v) = self.rows.row(k);
+            rows.push_row(c.iter().cloned().zip(v.iter().cloned()).collect());
+            rhs.push(self.rhs[k]);
+            if self.origin[k] < mb {
+                n_balance += 1;
+            }
+        }
+        (rows, rhs, n_balance)
+    }
+
     /// out (m x k) = A x (x: n x k), column-major.
     fn apply(&self, x: &[f64], k: usize, out: &mut [f64]) {
         let (n, m) = (self.n_forces, self.rows.n_rows());
