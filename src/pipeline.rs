@@ -420,10 +420,17 @@ fn prepare_local(
 }
 
 /// A class-uniform solution of `A f = b` ([`local::class_uniform_point`]) as an interior
-/// point, when there is one: no LP needed.
+/// point, when there is one and it satisfies every inequality row strictly: no LP needed.
+/// The margin is the smallest force or distance `(h − g.f)/|g|` to an inequality row.
 fn class_uniform_interior(net: &ForceNetwork) -> Option<(Vec<f64>, InteriorSummary)> {
     let (f, res) = local::class_uniform_point(net, 1e-10)?;
-    let margin = f.iter().cloned().fold(f64::INFINITY, f64::min);
+    let mut margin = f.iter().cloned().fold(f64::INFINITY, f64::min);
+    for g in &net.inequalities {
+        margin = margin.min((g.upper - g.eval(&f)) / g.norm());
+    }
+    if margin.is_nan() || margin <= 0.0 {
+        return None;
+    }
     let interior = InteriorSummary {
         margin,
         margin_relative: margin / net.force_unit,
