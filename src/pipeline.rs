@@ -660,7 +660,11 @@ fn prepare_projected(
             "the closest solution of A f = b misses by {miss:.3e} (relative): the stress/scale rows contradict force balance"
         )));
     }
-    interior::check_bounded_with(&net, proj.lp_equalities(&net).0)?;
+    // Boundedness: a positive row, or a positive combination of the rows from one solve,
+    // proves it; else the LP.
+    if !proj.ones_certify_bounded(&mut work)? {
+        interior::check_bounded_with(&net, proj.lp_equalities(&net).0)?;
+    }
     let (start, interior, implicit_zeros) = match class_uniform_interior(&net) {
         Some((f, s)) => (f, s, Vec::new()),
         None => {

@@ -377,6 +377,28 @@ impl Projector {
         (rows, rhs, n_balance)
     }
 
+    /// Whether the row-space component of the all-ones vector, `w = Aᵀ y` with
+    /// `y = (A Aᵀ)⁻¹ A 1`, is strictly positive on every free force. Then no non-zero `f >= 0`
+    /// has `A f = 0` (it would give `0 = yᵀ A f = wᵀ f > 0`), so the repulsive polytope is
+    /// bounded (whatever the inequality rows). `false` proves nothing. One solve.
+    pub fn ones_certify_bounded(&self, work: &mut ProjectionWork) -> Result<bool> {
+        let (n, m) = (self.n_forces, self.rows.n_rows());
+        if m == 0 {
+            return Ok(false);
+        }
+        let ones: Vec<f64> = (0..n)
+            .map(|i| if self.pinned[i] { 0.0 } else { 1.0 })
+            .collect();
+        let mut y = vec![0.0; m];
+        self.apply(&ones, 1, &mut y);
+        self.solve(&mut y, 1, work)?;
+        // w = Aᵀ y (sub_transpose subtracts)
+        let mut w = vec![0.0; n];
+        self.sub_transpose(&y, 1, &mut w);
+        let big = w.iter().fold(0.0f64, |a, &x| a.max(x.abs()));
+        Ok(big.is_finite() && big > 0.0 && (0..n).all(|i| self.pinned[i] || -w[i] > 1e-6 * big))
+    }
+
     /// out (m x k) = A x (x: n x k), column-major.
     fn apply(&self, x: &[f64], k: usize, out: &mut [f64]) {
         let (n, m) = (self.n_forces, self.rows.n_rows());
