@@ -209,14 +209,23 @@ pub fn max_min_force_with(
     })
 }
 
-/// Forces that vanish in every repulsive solution (implicit equalities), found by repeated
-/// LPs `max sum_u s_u, f_u >= s_u, 0 <= s_u <= force_unit` over the forces not yet shown to be
-/// able to be positive. Terminates when an LP shows no further force can be positive: then
-/// the optimum 0 proves every remaining force is zero in every solution.
+/// Forces that vanish in every repulsive solution (implicit equalities), found by LPs over the
+/// cone of the polytope, `max Σ_u s_u  s.t.  A f = τ b,  g.f <= τ h,  f >= 0,
+/// f_u >= s_u,  0 <= s_u <= force_unit,  1 <= τ <= HOMOGENEOUS_CAP`, over the forces u not yet
+/// shown to be able to be positive. Scaling (τ) lets every force that can be positive reach
+/// `force_unit` at once (the sum of the scaled solutions that make each one positive), so
+/// one LP usually settles all of them (one force per LP could trade off against another
+/// without it). Repeated until an LP shows no further force can be positive: then the
+/// optimum 0 proves every remaining force is zero in every solution (of `τ P` for some
+/// `τ >= 1`, hence of P). `τ >= 1` keeps an empty polytope infeasible.
 pub fn implicit_zeros(net: &ForceNetwork, settings: &InteriorSettings) -> Result<Vec<usize>> {
     let (eq, eq_rhs) = lp_equalities(net, settings.rank_rtol)?;
     implicit_zeros_with(net, eq, eq_rhs, settings)
 }
+
+/// Largest scale τ of the implicit-equality LPs: forces whose largest value is below
+/// `force_unit / HOMOGENEOUS_CAP` need a further LP.
+pub const HOMOGENEOUS_CAP: f64 = 1e3;
 
 /// [`implicit_zeros`] with independent equality rows chosen by the caller (as for
 /// [`max_min_force_with`]).
@@ -228,6 +237,13 @@ pub fn implicit_zeros_with(
 ) -> Result<Vec<usize>> {
     let n = net.n_forces();
     let unit = net.force_unit;
+    // τ is dimensionless: its column carries b / unit and its bounds unit and cap * unit,
+    // so that in the LP's force units (solve_in_units) 1 <= τ <= cap.
+    let u = if unit.is_finite() && unit > 0.0 {
+        unit
+    } else {
+        1.0
+    };
     let mut pinned = vec![false; n];
     for &p in &net.pins {
         pinned[p] = true;
@@ -238,18 +254,29 @@ pub fn implicit_zeros_with(
             return Ok(Vec::new());
         }
         let k = unknown.len();
-        let mut lp = LinearProgram::new(n + k);
+        let tau = n + k;
+        let mut lp = LinearProgram::new(n + k + 1);
         for (row, r) in eq.iter().zip(&eq_rhs) {
-            lp.add_eq(row.clone(), *r);
+            let mut row = row.clone();
+            if *r != 0.0 {
+                row.push((tau, -r / u));
+            }
+            lp.add_eq(row, 0.0);
         }
         for i in 0..n {
             lp.add_le(vec![(i, -1.0)], 0.0);
         }
         for g in &net.inequalities {
-            lp.add_le(g.coeffs.clone(), g.upper);
+            let mut row = g.coeffs.clone();
+            if g.upper != 0.0 {
+                row.push((tau, -g.upper / u));
+            }
+            lp.add_le(row, 0.0);
         }
-        for (s, &u) in unknown.iter().enumerate() {
-            lp.add_le(vec![(u, -1.0), (n + s, 1.0)], 0.0);
+        lp.add_le(vec![(tau, -1.0)], -u);
+        lp.add_le(vec![(tau, 1.0)], HOMOGENEOUS_CAP * u);
+        for (s, &f) in unknown.iter().enumerate() {
+            lp.add_le(vec![(f, -1.0), (n + s, 1.0)], 0.0);
             lp.add_le(vec![(n + s, 1.0)], unit);
             lp.add_le(vec![(n + s, -1.0)], 0.0);
             lp.objective[n + s] = -1.0;

@@ -4,8 +4,8 @@
 //! - On diluted lattices (up to 64 x 64, 11059 forces), a jammed packing and an umbrella
 //!   window (inequality rows) the start is the analytic centre, strictly interior (every
 //!   free force and inequality slack > 0, |A f − b|/|b| at round-off).
-//! - Implicit zeros are still found (by the LP) and pinned, identically to the dense route;
-//!   the face is then started from its analytic centre.
+//! - Implicit zeros are still found (by the LP) and pinned, identically to the dense route
+//!   and to one LP per force; the face is then started from its analytic centre.
 //! - Infeasible targets are still `FneError::Infeasible`, unbounded ones `Unbounded`; a
 //!   positive row combination (one solve) proves boundedness where no row is positive.
 //! - Chains started at the analytic centre and at the LP's max-min point give the same P(f)
@@ -195,6 +195,22 @@ fn implicit_zeros_are_still_found_and_pinned_on_the_projected_route() {
         sp.interior.lp_status
     );
     check_interior(&sp);
+}
+
+#[test]
+fn implicit_zeros_are_exactly_the_forces_whose_maximum_is_zero() {
+    // The implicit-equality LPs over the polytope's cone against one LP per force.
+    let net = diluted(12, 3, 0.2);
+    let st = fne::interior::InteriorSettings::default();
+    let zeros = fne::interior::implicit_zeros(&net, &st).unwrap();
+    let brute: Vec<usize> = (0..net.n_forces())
+        .filter(|&i| {
+            let sol = fne::interior::maximise(&net, &[(i, 1.0)], &st).unwrap();
+            sol.x[i] <= 1e-7 * net.force_unit
+        })
+        .collect();
+    assert_eq!(zeros.len(), 9);
+    assert_eq!(zeros, brute);
 }
 
 #[test]
