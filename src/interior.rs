@@ -45,12 +45,12 @@ pub struct InteriorPoint {
     pub lp: LpSolution,
 }
 
+/// Equality rows as (column, value) lists with their right-hand sides, the form LPs take.
+pub type LpRows = (Vec<Vec<(usize, f64)>>, Vec<f64>);
+
 /// The equality rows handed to LPs: a maximal independent subset (dependent rows, e.g. the d
 /// redundant balance rows of a periodic packing, would make the KKT system singular).
-pub fn lp_equalities(
-    net: &ForceNetwork,
-    rank_rtol: f64,
-) -> Result<(Vec<Vec<(usize, f64)>>, Vec<f64>)> {
+pub fn lp_equalities(net: &ForceNetwork, rank_rtol: f64) -> Result<LpRows> {
     let rows = net.rows();
     let rhs = net.rhs();
     let sel = independent_rows(&rows, rank_rtol)?;
@@ -160,8 +160,8 @@ pub fn max_min_force_with(
     for &p in &net.pins {
         pinned[p] = true;
     }
-    for i in 0..n {
-        if pinned[i] {
+    for (i, &p) in pinned.iter().enumerate() {
+        if p {
             lp.add_le(vec![(i, -1.0)], 0.0);
         } else {
             lp.add_le(vec![(i, -1.0), (t, 1.0)], 0.0);
