@@ -215,7 +215,10 @@ pub fn max_min_force_with(
 /// shown to be able to be positive. Scaling (τ) lets every force that can be positive reach
 /// `force_unit` at once (the sum of the scaled solutions that make each one positive), so
 /// one LP usually settles all of them (one force per LP could trade off against another
-/// without it). Repeated until an LP shows no further force can be positive: then the
+/// without it). A force counts as able to be positive when `s_u / τ`, its value in the
+/// polytope point `f / τ`, exceeds `positive_rtol * force_unit` (the LP's round-off grows
+/// with τ, so an absolute test in the cone would call some zeros positive). Repeated until
+/// an LP shows no further force can be positive: then the
 /// optimum 0 proves every remaining force is zero in every solution (of `τ P` for some
 /// `τ >= 1`, hence of P). `τ >= 1` keeps an empty polytope infeasible.
 pub fn implicit_zeros(net: &ForceNetwork, settings: &InteriorSettings) -> Result<Vec<usize>> {
@@ -296,11 +299,14 @@ pub fn implicit_zeros_with(
                 })
             }
         }
+        // (f, s) / τ is a solution of the polytope itself: a force counts as able to be
+        // positive when it reaches positive_rtol * force_unit there (as at τ = 1).
+        let scale = (sol.x[tau] / u).max(1.0);
         let before = unknown.len();
         unknown = unknown
             .iter()
             .enumerate()
-            .filter(|(s, _)| sol.x[n + s] <= settings.positive_rtol * unit)
+            .filter(|(s, _)| sol.x[n + s] <= settings.positive_rtol * unit * scale)
             .map(|(_, &u)| u)
             .collect();
         if unknown.len() == before {
