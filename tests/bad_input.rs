@@ -410,3 +410,31 @@ fn unreadable_file_and_directory() {
     }
     let _ = std::fs::remove_dir_all(&d);
 }
+
+/// `--reflect` is a probability in [0, 1): anything else is a setting error naming the flag,
+/// exit 2, and no output directory.
+#[test]
+fn reflect_outside_zero_one_is_rejected() {
+    let d = scratch_dir("reflect");
+    let geom = Path::new(env!("CARGO_MANIFEST_DIR")).join("geometries/snooker-3.json");
+    for bad in ["1", "1.5", "-0.1", "nan"] {
+        let out = d.join(format!("out-{bad}"));
+        let flag = format!("--reflect={bad}");
+        let o = fne(&[
+            "sample".as_ref(),
+            geom.as_os_str(),
+            flag.as_ref(),
+            "--out".as_ref(),
+            out.as_os_str(),
+        ]);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "--reflect {bad}: {err}");
+        assert!(
+            err.contains("'reflect'") && err.contains("probability"),
+            "{err}"
+        );
+        assert!(!err.contains("panicked"), "{err}");
+        assert!(no_output(&out), "--reflect {bad} left output behind");
+    }
+    let _ = std::fs::remove_dir_all(&d);
+}
