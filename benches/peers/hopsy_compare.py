@@ -104,6 +104,24 @@ def histogram(x, edges):
     return counts, dens, se
 
 
+def fne_histogram(summary):
+    """fne's pooled class `all`: bin edges, density, standard error and count per bin."""
+    allc = [c for c in summary["results"]["classes"] if c["name"] == "all"][0]
+    edges = np.array([b["lo"] for b in allc["bins"]] + [allc["bins"][-1]["hi"]])
+    pick = lambda k: np.array([b[k] for b in allc["bins"]])
+    return edges, pick("density"), pick("density_se"), pick("count")
+
+
+def compare_pf(f, summary):
+    """P(f) of forces f (chains, draws, n) against fne's class `all`, bin by bin over bins
+    with >= MIN_COUNT counts in both: (bins used, max |z|, chi^2 per bin)."""
+    edges, fne_d, fne_se, fne_c = fne_histogram(summary)
+    counts, dens, se = histogram(f, edges)
+    ok = (counts >= MIN_COUNT) & (fne_c >= MIN_COUNT)
+    z = (dens - fne_d)[ok] / np.sqrt(se[ok] ** 2 + fne_se[ok] ** 2)
+    return int(ok.sum()), float(np.abs(z).max()), float(np.mean(z ** 2))
+
+
 def warm_start(path, x0, N, Ws):
     """Coordinates z with x0 + N z = f for the forces f in `path` (contact,force CSV)."""
     f = np.loadtxt(path, delimiter=",", skiprows=1)[:, 1]
@@ -206,11 +224,6 @@ def main():
     cpu_txt = f", {fne_cpu:.2f} CPU s in all, ESS/CPU-s {fne_ess / fne_cpu:.3g}" if fne_cpu else ""
     print(f"fne ({fne_s['counts']['basis']}): chain {fne_secs:.2f} s, {moves:.3g} moves, "
           f"min ESS (batch means) {fne_ess:.1f}, ESS/s {fne_rate:.3g}{cpu_txt}")
-    allc = [c for c in r["classes"] if c["name"] == "all"][0]
-    edges = np.array([bn["lo"] for bn in allc["bins"]] + [allc["bins"][-1]["hi"]])
-    fne_d = np.array([bn["density"] for bn in allc["bins"]])
-    fne_se = np.array([bn["density_se"] for bn in allc["bins"]])
-    fne_c = np.array([bn["count"] for bn in allc["bins"]])
 
     best = None
     for name in a.methods.split(","):
@@ -263,11 +276,8 @@ def main():
     print(f"fne/hopsy ESS/s of the slowest force: {fne_rate / rate:.3g} (hopsy best: {name})")
     if fne_cpu:
         print(f"fne/hopsy ESS per CPU second: {fne_ess / fne_cpu / cpu_rate:.3g}")
-    counts, dens, se = histogram(f, edges)
-    ok = (counts >= MIN_COUNT) & (fne_c >= MIN_COUNT)
-    z = (dens - fne_d)[ok] / np.sqrt(se[ok] ** 2 + fne_se[ok] ** 2)
-    print(f"P(f) hopsy ({name}) vs fne on {ok.sum()} bins: max |z| {np.abs(z).max():.2f}, "
-          f"chi^2/bin {np.mean(z ** 2):.2f}")
+    used, zmax, chi2 = compare_pf(f, fne_s)
+    print(f"P(f) hopsy ({name}) vs fne on {used} bins: max |z| {zmax:.2f}, chi^2/bin {chi2:.2f}")
 
 
 if __name__ == "__main__":

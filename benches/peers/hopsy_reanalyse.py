@@ -14,7 +14,7 @@ import sys
 
 import numpy as np
 
-from hopsy_compare import MIN_COUNT, batch_means_ess, histogram
+from hopsy_compare import batch_means_ess, compare_pf
 
 
 def main():
@@ -31,17 +31,8 @@ def main():
     print(f"fne: min ESS (batch means) {fne_ess:.1f}, {fne_cpu:.2f} CPU s, "
           f"ESS/CPU-s {fne_ess / fne_cpu:.3g}")
     print(f"fne/hopsy ESS per CPU second: {fne_ess / fne_cpu / (em / hopsy_cpu):.3g}")
-    allc = [c for c in r["classes"] if c["name"] == "all"][0]
-    edges = np.array([b["lo"] for b in allc["bins"]] + [allc["bins"][-1]["hi"]])
-    fne_d = np.array([b["density"] for b in allc["bins"]])
-    fne_se = np.array([b["density_se"] for b in allc["bins"]])
-    fne_c = np.array([b["count"] for b in allc["bins"]])
-    counts, dens, se = histogram(f, edges)
-    ok = (counts >= MIN_COUNT) & (fne_c >= MIN_COUNT)
-    z = (dens - fne_d)[ok] / np.sqrt(se[ok] ** 2 + fne_se[ok] ** 2)
-    print(f"P(f) hopsy vs fne on {ok.sum()} bins: max |z| {np.abs(z).max():.2f}, "
-          f"chi^2/bin {np.mean(z ** 2):.2f}")
-
+    used, zmax, chi2 = compare_pf(f, s)
+    print(f"P(f) hopsy vs fne on {used} bins: max |z| {zmax:.2f}, chi^2/bin {chi2:.2f}")
 
 if __name__ == "__main__":
     main()
