@@ -601,6 +601,9 @@ fn info(path: &Path, json: bool) -> fne::Result<()> {
         pipeline::BasisKind::Projected => {
             "from the pivots of the sparse Cholesky factor of A Aᵀ, no SVD".to_string()
         }
+        pipeline::BasisKind::Dense if ns.basis_note.contains("from the sparse projector") => {
+            "from the pivots of the sparse Cholesky factor of A Aᵀ, no SVD".to_string()
+        }
         _ if ns.rank_tol > 0.0 => format!("SVD, tolerance {:.2e}", ns.rank_tol),
         _ => "from the wheel-basis span check, no SVD".to_string(),
     };

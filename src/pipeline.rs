@@ -53,6 +53,16 @@ pub const AUTO_DENSE_MAX_FORCES: usize = 500;
 /// about a second. Dense moves stay cheaper (O(n) against O(n + nnz L)), so long runs below
 /// the dense limit may still prefer `--basis dense`.
 pub const AUTO_PROJECTED_MIN_FORCES: usize = 4000;
+
+/// `--basis auto` on the projected route stores a dense orthonormal basis of null(A) built
+/// from the projector (D projected Gaussian directions + Householder QR, no SVD) when
+/// forces x dimension is at most this many entries (8 bytes each: 400 MB). Coordinate moves
+/// along it cost O(n) instead of O(nnz A + nnz L), and the dense route's rounding applies.
+pub const AUTO_DENSE_FROM_PROJECTOR_MAX_ENTRIES: usize = 50_000_000;
+
+/// The projector's basis is used only when `max |A Q|` (relative to the largest entry of A)
+/// is at most this; else the projected route is kept.
+const DENSE_FROM_PROJECTOR_MAX_RESIDUAL: f64 = 1e-10;
 /// Moves between resyncs on the projected route (each resync is one solve).
 pub const PROJECTED_RESYNC_EVERY: u64 = 1000;
 
@@ -347,7 +357,11 @@ pub fn prepare(net: ForceNetwork, settings: &SampleSettings) -> Result<Setup> {
             interior::check_bounded(&net, &isettings)?;
             prepare_dense(net, note, &isettings, ns)?
         }
-        Route::Projected(note) => prepare_projected(net, note, &isettings)?,
+        Route::Projected(note) => {
+            let budget = (settings.basis == BasisKind::Auto)
+                .then_some(AUTO_DENSE_FROM_PROJECTOR_MAX_ENTRIES);
+            prepare_projected(net, note, &isettings, budget)?
+        }
     };
     finish(parts, settings, &isettings, t0)
 }
@@ -656,6 +670,7 @@ fn prepare_projected(
     mut net: ForceNetwork,
     note: String,
     isettings: &InteriorSettings,
+    dense_budget: Option<usize>,
 ) -> Result<Parts> {
     let psettings = ProjectorSettings::default();
     let mut proj = Projector::new(&net, &psettings)?;
@@ -736,6 +751,31 @@ fn prepare_projected(
         residual_particular: rows.relative_residual(&offset, &net.rhs()),
         levels: Vec::new(),
     };
+    let d = proj.dimension();
+    if let Some(budget) = dense_budget.filter(|&b| d > 0 && n.saturating_mul(d) <= b) {
+        let (q, residual) = proj.dense_null_basis(&net, &mut work)?;
+        if residual <= DENSE_FROM_PROJECTOR_MAX_RESIDUAL {
+            let directions = Directions::from_dense(n, &q, 1e-14, &net.pins, true);
+            let polytope =
+                Polytope::new(offset, directions, net.inequalities.clone(), net.force_unit);
+            let mut nullspace = nullspace;
+            nullspace.basis = BasisKind::Dense;
+            nullspace.basis_note = format!(
+                "dense: auto, an orthonormal basis of null(A) from the sparse projector ({n} x {d} = {} MB <= {} MB: {d} projected Gaussian directions, Householder QR, |A Q| {residual:.1e}; no SVD), instead of {}",
+                n * d * 8 / 1_000_000,
+                budget * 8 / 1_000_000,
+                nullspace.basis_note
+            );
+            nullspace.residual_basis = residual;
+            return Ok(Parts {
+                net,
+                nullspace,
+                interior,
+                implicit_zeros,
+                polytope,
+            });
+        }
+    }
     let polytope = Polytope::projected(
         offset,
         Arc::new(proj),

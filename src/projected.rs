@@ -153,6 +153,71 @@ fn numerical(stage: &str, detail: impl std::fmt::Display) -> FneError {
 }
 
 impl Projector {
+    /// An orthonormal basis (column-major n x D, D = [`Self::dimension`]) of null(A): D Gaussian
+    /// directions from a fixed stream, projected in batches, then a Householder QR; and
+    /// `max |A Q|` relative to the largest entry of A. Q is orthonormal by construction; a
+    /// residual far above round-off means the D columns did not span a D-dimensional subspace
+    /// of null(A) (a rank the projector misjudged), and the caller must not use Q.
+    pub fn dense_null_basis(
+        &self,
+        net: &ForceNetwork,
+        work: &mut ProjectionWork,
+    ) -> Result<(Vec<f64>, f64)> {
+        use rand::{RngExt, SeedableRng};
+        let (n, d) = (net.n_forces(), self.dimension());
+        let proj = self;
+        let b = proj.batch_size().max(1);
+        let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(0x6a09_e667_f3bc_c908);
+        let mut g = faer::Mat::<f64>::zeros(n, d);
+        let mut batch = Vec::with_capacity(n * b);
+        let mut j0 = 0;
+        while j0 < d {
+            let k = b.min(d - j0);
+            batch.clear();
+            batch.extend((0..n * k).map(|_| rng.sample::<f64, _>(rand_distr::StandardNormal)));
+            proj.project(&mut batch, k, work)?;
+            for c in 0..k {
+                for i in 0..n {
+                    g[(i, j0 + c)] = batch[c * n + i];
+                }
+            }
+            j0 += k;
+        }
+        // Q = (P G) R^-1 amplifies the projections' round-off by cond(P G) (~D for Gaussian
+        // G); projecting Q once more and re-orthonormalising brings |A Q| back to round-off.
+        let mut q = crate::rounding::thin_q(g);
+        let mut j0 = 0;
+        while j0 < d {
+            let k = b.min(d - j0);
+            batch.clear();
+            for c in 0..k {
+                batch.extend((0..n).map(|i| q[(i, j0 + c)]));
+            }
+            proj.project(&mut batch, k, work)?;
+            for c in 0..k {
+                for i in 0..n {
+                    q[(i, j0 + c)] = batch[c * n + i];
+                }
+            }
+            j0 += k;
+        }
+        let q = crate::rounding::thin_q(q);
+        let rows = net.rows();
+        let scale = rows.max_abs().max(f64::MIN_POSITIVE);
+        let mut col = vec![0.0; n];
+        let mut residual = 0.0f64;
+        let mut flat = Vec::with_capacity(n * d);
+        for j in 0..d {
+            for i in 0..n {
+                col[i] = q[(i, j)];
+            }
+            let r = rows.mul_vec(&col);
+            residual = residual.max(r.iter().fold(0.0f64, |m, x| m.max(x.abs())) / scale);
+            flat.extend_from_slice(&col);
+        }
+        Ok((flat, residual))
+    }
+
     /// Factor `A Aᵀ` of the equality rows of `net` (pinned forces removed as columns).
     ///
     /// Dependent rows: a periodic packing's known d are dropped first; faer's supernodal

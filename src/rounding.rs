@@ -639,7 +639,7 @@ fn polytope_with(p: &Polytope, w: &Mat<f64>) -> Polytope {
 
 /// Orthonormal basis (n x D, sequential Householder QR) of the columns of `a` (n >= D, full
 /// column rank).
-fn thin_q(mut a: Mat<f64>) -> Mat<f64> {
+pub(crate) fn thin_q(mut a: Mat<f64>) -> Mat<f64> {
     use faer::linalg::householder::{
         apply_block_householder_sequence_on_the_left_in_place_scratch,
         apply_block_householder_sequence_on_the_left_in_place_with_conj,

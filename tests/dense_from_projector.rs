@@ -1,0 +1,116 @@
+//! `--basis auto` above 4000 forces without wheels stores a dense orthonormal basis of null(A)
+//! built from the sparse projector (projected Gaussian directions + Householder QR, no SVD)
+//! when forces x dimension fits the budget. The sampler on it is the dense route's (tested
+//! elsewhere against exact laws); what is new is the basis, so these tests pin its span.
+
+use fne::constraints::ForceNetwork;
+use fne::geometry::Packing;
+use fne::nullspace::{self, NullSpaceSettings};
+use fne::pipeline::{prepare, BasisKind, SampleSettings};
+use fne::projected::{ProjectionWork, Projector, ProjectorSettings};
+use std::path::Path;
+
+fn diluted(l: usize, seed: u64, dilution: f64) -> ForceNetwork {
+    let file = fne::disorder::disordered(l, seed, dilution).unwrap();
+    let p = Packing::from_file(file, Path::new("diluted")).unwrap();
+    ForceNetwork::from_packing(&p).unwrap()
+}
+
+/// `|| V^T Q ||_F^2` for column-major n x d bases: d when the orthonormal V and Q span the
+/// same space, less by ~1 per direction of Q outside span(V).
+fn shared_dimension(v: &[f64], q: &[f64], n: usize) -> f64 {
+    let (dv, dq) = (v.len() / n, q.len() / n);
+    let mut s = 0.0;
+    for a in 0..dv {
+        for b in 0..dq {
+            let x: f64 = (0..n).map(|i| v[a * n + i] * q[b * n + i]).sum();
+            s += x * x;
+        }
+    }
+    s
+}
+
+#[test]
+fn projector_basis_is_orthonormal_and_spans_the_svd_null_space() {
+    for (name, net) in [
+        ("diluted 12 x 12", diluted(12, 1, 0.1)),
+        ("jammed 256", {
+            let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("geometries/jammed-256.json");
+            ForceNetwork::from_packing(&Packing::load(&path).unwrap()).unwrap()
+        }),
+    ] {
+        let n = net.n_forces();
+        let svd = nullspace::dense(&net, &NullSpaceSettings::default()).unwrap();
+        let proj = Projector::new(&net, &ProjectorSettings::default()).unwrap();
+        assert_eq!(proj.dimension(), svd.dimension, "{name}: dimension");
+        let (q, residual) = proj
+            .dense_null_basis(&net, &mut ProjectionWork::default())
+            .unwrap();
+        let d = svd.dimension;
+        assert_eq!(q.len(), n * d);
+        assert!(residual < 1e-12, "{name}: |A Q| = {residual:e}");
+        // orthonormal columns
+        let mut worst = 0.0f64;
+        for a in 0..d {
+            for b in 0..=a {
+                let x: f64 = (0..n).map(|i| q[a * n + i] * q[b * n + i]).sum();
+                worst = worst.max((x - if a == b { 1.0 } else { 0.0 }).abs());
+            }
+        }
+        assert!(worst < 1e-12, "{name}: |Q^T Q - I| = {worst:e}");
+        // the same space as the SVD's null space
+        let shared = shared_dimension(&svd.basis, &q, n);
+        assert!(
+            (shared - d as f64).abs() < 1e-8,
+            "{name}: shared {shared} of {d}"
+        );
+        // a deliberately wrong basis (one column replaced by a unit vector along one force,
+        // which does not balance) is told apart
+        let mut wrong = q.clone();
+        for i in 0..n {
+            wrong[i] = if i == 0 { 1.0 } else { 0.0 };
+        }
+        let shared_wrong = shared_dimension(&svd.basis, &wrong, n);
+        assert!(
+            shared_wrong < d as f64 - 0.5,
+            "{name}: wrong basis shares {shared_wrong} of {d}"
+        );
+    }
+}
+
+#[test]
+fn auto_stores_the_projector_basis_above_the_projected_threshold() {
+    // 40 x 40 at dilution 0.05: above AUTO_PROJECTED_MIN_FORCES, no wheels
+    let net = diluted(40, 1, 0.05);
+    let n = net.n_forces();
+    assert!(n > fne::pipeline::AUTO_PROJECTED_MIN_FORCES, "{n} forces");
+    let settings = SampleSettings {
+        samples_per_chain: 100,
+        ..Default::default()
+    };
+    let setup = prepare(net.clone(), &settings).unwrap();
+    let ns = &setup.nullspace;
+    assert_eq!(ns.basis, BasisKind::Dense, "{}", ns.basis_note);
+    assert!(
+        ns.basis_note.contains("from the sparse projector"),
+        "{}",
+        ns.basis_note
+    );
+    assert!(ns.residual_basis < 1e-10);
+    let cols = setup.polytope.columns().expect("stored directions");
+    assert_eq!(cols.len(), ns.dimension);
+    let f0 = &setup.polytope.offset;
+    assert!(f0.iter().all(|&f| f > 0.0), "start strictly positive");
+    assert!(net.rows().relative_residual(f0, &net.rhs()) < 1e-10);
+    // --basis projected still gives the projected route
+    let projected = prepare(
+        net,
+        &SampleSettings {
+            basis: BasisKind::Projected,
+            ..settings
+        },
+    )
+    .unwrap();
+    assert_eq!(projected.nullspace.basis, BasisKind::Projected);
+    assert_eq!(projected.nullspace.dimension, ns.dimension);
+}
