@@ -310,8 +310,9 @@ fn projected_route_on_a_diluted_lattice_without_local_basis() {
 }
 
 #[test]
-fn auto_chooses_projected_for_large_scenes_without_local_basis() {
-    // diluted 40x40 at dilution 0.05: 4560 forces, no wheels -> projected.
+fn auto_avoids_the_svd_for_large_scenes_without_local_basis() {
+    // diluted 40x40 at dilution 0.05: 4560 forces, no wheels -> the projector, and as
+    // forces x D fits the budget, the dense orthonormal basis built from it (no SVD).
     let settings = SampleSettings {
         samples_per_chain: 100,
         exact_fmax_limit: 0,
@@ -325,14 +326,12 @@ fn auto_chooses_projected_for_large_scenes_without_local_basis() {
     let big = net(40);
     assert!(big.n_forces() > fne::pipeline::AUTO_PROJECTED_MIN_FORCES);
     let setup = prepare(big, &settings).unwrap();
-    assert_eq!(setup.nullspace.basis, BasisKind::Projected);
+    assert_eq!(setup.nullspace.basis, BasisKind::Dense);
+    let note = &setup.nullspace.basis_note;
     assert!(
-        setup
-            .nullspace
-            .basis_note
-            .starts_with("projected: auto, the local basis is not available"),
-        "{}",
-        setup.nullspace.basis_note
+        note.starts_with("dense: auto, an orthonormal basis of null(A) from the sparse projector")
+            && note.contains("instead of projected: auto, the local basis is not available"),
+        "{note}"
     );
     assert_eq!(setup.nullspace.dimension, setup.polytope.n_directions());
     // coordinate moves do not exist on the projected route: a typed error

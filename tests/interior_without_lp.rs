@@ -47,7 +47,15 @@ const CENTRE: &str = "not needed: analytic centre";
 /// The start of a projected setup is strictly interior and on A f = b; returns the smallest
 /// free force and inequality slack, relative to the force unit.
 fn check_interior(setup: &Setup) -> (f64, f64) {
-    assert_eq!(setup.nullspace.basis, BasisKind::Projected);
+    // the projected route, or (auto, small forces x D) the dense basis built from its projector
+    let ns = &setup.nullspace;
+    assert!(
+        ns.basis == BasisKind::Projected
+            || (ns.basis == BasisKind::Dense
+                && ns.basis_note.contains("from the sparse projector")),
+        "{}",
+        ns.basis_note
+    );
     let net = &setup.network;
     let f = &setup.polytope.offset;
     let unit = net.force_unit;
@@ -86,7 +94,8 @@ fn check_interior(setup: &Setup) -> (f64, f64) {
 
 #[test]
 fn the_start_is_a_strictly_interior_analytic_centre_on_diluted_and_jammed_scenes() {
-    // 64 x 64 at dilution 0.1: 11059 forces, the auto route is projected.
+    // 64 x 64 at dilution 0.1: 11059 forces, the auto route starts as the projected route
+    // (and then stores the dense basis built from its projector: 11059 x 2866 fits).
     let auto = SampleSettings {
         basis: BasisKind::Auto,
         ..projected(100, 1)
