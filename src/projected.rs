@@ -168,39 +168,32 @@ impl Projector {
         let proj = self;
         let b = proj.batch_size().max(1);
         let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(0x6a09_e667_f3bc_c908);
-        let mut g = faer::Mat::<f64>::zeros(n, d);
+        let mut g = faer::Mat::<f64>::from_fn(n, d, |_, _| {
+            rng.sample::<f64, _>(rand_distr::StandardNormal)
+        });
         let mut batch = Vec::with_capacity(n * b);
-        let mut j0 = 0;
-        while j0 < d {
-            let k = b.min(d - j0);
-            batch.clear();
-            batch.extend((0..n * k).map(|_| rng.sample::<f64, _>(rand_distr::StandardNormal)));
-            proj.project(&mut batch, k, work)?;
-            for c in 0..k {
-                for i in 0..n {
-                    g[(i, j0 + c)] = batch[c * n + i];
+        // Project the columns of `m` in place, `b` at a time.
+        let mut project_columns = |m: &mut faer::Mat<f64>| -> Result<()> {
+            for j0 in (0..d).step_by(b) {
+                let k = b.min(d - j0);
+                batch.clear();
+                for c in 0..k {
+                    batch.extend((0..n).map(|i| m[(i, j0 + c)]));
+                }
+                proj.project(&mut batch, k, work)?;
+                for c in 0..k {
+                    for i in 0..n {
+                        m[(i, j0 + c)] = batch[c * n + i];
+                    }
                 }
             }
-            j0 += k;
-        }
+            Ok(())
+        };
+        project_columns(&mut g)?;
         // Q = (P G) R^-1 amplifies the projections' round-off by cond(P G) (~D for Gaussian
         // G); projecting Q once more and re-orthonormalising brings |A Q| back to round-off.
         let mut q = crate::rounding::thin_q(g);
-        let mut j0 = 0;
-        while j0 < d {
-            let k = b.min(d - j0);
-            batch.clear();
-            for c in 0..k {
-                batch.extend((0..n).map(|i| q[(i, j0 + c)]));
-            }
-            proj.project(&mut batch, k, work)?;
-            for c in 0..k {
-                for i in 0..n {
-                    q[(i, j0 + c)] = batch[c * n + i];
-                }
-            }
-            j0 += k;
-        }
+        project_columns(&mut q)?;
         let q = crate::rounding::thin_q(q);
         let rows = net.rows();
         let scale = rows.max_abs().max(f64::MIN_POSITIVE);

@@ -6,6 +6,8 @@
 //! walled scene (snooker-6), on an umbrella window of a biaxial scan (extra inequality rows)
 //! and on a diluted lattice, where no local basis exists.
 
+mod common;
+use common::max_z;
 use fne::constraints::ForceNetwork;
 use fne::generate;
 use fne::geometry::Packing;
@@ -59,22 +61,6 @@ fn run_with(
 
 fn all(res: &RunResults) -> &ClassResult {
     res.classes.iter().find(|c| c.name == "all").unwrap()
-}
-
-/// Largest |d1 - d2| / sqrt(se1^2 + se2^2) over bins where both runs have >= 50 counts.
-fn max_z(a: &ClassResult, b: &ClassResult) -> (f64, usize) {
-    let mut worst: f64 = 0.0;
-    let mut used = 0;
-    for (x, y) in a.bins.iter().zip(&b.bins) {
-        assert_eq!((x.lo, x.hi), (y.lo, y.hi));
-        if x.count < 50 || y.count < 50 {
-            continue;
-        }
-        let se = (x.density_se.powi(2) + y.density_se.powi(2)).sqrt();
-        worst = worst.max((x.density - y.density).abs() / se);
-        used += 1;
-    }
-    (worst, used)
 }
 
 #[test]

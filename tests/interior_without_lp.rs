@@ -12,6 +12,8 @@
 //!   within 5 combined standard errors, while a different ensemble (another anisotropy) is
 //!   rejected.
 
+mod common;
+use common::max_z;
 use fne::constraints::ForceNetwork;
 use fne::error::FneError;
 use fne::geometry::Packing;
@@ -310,22 +312,6 @@ fn sample(setup: &Setup, settings: &SampleSettings, upper: f64) -> RunResults {
 
 fn class<'a>(res: &'a RunResults, name: &str) -> &'a ClassResult {
     res.classes.iter().find(|c| c.name == name).unwrap()
-}
-
-/// Largest |d1 - d2| / sqrt(se1^2 + se2^2) over bins where both runs have >= 50 counts.
-fn max_z(a: &ClassResult, b: &ClassResult) -> (f64, usize) {
-    let mut worst: f64 = 0.0;
-    let mut used = 0;
-    for (x, y) in a.bins.iter().zip(&b.bins) {
-        assert_eq!((x.lo, x.hi), (y.lo, y.hi));
-        if x.count < 50 || y.count < 50 {
-            continue;
-        }
-        let se = (x.density_se.powi(2) + y.density_se.powi(2)).sqrt();
-        worst = worst.max((x.density - y.density).abs() / se);
-        used += 1;
-    }
-    (worst, used)
 }
 
 /// The same setup started at the max-min-force LP point (the start before the analytic

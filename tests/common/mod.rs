@@ -32,3 +32,20 @@ pub fn class<'a>(classes: &'a [ClassResult], name: &str) -> &'a ClassResult {
         .find(|c| c.name == name)
         .unwrap_or_else(|| panic!("no class {name}"))
 }
+
+/// Largest |d1 - d2| / sqrt(se1^2 + se2^2) over bins where both runs have >= 50 counts, and
+/// the number of bins compared (two runs on the same bins).
+pub fn max_z(a: &ClassResult, b: &ClassResult) -> (f64, usize) {
+    let mut worst: f64 = 0.0;
+    let mut used = 0;
+    for (x, y) in a.bins.iter().zip(&b.bins) {
+        assert_eq!((x.lo, x.hi), (y.lo, y.hi));
+        if x.count < 50 || y.count < 50 {
+            continue;
+        }
+        let se = (x.density_se.powi(2) + y.density_se.powi(2)).sqrt();
+        worst = worst.max((x.density - y.density).abs() / se);
+        used += 1;
+    }
+    (worst, used)
+}
