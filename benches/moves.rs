@@ -3,10 +3,10 @@
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use fne::constraints::ForceNetwork;
-use fne::generate;
+use fne::geometry::generate;
 use fne::geometry::Packing;
-use fne::pipeline::{prepare, BasisKind, SampleSettings};
-use fne::sampler::{chain_rng, Scratch};
+use fne::run::{prepare, BasisKind, SampleSettings};
+use fne::sample::{chain_rng, Scratch};
 use std::path::Path;
 
 fn hex(l: usize) -> ForceNetwork {

@@ -18,7 +18,7 @@
 //! statistical noise with the batch-means standard errors σ_b would give (E|N(0,σ)| =
 //! √(2/π) σ); L1/noise ≈ 1 means no visible bias.
 //!
-//! Wall time is the whole `fne::pipeline::sample` call: setup (boundedness, basis, interior
+//! Wall time is the whole `fne::run::sample` call: setup (boundedness, basis, interior
 //! point) + burn-in (per scene, listed in the table) + sampling (1 sweep between samples),
 //! 2 chains in parallel. CPU seconds are the process's user + system time over the same
 //! call (/proc/self/stat, every thread), which is what to compare on a shared machine.
@@ -36,8 +36,8 @@
 
 use fne::constraints::ForceNetwork;
 use fne::geometry::Packing;
-use fne::observe::ClassResult;
-use fne::pipeline::{sample, BasisKind, SampleSettings};
+use fne::analysis::observe::ClassResult;
+use fne::run::{sample, BasisKind, SampleSettings};
 use fne::plot::{render_svg, Figure, Scale, Series};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -166,7 +166,7 @@ fn load(name: &str) -> ForceNetwork {
 }
 
 fn hex(l: usize) -> ForceNetwork {
-    let file = fne::generate::hexagonal(l, l, 0.0, 1.0).expect("hexagonal generates");
+    let file = fne::geometry::generate::hexagonal(l, l, 0.0, 1.0).expect("hexagonal generates");
     let p = Packing::from_file(file, Path::new("<hexagonal>")).expect("hexagonal validates");
     ForceNetwork::from_packing(&p).expect("hexagonal assembles")
 }

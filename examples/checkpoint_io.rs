@@ -6,10 +6,10 @@
 //! (default 40 41: the 2B and B + 1 batch slots of B = 20, the largest and smallest states).
 //! Timings are wall-clock on whatever else the machine is doing; files go to the temp dir.
 
-use fne::checkpoint::{self, Input};
+use fne::run::checkpoint::{self, Input};
 use fne::constraints::ForceNetwork;
 use fne::geometry::Packing;
-use fne::pipeline::{prepare, RunState, SampleSettings};
+use fne::run::{prepare, RunState, SampleSettings};
 use std::path::Path;
 use std::time::Instant;
 
@@ -24,7 +24,7 @@ fn main() {
     } else {
         vec![40, 41]
     };
-    let file = fne::generate::hexagonal(l, l, 0.0, 1.0).expect("hexagonal");
+    let file = fne::geometry::generate::hexagonal(l, l, 0.0, 1.0).expect("hexagonal");
     let p = Packing::from_file(file, Path::new("<hexagonal>")).expect("packing");
     let net = ForceNetwork::from_packing(&p).expect("network");
     let dir = std::env::temp_dir().join(format!("fne-ckio-{}", std::process::id()));
@@ -63,7 +63,7 @@ fn main() {
             assert!(back.run == run, "binary round trip");
             let t = Instant::now();
             let text = serde_json::to_vec(&run).expect("json");
-            fne::output::write_atomic(&json, &text).expect("write json");
+            fne::io::write_atomic(&json, &text).expect("write json");
             let tjw = t.elapsed().as_secs_f64();
             let t = Instant::now();
             let raw = std::fs::read(&json).expect("read json");

@@ -7,7 +7,7 @@
 //! Three SEs of the same density: `fixed20`, the estimator before growable batches (20 batches
 //! per chain of S/20 samples, plain variance of batch means; computed here by pairing the 40
 //! slots when S = 20·2^k), `plain` (the current batches, no correction for correlated batches)
-//! and `corrected` (the reported one: [`fne::diagnostics::batch_means_variance`]).
+//! and `corrected` (the reported one: [`fne::analysis::diagnostics::batch_means_variance`]).
 //!
 //! `cargo run --release --example error_calibration -- [SCENE] [R] [S...]`: SCENE `snooker-3`
 //! (default) or `stress-N` (N forces with only Σ f = 1, exact CDF 1 − (1 − x)^(N−1), bins on
@@ -15,9 +15,9 @@
 //! samples, bins on [0, 5<f>]); default R = 400, S = 40 80 160 320 640 1280.
 
 use fne::constraints::ForceNetwork;
-use fne::diagnostics::batch_means_variance_flat;
+use fne::analysis::diagnostics::batch_means_variance_flat;
 use fne::geometry::Packing;
-use fne::pipeline::{sample, SampleSettings};
+use fne::run::{sample, SampleSettings};
 use std::path::Path;
 
 const S3: f64 = 1.732_050_807_568_877_2;
@@ -72,7 +72,7 @@ fn main() {
         scene.strip_prefix("hex-")
     {
         let l: usize = l.parse().expect("hex-L");
-        let file = fne::generate::hexagonal(l, l, 0.0, 1.0).expect("hexagonal");
+        let file = fne::geometry::generate::hexagonal(l, l, 0.0, 1.0).expect("hexagonal");
         let p = Packing::from_file(file, Path::new("<hexagonal>")).expect("packing");
         let net = ForceNetwork::from_packing(&p).expect("net");
         let mean = 2.0 * (l * l) as f64 * 3f64.sqrt() / 2.0 / (3 * l * l) as f64;

@@ -14,8 +14,8 @@
 
 use fne::constraints::ForceNetwork;
 use fne::geometry::Packing;
-use fne::pipeline::{self, BasisKind, RunState, SampleSettings};
-use fne::rounding::{self, Rounding, RoundingParams};
+use fne::run::{self, BasisKind, RunState, SampleSettings};
+use fne::sample::rounding::{self, Rounding, RoundingParams};
 use std::path::Path;
 
 /// Process CPU seconds (user + system).
@@ -48,7 +48,7 @@ fn main() {
         ..Default::default()
     };
     let c0 = cpu_seconds();
-    let base = pipeline::prepare(net, &settings).expect("prepare");
+    let base = run::prepare(net, &settings).expect("prepare");
     let setup_cpu = cpu_seconds() - c0;
     println!(
         "# {path}: {} forces, D = {}, margin/unit {:.3e}, moves {:?}, setup CPU {setup_cpu:.2} s, {chains} chains x {samples} samples, seed {seed}, Dikin condition {:.3e}",

@@ -5,7 +5,7 @@
 //! rows are independent, as peers that factor `A_eq A_eq^T` need.
 
 use crate::constraints::ForceNetwork;
-use crate::local;
+use crate::nullspace::wheels;
 use serde::Serialize;
 
 /// The exported polytope. Force `i` is column `i`; units are those of the packing file.
@@ -36,7 +36,7 @@ pub struct PolytopeExport {
 
 /// Build the export of a constraint system.
 pub fn polytope(net: &ForceNetwork) -> PolytopeExport {
-    let (eq, b_eq) = local::reduced_equalities(net);
+    let (eq, b_eq) = wheels::reduced_equalities(net);
     let (mut er, mut ec, mut ev) = (Vec::new(), Vec::new(), Vec::new());
     for (r, row) in eq.iter().enumerate() {
         for &(c, v) in row {
@@ -67,7 +67,7 @@ pub fn polytope(net: &ForceNetwork) -> PolytopeExport {
         ineq_cols: ic,
         ineq_vals: iv,
         h: net.inequalities.iter().map(|g| g.upper).collect(),
-        interior_point: local::class_uniform_point(net, 1e-10).map(|x| x.0),
+        interior_point: wheels::class_uniform_point(net, 1e-10).map(|x| x.0),
         force_unit: net.force_unit,
     }
 }
@@ -102,7 +102,7 @@ pub fn wheel_basis(net: &ForceNetwork) -> crate::Result<BasisExport> {
         name: "basis-out".into(),
         problem,
     };
-    let lb = local::wheel_basis(net, &local::LocalSettings::default())
+    let lb = wheels::wheel_basis(net, &wheels::LocalSettings::default())
         .map_err(|r| unavailable(format!("no local wheel basis: {r}")))?;
     let dirs = &lb.directions;
     let n_wheels = dirs.col_ptr.len() - 1;
@@ -125,7 +125,7 @@ pub fn wheel_basis(net: &ForceNetwork) -> crate::Result<BasisExport> {
         }
     }
     if keep < n_wheels {
-        if let local::SpanCheck::Dense { .. } = lb.span_check {
+        if let wheels::SpanCheck::Dense { .. } = lb.span_check {
             // the dependency is not known in closed form: check the kept columns' rank
             let mut wm = faer::Mat::<f64>::zeros(net.n_forces(), keep);
             for ((&r, &c), &v) in rows.iter().zip(&cols).zip(&vals) {
@@ -163,7 +163,7 @@ pub fn wheel_basis(net: &ForceNetwork) -> crate::Result<BasisExport> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::generate;
+    use crate::geometry::generate;
 
     /// The exported basis is independent, spans null(A) (rank = dimension) and every column
     /// is in null(A); a dense SVD rank check on a small lattice.

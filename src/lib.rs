@@ -1,38 +1,23 @@
 //! fne: the force network ensemble of static granular packings.
 //!
-//! Pipeline, one module per stage: [`geometry`] (packing files) → [`constraints`] (balance and
-//! stress rows) → [`nullspace`] (basis of the solution space) → [`interior`] (LP interior point,
-//! implicit equalities; [`centre`]: the analytic centre without an LP) → [`sampler`] (hit-and-run on the repulsive polytope) → [`observe`]
-//! (P(f) per force class, with errors) and [`diagnostics`] (R-hat, ESS); [`pipeline`] runs
-//! them in order.
+//! Pipeline, one folder per stage: [`geometry`] (packing files and generators) →
+//! [`constraints`] (balance and stress rows) → [`nullspace`] (basis of the solution space) →
+//! [`lp`] (interior point, implicit equalities, analytic centre) → [`sample`] (hit-and-run on
+//! the repulsive polytope) → [`analysis`] (P(f) per force class, R-hat, ESS); [`run`] drives
+//! them; [`studies`] (thresholds, scans, random matrices), [`export`] and [`plot`] build on a
+//! run.
 
-pub mod bits;
-pub mod centre;
-pub mod checkpoint;
+pub mod analysis;
 pub mod constraints;
-pub mod diagnostics;
-pub mod disorder;
 pub mod error;
 pub mod export;
-pub mod figures;
-pub mod generate;
 pub mod geometry;
-pub mod interior;
-pub mod jammed;
-pub mod local;
+pub mod io;
 pub mod lp;
-pub mod multiscale;
 pub mod nullspace;
-pub mod observe;
-pub mod output;
-pub mod pipeline;
 pub mod plot;
-pub mod projected;
-pub mod random;
-pub mod rounding;
-pub mod sampler;
-pub mod scan;
-pub mod threshold;
-pub mod vertex;
+pub mod run;
+pub mod sample;
+pub mod studies;
 
 pub use error::{FneError, Result};

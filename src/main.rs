@@ -2,13 +2,13 @@
 //! an impossible target, 1 for other failures.
 
 use clap::{Args, Parser, Subcommand};
-use fne::checkpoint::{self, Checkpoint, Input, CHECKPOINT_FILE, LEGACY_CHECKPOINT_FILE};
+use fne::run::checkpoint::{self, Checkpoint, Input, CHECKPOINT_FILE, LEGACY_CHECKPOINT_FILE};
 use fne::constraints::ForceNetwork;
 use fne::error::FneError;
 use fne::geometry::Packing;
-use fne::output;
-use fne::pipeline::{self, RunState, SampleSettings};
-use fne::sampler::MoveKind;
+use fne::run::report;
+use fne::run::{self, RunState, SampleSettings};
+use fne::sample::MoveKind;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
@@ -215,7 +215,7 @@ enum Scene {
         /// Stress target (pressure 1): measured (the soft forces' anisotropy and shear),
         /// pressure (one row), isotropic (anisotropy 0, shear 0; may be infeasible).
         #[arg(long, value_enum, default_value = "measured")]
-        stress: fne::jammed::StressChoice,
+        stress: fne::geometry::generate::jammed::StressChoice,
         /// Also write the soft forces (contact,force; scaled to pressure 1) as CSV.
         #[arg(long)]
         forces_out: Option<PathBuf>,
@@ -262,10 +262,10 @@ struct ScanArgs {
     max_windows: Option<usize>,
     /// Counts wanted in the bins shared by consecutive windows, as a fraction of a window's
     /// samples.
-    #[arg(long, default_value_t = fne::scan::DEFAULT_SHARED_FRACTION)]
+    #[arg(long, default_value_t = fne::studies::scan::DEFAULT_SHARED_FRACTION)]
     shared_fraction: f64,
     /// Fewest counts accepted in the shared bins where the fraction cannot be reached.
-    #[arg(long, default_value_t = fne::scan::DEFAULT_MIN_SHARED)]
+    #[arg(long, default_value_t = fne::studies::scan::DEFAULT_MIN_SHARED)]
     min_shared: u64,
     /// The fixed layout of earlier versions: exactly --windows windows advancing by 3/4 of
     /// their bins (fails where the density of tau changes steeply within a window).
@@ -304,7 +304,7 @@ struct SampleArgs {
     #[arg(long, conflicts_with = "shard")]
     target_ess: Option<f64>,
     /// With --target-ess: the most samples per chain (a warning in summary.json if reached).
-    #[arg(long, requires = "target_ess", default_value_t = pipeline::DEFAULT_MAX_SAMPLES)]
+    #[arg(long, requires = "target_ess", default_value_t = run::DEFAULT_MAX_SAMPLES)]
     max_samples: u64,
     #[arg(long, default_value_t = 4)]
     chains: usize,
@@ -326,7 +326,7 @@ struct SampleArgs {
     /// Null-space route: dense (SVD), local (wheel basis of a triangulated packing), projected
     /// (sparse Cholesky projector, any packing), or auto.
     #[arg(long, value_enum, default_value = "auto")]
-    basis: pipeline::BasisKind,
+    basis: run::BasisKind,
     /// Local route: levels of coarse (multigrid) hat directions added to the wheels; 0 = wheels
     /// only. They relax the long-wavelength force fluctuations that wheels alone relax slowly.
     #[arg(long, default_value_t = 8)]
@@ -339,7 +339,7 @@ struct SampleArgs {
     /// polytopes near a failure threshold: off, auto (when the Dikin ellipsoid's condition
     /// number exceeds 10), on.
     #[arg(long, value_enum, default_value = "off")]
-    rounding: fne::rounding::Rounding,
+    rounding: fne::sample::rounding::Rounding,
     /// Moves per sweep (default: the number of directions; for the projected route the
     /// dimension D). Shortens sweeps of very large scenes.
     #[arg(long)]
@@ -384,14 +384,14 @@ struct RandomArgs {
         value_delimiter = ',',
         default_value = "directions,sparse,dense,none"
     )]
-    kind: Vec<fne::random::RandomKind>,
+    kind: Vec<fne::studies::random::RandomKind>,
     /// Entry laws for sparse and dense (comma-separated).
     #[arg(long, value_enum, value_delimiter = ',', default_value = "uniform")]
-    entries: Vec<fne::random::EntryLaw>,
+    entries: Vec<fne::studies::random::EntryLaw>,
     /// Stress rows of `directions`: keep the packing's or recompute them from the random
     /// directions.
     #[arg(long, value_enum, default_value = "keep")]
-    stress_rows: fne::random::StressRowsMode,
+    stress_rows: fne::studies::random::StressRowsMode,
     /// Realizations per ensemble (random matrices; for the packing: independent runs).
     #[arg(long, default_value_t = 10)]
     realizations: usize,
@@ -467,7 +467,7 @@ fn exit_code(e: &FneError) -> u8 {
 }
 
 fn generate(scene: Scene, quiet: bool) -> fne::Result<()> {
-    let mut extra: Option<(fne::jammed::JammedPacking, Option<PathBuf>, f64)> = None;
+    let mut extra: Option<(fne::geometry::generate::jammed::JammedPacking, Option<PathBuf>, f64)> = None;
     let (file, out) = match scene {
         Scene::Jammed {
             n,
@@ -480,40 +480,40 @@ fn generate(scene: Scene, quiet: bool) -> fne::Result<()> {
             out,
         } => {
             let t0 = Instant::now();
-            let mut s = fne::jammed::JammedSettings::new(n);
-            s.radii = fne::jammed::RadiusLaw::parse(&radii)?;
+            let mut s = fne::geometry::generate::jammed::JammedSettings::new(n);
+            s.radii = fne::geometry::generate::jammed::RadiusLaw::parse(&radii)?;
             s.density = match (phi, dphi) {
-                (Some(p), _) => fne::jammed::Density::Phi(p),
-                (None, d) => fne::jammed::Density::AboveJamming(d.unwrap_or(0.01)),
+                (Some(p), _) => fne::geometry::generate::jammed::Density::Phi(p),
+                (None, d) => fne::geometry::generate::jammed::Density::AboveJamming(d.unwrap_or(0.01)),
             };
             s.seed = seed;
             s.stress = stress;
-            let j = fne::jammed::jammed(&s)?;
+            let j = fne::geometry::generate::jammed::jammed(&s)?;
             let file = j.file.clone();
             extra = Some((j, forces_out, t0.elapsed().as_secs_f64()));
             (file, out)
         }
-        Scene::Snooker { rows, out } => (fne::generate::snooker(rows)?, out),
+        Scene::Snooker { rows, out } => (fne::geometry::generate::snooker(rows)?, out),
         Scene::Hexagonal {
             lx,
             ly,
             angle,
             pressure,
             out,
-        } => (fne::generate::hexagonal(lx, ly, angle, pressure)?, out),
+        } => (fne::geometry::generate::hexagonal(lx, ly, angle, pressure)?, out),
         Scene::Diluted {
             n,
             seed,
             dilution,
             out,
-        } => (fne::disorder::disordered(n, seed, dilution)?, out),
-        Scene::Tetrahedron { out } => (fne::generate::tetrahedral_frame()?, out),
+        } => (fne::geometry::generate::diluted::disordered(n, seed, dilution)?, out),
+        Scene::Tetrahedron { out } => (fne::geometry::generate::tetrahedral_frame()?, out),
         Scene::Fcc {
             n,
             pressure,
             six_rows,
             out,
-        } => (fne::generate::fcc(n, pressure, six_rows)?, out),
+        } => (fne::geometry::generate::fcc(n, pressure, six_rows)?, out),
     };
     // Validate before writing: a generator must never write a file fne rejects.
     Packing::from_file(file.clone(), &out)?;
@@ -526,9 +526,9 @@ fn generate(scene: Scene, quiet: bool) -> fne::Result<()> {
         for (k, f) in j.forces.iter().enumerate() {
             csv.push_str(&format!("{k},{f:e}\n"));
         }
-        output::write_atomic(fpath, csv.as_bytes())?;
+        fne::io::write_atomic(fpath, csv.as_bytes())?;
     }
-    output::write_atomic(&out, text.as_bytes())?;
+    fne::io::write_atomic(&out, text.as_bytes())?;
     if quiet {
         return Ok(());
     }
@@ -572,7 +572,7 @@ fn info(path: &Path, json: bool) -> fne::Result<()> {
         exact_fmax_limit: 0,
         ..Default::default()
     };
-    let setup = pipeline::prepare(net, &settings)?;
+    let setup = run::prepare(net, &settings)?;
     if json {
         let v = serde_json::json!({
             "scene": setup.network.name,
@@ -598,10 +598,10 @@ fn info(path: &Path, json: bool) -> fne::Result<()> {
         ns.n_equations, ns.balance_rows, ns.scale_rows, setup.network.scale_names, ns.pinned_rows
     );
     let how = match ns.basis {
-        pipeline::BasisKind::Projected => {
+        run::BasisKind::Projected => {
             "from the pivots of the sparse Cholesky factor of A Aᵀ, no SVD".to_string()
         }
-        pipeline::BasisKind::Dense if ns.basis_note.contains("from the sparse projector") => {
+        run::BasisKind::Dense if ns.basis_note.contains("from the sparse projector") => {
             "from the pivots of the sparse Cholesky factor of A Aᵀ, no SVD".to_string()
         }
         _ if ns.rank_tol > 0.0 => format!("SVD, tolerance {:.2e}", ns.rank_tol),
@@ -613,7 +613,7 @@ fn info(path: &Path, json: bool) -> fne::Result<()> {
     );
     println!("dimension        {} = forces - rank", ns.dimension);
     println!("basis            {:?} ({})", ns.basis, ns.basis_note);
-    if let fne::sampler::DirectionSource::Projected(p) = &setup.polytope.source {
+    if let fne::sample::DirectionSource::Projected(p) = &setup.polytope.source {
         println!(
             "projector        A Aᵀ formed, ordered and factored in {:.3} s",
             p.report.factor_seconds
@@ -648,7 +648,7 @@ fn export(path: &Path, out: &Path, basis_out: Option<&Path>) -> fne::Result<()> 
             path: bp.to_path_buf(),
             source: std::io::Error::other(err),
         })?;
-        output::write_atomic(bp, &json)?;
+        fne::io::write_atomic(bp, &json)?;
         eprintln!(
             "wrote {} ({} x {} wheel basis, {} non-zeros)",
             bp.display(),
@@ -662,7 +662,7 @@ fn export(path: &Path, out: &Path, basis_out: Option<&Path>) -> fne::Result<()> 
         path: out.to_path_buf(),
         source: std::io::Error::other(err),
     })?;
-    output::write_atomic(out, &json)?;
+    fne::io::write_atomic(out, &json)?;
     eprintln!(
         "wrote {} ({} forces, {} equality rows)",
         out.display(),
@@ -702,7 +702,7 @@ fn sample(args: SampleArgs) -> fne::Result<()> {
         path: geometry.clone(),
         source,
     })?;
-    let hash = output::fnv1a_hex(&bytes);
+    let hash = fne::io::fnv1a_hex(&bytes);
     if let Some(h) = &ck_hash {
         if *h != hash {
             return Err(FneError::Resume {
@@ -740,7 +740,7 @@ fn sample(args: SampleArgs) -> fne::Result<()> {
             ..Default::default()
         },
     };
-    let setup = pipeline::prepare(net, &settings)?;
+    let setup = run::prepare(net, &settings)?;
     let ck_path = out.join(CHECKPOINT_FILE);
     if let Some(r) = &run {
         r.check_against(&setup)
@@ -767,7 +767,7 @@ fn sample(args: SampleArgs) -> fne::Result<()> {
         Some(r) => r,
         None => {
             let range = match args.shard {
-                Some((i, n)) => pipeline::shard_range(settings.chains, i, n)?,
+                Some((i, n)) => run::shard_range(settings.chains, i, n)?,
                 None => 0..settings.chains,
             };
             run.insert(RunState::new_shard(&setup, &settings, range))
@@ -833,16 +833,16 @@ fn sample(args: SampleArgs) -> fne::Result<()> {
     write_results(&setup, &settings, run, &out, &display, args.quiet)?;
     // Times live here, not in summary.json (which is byte-reproducible).
     let factor_seconds = match &setup.polytope.source {
-        fne::sampler::DirectionSource::Projected(p) => Some(p.report.factor_seconds),
-        fne::sampler::DirectionSource::Columns(_) => None,
+        fne::sample::DirectionSource::Projected(p) => Some(p.report.factor_seconds),
+        fne::sample::DirectionSource::Columns(_) => None,
     };
     let timing = serde_json::json!({"setup_seconds": setup.setup_seconds, "rounding_seconds": setup.rounding_seconds, "projector_factor_seconds": factor_seconds, "chain_seconds_this_process": chain_seconds, "checkpoint_seconds_this_process": ck_seconds, "checkpoints_written": ck_writes, "checkpoint_bytes": ck_bytes, "checkpoint_read_seconds": ck_read_seconds, "wall_seconds_this_process": t0.elapsed().as_secs_f64()});
-    output::write_atomic(&out.join("timing.json"), timing.to_string().as_bytes())
+    fne::io::write_atomic(&out.join("timing.json"), timing.to_string().as_bytes())
 }
 
 /// Write histograms.csv and summary.json for a complete run and print the summary.
 fn write_results(
-    setup: &pipeline::Setup,
+    setup: &run::Setup,
     settings: &SampleSettings,
     run: &RunState,
     out: &Path,
@@ -850,21 +850,21 @@ fn write_results(
     quiet: bool,
 ) -> fne::Result<()> {
     let res = run.results(setup)?;
-    let mut summary = output::summary(setup, settings, &res, geometry);
+    let mut summary = report::summary(setup, settings, &res, geometry);
     summary.chain_range = (run.first_chain, run.first_chain + run.chains.len());
     let json = serde_json::to_vec_pretty(&summary).map_err(|e| FneError::Write {
         path: out.join("summary.json"),
         source: std::io::Error::other(e),
     })?;
-    output::write_atomic(&out.join("histograms.csv"), &output::histograms_csv(&res)?)?;
+    fne::io::write_atomic(&out.join("histograms.csv"), &report::histograms_csv(&res)?)?;
     if let Some(c) = run.chains.first() {
         let mut s = String::from("contact,force\n");
         for (i, f) in c.f.iter().enumerate() {
             s.push_str(&format!("{i},{f:.12e}\n"));
         }
-        output::write_atomic(&out.join("last-sample.csv"), s.as_bytes())?;
+        fne::io::write_atomic(&out.join("last-sample.csv"), s.as_bytes())?;
     }
-    output::write_atomic(&out.join("summary.json"), &json)?;
+    fne::io::write_atomic(&out.join("summary.json"), &json)?;
     if !quiet {
         print_summary(setup, &res, &summary.warnings, out);
     }
@@ -913,7 +913,7 @@ fn merge(out: &Path, dirs: &[PathBuf], quiet: bool) -> fne::Result<()> {
         path: gpath.clone(),
         source,
     })?;
-    if output::fnv1a_hex(&bytes) != ghash {
+    if fne::io::fnv1a_hex(&bytes) != ghash {
         return Err(FneError::Resume {
             path: gpath.clone(),
             problem: "the geometry file has changed since the shards were run".into(),
@@ -924,7 +924,7 @@ fn merge(out: &Path, dirs: &[PathBuf], quiet: bool) -> fne::Result<()> {
     let net = ForceNetwork::from_packing(&Packing::from_json_str(&text, &gpath)?)?;
     let merged = RunState::merge(parts)?;
     let settings = merged.settings.clone();
-    let setup = pipeline::prepare(net, &settings)?;
+    let setup = run::prepare(net, &settings)?;
     std::fs::create_dir_all(out).map_err(|source| FneError::Write {
         path: out.to_path_buf(),
         source,
@@ -948,7 +948,7 @@ fn merge(out: &Path, dirs: &[PathBuf], quiet: bool) -> fne::Result<()> {
 }
 
 fn scan(args: ScanArgs) -> fne::Result<()> {
-    use fne::scan::{fixed_tau_points, omega_curve, Anisotropy, ScanSettings};
+    use fne::studies::scan::{fixed_tau_points, omega_curve, Anisotropy, ScanSettings};
     let packing = Packing::load(&args.geometry)?;
     let an = Anisotropy::of(&packing)?;
     let (tmin, tmax) = an.range()?;
@@ -976,7 +976,7 @@ fn scan(args: ScanArgs) -> fne::Result<()> {
         bins_per_window: args.bins_per_window,
         max_windows: args
             .max_windows
-            .unwrap_or(fne::scan::DEFAULT_MAX_WINDOWS_FACTOR * args.windows.max(1)),
+            .unwrap_or(fne::studies::scan::DEFAULT_MAX_WINDOWS_FACTOR * args.windows.max(1)),
         shared_fraction: args.shared_fraction,
         min_shared: args.min_shared,
         adaptive: !args.fixed_windows,
@@ -1034,7 +1034,7 @@ fn scan(args: ScanArgs) -> fne::Result<()> {
             ));
         }
     }
-    output::write_atomic(&args.out.join("scan.csv"), csv.as_bytes())?;
+    fne::io::write_atomic(&args.out.join("scan.csv"), csv.as_bytes())?;
     if let Some(c) = &curve {
         let mut o = String::from("tau_lo,tau_hi,ln_omega,ln_omega_se,count\n");
         for g in 0..c.ln_omega.len() {
@@ -1043,7 +1043,7 @@ fn scan(args: ScanArgs) -> fne::Result<()> {
                 c.tau_lo[g], c.tau_hi[g], c.ln_omega[g], c.ln_omega_se[g], c.counts[g]
             ));
         }
-        output::write_atomic(&args.out.join("omega.csv"), o.as_bytes())?;
+        fne::io::write_atomic(&args.out.join("omega.csv"), o.as_bytes())?;
         let mut o = String::from(
             "window,lo,hi,first_bin,bins,samples,narrowed,attempts,shared_bins,\
              shared_counts_previous,shared_counts\n",
@@ -1063,7 +1063,7 @@ fn scan(args: ScanArgs) -> fne::Result<()> {
                 x.shared_counts
             ));
         }
-        output::write_atomic(&args.out.join("windows.csv"), o.as_bytes())?;
+        fne::io::write_atomic(&args.out.join("windows.csv"), o.as_bytes())?;
     }
     let json = serde_json::json!({
         "geometry": args.geometry.display().to_string(),
@@ -1072,7 +1072,7 @@ fn scan(args: ScanArgs) -> fne::Result<()> {
         "points": points,
         "omega": curve,
     });
-    output::write_atomic(
+    fne::io::write_atomic(
         &args.out.join("scan.json"),
         serde_json::to_string_pretty(&json)
             .unwrap_or_default()
@@ -1094,7 +1094,7 @@ fn scan(args: ScanArgs) -> fne::Result<()> {
             }
         }
         if let Some(c) = &curve {
-            let narrowed: Vec<&fne::scan::ScanWindow> =
+            let narrowed: Vec<&fne::studies::scan::ScanWindow> =
                 c.windows.iter().filter(|x| x.narrowed).collect();
             print!(
                 "ln Omega: {} umbrella windows ({} nominal), {} narrowed",
@@ -1119,7 +1119,7 @@ fn scan(args: ScanArgs) -> fne::Result<()> {
 }
 
 fn plot(figure: PlotFigure, quiet: bool) -> fne::Result<()> {
-    use fne::figures;
+    use fne::plot::figures;
     let out = match figure {
         PlotFigure::Pdf {
             dir,
@@ -1226,8 +1226,8 @@ fn plot(figure: PlotFigure, quiet: bool) -> fne::Result<()> {
 }
 
 fn print_summary(
-    setup: &pipeline::Setup,
-    res: &pipeline::RunResults,
+    setup: &run::Setup,
+    res: &run::RunResults,
     warnings: &[String],
     out: &Path,
 ) {
@@ -1241,7 +1241,7 @@ fn print_summary(
         ns.dimension,
         setup.interior.margin_relative
     );
-    if setup.rounding.mode != fne::rounding::Rounding::Off {
+    if setup.rounding.mode != fne::sample::rounding::Rounding::Off {
         println!(
             "rounding: {} ({:.2} s)",
             setup.rounding.note, setup.rounding_seconds
@@ -1277,7 +1277,7 @@ fn print_summary(
 }
 
 fn threshold(args: ThresholdArgs) -> fne::Result<()> {
-    use fne::threshold as th;
+    use fne::studies::threshold as th;
     let packing = Packing::load(&args.geometry)?;
     let settings = th::ThresholdSettings::default();
     let t = th::threshold(&packing, args.angle, &settings)?;
@@ -1346,15 +1346,15 @@ fn threshold(args: ThresholdArgs) -> fne::Result<()> {
             path: out.join("threshold.json"),
             source: std::io::Error::other(e),
         })?;
-        output::write_atomic(
+        fne::io::write_atomic(
             &out.join("extremal-max.csv"),
             &th::extremal_csv(&packing, &t.max, t.force_unit)?,
         )?;
-        output::write_atomic(
+        fne::io::write_atomic(
             &out.join("extremal-min.csv"),
             &th::extremal_csv(&packing, &t.min, t.force_unit)?,
         )?;
-        output::write_atomic(&out.join("threshold.json"), &json)?;
+        fne::io::write_atomic(&out.join("threshold.json"), &json)?;
         say!(
             "results in {}/ (threshold.json, extremal-max.csv, extremal-min.csv)",
             out.display()
@@ -1364,7 +1364,7 @@ fn threshold(args: ThresholdArgs) -> fne::Result<()> {
 }
 
 fn random(args: RandomArgs) -> fne::Result<()> {
-    use fne::random::{self, RandomSettings, Template, XBinning};
+    use fne::studies::random::{self, RandomSettings, Template, XBinning};
     let t0 = Instant::now();
     let packing = Packing::load(&args.like)?;
     let template = Template::new(packing)?;
@@ -1426,17 +1426,17 @@ fn random(args: RandomArgs) -> fne::Result<()> {
         path: args.out.join("comparison.json"),
         source: std::io::Error::other(e),
     })?;
-    output::write_atomic(
+    fne::io::write_atomic(
         &args.out.join("histograms.csv"),
         &random::histograms_csv(&results, &settings.binning)?,
     )?;
-    output::write_atomic(
+    fne::io::write_atomic(
         &args.out.join("realizations.csv"),
         &random::realizations_csv(&results)?,
     )?;
-    output::write_atomic(&args.out.join("comparison.json"), &json)?;
+    fne::io::write_atomic(&args.out.join("comparison.json"), &json)?;
     let tj = serde_json::json!({"ensembles": timing, "wall_seconds": t0.elapsed().as_secs_f64()});
-    output::write_atomic(&args.out.join("timing.json"), tj.to_string().as_bytes())?;
+    fne::io::write_atomic(&args.out.join("timing.json"), tj.to_string().as_bytes())?;
     if !args.quiet {
         print_random_table(&comparisons);
         println!(
@@ -1447,8 +1447,8 @@ fn random(args: RandomArgs) -> fne::Result<()> {
     Ok(())
 }
 
-fn print_random_table(cs: &[fne::random::Comparison]) {
-    let pm = |e: Option<fne::random::Estimate>| {
+fn print_random_table(cs: &[fne::studies::random::Comparison]) {
+    let pm = |e: Option<fne::studies::random::Estimate>| {
         e.map_or("-".to_string(), |e| format!("{:.3}({:.3})", e.value, e.se))
     };
     println!(

@@ -9,10 +9,10 @@
 mod common;
 use common::max_z;
 use fne::constraints::ForceNetwork;
-use fne::generate;
+use fne::geometry::generate;
 use fne::geometry::Packing;
-use fne::observe::ClassResult;
-use fne::pipeline::{prepare, BasisKind, RunResults, RunState, SampleSettings, Setup};
+use fne::analysis::observe::ClassResult;
+use fne::run::{prepare, BasisKind, RunResults, RunState, SampleSettings, Setup};
 use std::path::Path;
 
 fn hex(anisotropy: f64) -> ForceNetwork {
@@ -127,7 +127,7 @@ fn auto_chooses_local_for_large_lattices_and_dense_for_boxed_scenes() {
         setup.nullspace.basis_note
     );
     assert_eq!(setup.nullspace.dimension, 20 * 20 - 1);
-    assert_eq!(setup.chain.moves, fne::sampler::MoveKind::Coordinate);
+    assert_eq!(setup.chain.moves, fne::sample::MoveKind::Coordinate);
     let p = Packing::from_file(generate::snooker(6).unwrap(), Path::new("s6")).unwrap();
     let net = ForceNetwork::from_packing(&p).unwrap();
     let setup = prepare(net, &settings).unwrap();
@@ -158,7 +158,7 @@ fn check_projected(setup: &Setup, res: &RunResults) {
         "{}",
         setup.nullspace.basis_note
     );
-    assert_eq!(setup.chain.moves, fne::sampler::MoveKind::Isotropic);
+    assert_eq!(setup.chain.moves, fne::sample::MoveKind::Isotropic);
     assert!(
         setup.nullspace.residual_basis < 1e-13,
         "{}",
@@ -235,7 +235,7 @@ fn projected_route_on_walls_and_on_an_umbrella_window() {
     // inequality rows; the free polytope has one more dimension (64).
     let file = generate::hexagonal(8, 8, 0.0, 1.0).unwrap();
     let packing = Packing::from_file(file, Path::new("hex8")).unwrap();
-    let an = fne::scan::Anisotropy::of(&packing).unwrap();
+    let an = fne::studies::scan::Anisotropy::of(&packing).unwrap();
     let unit = 1.0 / 3f64.sqrt();
     let upper = 4.0 * unit;
     let (_, dense) = run(an.window(0.1, 0.2), BasisKind::Dense, 6000, 9, upper);
@@ -260,7 +260,7 @@ fn projected_route_on_walls_and_on_an_umbrella_window() {
 fn projected_route_on_a_diluted_lattice_without_local_basis() {
     // 12 x 12 at dilution 0.2, seed 3: 9 bonds carry no force in any solution (pinned).
     let net = |seed| {
-        let file = fne::disorder::disordered(12, seed, 0.2).unwrap();
+        let file = fne::geometry::generate::diluted::disordered(12, seed, 0.2).unwrap();
         let p = Packing::from_file(file, Path::new("diluted")).unwrap();
         ForceNetwork::from_packing(&p).unwrap()
     };
@@ -305,12 +305,12 @@ fn auto_avoids_the_svd_for_large_scenes_without_local_basis() {
         ..Default::default()
     };
     let net = |l| {
-        let file = fne::disorder::disordered(l, 1, 0.05).unwrap();
+        let file = fne::geometry::generate::diluted::disordered(l, 1, 0.05).unwrap();
         let p = Packing::from_file(file, Path::new("diluted")).unwrap();
         ForceNetwork::from_packing(&p).unwrap()
     };
     let big = net(40);
-    assert!(big.n_forces() > fne::pipeline::AUTO_PROJECTED_MIN_FORCES);
+    assert!(big.n_forces() > fne::run::AUTO_PROJECTED_MIN_FORCES);
     let setup = prepare(big, &settings).unwrap();
     assert_eq!(setup.nullspace.basis, BasisKind::Dense);
     let note = &setup.nullspace.basis_note;
@@ -325,7 +325,7 @@ fn auto_avoids_the_svd_for_large_scenes_without_local_basis() {
         net(8),
         &SampleSettings {
             basis: BasisKind::Projected,
-            moves: Some(fne::sampler::MoveKind::Coordinate),
+            moves: Some(fne::sample::MoveKind::Coordinate),
             ..settings.clone()
         },
     )

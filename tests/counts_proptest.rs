@@ -44,7 +44,7 @@ proptest! {
 
     #[test]
     fn snooker_counts(rows in 2usize..9) {
-        let (net, ns) = counts(fne::generate::snooker(rows).expect("gen"));
+        let (net, ns) = counts(fne::geometry::generate::snooker(rows).expect("gen"));
         check(&net, &ns)?;
         prop_assert_eq!(net.n_particles, rows * (rows + 1) / 2);
         // A boxed scene has no dependent balance rows.
@@ -53,7 +53,7 @@ proptest! {
 
     #[test]
     fn hexagonal_counts(lx in 3usize..7, half_ly in 2usize..4, angle in -90.0f64..90.0, p in 0.1f64..10.0, a in -0.4f64..0.9) {
-        let (net, ns) = counts(fne::generate::hexagonal_with_anisotropy(lx, 2 * half_ly, angle, p, a).expect("gen"));
+        let (net, ns) = counts(fne::geometry::generate::hexagonal_with_anisotropy(lx, 2 * half_ly, angle, p, a).expect("gen"));
         check(&net, &ns)?;
         let n = lx * 2 * half_ly;
         prop_assert_eq!(net.n_forces(), 3 * n);
@@ -68,7 +68,7 @@ proptest! {
 
     #[test]
     fn fcc_counts(six in any::<bool>(), p in 0.1f64..10.0) {
-        let (net, ns) = counts(fne::generate::fcc(2, p, six).expect("gen"));
+        let (net, ns) = counts(fne::geometry::generate::fcc(2, p, six).expect("gen"));
         check(&net, &ns)?;
         prop_assert_eq!(net.n_forces(), 6 * 32);
         prop_assert_eq!(ns.balance_rank, 3 * 32 - 3);

@@ -6,12 +6,12 @@
 use fne::constraints::ForceNetwork;
 use fne::geometry::Packing;
 use fne::nullspace::{self, NullSpaceSettings};
-use fne::pipeline::{prepare, BasisKind, SampleSettings};
-use fne::projected::{ProjectionWork, Projector, ProjectorSettings};
+use fne::run::{prepare, BasisKind, SampleSettings};
+use fne::nullspace::projector::{ProjectionWork, Projector, ProjectorSettings};
 use std::path::Path;
 
 fn diluted(l: usize, seed: u64, dilution: f64) -> ForceNetwork {
-    let file = fne::disorder::disordered(l, seed, dilution).unwrap();
+    let file = fne::geometry::generate::diluted::disordered(l, seed, dilution).unwrap();
     let p = Packing::from_file(file, Path::new("diluted")).unwrap();
     ForceNetwork::from_packing(&p).unwrap()
 }
@@ -83,7 +83,7 @@ fn auto_stores_the_projector_basis_above_the_projected_threshold() {
     // 40 x 40 at dilution 0.05: above AUTO_PROJECTED_MIN_FORCES, no wheels
     let net = diluted(40, 1, 0.05);
     let n = net.n_forces();
-    assert!(n > fne::pipeline::AUTO_PROJECTED_MIN_FORCES, "{n} forces");
+    assert!(n > fne::run::AUTO_PROJECTED_MIN_FORCES, "{n} forces");
     let settings = SampleSettings {
         samples_per_chain: 100,
         ..Default::default()

@@ -9,8 +9,8 @@ mod common;
 use fne::constraints::ForceNetwork;
 use fne::error::FneError;
 use fne::geometry::{Packing, PackingFile};
-use fne::pipeline::{self, RunResults, SampleSettings, Setup};
-use fne::sampler::{chain_rng, ChainSettings, MoveKind, Scratch};
+use fne::run::{self, RunResults, SampleSettings, Setup};
+use fne::sample::{chain_rng, ChainSettings, MoveKind, Scratch};
 use std::path::Path;
 
 fn net_of(f: PackingFile) -> ForceNetwork {
@@ -43,7 +43,7 @@ fn settings(samples: u64) -> SampleSettings {
 /// Sample twice with the same seed and check the invariants of every sampled case.
 /// `residual_tol` bounds |A f - b| / |b| in the final states.
 fn check_run(net: &ForceNetwork, s: &SampleSettings, residual_tol: f64) -> (Setup, RunResults) {
-    let (setup, _, res) = pipeline::sample(net.clone(), s).expect("sample");
+    let (setup, _, res) = run::sample(net.clone(), s).expect("sample");
     assert!(
         res.min_force_seen_relative >= -1e-12,
         "a recorded force is {:.3e} force_unit",
@@ -63,7 +63,7 @@ fn check_run(net: &ForceNetwork, s: &SampleSettings, residual_tol: f64) -> (Setu
             c.moves
         );
     }
-    let (_, _, again) = pipeline::sample(net.clone(), s).expect("sample again");
+    let (_, _, again) = run::sample(net.clone(), s).expect("sample again");
     let a = serde_json::to_string(&res).expect("json");
     let b = serde_json::to_string(&again).expect("json");
     assert!(a == b, "two runs with the same seed differ");
@@ -74,7 +74,7 @@ fn check_run(net: &ForceNetwork, s: &SampleSettings, residual_tol: f64) -> (Setu
 
 #[test]
 fn periodic_hexagonal_has_two_dependent_balance_rows() {
-    let net = net_of(fne::generate::hexagonal(4, 4, 0.0, 1.0).expect("gen"));
+    let net = net_of(fne::geometry::generate::hexagonal(4, 4, 0.0, 1.0).expect("gen"));
     let (setup, _) = check_run(&net, &settings(500), 1e-12);
     let ns = &setup.nullspace;
     assert_eq!(ns.balance_rows, 32);
@@ -111,7 +111,7 @@ fn a_duplicated_scale_row_changes_nothing() {
 
 #[test]
 fn fcc_with_six_stress_rows() {
-    let net = net_of(fne::generate::fcc(2, 1.0, true).expect("gen"));
+    let net = net_of(fne::geometry::generate::fcc(2, 1.0, true).expect("gen"));
     assert_eq!(net.scale.n_rows(), 6);
     let (setup, _) = check_run(&net, &settings(200), 1e-12);
     let ns = &setup.nullspace;
@@ -208,11 +208,11 @@ fn implicit_zeros_on_the_projected_route() {
     // rows finds the same dead forces, which are removed as columns.
     let net = row_scene([0.5; 3], 0.0, true, 8.0);
     let s = SampleSettings {
-        basis: pipeline::BasisKind::Projected,
+        basis: run::BasisKind::Projected,
         ..settings(20_000)
     };
     let (setup, res) = check_run(&net, &s, 1e-12);
-    assert_eq!(setup.nullspace.basis, pipeline::BasisKind::Projected);
+    assert_eq!(setup.nullspace.basis, run::BasisKind::Projected);
     let dead: Vec<usize> = (0..net.n_forces())
         .filter(|&i| net.labels[i].as_deref() == Some("dead"))
         .collect();
@@ -255,7 +255,7 @@ fn contact_angles_differing_by_1e_8_rad() {
     let (setup, res) = check_run(&net, &settings(20_000), 1e-12);
     assert!(setup.implicit_zeros.is_empty());
     // The arch force is exactly (f01 + f12) sin(a): check it on a chain state.
-    let (_, run, _) = pipeline::sample(net.clone(), &settings(100)).expect("sample");
+    let (_, run, _) = run::sample(net.clone(), &settings(100)).expect("sample");
     let f = &run.chains[0].f;
     let sin_a = lift / (1.0f64 + lift * lift).sqrt();
     let arch = (f[0] + f[1]) * sin_a;
@@ -351,7 +351,7 @@ fn long_chain(moves: u64) {
         exact_fmax_limit: 0,
         ..settings(100)
     };
-    let setup = pipeline::prepare(net, &s).expect("prepare");
+    let setup = run::prepare(net, &s).expect("prepare");
     let p = &setup.polytope;
     let k = p.n_directions() as u64;
     let unit = setup.network.force_unit;
@@ -458,8 +458,8 @@ fn long_chain_1e9_moves() {
 #[test]
 fn infeasible_anisotropy_is_reported() {
     // At angle 0 the anisotropy of the triangular lattice lies in [-1/2, 1]: -0.99 is impossible.
-    let net = net_of(fne::generate::hexagonal_with_anisotropy(4, 4, 0.0, 1.0, -0.99).expect("gen"));
-    match pipeline::prepare(net, &settings(100)) {
+    let net = net_of(fne::geometry::generate::hexagonal_with_anisotropy(4, 4, 0.0, 1.0, -0.99).expect("gen"));
+    match run::prepare(net, &settings(100)) {
         Err(FneError::Infeasible(m)) => {
             assert!(m.contains("attractive") || m.contains("repulsive"), "{m}")
         }
@@ -473,7 +473,7 @@ fn no_scale_row_is_unbounded() {
     net.scale = fne::constraints::SparseRows::new(net.n_forces());
     net.scale_names.clear();
     net.scale_rhs.clear();
-    match pipeline::prepare(net, &settings(100)) {
+    match run::prepare(net, &settings(100)) {
         Err(FneError::Unbounded(m)) => assert!(m.contains("force scale"), "{m}"),
         other => panic!("expected Unbounded, got {:?}", other.map(|s| s.interior)),
     }
@@ -490,7 +490,7 @@ fn disconnected_packings() {
         "contacts": [{"i": 0, "j": 1}],
         "target": {"type": "total_force", "total": 1.0}
     }));
-    match pipeline::prepare(free_pair, &settings(100)) {
+    match run::prepare(free_pair, &settings(100)) {
         Err(FneError::Inconsistent(m)) => assert!(m.contains("contradict"), "{m}"),
         other => panic!(
             "expected Inconsistent, got {:?}",
@@ -515,7 +515,7 @@ fn disconnected_packings() {
         "walls": walls,
         "target": {"type": "wall_load", "wall": "a-left", "total": 1.0}
     });
-    match pipeline::prepare(net_of_json(two.clone()), &settings(100)) {
+    match run::prepare(net_of_json(two.clone()), &settings(100)) {
         Err(FneError::Unbounded(m)) => assert!(m.contains("can grow without limit"), "{m}"),
         other => panic!("expected Unbounded, got {:?}", other.map(|s| s.interior)),
     }
@@ -532,7 +532,7 @@ fn disconnected_packings() {
 /// The 4x4 lattice at angle 0 with the anisotropy row set to `tau * p`.
 fn lattice_at(tau: f64) -> ForceNetwork {
     let mut net =
-        net_of(fne::generate::hexagonal_with_anisotropy(4, 4, 0.0, 1.0, 0.5).expect("gen"));
+        net_of(fne::geometry::generate::hexagonal_with_anisotropy(4, 4, 0.0, 1.0, 0.5).expect("gen"));
     assert_eq!(net.scale_names[1], "anisotropy*pressure");
     net.scale_rhs[1] = tau * net.scale_rhs[0];
     net
@@ -554,13 +554,13 @@ fn tau_c_of_the_lattice_at_angle_0_is_one() {
         .push_row(c0.iter().cloned().zip(v0.iter().cloned()).collect());
     free.scale_rhs = vec![p];
     free.scale_names = vec!["pressure".into()];
-    let st = fne::interior::InteriorSettings::default();
-    let hi = -fne::interior::maximise(&free, &aniso, &st)
+    let st = fne::lp::interior::InteriorSettings::default();
+    let hi = -fne::lp::interior::maximise(&free, &aniso, &st)
         .expect("lp")
         .objective
         / p;
     let neg: Vec<(usize, f64)> = aniso.iter().map(|&(i, x)| (i, -x)).collect();
-    let lo = fne::interior::maximise(&free, &neg, &st)
+    let lo = fne::lp::interior::maximise(&free, &neg, &st)
         .expect("lp")
         .objective
         / p;
@@ -624,7 +624,7 @@ fn at_tau_c_the_face_is_the_simplex_of_row_forces() {
 
 #[test]
 fn beyond_tau_c_is_infeasible() {
-    match pipeline::prepare(lattice_at(1.0 + 1e-6), &settings(100)) {
+    match run::prepare(lattice_at(1.0 + 1e-6), &settings(100)) {
         Err(FneError::Infeasible(_)) => {}
         other => panic!("expected Infeasible, got {:?}", other.map(|s| s.interior)),
     }

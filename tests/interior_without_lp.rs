@@ -17,14 +17,14 @@ use common::max_z;
 use fne::constraints::ForceNetwork;
 use fne::error::FneError;
 use fne::geometry::Packing;
-use fne::observe::ClassResult;
-use fne::pipeline::{prepare, BasisKind, RunResults, RunState, SampleSettings, Setup};
-use fne::projected::ProjectionWork;
-use fne::sampler::DirectionSource;
+use fne::analysis::observe::ClassResult;
+use fne::run::{prepare, BasisKind, RunResults, RunState, SampleSettings, Setup};
+use fne::nullspace::projector::ProjectionWork;
+use fne::sample::DirectionSource;
 use std::path::Path;
 
 fn diluted(l: usize, seed: u64, dilution: f64) -> ForceNetwork {
-    let file = fne::disorder::disordered(l, seed, dilution).unwrap();
+    let file = fne::geometry::generate::diluted::disordered(l, seed, dilution).unwrap();
     let p = Packing::from_file(file, Path::new("diluted")).unwrap();
     ForceNetwork::from_packing(&p).unwrap()
 }
@@ -128,18 +128,18 @@ fn newton_converges_to_the_symmetric_centre_of_the_lattice() {
     // the (unique) analytic centre has one force per family, fixed by the three stress rows:
     // the class-uniform solution. Converged tightly (from all forces equal to the force
     // unit), the iteration must find it.
-    let file = fne::generate::hexagonal_with_anisotropy(8, 8, 0.0, 1.0, 0.3).unwrap();
+    let file = fne::geometry::generate::hexagonal_with_anisotropy(8, 8, 0.0, 1.0, 0.3).unwrap();
     let net =
         ForceNetwork::from_packing(&Packing::from_file(file, Path::new("hex8")).unwrap()).unwrap();
-    let (uniform, _) = fne::local::class_uniform_point(&net, 1e-10).unwrap();
-    let proj = fne::projected::Projector::new(&net, &Default::default()).unwrap();
+    let (uniform, _) = fne::nullspace::wheels::class_uniform_point(&net, 1e-10).unwrap();
+    let proj = fne::nullspace::projector::Projector::new(&net, &Default::default()).unwrap();
     let (rows, rhs, n_balance) = proj.independent_rows(&net);
     assert_eq!(rows.n_rows(), proj.rank());
-    let tight = fne::centre::CentreSettings {
+    let tight = fne::lp::centre::CentreSettings {
         decrement_tol: 1e-8,
         ..Default::default()
     };
-    let c = fne::centre::analytic_centre(&net, &rows, &rhs, n_balance, &tight).unwrap();
+    let c = fne::lp::centre::analytic_centre(&net, &rows, &rhs, n_balance, &tight).unwrap();
     let gap = c
         .forces
         .iter()
@@ -162,16 +162,16 @@ fn newton_converges_to_the_symmetric_centre_of_the_lattice() {
         c.iterations
     );
     // A wrong number of right-hand sides is refused, not read out of bounds.
-    assert!(fne::centre::analytic_centre(&net, &rows, &rhs[1..], n_balance, &tight).is_err());
+    assert!(fne::lp::centre::analytic_centre(&net, &rows, &rhs[1..], n_balance, &tight).is_err());
 }
 
 #[test]
 fn an_umbrella_window_start_satisfies_the_inequality_rows() {
     // 0.1 <= tau <= 0.2 on the 8 x 8 lattice: the class-uniform solution (tau = 0) lies
     // outside the window and is not used; the analytic centre includes the two slacks.
-    let file = fne::generate::hexagonal(8, 8, 0.0, 1.0).unwrap();
+    let file = fne::geometry::generate::hexagonal(8, 8, 0.0, 1.0).unwrap();
     let packing = Packing::from_file(file, Path::new("hex8")).unwrap();
-    let an = fne::scan::Anisotropy::of(&packing).unwrap();
+    let an = fne::studies::scan::Anisotropy::of(&packing).unwrap();
     let setup = prepare(an.window(0.1, 0.2), &projected(100, 1)).unwrap();
     let (_, slack) = check_interior(&setup);
     assert!(slack > 1e-3, "slack {slack:e}");
@@ -212,11 +212,11 @@ fn implicit_zeros_are_still_found_and_pinned_on_the_projected_route() {
 fn implicit_zeros_are_exactly_the_forces_whose_maximum_is_zero() {
     // The implicit-equality LPs over the polytope's cone against one LP per force.
     let net = diluted(12, 3, 0.2);
-    let st = fne::interior::InteriorSettings::default();
-    let zeros = fne::interior::implicit_zeros(&net, &st).unwrap();
+    let st = fne::lp::interior::InteriorSettings::default();
+    let zeros = fne::lp::interior::implicit_zeros(&net, &st).unwrap();
     let brute: Vec<usize> = (0..net.n_forces())
         .filter(|&i| {
-            let sol = fne::interior::maximise(&net, &[(i, 1.0)], &st).unwrap();
+            let sol = fne::lp::interior::maximise(&net, &[(i, 1.0)], &st).unwrap();
             sol.x[i] <= 1e-7 * net.force_unit
         })
         .collect();
@@ -248,7 +248,7 @@ fn infeasible_and_unbounded_targets_keep_their_errors_on_the_projected_route() {
     expect_infeasible("jammed, anisotropy 0.5", net);
     // the 4 x 4 lattice just beyond tau_c = 1 (a class-uniform point does not exist)
     let mut net = {
-        let file = fne::generate::hexagonal_with_anisotropy(4, 4, 0.0, 1.0, 0.5).unwrap();
+        let file = fne::geometry::generate::hexagonal_with_anisotropy(4, 4, 0.0, 1.0, 0.5).unwrap();
         ForceNetwork::from_packing(&Packing::from_file(file, Path::new("hex4")).unwrap()).unwrap()
     };
     net.scale_rhs[1] = (1.0 + 1e-6) * net.scale_rhs[0];
@@ -275,7 +275,7 @@ fn infeasible_and_unbounded_targets_keep_their_errors_on_the_projected_route() {
     });
     let p = Packing::from_file(serde_json::from_value(two).unwrap(), Path::new("two")).unwrap();
     let net = ForceNetwork::from_packing(&p).unwrap();
-    let proj = fne::projected::Projector::new(&net, &Default::default()).unwrap();
+    let proj = fne::nullspace::projector::Projector::new(&net, &Default::default()).unwrap();
     assert!(!proj
         .ones_certify_bounded(&mut ProjectionWork::default())
         .unwrap());
@@ -289,10 +289,10 @@ fn infeasible_and_unbounded_targets_keep_their_errors_on_the_projected_route() {
 fn a_positive_row_combination_proves_boundedness_without_an_lp() {
     // snooker-6 has a wall-load target (no row is positive on every force), yet the
     // row-space part of the all-ones vector is positive: bounded, no boundedness LP.
-    let file = fne::generate::snooker(6).unwrap();
+    let file = fne::geometry::generate::snooker(6).unwrap();
     let net =
         ForceNetwork::from_packing(&Packing::from_file(file, Path::new("s6")).unwrap()).unwrap();
-    let proj = fne::projected::Projector::new(&net, &Default::default()).unwrap();
+    let proj = fne::nullspace::projector::Projector::new(&net, &Default::default()).unwrap();
     assert!(proj
         .ones_certify_bounded(&mut ProjectionWork::default())
         .unwrap());
@@ -317,7 +317,7 @@ fn class<'a>(res: &'a RunResults, name: &str) -> &'a ClassResult {
 /// The same setup started at the max-min-force LP point (the start before the analytic
 /// centre), moved onto A f = b by the projector.
 fn lp_started(setup: &Setup) -> Setup {
-    let ip = fne::interior::max_min_force(&setup.network, &Default::default()).unwrap();
+    let ip = fne::lp::interior::max_min_force(&setup.network, &Default::default()).unwrap();
     let mut f = ip.forces;
     let DirectionSource::Projected(p) = &setup.polytope.source else {
         panic!("not projected")

@@ -6,8 +6,8 @@
 use fne::constraints::ForceNetwork;
 use fne::error::FneError;
 use fne::geometry::{ContactKind, Packing};
-use fne::jammed::{self, Density, JammedPacking, JammedSettings, RadiusLaw, StressChoice};
-use fne::pipeline::{self, SampleSettings};
+use fne::geometry::generate::jammed::{self, Density, JammedPacking, JammedSettings, RadiusLaw, StressChoice};
+use fne::run::{self, SampleSettings};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -112,7 +112,7 @@ fn soft_forces_are_a_balanced_member_and_the_ensemble_has_positive_dimension() {
             n_batches: 10,
             ..Default::default()
         };
-        let (setup, _, res) = pipeline::sample(net, &settings).expect("sample");
+        let (setup, _, res) = run::sample(net, &settings).expect("sample");
         let ns = &setup.nullspace;
         assert_eq!(ns.n_forces, r.contacts);
         assert_eq!(ns.balance_rank, 2 * live - 2, "n {n} seed {seed}");

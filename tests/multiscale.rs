@@ -8,10 +8,10 @@
 //! chain can be burnt in 100x longer, both routes agree.
 
 use fne::constraints::ForceNetwork;
-use fne::diagnostics;
-use fne::generate;
+use fne::analysis::diagnostics;
+use fne::geometry::generate;
 use fne::geometry::Packing;
-use fne::pipeline::{prepare, BasisKind, RunState, SampleSettings};
+use fne::run::{prepare, BasisKind, RunState, SampleSettings};
 use std::path::Path;
 
 /// Pooled <f^2> of class "all", its standard error (sd of the per-sample class value over the

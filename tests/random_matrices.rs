@@ -11,8 +11,8 @@
 //!   for m - 1 rows must be rejected.
 
 use fne::geometry::{Packing, PackingFile, TargetSpec};
-use fne::pipeline::SampleSettings;
-use fne::random::{
+use fne::run::SampleSettings;
+use fne::studies::random::{
     self, EnsembleSpec, EntryLaw, Outcome, RandomKind, RandomSettings, StressRowsMode, Template,
 };
 use rand::SeedableRng;

@@ -28,7 +28,7 @@ fn run(c: &mut Command) -> Output {
 /// Samples per chain recorded in a checkpoint and whether the run is complete, if it is past
 /// burn-in.
 fn checkpoint_progress(path: &Path) -> Option<(u64, bool)> {
-    let p = fne::checkpoint::peek(path).ok()?;
+    let p = fne::run::checkpoint::peek(path).ok()?;
     p.burned_in.then_some((p.samples_per_chain, p.complete))
 }
 
@@ -223,7 +223,7 @@ fn patch_header(bytes: &[u8], from: &str, to: &str) -> Vec<u8> {
         .unwrap_or_else(|| panic!("{from} not in the header"));
     b[at..at + to.len()].copy_from_slice(to.as_bytes());
     let n = b.len() - 8;
-    let h = fne::checkpoint::checksum(&b[..n]);
+    let h = fne::run::checkpoint::checksum(&b[..n]);
     b[n..].copy_from_slice(&h.to_le_bytes());
     b
 }
@@ -348,10 +348,10 @@ fn resume_and_merge_refuse_damaged_old_or_foreign_checkpoints() {
 /// The binary checkpoint holds the run bit for bit, mid-run and with a target ESS.
 #[test]
 fn binary_checkpoint_round_trips_the_run_state_exactly() {
-    use fne::checkpoint::{read, write, Input};
+    use fne::run::checkpoint::{read, write, Input};
     use fne::constraints::ForceNetwork;
     use fne::geometry::Packing;
-    use fne::pipeline::{prepare, RunState, SampleSettings};
+    use fne::run::{prepare, RunState, SampleSettings};
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("geometries/snooker-6.json");
     let net = ForceNetwork::from_packing(&Packing::load(&path).unwrap()).unwrap();
     let settings = SampleSettings {
@@ -415,7 +415,7 @@ fn projected_chains_do_not_depend_on_segment_boundaries() {
     // each segment starting from a JSON round trip of the state, as after a resume.
     use fne::constraints::ForceNetwork;
     use fne::geometry::Packing;
-    use fne::pipeline::{prepare, BasisKind, RunState, SampleSettings};
+    use fne::run::{prepare, BasisKind, RunState, SampleSettings};
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("geometries/diluted-16x16.json");
     let net = ForceNetwork::from_packing(&Packing::load(&path).expect("load")).expect("net");
     let settings = SampleSettings {

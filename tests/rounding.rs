@@ -1,4 +1,4 @@
-//! Rounding of thin polytopes near the biaxial failure threshold (`fne::rounding`): the
+//! Rounding of thin polytopes near the biaxial failure threshold (`fne::sample::rounding`): the
 //! rounded chain samples the same ensemble (exact face law at tau_c (1 - 1e-6); rounded vs
 //! unrounded bin by bin within 0.3 of tau_c; wrong references rejected), it mixes faster by
 //! the measured margin, and checkpoints / resume / thread counts keep the bytes.
@@ -8,10 +8,10 @@ mod common;
 use fne::constraints::ForceNetwork;
 use fne::error::FneError;
 use fne::geometry::{Packing, PackingFile};
-use fne::observe::ClassResult;
-use fne::pipeline::{self, BasisKind, RunResults, RunState, SampleSettings};
-use fne::rounding::Rounding;
-use fne::sampler::MoveKind;
+use fne::analysis::observe::ClassResult;
+use fne::run::{self, BasisKind, RunResults, RunState, SampleSettings};
+use fne::sample::rounding::Rounding;
+use fne::sample::MoveKind;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
@@ -19,7 +19,7 @@ use std::time::{Duration, Instant};
 /// The periodic `l x l` triangular lattice at pressure 1, stress axes at `angle` degrees,
 /// anisotropy `tau`.
 fn lattice_file(l: usize, angle: f64, tau: f64) -> PackingFile {
-    fne::generate::hexagonal_with_anisotropy(l, l, angle, 1.0, tau).expect("lattice")
+    fne::geometry::generate::hexagonal_with_anisotropy(l, l, angle, 1.0, tau).expect("lattice")
 }
 
 fn net_of(f: PackingFile) -> ForceNetwork {
@@ -57,8 +57,8 @@ fn max_abs_z_between(a: &ClassResult, b: &ClassResult, min_count: u64) -> (f64, 
     (worst, used)
 }
 
-fn sample(net: &ForceNetwork, s: &SampleSettings) -> (pipeline::Setup, RunResults) {
-    let (setup, _, res) = pipeline::sample(net.clone(), s).expect("sample");
+fn sample(net: &ForceNetwork, s: &SampleSettings) -> (run::Setup, RunResults) {
+    let (setup, _, res) = run::sample(net.clone(), s).expect("sample");
     (setup, res)
 }
 
@@ -194,7 +194,7 @@ fn rounding_raises_the_ess_near_tau_c() {
     // The report: a sliver (Dikin condition ~1e7), pilot condition numbers before and after.
     let r = &setup.rounding;
     assert!(r.dikin_condition.expect("dikin") > 1e6);
-    assert_eq!(r.pilot_sweeps, fne::rounding::PILOT_SWEEPS);
+    assert_eq!(r.pilot_sweeps, fne::sample::rounding::PILOT_SWEEPS);
     let (before, after) = (
         r.condition_before.expect("before"),
         r.condition_after.expect("after"),
@@ -208,7 +208,7 @@ fn auto_rounds_slivers_only_and_on_needs_the_dense_route() {
     let iso = net_of(lattice_file(4, 0.0, 0.0));
     let thin = net_of(lattice_file(4, 15.0, (1.0 / 3f64.sqrt()) * (1.0 - 1e-3)));
     let prep = |net: &ForceNetwork, r: Rounding, basis: BasisKind| {
-        pipeline::prepare(
+        run::prepare(
             net.clone(),
             &SampleSettings {
                 basis,
@@ -245,26 +245,26 @@ fn resumed_rounded_run_equals_uninterrupted_run() {
     // in rounded coordinates), prepare the setup again from scratch, read it, continue.
     let net = net_of(lattice_file(4, 15.0, (1.0 / 3f64.sqrt()) * (1.0 - 1e-6)));
     let s = settings(4000, 2, 3, Rounding::On);
-    let (setup, _, whole) = pipeline::sample(net.clone(), &s).expect("whole");
+    let (setup, _, whole) = run::sample(net.clone(), &s).expect("whole");
     let mut run = RunState::new(&setup, &s);
     run.burn_in(&setup).expect("burn-in");
     run.advance(&setup, 1500).expect("advance");
     let d = scratch_dir("lib");
-    let ck = d.join(fne::checkpoint::CHECKPOINT_FILE);
-    let input = fne::checkpoint::Input {
+    let ck = d.join(fne::run::checkpoint::CHECKPOINT_FILE);
+    let input = fne::run::checkpoint::Input {
         geometry: d.join("generated.json"),
         geometry_display: "generated.json".into(),
         geometry_hash: "0".into(),
     };
-    fne::checkpoint::write(&ck, &input, &run).expect("write checkpoint");
-    let again = pipeline::prepare(net.clone(), &s).expect("prepare again");
-    let cols = |st: &pipeline::Setup| st.polytope.columns().expect("columns").vals.clone();
+    fne::run::checkpoint::write(&ck, &input, &run).expect("write checkpoint");
+    let again = run::prepare(net.clone(), &s).expect("prepare again");
+    let cols = |st: &run::Setup| st.polytope.columns().expect("columns").vals.clone();
     assert_eq!(cols(&again), cols(&setup), "re-prepared directions differ");
     assert_eq!(again.rounding, setup.rounding);
-    let mut resumed = fne::checkpoint::read(&ck).expect("read checkpoint").run;
+    let mut resumed = fne::run::checkpoint::read(&ck).expect("read checkpoint").run;
     resumed.check_against(&again).expect("fits");
     // The unrounded setup does not fit the rounded coordinates.
-    let plain = pipeline::prepare(net.clone(), &settings(4000, 2, 3, Rounding::Off)).expect("off");
+    let plain = run::prepare(net.clone(), &settings(4000, 2, 3, Rounding::Off)).expect("off");
     assert!(
         resumed.check_against(&plain).is_err(),
         "unrounded setup accepted"
@@ -328,9 +328,9 @@ fn cli_kill_and_resume_with_rounding_is_byte_identical() {
         .stderr(Stdio::null())
         .spawn()
         .expect("spawn");
-    let ck = d1.join(fne::checkpoint::CHECKPOINT_FILE);
+    let ck = d1.join(fne::run::checkpoint::CHECKPOINT_FILE);
     let progress = || -> Option<u64> {
-        let p = fne::checkpoint::peek(&ck).ok()?;
+        let p = fne::run::checkpoint::peek(&ck).ok()?;
         p.burned_in.then_some(p.samples_per_chain)
     };
     let t0 = Instant::now();
@@ -374,7 +374,7 @@ fn cli_kill_and_resume_with_rounding_is_byte_identical() {
     for f in [
         "histograms.csv",
         "summary.json",
-        fne::checkpoint::CHECKPOINT_FILE,
+        fne::run::checkpoint::CHECKPOINT_FILE,
     ] {
         let b = std::fs::read(d2.join(f)).expect("uninterrupted");
         assert!(

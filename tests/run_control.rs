@@ -5,7 +5,7 @@
 
 use fne::constraints::ForceNetwork;
 use fne::geometry::Packing;
-use fne::pipeline::{sample, EssReached, RunState, SampleSettings};
+use fne::run::{sample, EssReached, RunState, SampleSettings};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 

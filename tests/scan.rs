@@ -4,10 +4,10 @@
 
 mod common;
 use fne::constraints::ForceNetwork;
-use fne::generate;
+use fne::geometry::generate;
 use fne::geometry::Packing;
-use fne::pipeline::{sample, SampleSettings};
-use fne::scan::{direct_ln_omega, omega_curve, Anisotropy, ScanSettings};
+use fne::run::{sample, SampleSettings};
+use fne::studies::scan::{direct_ln_omega, omega_curve, Anisotropy, ScanSettings};
 use std::path::Path;
 
 fn lattice(tau: f64) -> Packing {

@@ -17,10 +17,10 @@
 //! against the scatter over seeds (`reported_ln_omega_errors_match_the_scatter_over_seeds`).
 
 use fne::error::FneError;
-use fne::generate;
+use fne::geometry::generate;
 use fne::geometry::Packing;
-use fne::pipeline::SampleSettings;
-use fne::scan::{omega_curve, single_window_ln_omega, Anisotropy, OmegaCurve, ScanSettings};
+use fne::run::SampleSettings;
+use fne::studies::scan::{omega_curve, single_window_ln_omega, Anisotropy, OmegaCurve, ScanSettings};
 use std::path::Path;
 
 const MIN_COUNT: u64 = 20;

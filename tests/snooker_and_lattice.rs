@@ -6,9 +6,9 @@ mod common;
 use common::{class, max_abs_z};
 use fne::constraints::ForceNetwork;
 use fne::geometry::Packing;
-use fne::interior::{face_dimension, maximise, InteriorSettings};
-use fne::pipeline::{prepare, sample, SampleSettings};
-use fne::sampler::{chain_rng, Scratch};
+use fne::lp::interior::{face_dimension, maximise, InteriorSettings};
+use fne::run::{prepare, sample, SampleSettings};
+use fne::sample::{chain_rng, Scratch};
 use std::path::Path;
 
 fn network(name: &str) -> ForceNetwork {
@@ -47,7 +47,7 @@ fn three_ball_has_dimension_two_and_contains_the_uniform_solution() {
     assert!((setup.interior.margin - S3 / 3.0).abs() < 1e-7);
 }
 
-fn three_ball_run() -> fne::pipeline::RunResults {
+fn three_ball_run() -> fne::run::RunResults {
     let settings = SampleSettings {
         samples_per_chain: 50_000,
         seed: 11,

@@ -4,8 +4,8 @@
 mod common;
 use common::{class, max_abs_z};
 use fne::constraints::ForceNetwork;
-use fne::pipeline::{sample, SampleSettings};
-use fne::sampler::MoveKind;
+use fne::run::{sample, SampleSettings};
+use fne::sample::MoveKind;
 
 fn cdf(n: usize, total: f64) -> impl Fn(f64) -> f64 {
     move |x: f64| 1.0 - (1.0 - (x / total).clamp(0.0, 1.0)).powi(n as i32 - 1)

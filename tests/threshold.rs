@@ -3,10 +3,10 @@
 //! agreement with bisection, and the diluted lattice (shipped geometry) lying inside the
 //! lattice's window.
 
-use fne::disorder::disordered;
-use fne::generate::hexagonal;
+use fne::geometry::generate::diluted::disordered;
+use fne::geometry::generate::hexagonal;
 use fne::geometry::{Packing, PackingFile};
-use fne::threshold::{bisect, threshold, triangular_lattice_thresholds, ThresholdSettings};
+use fne::studies::threshold::{bisect, threshold, triangular_lattice_thresholds, ThresholdSettings};
 use std::path::Path;
 
 /// Agreement required between the LP thresholds and the closed form. The threshold LPs run
@@ -204,7 +204,7 @@ fn diluted_threshold_lies_inside_the_lattice_window() {
 
 #[test]
 fn non_stress_target_is_a_setting_error() {
-    let p = packing(fne::generate::snooker(3).unwrap());
+    let p = packing(fne::geometry::generate::snooker(3).unwrap());
     let e = threshold(&p, None, &ThresholdSettings::default()).unwrap_err();
     assert!(matches!(e, fne::FneError::Setting { .. }), "{e}");
 }

@@ -3,10 +3,10 @@
 //! inside the threshold.
 
 use fne::constraints::ForceNetwork;
-use fne::generate::{hexagonal, hexagonal_with_anisotropy};
+use fne::geometry::generate::{hexagonal, hexagonal_with_anisotropy};
 use fne::geometry::{ContactKind, Packing, PackingFile};
-use fne::pipeline::{sample, SampleSettings};
-use fne::threshold::{
+use fne::run::{sample, SampleSettings};
+use fne::studies::threshold::{
     bisect, feasible_at, threshold, triangular_lattice_thresholds, ThresholdSettings,
 };
 use std::path::Path;

@@ -2,7 +2,7 @@
 //! distribution bin by bin, in units of the bin's estimated standard error.
 #![allow(dead_code)]
 
-use fne::observe::ClassResult;
+use fne::analysis::observe::ClassResult;
 
 /// Largest |sampled - exact| / se over bins, where `exact_cdf` is the exact cumulative
 /// distribution; bins with fewer than `min_count` counts are skipped (their batch error is

@@ -1,48 +1,13 @@
 //! Result files: atomic writes, the histogram CSV and the JSON summary (checkpoints:
-//! [`crate::checkpoint`]).
+//! [`crate::run::checkpoint`]).
 //!
 //! Every file is written to `NAME.tmp` and renamed into place, so a crash never leaves a
 //! half-written result. Summaries contain no wall-clock times (those go to `timing.json`), so
 //! the same input, seed and settings give byte-identical `summary.json` and `histograms.csv`.
 
 use crate::error::{FneError, Result};
-use crate::pipeline::{RunResults, SampleSettings, Setup};
+use crate::run::{RunResults, SampleSettings, Setup};
 use serde::Serialize;
-use std::io::Write;
-use std::path::Path;
-
-/// Write `bytes` to `path` atomically (temporary file, fsync, rename).
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    write_atomic_with(path, |w| w.write_all(bytes))
-}
-
-/// Write `path` atomically with `fill`, which streams the content into a buffered writer
-/// (temporary file `NAME.tmp`, fsync, rename; the temporary file is removed on failure).
-pub fn write_atomic_with(
-    path: &Path,
-    fill: impl FnOnce(&mut dyn Write) -> std::io::Result<()>,
-) -> Result<()> {
-    let tmp = path.with_extension(match path.extension() {
-        Some(e) => format!("{}.tmp", e.to_string_lossy()),
-        None => "tmp".into(),
-    });
-    let werr = |source| FneError::Write {
-        path: path.to_path_buf(),
-        source,
-    };
-    let result = (|| {
-        let f = std::fs::File::create(&tmp)?;
-        let mut w = std::io::BufWriter::with_capacity(1 << 20, f);
-        fill(&mut w)?;
-        let f = w.into_inner().map_err(|e| e.into_error())?;
-        f.sync_all()
-    })();
-    if let Err(e) = result {
-        let _ = std::fs::remove_file(&tmp);
-        return Err(werr(e));
-    }
-    std::fs::rename(&tmp, path).map_err(werr)
-}
 
 /// The histogram CSV: one row per class and bin. Columns:
 /// `class, bin, f_lo, f_hi, count, density, density_se, x_lo, x_hi, density_x, density_x_se`
@@ -103,15 +68,15 @@ pub struct Summary<'a> {
     pub scene: &'a str,
     pub geometry: &'a str,
     pub force_unit: f64,
-    pub counts: &'a crate::pipeline::NullSpaceSummary,
+    pub counts: &'a crate::run::NullSpaceSummary,
     pub implicit_zeros: &'a [usize],
-    pub interior: &'a crate::pipeline::InteriorSummary,
+    pub interior: &'a crate::run::InteriorSummary,
     pub settings: &'a SampleSettings,
-    pub moves: crate::sampler::MoveKind,
+    pub moves: crate::sample::MoveKind,
     pub moves_per_sweep: usize,
     pub resync_every: u64,
     /// Rounding of the dense route (its seconds are in timing.json).
-    pub rounding: &'a crate::rounding::RoundingSummary,
+    pub rounding: &'a crate::sample::rounding::RoundingSummary,
     /// Global chain range [first, last) this result covers (a shard covers part of the run).
     pub chain_range: (usize, usize),
     pub results: &'a RunResults,
@@ -187,14 +152,4 @@ pub fn summary<'a>(
         results: res,
         warnings: warnings(res),
     }
-}
-
-/// FNV-1a 64-bit hash, hex: identifies the input a checkpoint belongs to.
-pub fn fnv1a_hex(bytes: &[u8]) -> String {
-    let mut h: u64 = 0xcbf29ce484222325;
-    for &b in bytes {
-        h ^= b as u64;
-        h = h.wrapping_mul(0x100000001b3);
-    }
-    format!("{h:016x}")
 }

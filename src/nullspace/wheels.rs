@@ -30,7 +30,7 @@
 
 use crate::constraints::ForceNetwork;
 use crate::nullspace;
-use crate::sampler::Directions;
+use crate::sample::Directions;
 use faer::prelude::Solve;
 use faer::Mat;
 use serde::Serialize;
@@ -402,7 +402,7 @@ pub fn reduced_equalities(net: &ForceNetwork) -> (Vec<Vec<(usize, f64)>>, Vec<f6
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::generate;
+    use crate::geometry::generate;
     use crate::geometry::Packing;
     use std::path::Path;
 

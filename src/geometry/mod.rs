@@ -831,3 +831,5 @@ mod tests {
         assert!((p.contacts[0].direction[0] - 1.0).abs() < 1e-15);
     }
 }
+
+pub mod generate;

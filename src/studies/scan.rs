@@ -11,9 +11,9 @@
 use crate::constraints::{ForceNetwork, Inequality, StressComponent, StressRows};
 use crate::error::{FneError, Result};
 use crate::geometry::{Packing, TargetSpec};
-use crate::interior::{self, InteriorSettings};
-use crate::pipeline::{self, SampleSettings};
-use crate::sampler::{chain_rng, Scratch};
+use crate::lp::interior::{self, InteriorSettings};
+use crate::run::{self, SampleSettings};
+use crate::sample::{chain_rng, Scratch};
 use rayon::prelude::*;
 use serde::Serialize;
 
@@ -255,7 +255,7 @@ pub fn fixed_tau_points(an: &Anisotropy, packing: &Packing, s: &ScanSettings) ->
         _ => 0.0,
     };
     taus.iter()
-        .map(|&tau| match pipeline::sample(an.at(tau), &s.sample) {
+        .map(|&tau| match run::sample(an.at(tau), &s.sample) {
             Ok((setup, run, res)) => {
                 let n = setup.network.n_forces();
                 let mut mean_f = vec![0.0; n];
@@ -334,7 +334,7 @@ fn sample_window(
         exact_fmax_limit: 0,
         ..s.clone()
     };
-    let setup = pipeline::prepare(net, &settings)?;
+    let setup = run::prepare(net, &settings)?;
     let p = &setup.polytope;
     let k = settings.moves_per_sweep(&setup);
     let chains: Vec<(Vec<u64>, Vec<Vec<u64>>)> = (0..s.chains)

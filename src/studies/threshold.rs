@@ -16,7 +16,7 @@
 //!
 //! [`bisect`] cross-checks the LPs with an independent decision procedure: at fixed `τ` (the
 //! anisotropy row present, value `τ p`) the max-min-force LP
-//! ([`crate::interior::max_min_force`]) gives the margin `t`; `t > margin_rtol · force_unit`
+//! ([`crate::lp::interior::max_min_force`]) gives the margin `t`; `t > margin_rtol · force_unit`
 //! counts as feasible, an infeasible LP or a smaller margin as infeasible.
 //!
 //! Units: `τ` is dimensionless; forces are in the units fixed by the packing's pressure
@@ -25,9 +25,9 @@
 use crate::constraints::{ForceNetwork, StressComponent, StressRows};
 use crate::error::{FneError, Result};
 use crate::geometry::{ContactKind, Packing, TargetSpec};
-use crate::interior::{lp_equalities, max_min_force, max_min_force_with, InteriorSettings};
+use crate::lp::interior::{lp_equalities, max_min_force, max_min_force_with, InteriorSettings};
 use crate::lp::{LinearProgram, LpOutcome, LpSolution};
-use crate::vertex::{purify, Vertex, VertexSettings};
+use crate::lp::vertex::{purify, Vertex, VertexSettings};
 use serde::Serialize;
 
 /// Settings of the threshold computation.
@@ -82,7 +82,7 @@ impl From<&LpSolution> for LpRecord {
 
 /// One extremal anisotropy and the force networks that reach it: the interior-point LP's
 /// point of the optimal face (near its analytic centre) and a vertex of that face found from
-/// it by crossover ([`crate::vertex::purify`]).
+/// it by crossover ([`crate::lp::vertex::purify`]).
 #[derive(Debug, Clone, Serialize)]
 pub struct Extremum {
     /// The extremal anisotropy: τ recomputed from the purified vertex forces when the vertex
@@ -435,7 +435,7 @@ impl<'a> FixedTau<'a> {
         let net = ForceNetwork::from_packing(&with_target(packing, Some(0.0), angle))?;
         let rows = net.rows();
         let sel = crate::nullspace::independent_rows(&rows, settings.rank_rtol)?;
-        let eq = crate::interior::selected_rows(&rows, &sel);
+        let eq = crate::lp::interior::selected_rows(&rows, &sel);
         Ok(FixedTau {
             packing,
             angle,

@@ -1,7 +1,7 @@
 //! Bit-exact serde for f64 values in checkpoints: each value is stored as the u64 of its
 //! IEEE-754 bits, so a resumed chain continues from exactly the state it was stopped in.
 
-/// `#[serde(with = "crate::bits::scalar")]` for an f64.
+/// `#[serde(with = "crate::io::bits::scalar")]` for an f64.
 pub mod scalar {
     use serde::{Deserialize, Deserializer, Serializer};
 
@@ -14,7 +14,7 @@ pub mod scalar {
     }
 }
 
-/// `#[serde(with = "crate::bits::vec")]` for a `Vec<f64>`.
+/// `#[serde(with = "crate::io::bits::vec")]` for a `Vec<f64>`.
 pub mod vec {
     use serde::{Deserialize, Deserializer, Serializer};
 

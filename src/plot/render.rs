@@ -13,7 +13,7 @@
 
 use std::fmt::Write as _;
 use std::io;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::sync::OnceLock;
 
 use plotters::coord::ranged1d::ValueFormatter;
@@ -25,7 +25,7 @@ use crate::error::FneError;
 
 /// Family name under which the embedded font is registered and which all text uses.
 const FONT_FAMILY: &str = "sans-serif";
-static FONT_BYTES: &[u8] = include_bytes!("../assets/fonts/DejaVuSans.ttf");
+static FONT_BYTES: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
 static FONT_REGISTERED: OnceLock<std::result::Result<(), String>> = OnceLock::new();
 
 /// Registers the embedded font once per process (plotters needs it to measure text).
@@ -198,7 +198,7 @@ pub struct NetworkPicture {
 /// Renders `fig` and writes it atomically to `path` (via `path.with_extension("svg.tmp")`).
 pub fn render_svg(fig: &Figure, path: &Path) -> crate::Result<()> {
     let svg = render_figure(fig).map_err(|msg| write_error(path, msg))?;
-    write_atomic(path, &svg)
+    crate::io::write_atomic(path, svg.as_bytes())
 }
 
 /// Renders `fig` to an SVG document in memory.
@@ -209,7 +209,7 @@ pub fn render_svg_string(fig: &Figure) -> crate::Result<String> {
 /// Draws the force network on its packing and writes it atomically to `path`.
 pub fn render_network_svg(pic: &NetworkPicture, path: &Path) -> crate::Result<()> {
     let svg = network_svg(pic).map_err(|msg| write_error(path, msg))?;
-    write_atomic(path, &svg)
+    crate::io::write_atomic(path, svg.as_bytes())
 }
 
 /// Draws the force network on its packing as an SVG document in memory.
@@ -228,24 +228,6 @@ fn write_error(path: &Path, msg: String) -> FneError {
         path: path.to_path_buf(),
         source: io::Error::other(msg),
     }
-}
-
-/// Writes next to the target and renames, so a reader never sees half a file.
-fn write_atomic(path: &Path, contents: &str) -> crate::Result<()> {
-    let tmp: PathBuf = path.with_extension("svg.tmp");
-    let err = |source| FneError::Write {
-        path: path.to_path_buf(),
-        source,
-    };
-    if let Err(e) = std::fs::write(&tmp, contents) {
-        let _ = std::fs::remove_file(&tmp);
-        return Err(err(e));
-    }
-    if let Err(e) = std::fs::rename(&tmp, path) {
-        let _ = std::fs::remove_file(&tmp);
-        return Err(err(e));
-    }
-    Ok(())
 }
 
 // ---------------------------------------------------------------------------------------------

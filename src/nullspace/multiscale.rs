@@ -24,7 +24,7 @@
 //! add about a third to the columns and each coarse column is tried about once per sweep
 //! (weighting coarse levels more was measured and costs more than it gains; docs/benchmarks.md).
 
-use crate::sampler::Directions;
+use crate::sample::Directions;
 use serde::Serialize;
 use std::collections::VecDeque;
 
@@ -162,9 +162,9 @@ pub fn add_coarse_levels(
 mod tests {
     use super::*;
     use crate::constraints::ForceNetwork;
-    use crate::generate;
+    use crate::geometry::generate;
     use crate::geometry::Packing;
-    use crate::local::{endpoints, wheel_basis, LocalSettings};
+    use crate::nullspace::wheels::{endpoints, wheel_basis, LocalSettings};
     use std::path::Path;
 
     fn hex(l: usize) -> ForceNetwork {

@@ -1,7 +1,7 @@
 //! A disordered packing whose contacts touch exactly: the bond-diluted periodic triangular
 //! lattice.
 //!
-//! Construction ([`disordered`]): start from [`crate::generate::hexagonal`]`(n, n, 0, 1)`
+//! Construction ([`disordered`]): start from [`crate::geometry::generate::hexagonal`]`(n, n, 0, 1)`
 //! (equal disks of radius 0.5, `3 n²` bonds at 0°, 60°, 120°), visit the bonds in a random
 //! order (a Fisher–Yates shuffle driven by Xoshiro256++ seeded with `seed`, using only
 //! `next_u64`, so the output is reproducible across platforms and rand versions) and remove a
@@ -25,7 +25,7 @@
 //! Target: `Stress { pressure: 1, anisotropy: 0, shear: 0, angle_deg: 0 }`.
 
 use crate::error::{FneError, Result};
-use crate::generate::hexagonal;
+use crate::geometry::generate::hexagonal;
 use crate::geometry::{PackingFile, TargetSpec};
 use rand::{Rng, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;

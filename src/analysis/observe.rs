@@ -4,7 +4,7 @@
 //!
 //! Accumulators are plain sums and counts, so chains (and shards) merge exactly.
 
-use crate::diagnostics;
+use crate::analysis::diagnostics;
 use serde::{Deserialize, Serialize};
 
 /// What to histogram: classes, their members and bin ranges `[0, upper)`.
@@ -13,7 +13,7 @@ pub struct HistogramSpec {
     pub class_names: Vec<String>,
     pub members: Vec<Vec<usize>>,
     /// Upper edge of the histogram of each class (forces units).
-    #[serde(with = "crate::bits::vec")]
+    #[serde(with = "crate::io::bits::vec")]
     pub upper: Vec<f64>,
     pub n_bins: usize,
     /// B: each chain keeps at most 2B batch slots of equal length; errors use its completed
@@ -47,30 +47,30 @@ pub struct ChainObservations {
     /// Slots in use (`ceil(samples / batch_len)`, at most 2B): `(slot * n_classes + class) *
     /// n_bins + bin`.
     pub batch_counts: Vec<u64>,
-    #[serde(with = "crate::bits::vec")]
+    #[serde(with = "crate::io::bits::vec")]
     pub sum: Vec<f64>,
-    #[serde(with = "crate::bits::vec")]
+    #[serde(with = "crate::io::bits::vec")]
     pub sum2: Vec<f64>,
     /// `slot * n_classes + class`: sums of the class mean per sample.
-    #[serde(with = "crate::bits::vec")]
+    #[serde(with = "crate::io::bits::vec")]
     pub batch_mean_sum: Vec<f64>,
-    #[serde(with = "crate::bits::vec")]
+    #[serde(with = "crate::io::bits::vec")]
     pub max_seen: Vec<f64>,
-    #[serde(with = "crate::bits::vec")]
+    #[serde(with = "crate::io::bits::vec")]
     pub min_seen: Vec<f64>,
     /// Per class: class mean of f and of f^2 at the trace points.
     pub trace_mean: Vec<Trace>,
     pub trace_m2: Vec<Trace>,
     /// `slot * n_forces + i`: sum of f_i over the slot.
-    #[serde(with = "crate::bits::vec")]
+    #[serde(with = "crate::io::bits::vec")]
     pub force_batch_sum: Vec<f64>,
-    #[serde(with = "crate::bits::vec")]
+    #[serde(with = "crate::io::bits::vec")]
     pub force_sum2: Vec<f64>,
 }
 
 /// A bit-exact serialisable series.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq, Default)]
-pub struct Trace(#[serde(with = "crate::bits::vec")] pub Vec<f64>);
+pub struct Trace(#[serde(with = "crate::io::bits::vec")] pub Vec<f64>);
 
 /// Add slots `2j` and `2j + 1` (each `w` wide) into slot `j`, for `j < pairs`; keep `pairs`.
 fn pair_slots<T: Copy + std::ops::Add<Output = T>>(v: &mut Vec<T>, w: usize, pairs: usize) {

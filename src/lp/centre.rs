@@ -17,7 +17,7 @@
 //! `decrement_tol`, then one full step). It is only attempted: where the analytic centre
 //! does not exist (empty polytope, implicit zeros, a polytope thinner than round-off) it
 //! stalls or hits its iteration cap, and the caller falls back to the max-min-force LP
-//! ([`crate::interior`]), which classifies the failure. Rows must be linearly independent
+//! ([`crate::lp::interior`]), which classifies the failure. Rows must be linearly independent
 //! (the projector's independent rows are).
 
 use crate::constraints::{ForceNetwork, SparseRows};

@@ -57,7 +57,7 @@
 //! O(m D^2) with `m` pilot samples; per covariance round a Cholesky O(D^3 / 3) and `W L`.
 
 use crate::error::{FneError, Result};
-use crate::sampler::{
+use crate::sample::{
     chain_rng, ChainSettings, ChainState, Directions, MoveKind, Polytope, Scratch,
 };
 use faer::diag::Diag;
@@ -142,7 +142,7 @@ pub struct RoundingReport {
 }
 
 /// The pilot's random stream: the seeded stream long-jumped twice (2 x 2^192 draws), apart
-/// from every chain and from the histogram pilot ([`crate::pipeline::pilot_rng`], one jump).
+/// from every chain and from the histogram pilot ([`crate::run::pilot_rng`], one jump).
 pub fn rounding_rng(seed: u64) -> Xoshiro256PlusPlus {
     let mut rng = chain_rng(seed, 0);
     rng.long_jump();

@@ -23,7 +23,7 @@
 //!
 //! Reproducibility: the same settings give the same bits. With the bidisperse and uniform
 //! laws only `sqrt` and arithmetic are used (bit-for-bit across platforms, like
-//! [`crate::generate`]); the log-normal law calls `ln`, `cos` and `exp` of the platform.
+//! [`crate::geometry::generate`]); the log-normal law calls `ln`, `cos` and `exp` of the platform.
 
 use crate::error::{FneError, Result};
 use crate::geometry::{

@@ -544,7 +544,7 @@ pub fn fcc(n: usize, pressure: f64, six_rows: bool) -> Result<PackingFile> {
 }
 
 /// The packings shipped in `geometries/`: file name and generated content (`jammed-256.json`
-/// is [`crate::jammed::jammed`] with its defaults: N = 256, bidisperse 1.4, φ_J + 0.01, seed 1).
+/// is [`crate::geometry::generate::jammed::jammed`] with its defaults: N = 256, bidisperse 1.4, φ_J + 0.01, seed 1).
 pub fn shipped_geometries() -> Result<Vec<(&'static str, PackingFile)>> {
     Ok(vec![
         ("snooker-3.json", snooker(2)?),
@@ -555,7 +555,7 @@ pub fn shipped_geometries() -> Result<Vec<(&'static str, PackingFile)>> {
         ("fcc-2.json", fcc(2, 1.0, true)?),
         (
             "jammed-256.json",
-            crate::jammed::jammed(&crate::jammed::JammedSettings::new(256))?.file,
+            crate::geometry::generate::jammed::jammed(&crate::geometry::generate::jammed::JammedSettings::new(256))?.file,
         ),
     ])
 }

@@ -562,7 +562,7 @@ mod tests {
 
     #[test]
     fn periodic_network_stays_in_the_box() {
-        let file = crate::generate::hexagonal(4, 4, 0.0, 1.0).unwrap();
+        let file = crate::geometry::generate::hexagonal(4, 4, 0.0, 1.0).unwrap();
         let p = Packing::from_file(file, Path::new("hex4")).unwrap();
         let l = p.periodic_box.clone().unwrap();
         let forces: Vec<f64> = (0..p.contacts.len()).map(|k| 1.0 + k as f64).collect();

@@ -24,7 +24,7 @@
 //!
 //! Observables are in x = f/<f>, with <f> the realization's ensemble mean over all n forces,
 //! on a common binning [0, x_max) ([`XBinning`]). Each realization is sampled with
-//! [`pipeline::sample`] on `fine_bins` bins in f and re-binned into x by overlap (uniform
+//! [`run::sample`] on `fine_bins` bins in f and re-binned into x by overlap (uniform
 //! density inside a fine bin). Forces pinned as implicit zeros are exactly 0 in every sample:
 //! they are removed from bin 0 and reported as a delta weight `zero_fraction` (the histogram
 //! stays normalised over all n forces, so it integrates to 1 - zero_fraction - overflow).
@@ -40,7 +40,7 @@ use crate::constraints::{ForceNetwork, SparseRows};
 use crate::error::{FneError, Result};
 use crate::geometry::Packing;
 use crate::nullspace::{self, NullSpaceSettings};
-use crate::pipeline::{self, SampleSettings};
+use crate::run::{self, SampleSettings};
 use rand::{RngExt, SeedableRng};
 use rand_distr::StandardNormal;
 use rand_xoshiro::Xoshiro256PlusPlus;
@@ -465,7 +465,7 @@ pub fn run_realization(
         n_bins: settings.fine_bins,
         ..settings.sample.clone()
     };
-    let (setup, run, res) = match pipeline::sample(net, &s) {
+    let (setup, run, res) = match run::sample(net, &s) {
         Ok(x) => x,
         Err(e @ FneError::Setting { .. }) => return Err(e),
         Err(e) => return Ok(Realization::failed(index, seed, balance_rows, &e)),

@@ -7,17 +7,17 @@
 //! whatever the number of threads. Checkpoints store every chain bit-exactly, and segment
 //! boundaries do not change the chains, so a resumed run equals an uninterrupted one.
 
-use crate::centre::{self, CentreSettings};
+use crate::lp::centre::{self, CentreSettings};
 use crate::constraints::{ForceClasses, ForceNetwork};
 use crate::error::{FneError, Result};
-use crate::interior::{self, InteriorSettings};
-use crate::local::{self, LocalBasis, LocalSettings};
-use crate::multiscale::{self, LevelSummary};
+use crate::lp::interior::{self, InteriorSettings};
+use crate::nullspace::wheels::{self, LocalBasis, LocalSettings};
+use crate::nullspace::multiscale::{self, LevelSummary};
 use crate::nullspace::{self, NullSpaceSettings};
-use crate::observe::{self, ChainObservations, ClassResult, HistogramSpec, SlowestForce};
-use crate::projected::{ProjectionWork, Projector, ProjectorSettings};
-use crate::rounding::{self, Rounding, RoundingSummary};
-use crate::sampler::{
+use crate::analysis::observe::{self, ChainObservations, ClassResult, HistogramSpec, SlowestForce};
+use crate::nullspace::projector::{ProjectionWork, Projector, ProjectorSettings};
+use crate::sample::rounding::{self, Rounding, RoundingSummary};
+use crate::sample::{
     chain_rng, ChainSettings, ChainState, DirectionSource, Directions, MoveKind, Polytope, Scratch,
 };
 use rand::{RngExt, SeedableRng};
@@ -32,11 +32,11 @@ use std::time::Instant;
 pub enum BasisKind {
     /// Dense orthonormal basis from an SVD (small scenes).
     Dense,
-    /// Sparse wheel basis of a triangulated packing ([`crate::local`]), 12 non-zeros per
+    /// Sparse wheel basis of a triangulated packing ([`crate::nullspace::wheels`]), 12 non-zeros per
     /// direction; coordinate moves.
     Local,
     /// No stored basis: isotropic directions projected onto null(A) with a sparse Cholesky
-    /// factor of A Aᵀ ([`crate::projected`]); any packing, O(n + nnz L) per move.
+    /// factor of A Aᵀ ([`crate::nullspace::projector`]); any packing, O(n + nnz L) per move.
     Projected,
     /// Dense up to [`AUTO_DENSE_MAX_FORCES`] forces, else local where the wheels are
     /// verified, else projected above [`AUTO_PROJECTED_MIN_FORCES`] forces, else dense.
@@ -98,14 +98,14 @@ pub struct SampleSettings {
     #[serde(default)]
     pub histogram_upper: Option<f64>,
     /// Local route: levels of coarse hat directions added to the wheels (radii 2, 4, 8, ...;
-    /// [`crate::multiscale`]); 0 gives wheels only. Default 8 (as many as the packing fits).
+    /// [`crate::nullspace::multiscale`]); 0 gives wheels only. Default 8 (as many as the packing fits).
     #[serde(default = "default_coarse_levels")]
     pub coarse_levels: usize,
     /// Probability of an over-relaxed (reflected) coordinate move, in [0, 1)
     /// ([`ChainSettings::reflect`]). Default 0.
     #[serde(default)]
     pub reflect: f64,
-    /// Dense route: rounding of the directions for thin polytopes ([`crate::rounding`]).
+    /// Dense route: rounding of the directions for thin polytopes ([`crate::sample::rounding`]).
     /// Default off (also for checkpoints written before the field existed).
     #[serde(default)]
     pub rounding: Rounding,
@@ -255,7 +255,7 @@ pub struct Setup {
     pub chain: ChainSettings,
     /// Exact maximum of each force (LP), when computed.
     pub force_max: Option<Vec<f64>>,
-    /// What rounding did ([`crate::rounding`]).
+    /// What rounding did ([`crate::sample::rounding`]).
     pub rounding: RoundingSummary,
     /// Seconds of rounding (QR, pilots, products), included in `setup_seconds`.
     pub rounding_seconds: f64,
@@ -285,7 +285,7 @@ pub struct NullSpaceSummary {
     pub residual_basis: f64,
     pub residual_particular: f64,
     /// Local route: the wheels and the coarse hat levels appended to them
-    /// ([`crate::multiscale`]); empty for the dense route.
+    /// ([`crate::nullspace::multiscale`]); empty for the dense route.
     pub levels: Vec<LevelSummary>,
 }
 
@@ -317,7 +317,7 @@ pub fn prepare(net: ForceNetwork, settings: &SampleSettings) -> Result<Setup> {
     let route = match settings.basis {
         BasisKind::Dense => Route::Dense("dense: requested".to_string()),
         BasisKind::Projected => Route::Projected("projected: requested".to_string()),
-        BasisKind::Local => match local::wheel_basis(&net, &lsettings) {
+        BasisKind::Local => match wheels::wheel_basis(&net, &lsettings) {
             Ok(b) => Route::Local(b, "local: requested".to_string()),
             Err(reason) => {
                 return Err(FneError::setting(
@@ -329,7 +329,7 @@ pub fn prepare(net: ForceNetwork, settings: &SampleSettings) -> Result<Setup> {
         BasisKind::Auto if n <= AUTO_DENSE_MAX_FORCES => {
             Route::Dense(format!("dense: auto, {n} <= {AUTO_DENSE_MAX_FORCES} forces"))
         }
-        BasisKind::Auto => match local::wheel_basis(&net, &lsettings) {
+        BasisKind::Auto => match wheels::wheel_basis(&net, &lsettings) {
             Ok(b) => Route::Local(
                 b,
                 format!(
@@ -397,7 +397,7 @@ fn prepare_local(
     let (offset, interior) = match class_uniform_interior(&net) {
         Some(x) => x,
         None => {
-            let (eq, rhs) = local::reduced_equalities(&net);
+            let (eq, rhs) = wheels::reduced_equalities(&net);
             let ip = interior::max_min_force_with(&net, eq, rhs)?;
             if ip.margin <= isettings.margin_rtol * net.force_unit {
                 return Err(FneError::setting(
@@ -411,7 +411,7 @@ fn prepare_local(
     };
     let residual_particular = rows.relative_residual(&offset, &b);
     let note = format!("{note}; span check {:?}", basis.span_check);
-    let ends = local::endpoints(&net).map_err(|e| FneError::setting("basis", e))?;
+    let ends = wheels::endpoints(&net).map_err(|e| FneError::setting("basis", e))?;
     let (directions, levels) =
         multiscale::add_coarse_levels(basis.directions, &ends, coarse_levels);
 
@@ -444,11 +444,11 @@ fn prepare_local(
     })
 }
 
-/// A class-uniform solution of `A f = b` ([`local::class_uniform_point`]) as an interior
+/// A class-uniform solution of `A f = b` ([`wheels::class_uniform_point`]) as an interior
 /// point, when there is one and it satisfies every inequality row strictly: no LP needed.
 /// The margin is the smallest force or distance `(h − g.f)/|g|` to an inequality row.
 fn class_uniform_interior(net: &ForceNetwork) -> Option<(Vec<f64>, InteriorSummary)> {
-    let (f, res) = local::class_uniform_point(net, 1e-10)?;
+    let (f, res) = wheels::class_uniform_point(net, 1e-10)?;
     let mut margin = f.iter().cloned().fold(f64::INFINITY, f64::min);
     for g in &net.inequalities {
         margin = margin.min((g.upper - g.eval(&f)) / g.norm());
@@ -899,11 +899,11 @@ pub struct RunState {
 /// nothing to measure (e.g. a zero-dimensional polytope).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct EssReached {
-    #[serde(with = "crate::bits::scalar")]
+    #[serde(with = "crate::io::bits::scalar")]
     pub class_mean: f64,
-    #[serde(with = "crate::bits::scalar")]
+    #[serde(with = "crate::io::bits::scalar")]
     pub class_second_moment: f64,
-    #[serde(with = "crate::bits::scalar")]
+    #[serde(with = "crate::io::bits::scalar")]
     pub slowest_force: f64,
 }
 
@@ -1054,7 +1054,7 @@ impl RunState {
                 ));
             }
             // The coordinates must mean the same directions (e.g. the same rounding).
-            if k > 0 && crate::rounding::coordinate_mismatch(&setup.polytope, ch) > 1e-6 {
+            if k > 0 && crate::sample::rounding::coordinate_mismatch(&setup.polytope, ch) > 1e-6 {
                 return Err(format!(
                     "chain {c}: its forces are not f0 + W a for this setup's directions (a different rounding?)"
                 ));

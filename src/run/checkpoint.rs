@@ -16,9 +16,9 @@
 //! the format version and the fne version.
 
 use crate::error::{FneError, Result};
-use crate::observe::{ChainObservations, Trace};
-use crate::pipeline::RunState;
-use crate::sampler::ChainState;
+use crate::analysis::observe::{ChainObservations, Trace};
+use crate::run::RunState;
+use crate::sample::ChainState;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
@@ -306,7 +306,7 @@ pub fn write(path: &Path, input: &Input, run: &RunState) -> Result<u64> {
         source: std::io::Error::other(e),
     })?;
     let mut written = 0u64;
-    crate::output::write_atomic_with(path, |w| {
+    crate::io::write_atomic_with(path, |w| {
         let mut h = Checksum::default();
         let len = (json.len() as u64).to_le_bytes();
         for piece in [&MAGIC[..], &len[..], &json[..]] {

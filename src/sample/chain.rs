@@ -23,7 +23,7 @@
 
 use crate::constraints::Inequality;
 use crate::error::{FneError, Result};
-use crate::projected::{ProjectionWork, Projector};
+use crate::nullspace::projector::{ProjectionWork, Projector};
 use rand::{RngExt, SeedableRng};
 use rand_distr::StandardNormal;
 use rand_xoshiro::Xoshiro256PlusPlus;
@@ -128,7 +128,7 @@ pub enum DirectionSource {
     /// Stored sparse columns spanning null(A) (dense or local basis).
     Columns(Directions),
     /// Isotropic directions `P g` projected onto null(A) on demand, in batches
-    /// ([`crate::projected`]).
+    /// ([`crate::nullspace::projector`]).
     Projected(Arc<Projector>),
 }
 
@@ -299,11 +299,11 @@ pub fn chain_rng(seed: u64, c: usize) -> Xoshiro256PlusPlus {
 /// State of one chain; serialisable bit-exactly for checkpoints.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct ChainState {
-    #[serde(with = "crate::bits::vec")]
+    #[serde(with = "crate::io::bits::vec")]
     pub a: Vec<f64>,
-    #[serde(with = "crate::bits::vec")]
+    #[serde(with = "crate::io::bits::vec")]
     pub f: Vec<f64>,
-    #[serde(with = "crate::bits::vec")]
+    #[serde(with = "crate::io::bits::vec")]
     pub slack: Vec<f64>,
     pub rng: Xoshiro256PlusPlus,
     /// Moves made so far.
@@ -311,7 +311,7 @@ pub struct ChainState {
     /// Moves whose chord had zero length (the chain stayed put).
     pub zero_chords: u64,
     /// Largest |f_incremental - f_recomputed| / force_unit seen at a resync.
-    #[serde(with = "crate::bits::scalar")]
+    #[serde(with = "crate::io::bits::scalar")]
     pub max_drift: f64,
     /// Projected route: the direction stream at the start of the current batch (batch
     /// `moves / B`); None on the column routes.

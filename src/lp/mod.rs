@@ -2,6 +2,10 @@
 //! equality rows `E x = e` and inequality rows `G x <= h`. Used for the interior point, the
 //! implicit-equality search, force maxima and the failure threshold.
 
+pub mod centre;
+pub mod interior;
+pub mod vertex;
+
 use crate::error::{FneError, Result};
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{

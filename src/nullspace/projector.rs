@@ -192,9 +192,9 @@ impl Projector {
         project_columns(&mut g)?;
         // Q = (P G) R^-1 amplifies the projections' round-off by cond(P G) (~D for Gaussian
         // G); projecting Q once more and re-orthonormalising brings |A Q| back to round-off.
-        let mut q = crate::rounding::thin_q(g);
+        let mut q = crate::sample::rounding::thin_q(g);
         project_columns(&mut q)?;
-        let q = crate::rounding::thin_q(q);
+        let q = crate::sample::rounding::thin_q(q);
         let rows = net.rows();
         let scale = rows.max_abs().max(f64::MIN_POSITIVE);
         let mut col = vec![0.0; n];
@@ -408,14 +408,14 @@ impl Projector {
             .collect();
         sel.extend(mb..all.n_rows());
         (
-            crate::interior::selected_rows(&all, &sel),
+            crate::lp::interior::selected_rows(&all, &sel),
             sel.iter().map(|&r| rhs[r]).collect(),
         )
     }
 
     /// The independent factored rows (unit norm, on the free forces, balance rows first) with
     /// their right-hand sides and the number of balance rows among them: equality rows
-    /// equivalent to `A f = b` on the free forces, for [`crate::centre`].
+    /// equivalent to `A f = b` on the free forces, for [`crate::lp::centre`].
     pub fn independent_rows(&self, net: &ForceNetwork) -> (SparseRows, Vec<f64>, usize) {
         let mb = net.balance.n_rows();
         let mut rows = SparseRows::new(self.n_forces);
@@ -885,7 +885,7 @@ fn factor_diagonal(symbolic: &SymbolicCholesky<usize>, values: &[f64]) -> Vec<f6
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::generate;
+    use crate::geometry::generate;
     use crate::geometry::Packing;
     use crate::nullspace::{self, NullSpaceSettings};
     use rand::{RngExt, SeedableRng};

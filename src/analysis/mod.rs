@@ -1,0 +1,5 @@
+//! Observables of the chains: P(f) per force class with batch-means errors ([`observe`]) and
+//! convergence diagnostics, R-hat and ESS ([`diagnostics`]).
+
+pub mod diagnostics;
+pub mod observe;

@@ -1,0 +1,11 @@
+//! The solution space of the equality rows: a basis of null(A) and a particular solution.
+//! Routes: [`dense`] (SVD, small scenes), [`wheels`] (local self-stress basis of triangulated
+//! packings) with [`multiscale`] coarse directions, and [`projector`] (sparse Cholesky of
+//! A Aᵀ: no stored basis, or a dense orthonormal one built from it).
+
+mod dense;
+pub use dense::*;
+
+pub mod multiscale;
+pub mod projector;
+pub mod wheels;

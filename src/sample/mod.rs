@@ -1,0 +1,7 @@
+//! The repulsive force polytope and the hit-and-run chains on it ([`chain`], re-exported
+//! here), and rounding of thin polytopes ([`rounding`]).
+
+mod chain;
+pub use chain::*;
+
+pub mod rounding;
