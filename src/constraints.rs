@@ -495,3 +495,17 @@ impl StressRows {
             .collect()
     }
 }
+
+/// The rows `sel` of `rows` as (column, value) lists, the form LPs take.
+pub fn selected_rows(
+    rows: &SparseRows,
+    sel: &[usize],
+) -> Vec<Vec<(usize, f64)>> {
+    sel.iter()
+        .map(|&r| {
+            let (c, v) = rows.row(r);
+            c.iter().cloned().zip(v.iter().cloned()).collect()
+        })
+        .collect()
+}
+

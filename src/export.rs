@@ -36,7 +36,7 @@ pub struct PolytopeExport {
 
 /// Build the export of a constraint system.
 pub fn polytope(net: &ForceNetwork) -> PolytopeExport {
-    let (eq, b_eq) = wheels::reduced_equalities(net);
+    let (eq, b_eq) = crate::lp::start::reduced_equalities(net);
     let (mut er, mut ec, mut ev) = (Vec::new(), Vec::new(), Vec::new());
     for (r, row) in eq.iter().enumerate() {
         for &(c, v) in row {
@@ -67,7 +67,7 @@ pub fn polytope(net: &ForceNetwork) -> PolytopeExport {
         ineq_cols: ic,
         ineq_vals: iv,
         h: net.inequalities.iter().map(|g| g.upper).collect(),
-        interior_point: wheels::class_uniform_point(net, 1e-10).map(|x| x.0),
+        interior_point: crate::lp::start::class_uniform_point(net, 1e-10).map(|x| x.0),
         force_unit: net.force_unit,
     }
 }

@@ -131,7 +131,7 @@ fn newton_converges_to_the_symmetric_centre_of_the_lattice() {
     let file = fne::geometry::generate::hexagonal_with_anisotropy(8, 8, 0.0, 1.0, 0.3).unwrap();
     let net =
         ForceNetwork::from_packing(&Packing::from_file(file, Path::new("hex8")).unwrap()).unwrap();
-    let (uniform, _) = fne::nullspace::wheels::class_uniform_point(&net, 1e-10).unwrap();
+    let (uniform, _) = fne::lp::start::class_uniform_point(&net, 1e-10).unwrap();
     let proj = fne::nullspace::projector::Projector::new(&net, &Default::default()).unwrap();
     let (rows, rhs, n_balance) = proj.independent_rows(&net);
     assert_eq!(rows.n_rows(), proj.rank());

@@ -55,22 +55,9 @@ pub fn lp_equalities(net: &ForceNetwork, rank_rtol: f64) -> Result<LpRows> {
     let rhs = net.rhs();
     let sel = independent_rows(&rows, rank_rtol)?;
     Ok((
-        selected_rows(&rows, &sel),
+        crate::constraints::selected_rows(&rows, &sel),
         sel.iter().map(|&r| rhs[r]).collect(),
     ))
-}
-
-/// The rows `sel` of `rows` as (column, value) lists, the form LPs take.
-pub fn selected_rows(
-    rows: &crate::constraints::SparseRows,
-    sel: &[usize],
-) -> Vec<Vec<(usize, f64)>> {
-    sel.iter()
-        .map(|&r| {
-            let (c, v) = rows.row(r);
-            c.iter().cloned().zip(v.iter().cloned()).collect()
-        })
-        .collect()
 }
 
 /// Whether some equality row is strictly positive on every non-pinned force with a positive

@@ -4,6 +4,7 @@
 
 pub mod centre;
 pub mod interior;
+pub mod start;
 pub mod vertex;
 
 use crate::error::{FneError, Result};

@@ -6,6 +6,7 @@
 mod dense;
 pub use dense::*;
 
+pub mod basis;
 pub mod multiscale;
 pub mod projector;
 pub mod wheels;

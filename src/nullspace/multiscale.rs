@@ -24,7 +24,7 @@
 //! add about a third to the columns and each coarse column is tried about once per sweep
 //! (weighting coarse levels more was measured and costs more than it gains; docs/benchmarks.md).
 
-use crate::sample::Directions;
+use crate::nullspace::basis::Directions;
 use serde::Serialize;
 use std::collections::VecDeque;
 

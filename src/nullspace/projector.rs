@@ -192,9 +192,9 @@ impl Projector {
         project_columns(&mut g)?;
         // Q = (P G) R^-1 amplifies the projections' round-off by cond(P G) (~D for Gaussian
         // G); projecting Q once more and re-orthonormalising brings |A Q| back to round-off.
-        let mut q = crate::sample::rounding::thin_q(g);
+        let mut q = crate::nullspace::basis::thin_q(g);
         project_columns(&mut q)?;
-        let q = crate::sample::rounding::thin_q(q);
+        let q = crate::nullspace::basis::thin_q(q);
         let rows = net.rows();
         let scale = rows.max_abs().max(f64::MIN_POSITIVE);
         let mut col = vec![0.0; n];
@@ -408,7 +408,7 @@ impl Projector {
             .collect();
         sel.extend(mb..all.n_rows());
         (
-            crate::lp::interior::selected_rows(&all, &sel),
+            crate::constraints::selected_rows(&all, &sel),
             sel.iter().map(|&r| rhs[r]).collect(),
         )
     }

@@ -17,8 +17,9 @@ use crate::nullspace::{self, NullSpaceSettings};
 use crate::analysis::observe::{self, ChainObservations, ClassResult, HistogramSpec, SlowestForce};
 use crate::nullspace::projector::{ProjectionWork, Projector, ProjectorSettings};
 use crate::sample::rounding::{self, Rounding, RoundingSummary};
+use crate::nullspace::basis::Directions;
 use crate::sample::{
-    chain_rng, ChainSettings, ChainState, DirectionSource, Directions, MoveKind, Polytope, Scratch,
+    chain_rng, ChainSettings, ChainState, DirectionSource, MoveKind, Polytope, Scratch,
 };
 use rand::{RngExt, SeedableRng};
 use rayon::prelude::*;
@@ -397,7 +398,7 @@ fn prepare_local(
     let (offset, interior) = match class_uniform_interior(&net) {
         Some(x) => x,
         None => {
-            let (eq, rhs) = wheels::reduced_equalities(&net);
+            let (eq, rhs) = crate::lp::start::reduced_equalities(&net);
             let ip = interior::max_min_force_with(&net, eq, rhs)?;
             if ip.margin <= isettings.margin_rtol * net.force_unit {
                 return Err(FneError::setting(
@@ -444,11 +445,11 @@ fn prepare_local(
     })
 }
 
-/// A class-uniform solution of `A f = b` ([`wheels::class_uniform_point`]) as an interior
+/// A class-uniform solution of `A f = b` ([`crate::lp::start::class_uniform_point`]) as an interior
 /// point, when there is one and it satisfies every inequality row strictly: no LP needed.
 /// The margin is the smallest force or distance `(h − g.f)/|g|` to an inequality row.
 fn class_uniform_interior(net: &ForceNetwork) -> Option<(Vec<f64>, InteriorSummary)> {
-    let (f, res) = wheels::class_uniform_point(net, 1e-10)?;
+    let (f, res) = crate::lp::start::class_uniform_point(net, 1e-10)?;
     let mut margin = f.iter().cloned().fold(f64::INFINITY, f64::min);
     for g in &net.inequalities {
         margin = margin.min((g.upper - g.eval(&f)) / g.norm());

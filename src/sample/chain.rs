@@ -23,93 +23,13 @@
 
 use crate::constraints::Inequality;
 use crate::error::{FneError, Result};
+use crate::nullspace::basis::Directions;
 use crate::nullspace::projector::{ProjectionWork, Projector};
 use rand::{RngExt, SeedableRng};
 use rand_distr::StandardNormal;
 use rand_xoshiro::Xoshiro256PlusPlus;
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
-
-/// Sparse columns spanning null(A) in force space.
-#[derive(Debug, Clone, Default)]
-pub struct Directions {
-    pub n_forces: usize,
-    pub col_ptr: Vec<usize>,
-    pub rows: Vec<u32>,
-    pub vals: Vec<f64>,
-    /// Whether the columns are orthonormal (isotropic moves are then uniform on the sphere of
-    /// null(A)).
-    pub orthonormal: bool,
-}
-
-impl Directions {
-    /// Number of columns K.
-    pub fn len(&self) -> usize {
-        self.col_ptr.len() - 1
-    }
-
-    pub fn is_empty(&self) -> bool {
-        self.len() == 0
-    }
-
-    /// Column k as (rows, values).
-    pub fn column(&self, k: usize) -> (&[u32], &[f64]) {
-        let (a, b) = (self.col_ptr[k], self.col_ptr[k + 1]);
-        (&self.rows[a..b], &self.vals[a..b])
-    }
-
-    /// From a dense column-major basis (n x k), dropping entries below `drop_tol` in absolute
-    /// value and zeroing the rows in `zero_rows` (pinned forces).
-    pub fn from_dense(
-        n: usize,
-        basis: &[f64],
-        drop_tol: f64,
-        zero_rows: &[usize],
-        orthonormal: bool,
-    ) -> Directions {
-        let k = basis.len().checked_div(n).unwrap_or(0);
-        let mut zero = vec![false; n];
-        for &r in zero_rows {
-            zero[r] = true;
-        }
-        let mut d = Directions {
-            n_forces: n,
-            col_ptr: vec![0],
-            rows: Vec::new(),
-            vals: Vec::new(),
-            orthonormal,
-        };
-        for c in 0..k {
-            for i in 0..n {
-                let v = basis[c * n + i];
-                if !zero[i] && v.abs() > drop_tol {
-                    d.rows.push(i as u32);
-                    d.vals.push(v);
-                }
-            }
-            d.col_ptr.push(d.rows.len());
-        }
-        d
-    }
-
-    /// y += s W a
-    pub fn add_mul(&self, a: &[f64], s: f64, y: &mut [f64]) {
-        for (k, &ak) in a.iter().enumerate() {
-            if ak == 0.0 {
-                continue;
-            }
-            let (r, v) = self.column(k);
-            for (&i, &x) in r.iter().zip(v) {
-                y[i as usize] += s * ak * x;
-            }
-        }
-    }
-
-    /// Total number of stored entries.
-    pub fn nnz(&self) -> usize {
-        self.vals.len()
-    }
-}
 
 /// How the chain picks a direction.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]

@@ -57,8 +57,9 @@
 //! O(m D^2) with `m` pilot samples; per covariance round a Cholesky O(D^3 / 3) and `W L`.
 
 use crate::error::{FneError, Result};
+use crate::nullspace::basis::{thin_q, Directions};
 use crate::sample::{
-    chain_rng, ChainSettings, ChainState, Directions, MoveKind, Polytope, Scratch,
+    chain_rng, ChainSettings, ChainState, MoveKind, Polytope, Scratch,
 };
 use faer::diag::Diag;
 use faer::dyn_stack::{MemBuffer, MemStack};
@@ -293,7 +294,7 @@ pub fn apply_with(
         summary.condition_before = summary.conditions.first().copied();
     }
     let mut current = polytope.clone();
-    let mut w = dense_columns(stored(&polytope)?);
+    let mut w = crate::nullspace::basis::dense_columns(stored(&polytope)?);
     if params.affine_scaling {
         (w, current) = affine(&polytope, &x0, &q0, &mut pilot)?;
         for k in 0..=params.mean_scalings {
@@ -395,7 +396,7 @@ fn scale_point(p: &Polytope, x: &[f64]) -> Result<Vec<f64>> {
 fn scaled_basis(p: &Polytope, x: &[f64], kappa: bool) -> Result<(Vec<f64>, Mat<f64>, f64)> {
     let (n, d) = (p.n_forces(), p.n_directions());
     let x = scale_point(p, x)?;
-    let w = dense_columns(stored(p)?);
+    let w = crate::nullspace::basis::dense_columns(stored(p)?);
     let q = thin_q(Mat::from_fn(n, d, |i, j| {
         if x[i] > 0.0 {
             w[(i, j)] / x[i]
@@ -440,7 +441,7 @@ fn affine(
     pilot: &mut ChainState,
 ) -> Result<(Mat<f64>, Polytope)> {
     let (n, d) = (p.n_forces(), p.n_directions());
-    let w = dense_columns(stored(p)?);
+    let w = crate::nullspace::basis::dense_columns(stored(p)?);
     let xq = Mat::from_fn(n, d, |i, j| x[i] * q[(i, j)]);
     let mut m = Mat::<f64>::zeros(d, d);
     matmul(
@@ -637,43 +638,6 @@ fn polytope_with(p: &Polytope, w: &Mat<f64>) -> Polytope {
     )
 }
 
-/// Orthonormal basis (n x D, sequential Householder QR) of the columns of `a` (n >= D, full
-/// column rank).
-pub(crate) fn thin_q(mut a: Mat<f64>) -> Mat<f64> {
-    use faer::linalg::householder::{
-        apply_block_householder_sequence_on_the_left_in_place_scratch,
-        apply_block_householder_sequence_on_the_left_in_place_with_conj,
-    };
-    use faer::linalg::qr::no_pivoting::factor::{
-        qr_in_place, qr_in_place_scratch, recommended_block_size,
-    };
-    let (n, d) = (a.nrows(), a.ncols());
-    let bs = recommended_block_size::<f64>(n, d);
-    let mut hf = Mat::<f64>::zeros(bs, d.min(n));
-    let req = qr_in_place_scratch::<f64>(n, d, bs, Par::Seq, Default::default());
-    qr_in_place(
-        a.as_mut(),
-        hf.as_mut(),
-        Par::Seq,
-        MemStack::new(&mut MemBuffer::new(req)),
-        Default::default(),
-    );
-    let mut q = Mat::<f64>::zeros(n, d);
-    for i in 0..d.min(n) {
-        q[(i, i)] = 1.0;
-    }
-    let req = apply_block_householder_sequence_on_the_left_in_place_scratch::<f64>(n, bs, d);
-    apply_block_householder_sequence_on_the_left_in_place_with_conj(
-        a.as_ref(),
-        hf.as_ref(),
-        faer::Conj::No,
-        q.as_mut(),
-        Par::Seq,
-        MemStack::new(&mut MemBuffer::new(req)),
-    );
-    q
-}
-
 /// `max_i |f0 + W a - f|_i / force_unit` of a chain state against the polytope's stored
 /// directions (0 on the projected route): round-off for a chain of this polytope, O(1) when
 /// its coordinates belong to other directions (a checkpoint of a differently rounded setup).
@@ -698,17 +662,6 @@ fn stored(p: &Polytope) -> Result<&Directions> {
     })
 }
 
-/// The columns of `dirs` as a dense n x K matrix.
-fn dense_columns(dirs: &Directions) -> Mat<f64> {
-    let mut w = Mat::<f64>::zeros(dirs.n_forces, dirs.len());
-    for k in 0..dirs.len() {
-        let (r, v) = dirs.column(k);
-        for (&i, &x) in r.iter().zip(v) {
-            w[(i as usize, k)] = x;
-        }
-    }
-    w
-}
 
 #[cfg(test)]
 mod tests {

@@ -435,7 +435,7 @@ impl<'a> FixedTau<'a> {
         let net = ForceNetwork::from_packing(&with_target(packing, Some(0.0), angle))?;
         let rows = net.rows();
         let sel = crate::nullspace::independent_rows(&rows, settings.rank_rtol)?;
-        let eq = crate::lp::interior::selected_rows(&rows, &sel);
+        let eq = crate::constraints::selected_rows(&rows, &sel);
         Ok(FixedTau {
             packing,
             angle,
