@@ -63,6 +63,21 @@ pub enum FneError {
         source: std::io::Error,
     },
 
+    /// One of fne's own output files (summary.json, histograms.csv, a forces CSV, a scan's
+    /// omega.csv) read back as input is not what fne writes. `place` is a line, column or
+    /// field path.
+    #[error("{path}: {place}: {problem}")]
+    Parse {
+        path: PathBuf,
+        place: String,
+        problem: String,
+    },
+
+    /// A library call made out of order (e.g. sampling a run that was not burnt in): a bug
+    /// in the caller, not in the input.
+    #[error("{0}")]
+    State(String),
+
     /// A checkpoint could not be used to resume.
     #[error("cannot resume from {path}: {problem}")]
     Resume { path: PathBuf, problem: String },
@@ -79,6 +94,19 @@ impl FneError {
         problem: impl Into<String>,
     ) -> Self {
         FneError::Geometry {
+            path: path.to_path_buf(),
+            place: place.into(),
+            problem: problem.into(),
+        }
+    }
+
+    /// Shorthand for a parse error of one of fne's own output files.
+    pub fn parse(
+        path: &std::path::Path,
+        place: impl Into<String>,
+        problem: impl Into<String>,
+    ) -> Self {
+        FneError::Parse {
             path: path.to_path_buf(),
             place: place.into(),
             problem: problem.into(),

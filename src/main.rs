@@ -461,6 +461,7 @@ fn exit_code(e: &FneError) -> u8 {
         | FneError::Inconsistent(_)
         | FneError::Infeasible(_)
         | FneError::Unbounded(_)
+        | FneError::Parse { .. }
         | FneError::Resume { .. } => 2,
         _ => 1,
     }

@@ -28,7 +28,8 @@ use std::sync::Arc;
 use std::time::Instant;
 
 /// Which null-space route to use.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 #[serde(rename_all = "snake_case")]
 pub enum BasisKind {
     /// Dense orthonormal basis from an SVD (small scenes).

@@ -32,7 +32,8 @@ use serde::{Deserialize, Serialize};
 use std::sync::Arc;
 
 /// How the chain picks a direction.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 #[serde(rename_all = "snake_case")]
 pub enum MoveKind {
     /// A uniformly random isotropic direction in null(A) (needs orthonormal columns: O(nnz W);

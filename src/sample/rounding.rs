@@ -70,7 +70,8 @@ use serde::{Deserialize, Serialize};
 use std::time::Instant;
 
 /// Whether to round the dense route's directions.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 #[serde(rename_all = "snake_case")]
 pub enum Rounding {
     /// Never (the default; old checkpoints have no field and mean this).

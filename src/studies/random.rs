@@ -48,7 +48,8 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 /// What replaces the balance block.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 #[serde(rename_all = "snake_case")]
 pub enum RandomKind {
     /// The packing's own matrix (reference).
@@ -71,7 +72,8 @@ impl RandomKind {
 }
 
 /// Law of the i.i.d. entries of `sparse` and `dense` blocks. All three are symmetric about 0.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 #[serde(rename_all = "snake_case")]
 pub enum EntryLaw {
     /// Uniform on [-1, 1].
@@ -99,7 +101,8 @@ impl EntryLaw {
 }
 
 /// What happens to the stress rows for `directions`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 #[serde(rename_all = "snake_case")]
 pub enum StressRowsMode {
     /// Keep the packing's rows (computed from its real contact directions).

@@ -186,7 +186,8 @@ pub enum Density {
 }
 
 /// Which stress target the file gets (all with pressure 1, stress axes = box axes).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 pub enum StressChoice {
     /// Pressure 1 with the anisotropy and shear of the soft forces: the soft forces (rescaled)
     /// satisfy every row, so the ensemble is never empty.
