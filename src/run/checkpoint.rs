@@ -15,8 +15,8 @@
 //! checks the magic, the checksum (a truncated or damaged file is refused, naming the file),
 //! the format version and the fne version.
 
-use crate::error::{FneError, Result};
 use crate::analysis::observe::{ChainObservations, Trace};
+use crate::error::{FneError, Result};
 use crate::run::RunState;
 use crate::sample::ChainState;
 use serde::{Deserialize, Serialize};

@@ -1,8 +1,17 @@
-//! A sampling run: settings, the setup of the pipeline (route, null space, interior point,
-//! polytope), the run state of all chains and its control, checkpoints and reports.
-
-mod pipeline;
-pub use pipeline::*;
+//! A sampling run: [`settings`], the [`setup`] of the pipeline (route, null space, interior
+//! point, polytope), the run [`state`] of all chains and its [`control`] (stopping rule),
+//! [`results`], [`checkpoint`]s and [`report`]s.
 
 pub mod checkpoint;
+pub mod control;
 pub mod report;
+pub mod results;
+pub mod settings;
+pub mod setup;
+pub mod state;
+
+pub use control::{EssCheck, EssReached, RunControl, StopReason, Stopping};
+pub use results::{sample, ChainReport, RunResults};
+pub use settings::*;
+pub use setup::{prepare, InteriorSummary, NullSpaceSummary, Setup};
+pub use state::{pilot_rng, shard_range, RunState};

@@ -1,0 +1,188 @@
+//! Run control: the target-ESS stopping rule, its checks and how a run ended.
+use crate::analysis::observe;
+use crate::analysis::observe::ClassResult;
+use crate::analysis::observe::SlowestForce;
+use crate::error::{FneError, Result};
+use crate::run::RunState;
+use crate::run::SampleSettings;
+use serde::{Deserialize, Serialize};
+
+/// The ESS values a target-ESS run stops on (the ones summary.json reports): the smallest
+/// bulk ESS of a class mean and of a class second moment (classes whose value does not
+/// fluctuate are skipped), and the slowest force's batch-means ESS. Infinite when there is
+/// nothing to measure (e.g. a zero-dimensional polytope).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct EssReached {
+    #[serde(with = "crate::io::bits::scalar")]
+    pub class_mean: f64,
+    #[serde(with = "crate::io::bits::scalar")]
+    pub class_second_moment: f64,
+    #[serde(with = "crate::io::bits::scalar")]
+    pub slowest_force: f64,
+}
+
+impl EssReached {
+    /// From pooled results.
+    pub fn of(classes: &[ClassResult], slowest: Option<&SlowestForce>) -> EssReached {
+        let min = |it: &mut dyn Iterator<Item = f64>| {
+            it.filter(|x| !x.is_nan()).fold(f64::INFINITY, f64::min)
+        };
+        EssReached {
+            class_mean: min(&mut classes.iter().map(|c| c.mean_diag.ess_bulk)),
+            class_second_moment: min(&mut classes.iter().map(|c| c.second_moment_diag.ess_bulk)),
+            slowest_force: slowest.map_or(f64::INFINITY, |s| {
+                if s.ess.is_nan() {
+                    f64::INFINITY
+                } else {
+                    s.ess
+                }
+            }),
+        }
+    }
+
+    /// The smallest of the three.
+    pub fn min(&self) -> f64 {
+        self.class_mean
+            .min(self.class_second_moment)
+            .min(self.slowest_force)
+    }
+}
+
+/// One target-ESS check.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct EssCheck {
+    pub samples_per_chain: u64,
+    pub ess: EssReached,
+}
+
+/// Why a target-ESS run stopped.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum StopReason {
+    /// Every ESS reached the target.
+    TargetReached,
+    /// `max_samples_per_chain` was reached first.
+    MaxSamples,
+}
+
+/// State of a target-ESS run (empty for a fixed-length run).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+pub struct RunControl {
+    pub checks: Vec<EssCheck>,
+    pub stopped: Option<StopReason>,
+}
+
+/// How the run ended, for summary.json.
+#[derive(Debug, Clone, Serialize)]
+pub struct Stopping {
+    /// The rule in words.
+    pub rule: String,
+    pub samples_per_chain: u64,
+    pub target_ess: Option<f64>,
+    pub max_samples_per_chain: Option<u64>,
+    /// `fixed`, `target_reached` or `max_samples`.
+    pub stopped_because: String,
+    /// ESS of the final result (see [`EssReached`]) and its smallest value.
+    pub ess_class_mean: f64,
+    pub ess_class_second_moment: f64,
+    pub ess_slowest_force: f64,
+    pub ess_min: f64,
+    /// With a target: (samples per chain, smallest ESS) at every check.
+    pub checks: Vec<(u64, f64)>,
+}
+
+impl RunState {
+    /// With a target ESS: the samples per chain at which the rule is checked. The first check
+    /// is at `samples_per_chain`; each next one a quarter later (rounded up), the last at
+    /// `max_samples_per_chain`.
+    pub fn check_points(settings: &SampleSettings) -> impl Iterator<Item = u64> {
+        let max = settings
+            .max_samples_per_chain
+            .max(settings.samples_per_chain);
+        let mut next = Some(settings.samples_per_chain.max(1));
+        std::iter::from_fn(move || {
+            let s = next?;
+            next = (s < max).then(|| (s + s.div_ceil(4)).min(max));
+            Some(s)
+        })
+    }
+
+    /// Samples per chain at which sampling pauses next: the end of a fixed run, or the next
+    /// target-ESS check.
+    pub(super) fn next_goal(&self) -> u64 {
+        if self.settings.target_ess.is_none() {
+            return self.settings.samples_per_chain;
+        }
+        let done = self.samples_done();
+        Self::check_points(&self.settings)
+            .find(|&s| s >= done && !self.control.checks.iter().any(|c| c.samples_per_chain == s))
+            .unwrap_or(done)
+    }
+
+    /// The target-ESS check at `goal` samples per chain.
+    pub(super) fn check(&mut self, goal: u64) -> Result<()> {
+        let spec = self
+            .spec
+            .as_ref()
+            .ok_or_else(|| FneError::setting("run", "burn in first"))?;
+        let (classes, slowest, _) = observe::summarise(spec, &self.observations, &[]);
+        let ess = EssReached::of(&classes, slowest.as_ref());
+        self.control.checks.push(EssCheck {
+            samples_per_chain: goal,
+            ess,
+        });
+        let target = self.settings.target_ess.unwrap_or(0.0);
+        if ess.min() >= target {
+            self.control.stopped = Some(StopReason::TargetReached);
+        } else if goal >= self.settings.max_samples_per_chain {
+            self.control.stopped = Some(StopReason::MaxSamples);
+        }
+        Ok(())
+    }
+}
+
+impl RunState {
+    /// How the run ended (see [`Stopping`]).
+    pub(super) fn stopping(
+        &self,
+        classes: &[ClassResult],
+        slowest: Option<&SlowestForce>,
+    ) -> Stopping {
+        let s = &self.settings;
+        let ess = EssReached::of(classes, slowest);
+        let (rule, because) = match s.target_ess {
+            None => (
+                format!("fixed: {} samples per chain", s.samples_per_chain),
+                "fixed".to_string(),
+            ),
+            Some(x) => (
+                format!(
+                    "target ESS {x}: stop at the first check where the smallest bulk ESS of the class means and second moments and the slowest force's batch-means ESS are all >= {x}; checks at {} samples per chain and then every quarter more, at most {}",
+                    s.samples_per_chain, s.max_samples_per_chain
+                ),
+                match self.control.stopped {
+                    Some(StopReason::TargetReached) => "target_reached".into(),
+                    Some(StopReason::MaxSamples) => "max_samples".into(),
+                    None => "not_stopped".into(),
+                },
+            ),
+        };
+        Stopping {
+            rule,
+            samples_per_chain: self.samples_done(),
+            target_ess: s.target_ess,
+            max_samples_per_chain: s.target_ess.map(|_| s.max_samples_per_chain),
+            stopped_because: because,
+            ess_class_mean: ess.class_mean,
+            ess_class_second_moment: ess.class_second_moment,
+            ess_slowest_force: ess.slowest_force,
+            ess_min: ess.min(),
+            checks: self
+                .control
+                .checks
+                .iter()
+                .map(|c| (c.samples_per_chain, c.ess.min()))
+                .collect(),
+        }
+    }
+}

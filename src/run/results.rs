@@ -1,0 +1,54 @@
+//! Pooled results of a run, and [`sample`]: prepare and run to completion in one call.
+use crate::analysis::observe;
+use crate::analysis::observe::ClassResult;
+use crate::analysis::observe::SlowestForce;
+use crate::constraints::ForceNetwork;
+use crate::error::Result;
+use crate::run::prepare;
+use crate::run::RunState;
+use crate::run::SampleSettings;
+use crate::run::Setup;
+use crate::run::Stopping;
+use serde::Serialize;
+
+/// Per-chain counters.
+#[derive(Debug, Clone, Serialize)]
+pub struct ChainReport {
+    pub moves: u64,
+    pub zero_chords: u64,
+    /// Largest |f_incremental - f_recomputed| / force_unit at a resync.
+    pub max_drift: f64,
+}
+
+/// Pooled results of a run.
+#[derive(Debug, Clone, Serialize)]
+pub struct RunResults {
+    /// The stopping rule and the ESS reached.
+    pub stopping: Stopping,
+    /// The batches behind the standard errors.
+    pub batches: observe::BatchReport,
+    pub classes: Vec<ClassResult>,
+    pub slowest_force: Option<SlowestForce>,
+    pub chains: Vec<ChainReport>,
+    /// max over chains of |A f - b| / |b| in the final state.
+    pub final_residual: f64,
+    pub final_min_force_relative: f64,
+    /// Smallest recorded force / force_unit.
+    pub min_force_seen_relative: f64,
+}
+
+/// Prepare and run to completion without checkpoints (library convenience); with
+/// `settings.target_ess` this is the target-ESS run.
+pub fn sample(
+    net: ForceNetwork,
+    settings: &SampleSettings,
+) -> Result<(Setup, RunState, RunResults)> {
+    let setup = prepare(net, settings)?;
+    let mut run = RunState::new(&setup, settings);
+    run.burn_in(&setup)?;
+    while !run.is_complete() {
+        run.advance(&setup, u64::MAX)?;
+    }
+    let res = run.results(&setup)?;
+    Ok((setup, run, res))
+}

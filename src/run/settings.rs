@@ -1,0 +1,222 @@
+//! Settings of a sampling run ([`SampleSettings`]) and of the route choice ([`BasisKind`]):
+//! every default in one place, and [`SampleSettings::validate`].
+use crate::analysis::observe;
+use crate::error::{FneError, Result};
+use crate::run::Setup;
+use crate::sample::rounding::Rounding;
+use crate::sample::MoveKind;
+use serde::{Deserialize, Serialize};
+
+/// Which null-space route to use.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
+#[serde(rename_all = "snake_case")]
+pub enum BasisKind {
+    /// Dense orthonormal basis from an SVD (small scenes).
+    Dense,
+    /// Sparse wheel basis of a triangulated packing ([`crate::nullspace::wheels`]), 12 non-zeros per
+    /// direction; coordinate moves.
+    Local,
+    /// No stored basis: isotropic directions projected onto null(A) with a sparse Cholesky
+    /// factor of A Aᵀ ([`crate::nullspace::projector`]); any packing, O(n + nnz L) per move.
+    Projected,
+    /// Dense up to [`AUTO_DENSE_MAX_FORCES`] forces, else local where the wheels are
+    /// verified, else projected above [`AUTO_PROJECTED_MIN_FORCES`] forces, else dense.
+    Auto,
+}
+
+/// Largest polytope dimension for which moves default to isotropic directions.
+pub const ISOTROPIC_MAX_DIMENSION: usize = 16;
+/// `BasisKind::Auto` uses the dense basis up to this many forces.
+pub const AUTO_DENSE_MAX_FORCES: usize = 500;
+/// `BasisKind::Auto` uses the projected route, where the local basis does not exist, above
+/// this many forces: the dense setup (full SVD, O(m n^2) time, O(n^2) memory) took 26 s and
+/// 0.4 GB at 3072 forces and 134 s and 1 GB at 4560 (docs/benchmarks.md), the projected one
+/// about a second. Dense moves stay cheaper (O(n) against O(n + nnz L)), so long runs below
+/// the dense limit may still prefer `--basis dense`.
+pub const AUTO_PROJECTED_MIN_FORCES: usize = 4000;
+
+/// `--basis auto` on the projected route stores a dense orthonormal basis of null(A) built
+/// from the projector (D projected Gaussian directions + Householder QR, no SVD) when
+/// forces x dimension is at most this many entries (8 bytes each: 400 MB). Coordinate moves
+/// along it cost O(n) instead of O(nnz A + nnz L), and the dense route's rounding applies.
+pub const AUTO_DENSE_FROM_PROJECTOR_MAX_ENTRIES: usize = 50_000_000;
+
+/// Moves between resyncs on the projected route (each resync is one solve).
+pub const PROJECTED_RESYNC_EVERY: u64 = 1000;
+
+/// Settings of a sampling run. Defaults are documented on each field.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct SampleSettings {
+    /// Recorded samples per chain; with `target_ess` the minimum (the first check). Default
+    /// 10000.
+    pub samples_per_chain: u64,
+    /// Independent chains. Default 4.
+    pub chains: usize,
+    /// Seed of the run. Default 1.
+    pub seed: u64,
+    /// Sweeps discarded at the start of each chain (a sweep is K moves, K the number of
+    /// directions). Default 200.
+    pub burn_in_sweeps: u64,
+    /// Sweeps between recorded samples. Default 1.
+    pub thin_sweeps: u64,
+    /// Move kind; default isotropic for orthonormal bases of dimension at most
+    /// [`ISOTROPIC_MAX_DIMENSION`], coordinate otherwise.
+    pub moves: Option<MoveKind>,
+    /// Histogram bins per class. Default 40.
+    pub n_bins: usize,
+    /// Batches per chain for standard errors. Default 20.
+    pub n_batches: usize,
+    /// Null-space route. Default auto.
+    pub basis: BasisKind,
+    /// Compute each force's exact maximum by LP when the scene has at most this many forces
+    /// (histograms then span [0, f_max]). Default 400.
+    pub exact_fmax_limit: usize,
+    /// Histogram upper edge for every class, overriding the automatic choice (so that runs
+    /// can be compared bin by bin). Default None.
+    #[serde(default)]
+    pub histogram_upper: Option<f64>,
+    /// Local route: levels of coarse hat directions added to the wheels (radii 2, 4, 8, ...;
+    /// [`crate::nullspace::multiscale`]); 0 gives wheels only. Default 8 (as many as the packing fits).
+    #[serde(default = "default_coarse_levels")]
+    pub coarse_levels: usize,
+    /// Probability of an over-relaxed (reflected) coordinate move, in [0, 1)
+    /// ([`ChainSettings::reflect`]). Default 0.
+    #[serde(default)]
+    pub reflect: f64,
+    /// Dense route: rounding of the directions for thin polytopes ([`crate::sample::rounding`]).
+    /// Default off (also for checkpoints written before the field existed).
+    #[serde(default)]
+    pub rounding: Rounding,
+    /// Run control: stop when every ESS of [`EssReached`] is at least this, checked at
+    /// [`RunState::check_points`]; `samples_per_chain` is then the minimum. Default None
+    /// (exactly `samples_per_chain`).
+    #[serde(default)]
+    pub target_ess: Option<f64>,
+    /// With `target_ess`: the most samples per chain. Default [`DEFAULT_MAX_SAMPLES`].
+    #[serde(default = "default_max_samples")]
+    pub max_samples_per_chain: u64,
+    /// Moves per sweep, overriding K (the number of directions; for the projected route the
+    /// dimension D). A sweep of D isotropic moves costs O(n D); this makes short runs of
+    /// very large scenes possible. Default None.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sweep_moves: Option<u64>,
+}
+
+fn default_coarse_levels() -> usize {
+    8
+}
+
+/// Default [`SampleSettings::max_samples_per_chain`].
+pub const DEFAULT_MAX_SAMPLES: u64 = 1_000_000;
+
+fn default_max_samples() -> u64 {
+    DEFAULT_MAX_SAMPLES
+}
+
+impl Default for SampleSettings {
+    fn default() -> Self {
+        SampleSettings {
+            samples_per_chain: 10_000,
+            chains: 4,
+            seed: 1,
+            burn_in_sweeps: 200,
+            thin_sweeps: 1,
+            moves: None,
+            n_bins: 40,
+            n_batches: 20,
+            basis: BasisKind::Auto,
+            exact_fmax_limit: 400,
+            histogram_upper: None,
+            coarse_levels: default_coarse_levels(),
+            rounding: Rounding::Off,
+            reflect: 0.0,
+            target_ess: None,
+            max_samples_per_chain: DEFAULT_MAX_SAMPLES,
+            sweep_moves: None,
+        }
+    }
+}
+
+impl SampleSettings {
+    /// Reject settings that cannot work.
+    pub fn validate(&self) -> Result<()> {
+        if self.chains == 0 {
+            return Err(FneError::setting("chains", "needs at least one chain"));
+        }
+        if self.n_bins == 0 {
+            return Err(FneError::setting("bins", "needs at least one bin"));
+        }
+        if self.n_batches < 2 {
+            return Err(FneError::setting(
+                "batches",
+                "needs at least 2 batches for error bars",
+            ));
+        }
+        if self.samples_per_chain < self.n_batches as u64 {
+            return Err(FneError::setting(
+                "samples",
+                format!(
+                    "{} samples per chain is fewer than the {} batches",
+                    self.samples_per_chain, self.n_batches
+                ),
+            ));
+        }
+        if let Some(h) = self.histogram_upper {
+            if !(h.is_finite() && h > 0.0) {
+                return Err(FneError::setting(
+                    "fmax",
+                    "the histogram upper edge must be positive and finite",
+                ));
+            }
+        }
+        if self.thin_sweeps == 0 {
+            return Err(FneError::setting("thin", "must be at least 1 sweep"));
+        }
+        if !(0.0..1.0).contains(&self.reflect) {
+            return Err(FneError::setting(
+                "reflect",
+                format!("{} is not a probability in [0, 1)", self.reflect),
+            ));
+        }
+        if self.sweep_moves == Some(0) {
+            return Err(FneError::setting("sweep-moves", "must be at least 1 move"));
+        }
+        if let Some(x) = self.target_ess {
+            let most = self.chains as f64 * (observe::TRACE_CAP / 4) as f64;
+            if !(x.is_finite() && x > 0.0) {
+                return Err(FneError::setting(
+                    "target-ess",
+                    "must be positive and finite",
+                ));
+            }
+            if x > most {
+                return Err(FneError::setting(
+                    "target-ess",
+                    format!(
+                        "{x} is more than {most} ({} chains x {}), the most the rule can be sure to reach: the bulk ESS is measured on traces of at most {} points per chain; use more --chains",
+                        self.chains,
+                        observe::TRACE_CAP / 4,
+                        observe::TRACE_CAP
+                    ),
+                ));
+            }
+            if self.max_samples_per_chain < self.samples_per_chain {
+                return Err(FneError::setting(
+                    "max-samples",
+                    format!(
+                        "{} is below the minimum of {} samples per chain (--samples)",
+                        self.max_samples_per_chain, self.samples_per_chain
+                    ),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// Moves per sweep on `setup`: `sweep_moves`, else the number of directions K.
+    pub fn moves_per_sweep(&self, setup: &Setup) -> u64 {
+        self.sweep_moves
+            .unwrap_or(setup.polytope.n_directions() as u64)
+    }
+}

@@ -1,0 +1,263 @@
+//! The setup of a run: everything computed before the chains start. [`prepare`] chooses the
+//! null-space route ([`BasisKind`]), finds a strictly interior start (implicit zeros pinned),
+//! builds the polytope and the chain settings. One file per route: [`dense`] (SVD),
+//! [`local`] (wheels), [`projected`] (sparse projector, or the dense basis built from it);
+//! [`start`] holds the interior-point steps they share.
+use crate::constraints::ForceClasses;
+use crate::constraints::ForceNetwork;
+use crate::error::{FneError, Result};
+use crate::lp::interior;
+use crate::lp::interior::InteriorSettings;
+use crate::nullspace;
+use crate::nullspace::multiscale::LevelSummary;
+use crate::nullspace::wheels;
+use crate::nullspace::wheels::LocalBasis;
+use crate::nullspace::wheels::LocalSettings;
+use crate::nullspace::NullSpaceSettings;
+use crate::run::setup::dense::prepare_dense;
+use crate::run::setup::local::prepare_local;
+use crate::run::setup::projected::prepare_projected;
+use crate::run::BasisKind;
+use crate::run::SampleSettings;
+use crate::run::AUTO_DENSE_FROM_PROJECTOR_MAX_ENTRIES;
+use crate::run::AUTO_DENSE_MAX_FORCES;
+use crate::run::AUTO_PROJECTED_MIN_FORCES;
+use crate::run::ISOTROPIC_MAX_DIMENSION;
+use crate::run::PROJECTED_RESYNC_EVERY;
+use crate::sample::rounding;
+use crate::sample::rounding::RoundingSummary;
+use crate::sample::ChainSettings;
+use crate::sample::DirectionSource;
+use crate::sample::MoveKind;
+use crate::sample::Polytope;
+use serde::Serialize;
+use std::time::Instant;
+
+mod dense;
+mod local;
+mod projected;
+mod start;
+
+/// Everything computed before the chains start.
+#[derive(Debug, Clone)]
+pub struct Setup {
+    /// The constraint system with implicit zeros pinned.
+    pub network: ForceNetwork,
+    pub classes: ForceClasses,
+    pub nullspace: NullSpaceSummary,
+    pub interior: InteriorSummary,
+    pub implicit_zeros: Vec<usize>,
+    pub polytope: Polytope,
+    pub chain: ChainSettings,
+    /// Exact maximum of each force (LP), when computed.
+    pub force_max: Option<Vec<f64>>,
+    /// What rounding did ([`crate::sample::rounding`]).
+    pub rounding: RoundingSummary,
+    /// Seconds of rounding (QR, pilots, products), included in `setup_seconds`.
+    pub rounding_seconds: f64,
+    pub setup_seconds: f64,
+}
+
+/// Null-space facts reported in summaries.
+#[derive(Debug, Clone, Serialize)]
+pub struct NullSpaceSummary {
+    /// The route used (dense, local or projected, never auto).
+    pub basis: BasisKind,
+    /// Why this route was chosen, and how the local basis was checked (projected: the
+    /// factorisation, its time, nnz(L), refinement solves and achieved |A p|/|p|).
+    pub basis_note: String,
+    pub n_forces: usize,
+    pub n_equations: usize,
+    pub balance_rows: usize,
+    pub scale_rows: usize,
+    pub pinned_rows: usize,
+    pub rank: usize,
+    pub balance_rank: usize,
+    pub dimension: usize,
+    pub sigma_max: f64,
+    pub rank_tol: f64,
+    pub smallest_kept_sigma: f64,
+    pub largest_dropped_sigma: f64,
+    pub residual_basis: f64,
+    pub residual_particular: f64,
+    /// Local route: the wheels and the coarse hat levels appended to them
+    /// ([`crate::nullspace::multiscale`]); empty for the dense route.
+    pub levels: Vec<LevelSummary>,
+}
+
+/// Interior-point facts reported in summaries.
+#[derive(Debug, Clone, Serialize)]
+pub struct InteriorSummary {
+    /// Smallest force (and distance `(h − g.f)/|g|` to an inequality row) at the start on the
+    /// sampled face: the LP's max-min force t, or the start's own where no LP was needed
+    /// (class-uniform solution, analytic centre).
+    pub margin: f64,
+    /// margin / force_unit.
+    pub margin_relative: f64,
+    /// Margin before implicit zeros were pinned (0 when there are any).
+    pub margin_full: f64,
+    pub lp_status: String,
+    pub primal_residual: f64,
+    pub dual_residual: f64,
+    pub iterations: u32,
+}
+
+/// Prepare a network for sampling: choose the null-space route ([`BasisKind`]), find an
+/// interior point, build the polytope.
+pub fn prepare(net: ForceNetwork, settings: &SampleSettings) -> Result<Setup> {
+    settings.validate()?;
+    let t0 = Instant::now();
+    let isettings = InteriorSettings::default();
+    let n = net.n_forces();
+    let lsettings = LocalSettings::default();
+    let route = match settings.basis {
+        BasisKind::Dense => Route::Dense("dense: requested".to_string()),
+        BasisKind::Projected => Route::Projected("projected: requested".to_string()),
+        BasisKind::Local => match wheels::wheel_basis(&net, &lsettings) {
+            Ok(b) => Route::Local(b, "local: requested".to_string()),
+            Err(reason) => {
+                return Err(FneError::setting(
+                    "basis",
+                    format!("the local (wheel) basis is not available: {reason}"),
+                ))
+            }
+        },
+        BasisKind::Auto if n <= AUTO_DENSE_MAX_FORCES => {
+            Route::Dense(format!("dense: auto, {n} <= {AUTO_DENSE_MAX_FORCES} forces"))
+        }
+        BasisKind::Auto => match wheels::wheel_basis(&net, &lsettings) {
+            Ok(b) => Route::Local(
+                b,
+                format!(
+                    "local: auto, {n} > {AUTO_DENSE_MAX_FORCES} forces and the wheels span null(A)"
+                ),
+            ),
+            Err(reason) if n > AUTO_PROJECTED_MIN_FORCES => Route::Projected(format!(
+                "projected: auto, the local basis is not available ({reason}) and {n} > {AUTO_PROJECTED_MIN_FORCES} forces"
+            )),
+            Err(reason) => Route::Dense(format!(
+                "dense: auto, the local basis is not available ({reason})"
+            )),
+        },
+    };
+    let parts = match route {
+        Route::Local(b, note) => {
+            interior::check_bounded(&net, &isettings)?;
+            prepare_local(net, b, note, &isettings, settings.coarse_levels)?
+        }
+        Route::Dense(note) => {
+            // The null space first: it reports an inconsistent A f = b (e.g. a load on a
+            // cluster that no wall holds) as such. The LPs see only independent rows and
+            // would misreport it.
+            let ns = nullspace::dense(&net, &NullSpaceSettings::default())?;
+            interior::check_bounded(&net, &isettings)?;
+            prepare_dense(net, note, &isettings, ns)?
+        }
+        Route::Projected(note) => {
+            let budget = (settings.basis == BasisKind::Auto)
+                .then_some(AUTO_DENSE_FROM_PROJECTOR_MAX_ENTRIES);
+            prepare_projected(net, note, &isettings, budget)?
+        }
+    };
+    finish(parts, settings, &isettings, t0)
+}
+
+/// The null-space route chosen, with the reason.
+enum Route {
+    Dense(String),
+    Local(LocalBasis, String),
+    Projected(String),
+}
+
+/// What the routes hand to [`finish`].
+struct Parts {
+    net: ForceNetwork,
+    nullspace: NullSpaceSummary,
+    interior: InteriorSummary,
+    implicit_zeros: Vec<usize>,
+    polytope: Polytope,
+}
+
+/// Common tail: move kind, chain settings, exact force maxima.
+fn finish(
+    parts: Parts,
+    settings: &SampleSettings,
+    isettings: &InteriorSettings,
+    t0: Instant,
+) -> Result<Setup> {
+    let Parts {
+        net,
+        nullspace,
+        interior,
+        implicit_zeros,
+        polytope,
+    } = parts;
+    let n = net.n_forces();
+    let dimension = nullspace.dimension;
+    let isettings = *isettings;
+    // Isotropic moves cost O(n D) each, coordinate moves O(nnz of one column): isotropic for
+    // low-dimensional polytopes (as in the thesis's construction), coordinate above.
+    // The projected route has only isotropic moves.
+    let default_moves = match &polytope.source {
+        DirectionSource::Projected(_) => MoveKind::Isotropic,
+        DirectionSource::Columns(d) if d.orthonormal && dimension <= ISOTROPIC_MAX_DIMENSION => {
+            MoveKind::Isotropic
+        }
+        DirectionSource::Columns(_) => MoveKind::Coordinate,
+    };
+    let moves = settings.moves.unwrap_or(default_moves);
+    if moves == MoveKind::Isotropic && !polytope.isotropic_available() {
+        return Err(FneError::setting(
+            "moves",
+            "isotropic moves need an orthonormal basis",
+        ));
+    }
+    if moves == MoveKind::Coordinate && polytope.columns().is_none() {
+        return Err(FneError::setting(
+            "moves",
+            "the projected route stores no directions: use isotropic moves",
+        ));
+    }
+    let k = polytope.n_directions().max(1) as u64;
+    let resync_every = match &polytope.source {
+        DirectionSource::Projected(_) => PROJECTED_RESYNC_EVERY,
+        DirectionSource::Columns(_) => (64 * k).max(1000),
+    };
+    let chain = ChainSettings {
+        moves,
+        resync_every,
+        reflect: settings.reflect,
+    };
+    // Moves were chosen for the orthonormal basis; rounding keeps them (isotropic: W' g).
+    let dense = nullspace.basis == BasisKind::Dense;
+    let (polytope, rounded) = rounding::apply(polytope, settings.rounding, dense, settings.seed)?;
+    let force_max = if n <= settings.exact_fmax_limit && dimension > 0 {
+        let mut fm = vec![0.0; n];
+        let mut pinned = vec![false; n];
+        for &p in &net.pins {
+            pinned[p] = true;
+        }
+        for i in 0..n {
+            if !pinned[i] {
+                let sol = interior::maximise(&net, &[(i, 1.0)], &isettings)?;
+                fm[i] = sol.x[i].max(0.0);
+            }
+        }
+        Some(fm)
+    } else {
+        None
+    };
+    Ok(Setup {
+        classes: net.classes(),
+        network: net,
+        nullspace,
+        interior,
+        implicit_zeros,
+        polytope,
+        chain,
+        force_max,
+        rounding: rounded.summary,
+        rounding_seconds: rounded.seconds,
+        setup_seconds: t0.elapsed().as_secs_f64(),
+    })
+}

@@ -1,0 +1,432 @@
+//! The run state: a contiguous range of the run's chains and their observations, burn-in,
+//! sampling in segments, shards and their merge, pooled results.
+//!
+//! Reproducibility: chain `c` uses stream `chain_rng(seed, c)`; chains never share state and
+//! are pooled in chain order, so the same input, seed and settings give the same bytes
+//! whatever the number of threads. Checkpoints store every chain bit-exactly, and segment
+//! boundaries do not change the chains, so a resumed run equals an uninterrupted one.
+use crate::analysis::observe;
+use crate::analysis::observe::ChainObservations;
+use crate::analysis::observe::HistogramSpec;
+use crate::error::{FneError, Result};
+use crate::run::ChainReport;
+use crate::run::RunControl;
+use crate::run::RunResults;
+use crate::run::SampleSettings;
+use crate::run::Setup;
+use crate::sample::chain_rng;
+use crate::sample::ChainState;
+use crate::sample::Scratch;
+use rayon::iter::IndexedParallelIterator;
+use rayon::iter::IntoParallelRefMutIterator;
+use rayon::iter::ParallelIterator;
+use serde::{Deserialize, Serialize};
+
+/// A run in progress: a contiguous range of the run's chains and their observations.
+/// Serialisable as a checkpoint. A run split into shards (`first_chain` > 0 or fewer chains
+/// than `settings.chains`) merges exactly with [`RunState::merge`].
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct RunState {
+    pub settings: SampleSettings,
+    pub spec: Option<HistogramSpec>,
+    /// Global index of `chains[0]` in the run.
+    pub first_chain: usize,
+    pub chains: Vec<ChainState>,
+    pub observations: Vec<ChainObservations>,
+    /// Whether burn-in is complete.
+    pub burned_in: bool,
+    /// With a target ESS: the checks so far and the decision.
+    #[serde(default)]
+    pub control: RunControl,
+}
+
+/// The random stream of the pilot chain that fixes the histogram ranges: the seeded stream
+/// long-jumped 2^192 draws ahead, far beyond any chain's stream.
+pub fn pilot_rng(seed: u64) -> rand_xoshiro::Xoshiro256PlusPlus {
+    let mut rng = chain_rng(seed, 0);
+    rng.long_jump();
+    rng
+}
+
+/// Shard `i` of `n` of a run with `chains` chains: the global chain range it runs.
+pub fn shard_range(chains: usize, i: usize, n: usize) -> Result<std::ops::Range<usize>> {
+    if n == 0 || i >= n {
+        return Err(FneError::setting(
+            "shard",
+            format!("shard {i}/{n}: need 0 <= i < n"),
+        ));
+    }
+    if n > chains {
+        return Err(FneError::setting(
+            "shard",
+            format!("{n} shards need at least {n} chains, the run has {chains}"),
+        ));
+    }
+    Ok(i * chains / n..(i + 1) * chains / n)
+}
+
+impl RunState {
+    /// Fresh chains 0..settings.chains at the interior point.
+    pub fn new(setup: &Setup, settings: &SampleSettings) -> RunState {
+        Self::new_shard(setup, settings, 0..settings.chains)
+    }
+
+    /// Fresh chains of the given global range (a shard of the run).
+    pub fn new_shard(
+        setup: &Setup,
+        settings: &SampleSettings,
+        range: std::ops::Range<usize>,
+    ) -> RunState {
+        RunState {
+            settings: settings.clone(),
+            spec: None,
+            first_chain: range.start,
+            chains: range
+                .map(|c| setup.polytope.start_chain(chain_rng(settings.seed, c)))
+                .collect(),
+            observations: Vec::new(),
+            burned_in: false,
+            control: RunControl::default(),
+        }
+    }
+
+    /// Check that a run read from a file fits `setup` (the same geometry and settings) and is
+    /// internally consistent, so that continuing it cannot index out of range. The message
+    /// names what does not fit.
+    pub fn check_against(&self, setup: &Setup) -> std::result::Result<(), String> {
+        let s = &self.settings;
+        let n = setup.network.n_forces();
+        // coefficients: one per stored column (none on the projected route)
+        let k = setup.polytope.columns().map_or(0, |d| d.len());
+        let m = setup.polytope.inequalities.len();
+        if self.first_chain + self.chains.len() > s.chains {
+            return Err(format!(
+                "chains {}..{} are outside the run's {} chains",
+                self.first_chain,
+                self.first_chain + self.chains.len(),
+                s.chains
+            ));
+        }
+        for (c, ch) in self.chains.iter().enumerate() {
+            if ch.a.len() != k || ch.f.len() != n || ch.slack.len() != m {
+                return Err(format!(
+                    "chain {c} has {} coordinates, {} forces and {} slacks; the geometry gives {k}, {n} and {m}",
+                    ch.a.len(),
+                    ch.f.len(),
+                    ch.slack.len()
+                ));
+            }
+            // The coordinates must mean the same directions (e.g. the same rounding).
+            if k > 0 && crate::sample::rounding::coordinate_mismatch(&setup.polytope, ch) > 1e-6 {
+                return Err(format!(
+                    "chain {c}: its forces are not f0 + W a for this setup's directions (a different rounding?)"
+                ));
+            }
+        }
+        if !self.burned_in {
+            return if self.observations.is_empty() {
+                Ok(())
+            } else {
+                Err("observations before burn-in".into())
+            };
+        }
+        let spec = self
+            .spec
+            .as_ref()
+            .ok_or("no histogram specification after burn-in")?;
+        let nc = setup.classes.len();
+        if spec.n_forces != n
+            || spec.members != setup.classes.members
+            || spec.upper.len() != nc
+            || spec.class_names.len() != nc
+            || spec.n_bins != s.n_bins
+            || spec.n_batches != s.n_batches
+            || spec.trace_cap < 2
+            || spec.trace_cap % 2 != 0
+        {
+            return Err(
+                "the histogram specification does not fit the geometry and settings".into(),
+            );
+        }
+        if self.observations.len() != self.chains.len() {
+            return Err(format!(
+                "{} observation sets for {} chains",
+                self.observations.len(),
+                self.chains.len()
+            ));
+        }
+        let nb = spec.n_bins;
+        let samples = self.samples_done();
+        for (c, o) in self.observations.iter().enumerate() {
+            let slots = o.samples.div_ceil(o.batch_len.max(1)) as usize;
+            let traces_ok = o.trace_mean.len() == nc
+                && o.trace_m2.len() == nc
+                && o.trace_mean
+                    .iter()
+                    .chain(&o.trace_m2)
+                    .all(|t| t.0.len() <= spec.trace_cap);
+            let ok = o.samples == samples
+                && o.batch_len.is_power_of_two()
+                && o.trace_stride.is_power_of_two()
+                && slots <= 2 * spec.n_batches
+                && o.counts.len() == nc * nb
+                && o.overflow.len() == nc
+                && [&o.sum, &o.sum2, &o.max_seen, &o.min_seen]
+                    .iter()
+                    .all(|v| v.len() == nc)
+                && o.batch_counts.len() == slots * nc * nb
+                && o.batch_mean_sum.len() == slots * nc
+                && o.force_batch_sum.len() == slots * n
+                && o.force_sum2.len() == n
+                && traces_ok;
+            if !ok {
+                return Err(format!(
+                    "the observations of chain {c} are inconsistent (sizes or batch state)"
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// Samples recorded per chain so far.
+    pub fn samples_done(&self) -> u64 {
+        self.observations.first().map_or(0, |o| o.samples)
+    }
+
+    /// Whether sampling is over: the fixed number of samples is recorded, or the target-ESS
+    /// rule has stopped the run.
+    pub fn is_complete(&self) -> bool {
+        self.burned_in
+            && match self.settings.target_ess {
+                None => self.samples_done() >= self.settings.samples_per_chain,
+                Some(_) => self.control.stopped.is_some(),
+            }
+    }
+
+    /// Burn in all chains and fix the histogram ranges. The ranges come from a pilot chain of
+    /// its own stream (the same for every shard, so shards merge exactly): the exact class
+    /// maximum when known, capped at 1.5 x the largest force the pilot saw over the second
+    /// half of its burn-in.
+    pub fn burn_in(&mut self, setup: &Setup) -> Result<()> {
+        if self.burned_in {
+            return Ok(());
+        }
+        let k = self.settings.moves_per_sweep(setup);
+        let sweeps = self.settings.burn_in_sweeps.max(2);
+        let chain = setup.chain;
+        let p = &setup.polytope;
+        let classes = &setup.classes;
+        let mut pilot = p.start_chain(pilot_rng(self.settings.seed));
+        let mut states: Vec<(&mut ChainState, bool)> =
+            self.chains.iter_mut().map(|c| (c, false)).collect();
+        states.push((&mut pilot, true));
+        let seen: Vec<Option<Vec<f64>>> = states
+            .par_iter_mut()
+            .map(|(c, is_pilot)| -> Result<Option<Vec<f64>>> {
+                let mut s = Scratch::default();
+                if !*is_pilot {
+                    c.advance(p, &chain, k * self.settings.burn_in_sweeps, &mut s)?;
+                    return Ok(None);
+                }
+                let mut mx = vec![0.0f64; classes.len()];
+                for sweep in 0..sweeps {
+                    c.advance(p, &chain, k, &mut s)?;
+                    if 2 * sweep >= sweeps {
+                        for (ci, m) in classes.members.iter().enumerate() {
+                            mx[ci] = m.iter().fold(mx[ci], |a, &i| a.max(c.f[i]));
+                        }
+                    }
+                }
+                Ok(Some(mx))
+            })
+            .collect::<Result<Vec<_>>>()?;
+        let seen = seen.into_iter().flatten().next().unwrap_or_default();
+        let upper: Vec<f64> = (0..classes.len())
+            .map(|ci| {
+                let exact = setup.force_max.as_ref().map(|fm| {
+                    classes.members[ci]
+                        .iter()
+                        .map(|&i| fm[i])
+                        .fold(0.0, f64::max)
+                });
+                let seen = 1.5 * seen.get(ci).cloned().unwrap_or(0.0);
+                let u = match exact {
+                    Some(x) if x > 0.0 => {
+                        (x * (1.0 + 1e-9)).min(if seen > 0.0 { seen } else { f64::INFINITY })
+                    }
+                    _ => seen,
+                };
+                if let Some(h) = self.settings.histogram_upper {
+                    h
+                } else if u > 0.0 {
+                    u
+                } else {
+                    setup.network.force_unit
+                }
+            })
+            .collect();
+        let s = &self.settings;
+        let spec = HistogramSpec {
+            class_names: classes.names.clone(),
+            members: classes.members.clone(),
+            upper,
+            n_bins: s.n_bins,
+            n_batches: s.n_batches,
+            trace_cap: observe::TRACE_CAP,
+            n_forces: setup.network.n_forces(),
+        };
+        self.observations = (0..self.chains.len())
+            .map(|_| ChainObservations::new(&spec))
+            .collect();
+        self.spec = Some(spec);
+        self.burned_in = true;
+        Ok(())
+    }
+
+    /// Combine complete shards of one run (any order) into the run they are parts of. The
+    /// result is exactly the state an unsharded run would have: chains in global order.
+    pub fn merge(mut parts: Vec<RunState>) -> Result<RunState> {
+        let bad = |p: &str| FneError::setting("merge", p.to_string());
+        if parts.is_empty() {
+            return Err(bad("nothing to merge"));
+        }
+        parts.sort_by_key(|p| p.first_chain);
+        let first = &parts[0];
+        if first.settings.target_ess.is_some() && parts.len() > 1 {
+            return Err(bad(
+                "target-ESS runs stop on all chains together and cannot be sharded; run the shards with a fixed --samples",
+            ));
+        }
+        for p in &parts {
+            if p.settings != first.settings {
+                return Err(bad(
+                    "the runs have different settings (samples, chains, seed, ...)",
+                ));
+            }
+            if p.spec != first.spec {
+                return Err(bad("the runs have different histogram specifications"));
+            }
+            if !p.is_complete() {
+                return Err(bad(&format!(
+                    "the shard with chains from {} is not complete ({} of {} samples): finish it with --resume",
+                    p.first_chain,
+                    p.samples_done(),
+                    p.settings.samples_per_chain
+                )));
+            }
+        }
+        let mut next = 0;
+        for p in &parts {
+            if p.first_chain != next {
+                return Err(bad(&format!(
+                    "chains {next}..{} are missing (or duplicated): every shard of the run is needed once",
+                    p.first_chain
+                )));
+            }
+            next += p.chains.len();
+        }
+        if next != first.settings.chains {
+            return Err(bad(&format!(
+                "chains {next}..{} are missing",
+                first.settings.chains
+            )));
+        }
+        let mut merged = parts.remove(0);
+        for p in parts {
+            merged.chains.extend(p.chains);
+            merged.observations.extend(p.observations);
+        }
+        Ok(merged)
+    }
+
+    /// Record up to `max_samples` more samples per chain, never past the end of a fixed run
+    /// or the next target-ESS check; at a check, apply the stopping rule. A complete run does
+    /// nothing. The chains and the decision depend only on the samples, not on how the run is
+    /// cut into calls.
+    pub fn advance(&mut self, setup: &Setup, max_samples: u64) -> Result<()> {
+        if self.is_complete() {
+            return Ok(());
+        }
+        let goal = self.next_goal();
+        self.record(
+            setup,
+            max_samples.min(goal.saturating_sub(self.samples_done())),
+        )?;
+        if self.settings.target_ess.is_some() && self.samples_done() == goal {
+            self.check(goal)?;
+        }
+        Ok(())
+    }
+
+    /// Record `todo` more samples per chain.
+    fn record(&mut self, setup: &Setup, todo: u64) -> Result<()> {
+        let spec = self
+            .spec
+            .as_ref()
+            .ok_or_else(|| FneError::setting("run", "burn in first"))?;
+        let k = self.settings.moves_per_sweep(setup);
+        let moves = self.settings.thin_sweeps * k;
+        let chain = setup.chain;
+        let p = &setup.polytope;
+        self.chains
+            .par_iter_mut()
+            .zip(self.observations.par_iter_mut())
+            .try_for_each(|(c, o)| -> Result<()> {
+                let mut s = Scratch::default();
+                for _ in 0..todo {
+                    c.advance(p, &chain, moves, &mut s)?;
+                    o.record(spec, &c.f);
+                }
+                Ok(())
+            })
+    }
+
+    /// Pool the observations.
+    pub fn results(&self, setup: &Setup) -> Result<RunResults> {
+        let spec = self
+            .spec
+            .as_ref()
+            .ok_or_else(|| FneError::setting("run", "no samples yet"))?;
+        let exact: Vec<Option<f64>> = (0..setup.classes.len())
+            .map(|ci| {
+                setup.force_max.as_ref().map(|fm| {
+                    setup.classes.members[ci]
+                        .iter()
+                        .map(|&i| fm[i])
+                        .fold(0.0, f64::max)
+                })
+            })
+            .collect();
+        let (classes, slowest, batches) = observe::summarise(spec, &self.observations, &exact);
+        let stopping = self.stopping(&classes, slowest.as_ref());
+        // invariants on the final states
+        let rows = setup.network.rows();
+        let b = setup.network.rhs();
+        let mut max_residual: f64 = 0.0;
+        let mut min_force: f64 = f64::INFINITY;
+        for c in &self.chains {
+            let r = rows.relative_residual(&c.f, &b);
+            max_residual = max_residual.max(r);
+            min_force = min_force.min(c.f.iter().cloned().fold(f64::INFINITY, f64::min));
+        }
+        let min_seen = classes.first().map_or(f64::NAN, |c| c.f_min_seen);
+        Ok(RunResults {
+            stopping,
+            batches,
+            classes,
+            slowest_force: slowest,
+            chains: self
+                .chains
+                .iter()
+                .map(|c| ChainReport {
+                    moves: c.moves,
+                    zero_chords: c.zero_chords,
+                    max_drift: c.max_drift,
+                })
+                .collect(),
+            final_residual: max_residual,
+            final_min_force_relative: min_force / setup.network.force_unit,
+            min_force_seen_relative: min_seen / setup.network.force_unit,
+        })
+    }
+}
