@@ -598,14 +598,13 @@ fn info(path: &Path, json: bool) -> fne::Result<()> {
         "equations        {} ({} balance, {} scale/stress {:?}, {} pinned)",
         ns.n_equations, ns.balance_rows, ns.scale_rows, setup.network.scale_names, ns.pinned_rows
     );
-    let how = match ns.basis {
-        run::BasisKind::Projected => {
+    let how = match &ns.route {
+        run::BasisRoute::Projected | run::BasisRoute::DenseFromProjector => {
             "from the pivots of the sparse Cholesky factor of A Aᵀ, no SVD".to_string()
         }
-        run::BasisKind::Dense if ns.basis_note.contains("from the sparse projector") => {
-            "from the pivots of the sparse Cholesky factor of A Aᵀ, no SVD".to_string()
+        run::BasisRoute::DenseSvd(f) if f.rank_tol > 0.0 => {
+            format!("SVD, tolerance {:.2e}", f.rank_tol)
         }
-        _ if ns.rank_tol > 0.0 => format!("SVD, tolerance {:.2e}", ns.rank_tol),
         _ => "from the wheel-basis span check, no SVD".to_string(),
     };
     println!(
@@ -613,7 +612,7 @@ fn info(path: &Path, json: bool) -> fne::Result<()> {
         ns.rank, ns.balance_rank
     );
     println!("dimension        {} = forces - rank", ns.dimension);
-    println!("basis            {:?} ({})", ns.basis, ns.basis_note);
+    println!("basis            {:?} ({})", ns.basis(), ns.basis_note);
     if let fne::sample::DirectionSource::Projected(p) = &setup.polytope.source {
         println!(
             "projector        A Aᵀ formed, ordered and factored in {:.3} s",
@@ -747,7 +746,7 @@ fn sample(args: SampleArgs) -> fne::Result<()> {
         r.check_against(&setup)
             .map_err(|problem| FneError::Resume {
                 path: ck_path.clone(),
-                problem,
+                problem: problem.to_string(),
             })?;
     }
     if run.is_none() {

@@ -69,15 +69,15 @@ fn dense_and_local_bases_give_the_same_force_distribution() {
     let upper = 4.0 * unit;
     let (sd, dense) = run(hex(0.0), BasisKind::Dense, 6000, 3, upper);
     let (sl, local) = run(hex(0.0), BasisKind::Local, 6000, 4, upper);
-    assert_eq!(sd.nullspace.basis, BasisKind::Dense);
-    assert_eq!(sl.nullspace.basis, BasisKind::Local);
+    assert_eq!(sd.nullspace.basis(), BasisKind::Dense);
+    assert_eq!(sl.nullspace.basis(), BasisKind::Local);
     assert_eq!(sd.nullspace.dimension, 63);
     assert_eq!(sl.nullspace.dimension, 63);
     // 64 wheels, then the coarse hats of radius 2 (src/multiscale.rs)
-    assert_eq!(sl.nullspace.levels[0].columns, 64);
+    assert_eq!(sl.nullspace.levels()[0].columns, 64);
     assert_eq!(
         sl.polytope.n_directions(),
-        sl.nullspace.levels.iter().map(|l| l.columns).sum::<usize>()
+        sl.nullspace.levels().iter().map(|l| l.columns).sum::<usize>()
     );
     // the local basis and its offset are exact to round-off, and the chains stay on A f = b
     assert!(
@@ -121,7 +121,7 @@ fn auto_chooses_local_for_large_lattices_and_dense_for_boxed_scenes() {
     };
     let setup = prepare(net, &settings).unwrap();
     assert_eq!(
-        setup.nullspace.basis,
+        setup.nullspace.basis(),
         BasisKind::Local,
         "{}",
         setup.nullspace.basis_note
@@ -131,7 +131,7 @@ fn auto_chooses_local_for_large_lattices_and_dense_for_boxed_scenes() {
     let p = Packing::from_file(generate::snooker(6).unwrap(), Path::new("s6")).unwrap();
     let net = ForceNetwork::from_packing(&p).unwrap();
     let setup = prepare(net, &settings).unwrap();
-    assert_eq!(setup.nullspace.basis, BasisKind::Dense);
+    assert_eq!(setup.nullspace.basis(), BasisKind::Dense);
     // asking for the local basis where it does not exist is a typed error
     let net = ForceNetwork::from_packing(&p).unwrap();
     let e = prepare(
@@ -153,7 +153,7 @@ fn class<'a>(res: &'a RunResults, name: &str) -> &'a ClassResult {
 /// chains stay on A f = b, with no negative force recorded.
 fn check_projected(setup: &Setup, res: &RunResults) {
     assert_eq!(
-        setup.nullspace.basis,
+        setup.nullspace.basis(),
         BasisKind::Projected,
         "{}",
         setup.nullspace.basis_note
@@ -312,7 +312,7 @@ fn auto_avoids_the_svd_for_large_scenes_without_local_basis() {
     let big = net(40);
     assert!(big.n_forces() > fne::run::AUTO_PROJECTED_MIN_FORCES);
     let setup = prepare(big, &settings).unwrap();
-    assert_eq!(setup.nullspace.basis, BasisKind::Dense);
+    assert_eq!(setup.nullspace.basis(), BasisKind::Dense);
     let note = &setup.nullspace.basis_note;
     assert!(
         note.starts_with("dense: auto, an orthonormal basis of null(A) from the sparse projector")

@@ -90,7 +90,8 @@ fn auto_stores_the_projector_basis_above_the_projected_threshold() {
     };
     let setup = prepare(net.clone(), &settings).unwrap();
     let ns = &setup.nullspace;
-    assert_eq!(ns.basis, BasisKind::Dense, "{}", ns.basis_note);
+    assert_eq!(ns.basis(), BasisKind::Dense, "{}", ns.basis_note);
+    assert_eq!(ns.route, fne::run::BasisRoute::DenseFromProjector);
     assert!(
         ns.basis_note.contains("from the sparse projector"),
         "{}",
@@ -111,6 +112,6 @@ fn auto_stores_the_projector_basis_above_the_projected_threshold() {
         },
     )
     .unwrap();
-    assert_eq!(projected.nullspace.basis, BasisKind::Projected);
+    assert_eq!(projected.nullspace.basis(), BasisKind::Projected);
     assert_eq!(projected.nullspace.dimension, ns.dimension);
 }

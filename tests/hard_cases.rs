@@ -212,7 +212,7 @@ fn implicit_zeros_on_the_projected_route() {
         ..settings(20_000)
     };
     let (setup, res) = check_run(&net, &s, 1e-12);
-    assert_eq!(setup.nullspace.basis, run::BasisKind::Projected);
+    assert_eq!(setup.nullspace.basis(), run::BasisKind::Projected);
     let dead: Vec<usize> = (0..net.n_forces())
         .filter(|&i| net.labels[i].as_deref() == Some("dead"))
         .collect();

@@ -52,8 +52,8 @@ fn check_interior(setup: &Setup) -> (f64, f64) {
     // the projected route, or (auto, small forces x D) the dense basis built from its projector
     let ns = &setup.nullspace;
     assert!(
-        ns.basis == BasisKind::Projected
-            || (ns.basis == BasisKind::Dense
+        ns.basis() == BasisKind::Projected
+            || (ns.basis() == BasisKind::Dense
                 && ns.basis_note.contains("from the sparse projector")),
         "{}",
         ns.basis_note

@@ -39,9 +39,9 @@ fn second_moment(
     let setup = prepare(net, &settings).unwrap();
     if coarse_levels > 0 {
         assert!(
-            setup.nullspace.levels.len() >= 4,
+            setup.nullspace.levels().len() >= 4,
             "{:?}",
-            setup.nullspace.levels
+            setup.nullspace.levels()
         );
     }
     let mut state = RunState::new(&setup, &settings);

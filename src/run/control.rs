@@ -55,10 +55,12 @@ pub struct EssCheck {
     pub ess: EssReached,
 }
 
-/// Why a target-ESS run stopped.
+/// Why a run stopped: its fixed length, or the target-ESS rule.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum StopReason {
+    /// A fixed-length run recorded its `samples_per_chain` (no target ESS).
+    Fixed,
     /// Every ESS reached the target.
     TargetReached,
     /// `max_samples_per_chain` was reached first.
@@ -80,8 +82,10 @@ pub struct Stopping {
     pub samples_per_chain: u64,
     pub target_ess: Option<f64>,
     pub max_samples_per_chain: Option<u64>,
-    /// `fixed`, `target_reached` or `max_samples`.
-    pub stopped_because: String,
+    /// `fixed`, `target_reached` or `max_samples`; `not_stopped` (None) for a target-ESS run
+    /// whose rule has not decided yet.
+    #[serde(serialize_with = "stop_reason_or_not_stopped")]
+    pub stopped_because: Option<StopReason>,
     /// ESS of the final result (see [`EssReached`]) and its smallest value.
     pub ess_class_mean: f64,
     pub ess_class_second_moment: f64,
@@ -124,7 +128,7 @@ impl RunState {
         let spec = self
             .spec
             .as_ref()
-            .ok_or_else(|| FneError::setting("run", "burn in first"))?;
+            .ok_or_else(|| FneError::State("burn in first: call RunState::burn_in before sampling".into()))?;
         let (classes, slowest, _) = observe::summarise(spec, &self.observations, &[]);
         let ess = EssReached::of(&classes, slowest.as_ref());
         self.control.checks.push(EssCheck {
@@ -153,18 +157,14 @@ impl RunState {
         let (rule, because) = match s.target_ess {
             None => (
                 format!("fixed: {} samples per chain", s.samples_per_chain),
-                "fixed".to_string(),
+                Some(StopReason::Fixed),
             ),
             Some(x) => (
                 format!(
                     "target ESS {x}: stop at the first check where the smallest bulk ESS of the class means and second moments and the slowest force's batch-means ESS are all >= {x}; checks at {} samples per chain and then every quarter more, at most {}",
                     s.samples_per_chain, s.max_samples_per_chain
                 ),
-                match self.control.stopped {
-                    Some(StopReason::TargetReached) => "target_reached".into(),
-                    Some(StopReason::MaxSamples) => "max_samples".into(),
-                    None => "not_stopped".into(),
-                },
+                self.control.stopped,
             ),
         };
         Stopping {
@@ -184,5 +184,16 @@ impl RunState {
                 .map(|c| (c.samples_per_chain, c.ess.min()))
                 .collect(),
         }
+    }
+}
+
+/// [`Stopping::stopped_because`] as summary.json writes it.
+fn stop_reason_or_not_stopped<S: serde::Serializer>(
+    r: &Option<StopReason>,
+    s: S,
+) -> std::result::Result<S::Ok, S::Error> {
+    match r {
+        Some(r) => r.serialize(s),
+        None => s.serialize_str("not_stopped"),
     }
 }

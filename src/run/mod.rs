@@ -13,5 +13,5 @@ pub mod state;
 pub use control::{EssCheck, EssReached, RunControl, StopReason, Stopping};
 pub use results::{sample, ChainReport, RunResults};
 pub use settings::*;
-pub use setup::{prepare, InteriorSummary, NullSpaceSummary, Setup};
-pub use state::{pilot_rng, shard_range, RunState};
+pub use setup::{prepare, BasisRoute, InteriorSummary, NullSpaceSummary, Setup, SvdFacts};
+pub use state::{pilot_rng, shard_range, RunMismatch, RunState};

@@ -91,7 +91,7 @@ pub const MIN_BATCH_TAUS: f64 = 10.0;
 pub fn warnings(res: &RunResults) -> Vec<String> {
     let mut w = Vec::new();
     let st = &res.stopping;
-    if st.stopped_because == "max_samples" {
+    if st.stopped_because == Some(crate::run::StopReason::MaxSamples) {
         w.push(format!(
             "the target ESS {} was not reached within --max-samples {} per chain (smallest ESS {:.1}): the errors are those of the samples taken",
             st.target_ess.unwrap_or(f64::NAN),

@@ -65,6 +65,11 @@ pub fn shard_range(chains: usize, i: usize, n: usize) -> Result<std::ops::Range<
     Ok(i * chains / n..(i + 1) * chains / n)
 }
 
+/// Why a stored run (a checkpoint, a shard) does not fit a setup; the caller names the file.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{0}")]
+pub struct RunMismatch(pub String);
+
 impl RunState {
     /// Fresh chains 0..settings.chains at the interior point.
     pub fn new(setup: &Setup, settings: &SampleSettings) -> RunState {
@@ -93,47 +98,47 @@ impl RunState {
     /// Check that a run read from a file fits `setup` (the same geometry and settings) and is
     /// internally consistent, so that continuing it cannot index out of range. The message
     /// names what does not fit.
-    pub fn check_against(&self, setup: &Setup) -> std::result::Result<(), String> {
+    pub fn check_against(&self, setup: &Setup) -> std::result::Result<(), RunMismatch> {
         let s = &self.settings;
         let n = setup.network.n_forces();
         // coefficients: one per stored column (none on the projected route)
         let k = setup.polytope.columns().map_or(0, |d| d.len());
         let m = setup.polytope.inequalities.len();
         if self.first_chain + self.chains.len() > s.chains {
-            return Err(format!(
+            return Err(RunMismatch(format!(
                 "chains {}..{} are outside the run's {} chains",
                 self.first_chain,
                 self.first_chain + self.chains.len(),
                 s.chains
-            ));
+            )));
         }
         for (c, ch) in self.chains.iter().enumerate() {
             if ch.a.len() != k || ch.f.len() != n || ch.slack.len() != m {
-                return Err(format!(
+                return Err(RunMismatch(format!(
                     "chain {c} has {} coordinates, {} forces and {} slacks; the geometry gives {k}, {n} and {m}",
                     ch.a.len(),
                     ch.f.len(),
                     ch.slack.len()
-                ));
+                )));
             }
             // The coordinates must mean the same directions (e.g. the same rounding).
             if k > 0 && crate::sample::rounding::coordinate_mismatch(&setup.polytope, ch) > 1e-6 {
-                return Err(format!(
+                return Err(RunMismatch(format!(
                     "chain {c}: its forces are not f0 + W a for this setup's directions (a different rounding?)"
-                ));
+                )));
             }
         }
         if !self.burned_in {
             return if self.observations.is_empty() {
                 Ok(())
             } else {
-                Err("observations before burn-in".into())
+                Err(RunMismatch("observations before burn-in".into()))
             };
         }
         let spec = self
             .spec
             .as_ref()
-            .ok_or("no histogram specification after burn-in")?;
+            .ok_or_else(|| RunMismatch("no histogram specification after burn-in".into()))?;
         let nc = setup.classes.len();
         if spec.n_forces != n
             || spec.members != setup.classes.members
@@ -144,16 +149,16 @@ impl RunState {
             || spec.trace_cap < 2
             || spec.trace_cap % 2 != 0
         {
-            return Err(
+            return Err(RunMismatch(
                 "the histogram specification does not fit the geometry and settings".into(),
-            );
+            ));
         }
         if self.observations.len() != self.chains.len() {
-            return Err(format!(
+            return Err(RunMismatch(format!(
                 "{} observation sets for {} chains",
                 self.observations.len(),
                 self.chains.len()
-            ));
+            )));
         }
         let nb = spec.n_bins;
         let samples = self.samples_done();
@@ -180,9 +185,9 @@ impl RunState {
                 && o.force_sum2.len() == n
                 && traces_ok;
             if !ok {
-                return Err(format!(
+                return Err(RunMismatch(format!(
                     "the observations of chain {c} are inconsistent (sizes or batch state)"
-                ));
+                )));
             }
         }
         Ok(())
@@ -363,7 +368,7 @@ impl RunState {
         let spec = self
             .spec
             .as_ref()
-            .ok_or_else(|| FneError::setting("run", "burn in first"))?;
+            .ok_or_else(|| FneError::State("burn in first: call RunState::burn_in before sampling".into()))?;
         let k = self.settings.moves_per_sweep(setup);
         let moves = self.settings.thin_sweeps * k;
         let chain = setup.chain;
@@ -386,7 +391,7 @@ impl RunState {
         let spec = self
             .spec
             .as_ref()
-            .ok_or_else(|| FneError::setting("run", "no samples yet"))?;
+            .ok_or_else(|| FneError::State("no samples yet: burn in and advance the run first".into()))?;
         let exact: Vec<Option<f64>> = (0..setup.classes.len())
             .map(|ci| {
                 setup.force_max.as_ref().map(|fm| {

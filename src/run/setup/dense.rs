@@ -1,4 +1,6 @@
 //! Dense route: LP interior point (implicit zeros pinned), SVD basis.
+use crate::run::BasisRoute;
+use crate::run::SvdFacts;
 use crate::constraints::ForceNetwork;
 use crate::error::Result;
 use crate::lp::interior;
@@ -10,7 +12,6 @@ use crate::run::setup::start::interior_summary;
 use crate::run::setup::start::pinned_interior_point;
 use crate::run::setup::start::Face;
 use crate::run::setup::Parts;
-use crate::run::BasisKind;
 use crate::run::NullSpaceSummary;
 use crate::sample::Polytope;
 
@@ -56,25 +57,19 @@ pub(super) fn prepare_dense(
     }
     let directions = Directions::from_dense(n, &ns.basis, 1e-14, &net.pins, true);
     let polytope = Polytope::new(offset, directions, net.inequalities.clone(), net.force_unit);
-    let nullspace = NullSpaceSummary {
-        basis: BasisKind::Dense,
-        basis_note: note,
-        n_forces: n,
-        n_equations: ns.n_rows,
-        balance_rows: net.balance.n_rows(),
-        scale_rows: net.scale.n_rows(),
-        pinned_rows: net.pins.len(),
-        rank: ns.rank,
-        balance_rank: ns.balance_rank,
-        dimension: ns.dimension,
+    let svd = SvdFacts {
         sigma_max: ns.sigma_max,
         rank_tol: ns.rank_tol,
         smallest_kept_sigma: ns.smallest_kept_sigma,
         largest_dropped_sigma: ns.largest_dropped_sigma,
-        residual_basis: ns.residual_basis,
-        residual_particular: ns.residual_particular,
-        levels: Vec::new(),
     };
+    let mut nullspace =
+        NullSpaceSummary::new(BasisRoute::DenseSvd(svd), note, &net, ns.rank, ns.balance_rank);
+    // The SVD's own counts (its matrix may hold rows the network does not list separately).
+    nullspace.n_equations = ns.n_rows;
+    nullspace.dimension = ns.dimension;
+    nullspace.residual_basis = ns.residual_basis;
+    nullspace.residual_particular = ns.residual_particular;
     let interior = interior_summary(&ip, margin_full, net.force_unit);
     Ok(Parts {
         net,

@@ -1,4 +1,5 @@
 //! Local route: the wheel basis of a triangulated packing with coarse hat levels.
+use crate::run::BasisRoute;
 use crate::constraints::ForceNetwork;
 use crate::error::{FneError, Result};
 use crate::lp::interior;
@@ -9,7 +10,6 @@ use crate::nullspace::wheels::LocalBasis;
 use crate::run::setup::start::class_uniform_interior;
 use crate::run::setup::start::interior_summary;
 use crate::run::setup::Parts;
-use crate::run::BasisKind;
 use crate::run::NullSpaceSummary;
 use crate::sample::Polytope;
 
@@ -46,25 +46,15 @@ pub(super) fn prepare_local(
     let (directions, levels) =
         multiscale::add_coarse_levels(basis.directions, &ends, coarse_levels);
 
-    let nullspace = NullSpaceSummary {
-        basis: BasisKind::Local,
-        basis_note: note,
-        n_forces: n,
-        n_equations: rows.n_rows(),
-        balance_rows: net.balance.n_rows(),
-        scale_rows: net.scale.n_rows(),
-        pinned_rows: net.pins.len(),
-        rank: n - basis.dimension,
-        balance_rank: basis.balance_rank,
-        dimension: basis.dimension,
-        sigma_max: 0.0,
-        rank_tol: 0.0,
-        smallest_kept_sigma: 0.0,
-        largest_dropped_sigma: 0.0,
-        residual_basis: basis.residual_balance.max(basis.residual_scale),
-        residual_particular,
-        levels,
-    };
+    let mut nullspace = NullSpaceSummary::new(
+        BasisRoute::Local { levels },
+        note,
+        &net,
+        n - basis.dimension,
+        basis.balance_rank,
+    );
+    nullspace.residual_basis = basis.residual_balance.max(basis.residual_scale);
+    nullspace.residual_particular = residual_particular;
     let polytope = Polytope::new(offset, directions, net.inequalities.clone(), net.force_unit);
     Ok(Parts {
         net,

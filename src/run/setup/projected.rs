@@ -1,5 +1,6 @@
 //! Projected route: the sparse Cholesky projector onto null(A), or the dense orthonormal
 //! basis built from it.
+use crate::run::BasisRoute;
 use crate::constraints::ForceNetwork;
 use crate::error::{FneError, Result};
 use crate::lp::interior;
@@ -14,7 +15,6 @@ use crate::run::setup::start::interior_summary;
 use crate::run::setup::start::pinned_interior_point;
 use crate::run::setup::start::Face;
 use crate::run::setup::Parts;
-use crate::run::BasisKind;
 use crate::run::NullSpaceSummary;
 use crate::sample::Polytope;
 use rand::RngExt;
@@ -94,25 +94,11 @@ pub(super) fn prepare_projected(
         test.solves,
         test.residual,
     );
-    let nullspace = NullSpaceSummary {
-        basis: BasisKind::Projected,
-        basis_note,
-        n_forces: n,
-        n_equations: rows.n_rows(),
-        balance_rows: net.balance.n_rows(),
-        scale_rows: net.scale.n_rows(),
-        pinned_rows: net.pins.len(),
-        rank: proj.rank(),
-        balance_rank,
-        dimension: proj.dimension(),
-        sigma_max: 0.0,
-        rank_tol: 0.0,
-        smallest_kept_sigma: 0.0,
-        largest_dropped_sigma: 0.0,
-        residual_basis: test.residual,
-        residual_particular: rows.relative_residual(&offset, &net.rhs()),
-        levels: Vec::new(),
-    };
+    let mut nullspace =
+        NullSpaceSummary::new(BasisRoute::Projected, basis_note, &net, proj.rank(), balance_rank);
+    nullspace.dimension = proj.dimension();
+    nullspace.residual_basis = test.residual;
+    nullspace.residual_particular = rows.relative_residual(&offset, &net.rhs());
     let d = proj.dimension();
     if let Some(budget) = dense_budget.filter(|&b| d > 0 && n.saturating_mul(d) <= b) {
         let (q, residual) = proj.dense_null_basis(&net, &mut work)?;
@@ -121,7 +107,7 @@ pub(super) fn prepare_projected(
             let polytope =
                 Polytope::new(offset, directions, net.inequalities.clone(), net.force_unit);
             let mut nullspace = nullspace;
-            nullspace.basis = BasisKind::Dense;
+            nullspace.route = BasisRoute::DenseFromProjector;
             nullspace.basis_note = format!(
                 "dense: auto, an orthonormal basis of null(A) from the sparse projector ({n} x {d} = {} MB <= {} MB: {d} projected Gaussian directions, Householder QR, |A Q| {residual:.1e}; no SVD), instead of {}",
                 n * d * 8 / 1_000_000,
