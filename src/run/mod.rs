@@ -1,9 +1,11 @@
 //! A sampling run: [`settings`], the [`setup`] of the pipeline (route, null space, interior
 //! point, polytope), the run [`state`] of all chains and its [`control`] (stopping rule),
-//! [`results`], [`checkpoint`]s and [`report`]s.
+//! [`results`], [`checkpoint`]s and [`report`]s; the [`driver`] runs a run directory from start
+//! (or resume) to results, and merges shards.
 
 pub mod checkpoint;
 pub mod control;
+pub mod driver;
 pub mod report;
 pub mod results;
 pub mod settings;

@@ -45,39 +45,60 @@ pub const AUTO_DENSE_FROM_PROJECTOR_MAX_ENTRIES: usize = 50_000_000;
 /// Moves between resyncs on the projected route (each resync is one solve).
 pub const PROJECTED_RESYNC_EVERY: u64 = 1000;
 
-/// Settings of a sampling run. Defaults are documented on each field.
+/// Default [`SampleSettings::samples_per_chain`] of a fixed-length run.
+pub const DEFAULT_SAMPLES: u64 = 10_000;
+/// Default [`SampleSettings::samples_per_chain`] with a target ESS (where the first check is).
+pub const DEFAULT_SAMPLES_WITH_TARGET: u64 = 1000;
+/// Default [`SampleSettings::chains`].
+pub const DEFAULT_CHAINS: usize = 4;
+/// Default [`SampleSettings::seed`].
+pub const DEFAULT_SEED: u64 = 1;
+/// Default [`SampleSettings::burn_in_sweeps`].
+pub const DEFAULT_BURN_IN_SWEEPS: u64 = 200;
+/// Default [`SampleSettings::thin_sweeps`].
+pub const DEFAULT_THIN_SWEEPS: u64 = 1;
+/// Default [`SampleSettings::n_bins`].
+pub const DEFAULT_BINS: usize = 40;
+/// Default [`SampleSettings::n_batches`].
+pub const DEFAULT_BATCHES: usize = 20;
+/// Default [`SampleSettings::coarse_levels`].
+pub const DEFAULT_COARSE_LEVELS: usize = 8;
+/// Default [`SampleSettings::exact_fmax_limit`].
+pub const DEFAULT_EXACT_FMAX_LIMIT: usize = 400;
+
+/// Settings of a sampling run. Each default is a `DEFAULT_*` constant of this module.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct SampleSettings {
     /// Recorded samples per chain; with `target_ess` the minimum (the first check). Default
-    /// 10000.
+    /// [`DEFAULT_SAMPLES`].
     pub samples_per_chain: u64,
-    /// Independent chains. Default 4.
+    /// Independent chains. Default [`DEFAULT_CHAINS`].
     pub chains: usize,
-    /// Seed of the run. Default 1.
+    /// Seed of the run. Default [`DEFAULT_SEED`].
     pub seed: u64,
     /// Sweeps discarded at the start of each chain (a sweep is K moves, K the number of
-    /// directions). Default 200.
+    /// directions). Default [`DEFAULT_BURN_IN_SWEEPS`].
     pub burn_in_sweeps: u64,
-    /// Sweeps between recorded samples. Default 1.
+    /// Sweeps between recorded samples. Default [`DEFAULT_THIN_SWEEPS`].
     pub thin_sweeps: u64,
     /// Move kind; default isotropic for orthonormal bases of dimension at most
     /// [`ISOTROPIC_MAX_DIMENSION`], coordinate otherwise.
     pub moves: Option<MoveKind>,
-    /// Histogram bins per class. Default 40.
+    /// Histogram bins per class. Default [`DEFAULT_BINS`].
     pub n_bins: usize,
-    /// Batches per chain for standard errors. Default 20.
+    /// Batches per chain for standard errors. Default [`DEFAULT_BATCHES`].
     pub n_batches: usize,
     /// Null-space route. Default auto.
     pub basis: BasisKind,
     /// Compute each force's exact maximum by LP when the scene has at most this many forces
-    /// (histograms then span [0, f_max]). Default 400.
+    /// (histograms then span [0, f_max]). Default [`DEFAULT_EXACT_FMAX_LIMIT`].
     pub exact_fmax_limit: usize,
     /// Histogram upper edge for every class, overriding the automatic choice (so that runs
     /// can be compared bin by bin). Default None.
     #[serde(default)]
     pub histogram_upper: Option<f64>,
     /// Local route: levels of coarse hat directions added to the wheels (radii 2, 4, 8, ...;
-    /// [`crate::nullspace::multiscale`]); 0 gives wheels only. Default 8 (as many as the packing fits).
+    /// [`crate::nullspace::multiscale`]); 0 gives wheels only. Default [`DEFAULT_COARSE_LEVELS`] (as many as the packing fits).
     #[serde(default = "default_coarse_levels")]
     pub coarse_levels: usize,
     /// Probability of an over-relaxed (reflected) coordinate move, in [0, 1)
@@ -104,7 +125,7 @@ pub struct SampleSettings {
 }
 
 fn default_coarse_levels() -> usize {
-    8
+    DEFAULT_COARSE_LEVELS
 }
 
 /// Default [`SampleSettings::max_samples_per_chain`].
@@ -117,16 +138,16 @@ fn default_max_samples() -> u64 {
 impl Default for SampleSettings {
     fn default() -> Self {
         SampleSettings {
-            samples_per_chain: 10_000,
-            chains: 4,
-            seed: 1,
-            burn_in_sweeps: 200,
-            thin_sweeps: 1,
+            samples_per_chain: DEFAULT_SAMPLES,
+            chains: DEFAULT_CHAINS,
+            seed: DEFAULT_SEED,
+            burn_in_sweeps: DEFAULT_BURN_IN_SWEEPS,
+            thin_sweeps: DEFAULT_THIN_SWEEPS,
             moves: None,
-            n_bins: 40,
-            n_batches: 20,
+            n_bins: DEFAULT_BINS,
+            n_batches: DEFAULT_BATCHES,
             basis: BasisKind::Auto,
-            exact_fmax_limit: 400,
+            exact_fmax_limit: DEFAULT_EXACT_FMAX_LIMIT,
             histogram_upper: None,
             coarse_levels: default_coarse_levels(),
             rounding: Rounding::Off,

@@ -1,0 +1,94 @@
+//! `fne info`: counts, ranks, null-space route and interior margin of a packing.
+
+use clap::Args;
+use fne::constraints::ForceNetwork;
+use fne::geometry::Packing;
+use fne::run::{self, SampleSettings};
+use std::path::{Path, PathBuf};
+
+/// `fne info` arguments.
+#[derive(Args)]
+pub(crate) struct InfoArgs {
+    geometry: PathBuf,
+    /// Print JSON instead of text.
+    #[arg(long)]
+    json: bool,
+}
+
+/// Run `fne info`.
+pub(crate) fn run(args: InfoArgs) -> fne::Result<()> {
+    info(&args.geometry, args.json)
+}
+
+fn info(path: &Path, json: bool) -> fne::Result<()> {
+    let packing = Packing::load(path)?;
+    let net = ForceNetwork::from_packing(&packing)?;
+    let settings = SampleSettings {
+        exact_fmax_limit: 0,
+        ..Default::default()
+    };
+    let setup = run::prepare(net, &settings)?;
+    if json {
+        let v = serde_json::json!({
+            "scene": setup.network.name,
+            "particles": setup.network.n_particles,
+            "dimension": setup.network.dimension,
+            "counts": setup.nullspace,
+            "implicit_zeros": setup.implicit_zeros,
+            "interior": setup.interior,
+            "classes": setup.classes.names.iter().zip(&setup.classes.members).map(|(n, m)| serde_json::json!({"name": n, "forces": m.len()})).collect::<Vec<_>>(),
+        });
+        println!("{}", serde_json::to_string_pretty(&v).unwrap_or_default());
+        return Ok(());
+    }
+    let ns = &setup.nullspace;
+    println!("scene            {}", setup.network.name);
+    println!(
+        "particles        {} (d = {})",
+        setup.network.n_particles, setup.network.dimension
+    );
+    println!("forces           {}", ns.n_forces);
+    println!(
+        "equations        {} ({} balance, {} scale/stress {:?}, {} pinned)",
+        ns.n_equations, ns.balance_rows, ns.scale_rows, setup.network.scale_names, ns.pinned_rows
+    );
+    let how = match &ns.route {
+        run::BasisRoute::Projected | run::BasisRoute::DenseFromProjector => {
+            "from the pivots of the sparse Cholesky factor of A Aᵀ, no SVD".to_string()
+        }
+        run::BasisRoute::DenseSvd(f) if f.rank_tol > 0.0 => {
+            format!("SVD, tolerance {:.2e}", f.rank_tol)
+        }
+        _ => "from the wheel-basis span check, no SVD".to_string(),
+    };
+    println!(
+        "rank             {} (balance block {}), {how}",
+        ns.rank, ns.balance_rank
+    );
+    println!("dimension        {} = forces - rank", ns.dimension);
+    println!("basis            {:?} ({})", ns.basis(), ns.basis_note);
+    if let fne::sample::DirectionSource::Projected(p) = &setup.polytope.source {
+        println!(
+            "projector        A Aᵀ formed, ordered and factored in {:.3} s",
+            p.report.factor_seconds
+        );
+    }
+    println!(
+        "residuals        |AV| {:.1e}, |Af0-b|/|b| {:.1e}",
+        ns.residual_basis, ns.residual_particular
+    );
+    println!(
+        "interior margin  t = {:.6e} (t/<f> = {:.4}), LP {}",
+        setup.interior.margin, setup.interior.margin_relative, setup.interior.lp_status
+    );
+    if !setup.implicit_zeros.is_empty() {
+        println!(
+            "implicit zeros   {:?} (zero in every solution; the face they leave is sampled)",
+            setup.implicit_zeros
+        );
+    }
+    for (n, m) in setup.classes.names.iter().zip(&setup.classes.members) {
+        println!("class            {n}: {} forces", m.len());
+    }
+    Ok(())
+}

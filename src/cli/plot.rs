@@ -1,0 +1,186 @@
+//! `fne plot`: SVG figures from fne's outputs.
+
+use clap::{Args, Subcommand};
+use fne::error::FneError;
+use fne::geometry::Packing;
+use std::path::PathBuf;
+
+#[derive(Subcommand)]
+pub(crate) enum PlotFigure {
+    /// P(f) per class with error bars (from a `fne sample` output directory).
+    Pdf {
+        dir: PathBuf,
+        #[arg(long)]
+        out: PathBuf,
+        /// Comma-separated classes (default: every class but "all").
+        #[arg(long, value_delimiter = ',')]
+        classes: Vec<String>,
+        /// P(f/<f>) instead of P(f).
+        #[arg(long)]
+        scaled: bool,
+        /// Logarithmic P axis.
+        #[arg(long)]
+        log: bool,
+        /// Exact curves, comma-separated: snooker3-interparticle, snooker3-wall, boltzmann:N:X.
+        #[arg(long, value_delimiter = ',')]
+        exact: Vec<String>,
+        #[arg(long, default_value = "")]
+        title: String,
+    },
+    /// P(f) against f_max - f on log-log axes (Fig. 6.6 inset), f_max the exact LP maximum.
+    Tail {
+        dir: PathBuf,
+        #[arg(long)]
+        out: PathBuf,
+        #[arg(long, value_delimiter = ',')]
+        classes: Vec<String>,
+        /// Guide lines c (f_max - f)^P, comma-separated: P (every class) or CLASS=P, e.g.
+        /// typeI=4,boundary=3; c is fitted in the window f_max - f < f_max/4.
+        #[arg(long, value_delimiter = ',', default_value = "3,4")]
+        guides: Vec<String>,
+        #[arg(long, default_value = "")]
+        title: String,
+    },
+    /// ln Omega against the anisotropy (from a `fne scan` output directory).
+    Omega {
+        dir: PathBuf,
+        #[arg(long)]
+        out: PathBuf,
+        #[arg(long, default_value = "")]
+        title: String,
+    },
+    /// A force network drawn on its 2D packing (line width proportional to force).
+    Network {
+        geometry: PathBuf,
+        /// CSV with a `force` column (and optionally `contact`): e.g. extremal-max.csv of
+        /// `fne threshold`, or last-sample.csv of `fne sample`.
+        #[arg(long)]
+        forces: PathBuf,
+        #[arg(long)]
+        out: PathBuf,
+        #[arg(long, default_value = "")]
+        title: String,
+    },
+}
+
+/// `fne plot` arguments.
+#[derive(Args)]
+pub(crate) struct PlotArgs {
+    #[command(subcommand)]
+    figure: PlotFigure,
+    /// Print nothing on success.
+    #[arg(long, global = true)]
+    quiet: bool,
+}
+
+/// Run `fne plot`.
+pub(crate) fn run(args: PlotArgs) -> fne::Result<()> {
+    plot(args.figure, args.quiet)
+}
+
+fn plot(figure: PlotFigure, quiet: bool) -> fne::Result<()> {
+    use fne::plot::figures;
+    let out = match figure {
+        PlotFigure::Pdf {
+            dir,
+            out,
+            classes,
+            scaled,
+            log,
+            exact,
+            title,
+        } => {
+            let h = figures::read_histograms(&dir.join("histograms.csv"))?;
+            let fig = figures::pdf_figure(
+                &h,
+                &figures::PdfOptions {
+                    classes,
+                    scaled,
+                    log_y: log,
+                    exact,
+                    title,
+                },
+            )?;
+            figures::save(&fig, &out)?;
+            out
+        }
+        PlotFigure::Tail {
+            dir,
+            out,
+            classes,
+            guides,
+            title,
+        } => {
+            let h = figures::read_histograms(&dir.join("histograms.csv"))?;
+            let summary_path = dir.join("summary.json");
+            let text = std::fs::read_to_string(&summary_path).map_err(|source| FneError::Io {
+                path: summary_path.clone(),
+                source,
+            })?;
+            let v: serde_json::Value = serde_json::from_str(&text)
+                .map_err(|e| FneError::geometry(&summary_path, "file", e.to_string()))?;
+            let all = v["results"]["classes"]
+                .as_array()
+                .cloned()
+                .unwrap_or_default();
+            let names: Vec<String> = if classes.is_empty() {
+                all.iter()
+                    .filter_map(|c| c["name"].as_str().map(String::from))
+                    .filter(|n| n != "all")
+                    .collect()
+            } else {
+                classes
+            };
+            let mut with_max = Vec::new();
+            for n in names {
+                let c = all
+                    .iter()
+                    .find(|c| c["name"] == n.as_str())
+                    .ok_or_else(|| FneError::setting("classes", format!("no class '{n}'")))?;
+                let m = c["f_max_exact"].as_f64().ok_or_else(|| {
+                    FneError::setting(
+                        "classes",
+                        format!(
+                            "class '{n}' has no exact f_max (computed for scenes up to 400 forces)"
+                        ),
+                    )
+                })?;
+                with_max.push((n, m));
+            }
+            let guides = guides
+                .iter()
+                .map(|g| figures::Guide::parse(g))
+                .collect::<fne::Result<Vec<_>>>()?;
+            figures::save(&figures::tail_figure(&h, &with_max, &guides, &title)?, &out)?;
+            out
+        }
+        PlotFigure::Omega { dir, out, title } => {
+            figures::save(
+                &figures::omega_figure(&dir.join("omega.csv"), &title)?,
+                &out,
+            )?;
+            out
+        }
+        PlotFigure::Network {
+            geometry,
+            forces,
+            out,
+            title,
+        } => {
+            let p = Packing::load(&geometry)?;
+            let f = figures::read_forces(&forces)?;
+            let title = if title.is_empty() {
+                let file = forces.file_name().map(|n| n.to_string_lossy().into_owned());
+                format!("{}: {}", p.name, file.unwrap_or_default())
+            } else {
+                title
+            };
+            figures::save_network(&figures::network_picture(&p, &f, &title)?, &out)?;
+            out
+        }
+    };
+    if !quiet {
+        eprintln!("wrote {}", out.display());
+    }
+    Ok(())
+}

@@ -1,0 +1,184 @@
+//! `fne random`: the packing against random constraint matrices (Sec. 6.6.2).
+use std::time::Instant;
+
+use clap::Args;
+use fne::error::FneError;
+use fne::geometry::Packing;
+use fne::run::SampleSettings;
+use std::path::PathBuf;
+
+#[derive(Args)]
+pub(crate) struct RandomArgs {
+    /// Packing whose number of forces, scale/stress rows and balance rank are kept.
+    #[arg(long)]
+    like: PathBuf,
+    /// Kinds of random balance block (comma-separated); the packing itself is always run as
+    /// the reference.
+    #[arg(
+        long,
+        value_enum,
+        value_delimiter = ',',
+        default_value = "directions,sparse,dense,none"
+    )]
+    kind: Vec<fne::studies::random::RandomKind>,
+    /// Entry laws for sparse and dense (comma-separated).
+    #[arg(long, value_enum, value_delimiter = ',', default_value = "uniform")]
+    entries: Vec<fne::studies::random::EntryLaw>,
+    /// Stress rows of `directions`: keep the packing's or recompute them from the random
+    /// directions.
+    #[arg(long, value_enum, default_value = "keep")]
+    stress_rows: fne::studies::random::StressRowsMode,
+    /// Realizations per ensemble (random matrices; for the packing: independent runs).
+    #[arg(long, default_value_t = 10)]
+    realizations: usize,
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Output directory (created).
+    #[arg(long)]
+    out: PathBuf,
+    /// Recorded samples per chain per realization.
+    #[arg(long, default_value_t = 4000)]
+    samples: u64,
+    #[arg(long, default_value_t = 2)]
+    chains: usize,
+    #[arg(long, default_value_t = 200)]
+    burn_in: u64,
+    #[arg(long, default_value_t = 1)]
+    thin: u64,
+    /// Upper end of the common x = f/<f> binning.
+    #[arg(long, default_value_t = 6.0)]
+    x_max: f64,
+    #[arg(long, default_value_t = 60)]
+    x_bins: usize,
+    /// Bins in f per realization before re-binning into x.
+    #[arg(long, default_value_t = 1200)]
+    fine_bins: usize,
+    /// No table on the terminal.
+    #[arg(long)]
+    quiet: bool,
+}
+
+pub(crate) fn run(args: RandomArgs) -> fne::Result<()> {
+    use fne::studies::random::{self, RandomSettings, Template, XBinning};
+    let t0 = Instant::now();
+    let packing = Packing::load(&args.like)?;
+    let template = Template::new(packing)?;
+    let settings = RandomSettings {
+        sample: SampleSettings {
+            samples_per_chain: args.samples,
+            chains: args.chains,
+            burn_in_sweeps: args.burn_in,
+            thin_sweeps: args.thin,
+            ..Default::default()
+        },
+        realizations: args.realizations,
+        seed: args.seed,
+        binning: XBinning {
+            x_max: args.x_max,
+            n_bins: args.x_bins,
+        },
+        fine_bins: args.fine_bins,
+        ..Default::default()
+    };
+    settings.validate()?;
+    std::fs::create_dir_all(&args.out).map_err(|source| FneError::Write {
+        path: args.out.clone(),
+        source,
+    })?;
+    let specs = random::ensembles(&args.kind, &args.entries, args.stress_rows);
+    let mut results = Vec::new();
+    let mut timing = Vec::new();
+    for spec in &specs {
+        let ts = Instant::now();
+        if !args.quiet {
+            eprintln!(
+                "{}: {} realizations ...",
+                spec.label(),
+                settings.realizations
+            );
+        }
+        results.push(random::run_ensemble(&template, spec, &settings)?);
+        timing.push(
+            serde_json::json!({"ensemble": spec.label(), "seconds": ts.elapsed().as_secs_f64()}),
+        );
+    }
+    let comparisons: Vec<random::Comparison> = results
+        .iter()
+        .map(|r| random::compare(&results[0], r, &settings))
+        .collect();
+    let table = serde_json::json!({
+        "fne_version": env!("CARGO_PKG_VERSION"),
+        "like": args.like.display().to_string(),
+        "scene": template.network.name,
+        "n_forces": template.n_forces(),
+        "balance_rows": template.network.balance.n_rows(),
+        "balance_rank": template.balance_rank,
+        "scale_rows": template.network.scale_names,
+        "settings": settings,
+        "comparisons": comparisons,
+    });
+    let json = serde_json::to_vec_pretty(&table).map_err(|e| FneError::Write {
+        path: args.out.join("comparison.json"),
+        source: std::io::Error::other(e),
+    })?;
+    fne::io::write_atomic(
+        &args.out.join("histograms.csv"),
+        &random::histograms_csv(&results, &settings.binning)?,
+    )?;
+    fne::io::write_atomic(
+        &args.out.join("realizations.csv"),
+        &random::realizations_csv(&results)?,
+    )?;
+    fne::io::write_atomic(&args.out.join("comparison.json"), &json)?;
+    let tj = serde_json::json!({"ensembles": timing, "wall_seconds": t0.elapsed().as_secs_f64()});
+    fne::io::write_atomic(&args.out.join("timing.json"), tj.to_string().as_bytes())?;
+    if !args.quiet {
+        print_random_table(&comparisons);
+        println!(
+            "results in {}/ (comparison.json, histograms.csv, realizations.csv)",
+            args.out.display()
+        );
+    }
+    Ok(())
+}
+
+fn print_random_table(cs: &[fne::studies::random::Comparison]) {
+    let pm = |e: Option<fne::studies::random::Estimate>| {
+        e.map_or("-".to_string(), |e| format!("{:.3}({:.3})", e.value, e.se))
+    };
+    println!(
+        "{:<20} {:>4} {:>5} {:>5} {:>5} {:>5} {:>14} {:>14} {:>14} {:>14} {:>14} {:>14} {:>14}",
+        "ensemble",
+        "R",
+        "samp",
+        "infs",
+        "unbd",
+        "fail",
+        "KS",
+        "L1",
+        "P(0)",
+        "P'(0)",
+        "var",
+        "tail c1",
+        "tail c2"
+    );
+    for c in cs {
+        let s = c.shape.as_ref();
+        println!(
+            "{:<20} {:>4} {:>5} {:>5} {:>5} {:>5} {:>14} {:>14} {:>14} {:>14} {:>14} {:>14} {:>14}",
+            c.label,
+            c.counts.realizations,
+            c.counts.sampled,
+            c.counts.infeasible,
+            c.counts.unbounded,
+            c.counts.failed + c.counts.inconsistent,
+            pm(c.ks),
+            pm(c.l1),
+            pm(s.map(|s| s.p0)),
+            pm(s.map(|s| s.slope0)),
+            pm(s.map(|s| s.variance)),
+            pm(s.map(|s| s.tail_c1)),
+            pm(s.map(|s| s.tail_c2)),
+        );
+    }
+}

@@ -1,0 +1,226 @@
+//! `fne scan`: the ensemble versus the anisotropy at fixed pressure, and ln Omega.
+
+use clap::Args;
+use fne::error::FneError;
+use fne::geometry::Packing;
+use fne::run::SampleSettings;
+use std::path::PathBuf;
+
+#[derive(Args)]
+pub(crate) struct ScanArgs {
+    /// Packing file with a 2D stress target.
+    geometry: PathBuf,
+    #[arg(long)]
+    out: PathBuf,
+    /// Anisotropy range (default: the exact range [tau_min, tau_max] from two LPs).
+    #[arg(long, allow_hyphen_values = true)]
+    from: Option<f64>,
+    #[arg(long, allow_hyphen_values = true)]
+    to: Option<f64>,
+    /// Fixed-tau ensembles sampled across the range (end points included).
+    #[arg(long, default_value_t = 9)]
+    steps: usize,
+    /// Nominal umbrella windows for ln Omega (0: none); with --bins-per-window they set the tau
+    /// grid. The actual windows are placed adaptively (narrower and more of them where the
+    /// density of tau changes steeply) and listed in windows.csv.
+    #[arg(long, default_value_t = 10)]
+    windows: usize,
+    #[arg(long, default_value_t = 8)]
+    bins_per_window: usize,
+    /// Most umbrella windows the adaptive placement may use (default: 4 x --windows).
+    #[arg(long)]
+    max_windows: Option<usize>,
+    /// Counts wanted in the bins shared by consecutive windows, as a fraction of a window's
+    /// samples.
+    #[arg(long, default_value_t = fne::studies::scan::DEFAULT_SHARED_FRACTION)]
+    shared_fraction: f64,
+    /// Fewest counts accepted in the shared bins where the fraction cannot be reached.
+    #[arg(long, default_value_t = fne::studies::scan::DEFAULT_MIN_SHARED)]
+    min_shared: u64,
+    /// The fixed layout of earlier versions: exactly --windows windows advancing by 3/4 of
+    /// their bins (fails where the density of tau changes steeply within a window).
+    #[arg(long)]
+    fixed_windows: bool,
+    /// Recorded samples per chain, for every tau and every window.
+    #[arg(long, default_value_t = 5000)]
+    samples: u64,
+    #[arg(long, default_value_t = 4)]
+    chains: usize,
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    #[arg(long, default_value_t = 100)]
+    burn_in: u64,
+    #[arg(long)]
+    quiet: bool,
+}
+
+pub(crate) fn run(args: ScanArgs) -> fne::Result<()> {
+    use fne::studies::scan::{fixed_tau_points, omega_curve, Anisotropy, ScanSettings};
+    let packing = Packing::load(&args.geometry)?;
+    let an = Anisotropy::of(&packing)?;
+    let (tmin, tmax) = an.range()?;
+    let from = args.from.unwrap_or(tmin);
+    let to = args.to.unwrap_or(tmax);
+    if from.is_nan() || to.is_nan() || from >= to {
+        return Err(FneError::setting(
+            "from/to",
+            format!("need from < to, got {from} and {to}"),
+        ));
+    }
+    let sample = SampleSettings {
+        samples_per_chain: args.samples,
+        chains: args.chains,
+        seed: args.seed,
+        burn_in_sweeps: args.burn_in,
+        ..Default::default()
+    };
+    sample.validate()?;
+    let settings = ScanSettings {
+        from,
+        to,
+        steps: args.steps,
+        windows: args.windows,
+        bins_per_window: args.bins_per_window,
+        max_windows: args
+            .max_windows
+            .unwrap_or(fne::studies::scan::DEFAULT_MAX_WINDOWS_FACTOR * args.windows.max(1)),
+        shared_fraction: args.shared_fraction,
+        min_shared: args.min_shared,
+        adaptive: !args.fixed_windows,
+        sample,
+    };
+    let bar = if args.quiet {
+        indicatif::ProgressBar::hidden()
+    } else {
+        indicatif::ProgressBar::new_spinner()
+    };
+    bar.set_message(format!(
+        "fixed-tau ensembles at {} anisotropies",
+        args.steps
+    ));
+    bar.enable_steady_tick(std::time::Duration::from_millis(200));
+    let points = fixed_tau_points(&an, &packing, &settings);
+    bar.set_message(format!(
+        "ln Omega over umbrella windows ({} nominal)",
+        args.windows
+    ));
+    let curve = if args.windows > 0 {
+        Some(omega_curve(&an, &settings)?)
+    } else {
+        None
+    };
+    bar.finish_and_clear();
+    std::fs::create_dir_all(&args.out).map_err(|source| FneError::Write {
+        path: args.out.clone(),
+        source,
+    })?;
+    let mut csv = String::from("tau,class,mean,mean_se,variance,ess_second_moment,dimension,implicit_zeros,fabric_xx,fabric_yy,fabric_xy,f_cos2_over_f,error\n");
+    for p in &points {
+        if p.classes.is_empty() {
+            csv.push_str(&format!(
+                "{},,,,,,,,,,,,\"{}\"\n",
+                p.tau,
+                p.error.clone().unwrap_or_default().replace('"', "'")
+            ));
+        }
+        for c in &p.classes {
+            csv.push_str(&format!(
+                "{},{},{:.10e},{:.3e},{:.10e},{:.1},{},{},{:.10e},{:.10e},{:.10e},{:.10e},\n",
+                p.tau,
+                c.name,
+                c.mean,
+                c.mean_se,
+                c.variance,
+                c.ess_second_moment,
+                p.dimension,
+                p.implicit_zeros,
+                p.fabric[0],
+                p.fabric[1],
+                p.fabric[2],
+                p.f_cos2_over_f
+            ));
+        }
+    }
+    fne::io::write_atomic(&args.out.join("scan.csv"), csv.as_bytes())?;
+    if let Some(c) = &curve {
+        let mut o = String::from("tau_lo,tau_hi,ln_omega,ln_omega_se,count\n");
+        for g in 0..c.ln_omega.len() {
+            o.push_str(&format!(
+                "{:.8},{:.8},{:.6e},{:.3e},{}\n",
+                c.tau_lo[g], c.tau_hi[g], c.ln_omega[g], c.ln_omega_se[g], c.counts[g]
+            ));
+        }
+        fne::io::write_atomic(&args.out.join("omega.csv"), o.as_bytes())?;
+        let mut o = String::from(
+            "window,lo,hi,first_bin,bins,samples,narrowed,attempts,shared_bins,\
+             shared_counts_previous,shared_counts\n",
+        );
+        for (w, x) in c.windows.iter().enumerate() {
+            o.push_str(&format!(
+                "{w},{:.8},{:.8},{},{},{},{},{},{},{},{}\n",
+                x.lo,
+                x.hi,
+                x.first_bin,
+                x.bins,
+                x.samples,
+                x.narrowed,
+                x.attempts,
+                x.shared_bins,
+                x.shared_counts_previous,
+                x.shared_counts
+            ));
+        }
+        fne::io::write_atomic(&args.out.join("windows.csv"), o.as_bytes())?;
+    }
+    let json = serde_json::json!({
+        "geometry": args.geometry.display().to_string(),
+        "tau_min": tmin, "tau_max": tmax,
+        "settings": settings,
+        "points": points,
+        "omega": curve,
+    });
+    fne::io::write_atomic(
+        &args.out.join("scan.json"),
+        serde_json::to_string_pretty(&json)
+            .unwrap_or_default()
+            .as_bytes(),
+    )?;
+    if !args.quiet {
+        println!("exact anisotropy range: tau_min = {tmin:.9}, tau_max = {tmax:.9}");
+        println!(
+            "{:>10} {:>6} {:>12} {:>12} {:>10}",
+            "tau", "dim", "<f>", "var(f)", "<f cos2>/<f>"
+        );
+        for p in &points {
+            match p.classes.first() {
+                Some(c) => println!(
+                    "{:>10.5} {:>6} {:>12.6} {:>12.6} {:>10.5}",
+                    p.tau, p.dimension, c.mean, c.variance, p.f_cos2_over_f
+                ),
+                None => println!("{:>10.5}  {}", p.tau, p.error.clone().unwrap_or_default()),
+            }
+        }
+        if let Some(c) = &curve {
+            let narrowed: Vec<&fne::studies::scan::ScanWindow> =
+                c.windows.iter().filter(|x| x.narrowed).collect();
+            print!(
+                "ln Omega: {} umbrella windows ({} nominal), {} narrowed",
+                c.windows.len(),
+                args.windows,
+                narrowed.len()
+            );
+            match narrowed.iter().min_by_key(|x| x.bins) {
+                Some(x) => println!(
+                    " (narrowest: {} bins, tau in [{:.5}, {:.5}])",
+                    x.bins, x.lo, x.hi
+                ),
+                None => println!(),
+            }
+        }
+        println!(
+            "results in {}/ (scan.csv, omega.csv, windows.csv, scan.json)",
+            args.out.display()
+        );
+    }
+    Ok(())
+}
