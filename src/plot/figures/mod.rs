@@ -4,34 +4,47 @@
 
 use crate::error::{FneError, Result};
 use crate::geometry::{ContactKind, Packing};
+use crate::plot::clip::clip_to_box;
 use crate::plot::{render_network_svg, render_svg, Figure, NetworkPicture, Scale, Segment, Series};
 use std::collections::BTreeMap;
 use std::path::Path;
 
-/// One histogram row of `histograms.csv`.
+/// One histogram row of `histograms.csv` (written by [`crate::run::report::histograms_csv`]).
 #[derive(Debug, Clone, serde::Deserialize)]
 pub struct HistogramRow {
+    /// Name of the contact class ("all" holds every contact).
     pub class: String,
+    /// Index of the bin within its class, from 0.
     pub bin: usize,
+    /// Lower edge of the bin, in the run's force units.
     pub f_lo: f64,
+    /// Upper edge of the bin, in the run's force units.
     pub f_hi: f64,
+    /// Number of force samples in the bin (over all chains and contacts of the class).
     pub count: u64,
+    /// P(f) in the bin, per force unit.
     pub density: f64,
+    /// Batch-means standard error of `density`, per force unit.
     pub density_se: f64,
+    /// Lower edge of the bin in x = f / <f> (<f> the class's mean force).
     pub x_lo: f64,
+    /// Upper edge of the bin in x = f / <f>.
     pub x_hi: f64,
+    /// P(x) = <f> P(f) in the bin (dimensionless).
     pub density_x: f64,
+    /// Standard error of `density_x`.
     pub density_x_se: f64,
 }
 
-/// Read `histograms.csv`, grouped by class in file order.
+/// Reads `histograms.csv`, grouped by class in file order. A file that is not what fne
+/// writes is an [`FneError::Parse`] naming the row.
 pub fn read_histograms(path: &Path) -> Result<Vec<(String, Vec<HistogramRow>)>> {
     let mut r = csv::Reader::from_path(path)
-        .map_err(|e| FneError::geometry(path, "file", format!("cannot read histograms: {e}")))?;
+        .map_err(|e| FneError::parse(path, "file", format!("cannot read histograms: {e}")))?;
     let mut out: Vec<(String, Vec<HistogramRow>)> = Vec::new();
     for (k, row) in r.deserialize::<HistogramRow>().enumerate() {
         let row =
-            row.map_err(|e| FneError::geometry(path, format!("row {}", k + 2), e.to_string()))?;
+            row.map_err(|e| FneError::parse(path, format!("row {}", k + 2), e.to_string()))?;
         match out.iter_mut().find(|(c, _)| *c == row.class) {
             Some((_, v)) => v.push(row),
             None => out.push((row.class.clone(), vec![row])),
@@ -40,7 +53,9 @@ pub fn read_histograms(path: &Path) -> Result<Vec<(String, Vec<HistogramRow>)>> 
     Ok(out)
 }
 
-/// An exact density to overlay: P(f) as a function of f.
+/// An exact density to overlay, P(f) as a function of f: `snooker3-interparticle`,
+/// `snooker3-wall` (the three-disk snooker scene) or `boltzmann:N:X` (Eq. 6.3.3: N forces
+/// summing to X). An unknown name is a setting error of `exact`.
 pub fn exact_density(name: &str) -> Result<Box<dyn Fn(f64) -> f64>> {
     let s3 = 3f64.sqrt();
     match name {
@@ -93,14 +108,35 @@ pub struct PdfOptions {
     pub classes: Vec<String>,
     /// Plot P(f/<f>) instead of P(f).
     pub scaled: bool,
+    /// Logarithmic y axis.
     pub log_y: bool,
     /// Exact curves (see [`exact_density`]), each drawn as a line in unscaled f (so only
     /// without `scaled`).
     pub exact: Vec<String>,
+    /// Caption of the figure (empty: none).
     pub title: String,
 }
 
-/// P(f) per class with error bars.
+impl PdfOptions {
+    /// Checks the options that do not depend on the histograms: every `exact` name is known
+    /// (see [`exact_density`]) and `exact` is empty when `scaled` (the exact curves are
+    /// densities in f). Errors name the field `exact`. ([`pdf_figure`] checks `classes`
+    /// against the histograms.)
+    pub fn validate(&self) -> Result<()> {
+        if self.scaled && !self.exact.is_empty() {
+            return Err(FneError::setting(
+                "exact",
+                "exact curves are densities in f: draw them without --scaled",
+            ));
+        }
+        for name in &self.exact {
+            let _curve = exact_density(name)?;
+        }
+        Ok(())
+    }
+}
+
+/// P(f) per class with error bars, plus the exact curves of `o` (see [`PdfOptions`]).
 pub fn pdf_figure(hist: &[(String, Vec<HistogramRow>)], o: &PdfOptions) -> Result<Figure> {
     let chosen: Vec<&(String, Vec<HistogramRow>)> = if o.classes.is_empty() {
         let others: Vec<_> = hist.iter().filter(|(c, _)| c != "all").collect();
@@ -143,12 +179,7 @@ pub fn pdf_figure(hist: &[(String, Vec<HistogramRow>)], o: &PdfOptions) -> Resul
         );
         series.push(Series::points(name.clone(), x, y, Some(e)));
     }
-    if o.scaled && !o.exact.is_empty() {
-        return Err(FneError::setting(
-            "exact",
-            "exact curves are densities in f: draw them without --scaled",
-        ));
-    }
+    o.validate()?;
     for name in &o.exact {
         let p = exact_density(name)?;
         let xs: Vec<f64> = (0..=400).map(|k| fmax * k as f64 / 400.0).collect();
@@ -177,7 +208,9 @@ pub fn pdf_figure(hist: &[(String, Vec<HistogramRow>)], o: &PdfOptions) -> Resul
 /// class drawn.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Guide {
+    /// The class the guide is drawn for (`None`: every class drawn).
     pub class: Option<String>,
+    /// The exponent p of (f_max - f)^p; finite.
     pub exponent: f64,
 }
 
@@ -201,6 +234,18 @@ impl Guide {
             ));
         }
         Ok(Guide { class, exponent })
+    }
+
+    /// Checks that `exponent` is finite (a setting error of `guides` otherwise).
+    pub fn validate(&self) -> Result<()> {
+        if self.exponent.is_finite() {
+            Ok(())
+        } else {
+            Err(FneError::setting(
+                "guides",
+                format!("exponent {} must be finite", self.exponent),
+            ))
+        }
     }
 }
 
@@ -241,6 +286,7 @@ pub fn tail_figure(
     title: &str,
 ) -> Result<Figure> {
     for g in guides {
+        g.validate()?;
         if let Some(c) = &g.class {
             if !classes.iter().any(|(n, _)| n == c) {
                 return Err(FneError::setting(
@@ -308,19 +354,20 @@ pub fn tail_figure(
     })
 }
 
-/// ln Omega(tau) from `omega.csv`, with error bars.
+/// ln Omega(tau) from `omega.csv` (columns tau_lo, tau_hi, ln Omega, its error), with
+/// error bars. A file that is not what fne writes is an [`FneError::Parse`].
 pub fn omega_figure(path: &Path, title: &str) -> Result<Figure> {
-    let mut r = csv::Reader::from_path(path)
-        .map_err(|e| FneError::geometry(path, "file", e.to_string()))?;
+    let mut r =
+        csv::Reader::from_path(path).map_err(|e| FneError::parse(path, "file", e.to_string()))?;
     let (mut x, mut y, mut e) = (Vec::new(), Vec::new(), Vec::new());
     for (k, rec) in r.records().enumerate() {
         let rec =
-            rec.map_err(|e| FneError::geometry(path, format!("row {}", k + 2), e.to_string()))?;
+            rec.map_err(|e| FneError::parse(path, format!("row {}", k + 2), e.to_string()))?;
         let num = |i: usize| -> Result<f64> {
             rec.get(i)
                 .and_then(|s| s.trim().parse::<f64>().ok())
                 .ok_or_else(|| {
-                    FneError::geometry(
+                    FneError::parse(
                         path,
                         format!("row {}, column {}", k + 2, i + 1),
                         "not a number",
@@ -343,35 +390,36 @@ pub fn omega_figure(path: &Path, title: &str) -> Result<Figure> {
     })
 }
 
-/// Read a force column (by header `force`) keyed by header `contact` (or row order).
+/// Reads a force column (by header `force`) keyed by header `contact` (or row order), in
+/// contact order. A file that is not a forces CSV is an [`FneError::Parse`].
 pub fn read_forces(path: &Path) -> Result<Vec<f64>> {
-    let mut r = csv::Reader::from_path(path)
-        .map_err(|e| FneError::geometry(path, "file", e.to_string()))?;
+    let mut r =
+        csv::Reader::from_path(path).map_err(|e| FneError::parse(path, "file", e.to_string()))?;
     let headers = r
         .headers()
-        .map_err(|e| FneError::geometry(path, "header", e.to_string()))?
+        .map_err(|e| FneError::parse(path, "header", e.to_string()))?
         .clone();
     let fcol = headers
         .iter()
         .position(|h| h == "force")
-        .ok_or_else(|| FneError::geometry(path, "header", "needs a column named 'force'"))?;
+        .ok_or_else(|| FneError::parse(path, "header", "needs a column named 'force'"))?;
     let ccol = headers.iter().position(|h| h == "contact");
     let mut map = BTreeMap::new();
     for (k, rec) in r.records().enumerate() {
         let rec =
-            rec.map_err(|e| FneError::geometry(path, format!("row {}", k + 2), e.to_string()))?;
+            rec.map_err(|e| FneError::parse(path, format!("row {}", k + 2), e.to_string()))?;
         let f: f64 = rec
             .get(fcol)
             .and_then(|s| s.trim().parse().ok())
             .ok_or_else(|| {
-                FneError::geometry(path, format!("row {}, column force", k + 2), "not a number")
+                FneError::parse(path, format!("row {}, column force", k + 2), "not a number")
             })?;
         let c: usize = match ccol {
             Some(c) => rec
                 .get(c)
                 .and_then(|s| s.trim().parse().ok())
                 .ok_or_else(|| {
-                    FneError::geometry(
+                    FneError::parse(
                         path,
                         format!("row {}, column contact", k + 2),
                         "not an index",
@@ -384,8 +432,12 @@ pub fn read_forces(path: &Path) -> Result<Vec<f64>> {
     Ok(map.values().cloned().collect())
 }
 
+/// Longer side of a [`network_picture`], in pixels.
+pub const NETWORK_PICTURE_SIZE: u32 = 700;
+
 /// The force network on a 2D packing: one segment per contact (centre to centre, or centre to
-/// the wall contact point), width proportional to the force.
+/// the wall contact point), width proportional to the force (negative forces drawn as 0);
+/// [`NETWORK_PICTURE_SIZE`] pixels on the longer side.
 pub fn network_picture(p: &Packing, forces: &[f64], title: &str) -> Result<NetworkPicture> {
     if p.dimension != 2 {
         return Err(FneError::setting(
@@ -457,7 +509,7 @@ pub fn network_picture(p: &Packing, forces: &[f64], title: &str) -> Result<Netwo
         title: title.into(),
         disks,
         segments,
-        size: 700,
+        size: NETWORK_PICTURE_SIZE,
     })
 }
 
@@ -467,161 +519,15 @@ fn inside(x: [f64; 2], l: [f64; 2]) -> bool {
     (-eps..=l[0] + eps).contains(&x[0]) && (-eps..=l[1] + eps).contains(&x[1])
 }
 
-/// The part of the segment a-b inside the box [0, l0] x [0, l1] (Liang-Barsky), if any.
-fn clip_to_box(a: [f64; 2], b: [f64; 2], l: [f64; 2]) -> Option<([f64; 2], [f64; 2])> {
-    let (mut t0, mut t1) = (0.0f64, 1.0f64);
-    for k in 0..2 {
-        let d = b[k] - a[k];
-        for (p, q) in [(-d, a[k]), (d, l[k] - a[k])] {
-            if p == 0.0 {
-                if q < 0.0 {
-                    return None;
-                }
-            } else {
-                let t = q / p;
-                if p < 0.0 {
-                    t0 = t0.max(t);
-                } else {
-                    t1 = t1.min(t);
-                }
-            }
-        }
-    }
-    (t0 < t1).then(|| {
-        let at = |t: f64| [a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])];
-        (at(t0), at(t1))
-    })
-}
-
-/// Render helpers re-exported for the CLI.
+/// Renders a figure to the SVG file `path` ([`render_svg`]).
 pub fn save(fig: &Figure, path: &Path) -> Result<()> {
     render_svg(fig, path)
 }
 
-/// Render a network picture.
+/// Renders a network picture to the SVG file `path` ([`render_network_svg`]).
 pub fn save_network(pic: &NetworkPicture, path: &Path) -> Result<()> {
     render_network_svg(pic, path)
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn guide_specs() {
-        assert_eq!(
-            Guide::parse("4").unwrap(),
-            Guide {
-                class: None,
-                exponent: 4.0
-            }
-        );
-        assert_eq!(
-            Guide::parse("typeI=3.5").unwrap(),
-            Guide {
-                class: Some("typeI".into()),
-                exponent: 3.5
-            }
-        );
-        assert!(Guide::parse("typeI=").is_err());
-        assert!(Guide::parse("x").is_err());
-        assert!(Guide::parse("inf").is_err());
-    }
-
-    #[test]
-    fn anchor_recovers_the_prefactor_and_is_weighted() {
-        // exact points on 0.7 g^3, plus one wild point with a huge error bar
-        let mut pts: Vec<(f64, f64, f64)> = (1..=6)
-            .map(|k| {
-                let g = 0.05 * k as f64;
-                let p = 0.7 * g.powi(3);
-                (g, p, 0.01 * p)
-            })
-            .collect();
-        let c = anchor(&pts, 3.0).unwrap();
-        assert!((c - 0.7).abs() < 1e-12, "{c}");
-        pts.push((0.4, 100.0, 1e6));
-        let c = anchor(&pts, 3.0).unwrap();
-        assert!((c - 0.7).abs() < 1e-3, "{c}");
-        // the wrong exponent does not reproduce the prefactor
-        assert!((anchor(&pts[..6], 4.0).unwrap() - 0.7).abs() > 0.5);
-        assert!(anchor(&[], 3.0).is_none());
-    }
-
-    #[test]
-    fn clipping_to_the_box() {
-        let l = [2.0, 1.0];
-        let (a, b) = clip_to_box([1.0, 0.5], [3.0, 0.5], l).unwrap();
-        assert_eq!((a, b), ([1.0, 0.5], [2.0, 0.5]));
-        let (a, b) = clip_to_box([-1.0, -1.0], [3.0, 3.0], l).unwrap();
-        assert!((a[0] - 0.0).abs() < 1e-12 && (a[1] - 0.0).abs() < 1e-12);
-        assert!((b[0] - 1.0).abs() < 1e-12 && (b[1] - 1.0).abs() < 1e-12);
-        assert!(clip_to_box([3.0, 0.5], [4.0, 0.5], l).is_none());
-        assert!(inside([2.0, 1.0], l) && !inside([2.1, 0.5], l));
-    }
-
-    #[test]
-    fn periodic_network_stays_in_the_box() {
-        let file = crate::geometry::generate::hexagonal(4, 4, 0.0, 1.0).unwrap();
-        let p = Packing::from_file(file, Path::new("hex4")).unwrap();
-        let l = p.periodic_box.clone().unwrap();
-        let forces: Vec<f64> = (0..p.contacts.len()).map(|k| 1.0 + k as f64).collect();
-        let pic = network_picture(&p, &forces, "t").unwrap();
-        let eps = 1e-9;
-        for s in &pic.segments {
-            for q in [s.a, s.b] {
-                assert!(q[0] >= -eps && q[0] <= l[0] + eps && q[1] >= -eps && q[1] <= l[1] + eps);
-            }
-        }
-        // every contact is drawn, the boundary-crossing ones in two pieces whose lengths add
-        // up to the branch length
-        let mut total = 0.0;
-        for s in &pic.segments {
-            total += ((s.b[0] - s.a[0]).powi(2) + (s.b[1] - s.a[1]).powi(2)).sqrt();
-        }
-        let want: f64 = p.contacts.iter().map(|c| c.branch_length).sum();
-        assert!((total - want).abs() < 1e-9 * want, "{total} vs {want}");
-        assert!(pic.segments.len() > p.contacts.len());
-    }
-
-    #[test]
-    fn several_exact_curves_and_scaled_refuses_them() {
-        let rows = |c: &str| {
-            (0..4)
-                .map(|b| HistogramRow {
-                    class: c.into(),
-                    bin: b,
-                    f_lo: 0.5 * b as f64,
-                    f_hi: 0.5 * (b + 1) as f64,
-                    count: 10,
-                    density: 0.5,
-                    density_se: 0.05,
-                    x_lo: 0.5 * b as f64,
-                    x_hi: 0.5 * (b + 1) as f64,
-                    density_x: 0.5,
-                    density_x_se: 0.05,
-                })
-                .collect::<Vec<_>>()
-        };
-        let h = vec![("wall".to_string(), rows("wall"))];
-        let mut o = PdfOptions {
-            exact: vec!["snooker3-interparticle".into(), "snooker3-wall".into()],
-            ..Default::default()
-        };
-        let fig = pdf_figure(&h, &o).unwrap();
-        let labels: Vec<&str> = fig.series.iter().map(|s| s.label.as_str()).collect();
-        assert_eq!(
-            labels,
-            [
-                "wall",
-                "exact: snooker3-interparticle",
-                "exact: snooker3-wall"
-            ]
-        );
-        o.scaled = true;
-        assert!(pdf_figure(&h, &o).is_err());
-        o.scaled = false;
-        o.exact = vec!["nonsense".into()];
-        assert!(pdf_figure(&h, &o).is_err());
-    }
-}
+mod tests;
