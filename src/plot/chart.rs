@@ -107,6 +107,7 @@ impl Figure {
         Ok(())
     }
 
+    /// Both sides within `MIN_FIGURE_SIDE..=MAX_SIDE` pixels.
     fn check_size(&self) -> Result<(), DrawError> {
         let sides = MIN_FIGURE_SIDE..=MAX_SIDE;
         if sides.contains(&self.width) && sides.contains(&self.height) {
@@ -138,11 +139,15 @@ pub fn render_svg_string(fig: &Figure) -> crate::Result<String> {
 
 /// A figure ready to draw.
 struct Prepared<'f> {
+    /// The figure.
     fig: &'f Figure,
     /// Drawable part of each series, in the order of `fig.series`.
     geoms: Vec<Geometry>,
+    /// Range of the x axis.
     xa: Axis,
+    /// Range of the y axis.
     ya: Axis,
+    /// Fonts and sizes, scaled with the figure.
     look: Look,
 }
 
@@ -201,6 +206,7 @@ fn y_values(geoms: &[Geometry], xa: &Axis) -> Vec<f64> {
     ys
 }
 
+/// Draws `fig` as an SVG document (plotters panics are caught and reported).
 fn render_figure(fig: &Figure) -> Result<String, DrawError> {
     let prep = prepare(fig)?;
     let (xa, ya) = (prep.xa, prep.ya);
@@ -277,11 +283,15 @@ where
 
 /// Tick counts and tick-label formats of both axes.
 struct TickPlan {
+    /// Number of x ticks plotters aims at.
     n_x: usize,
+    /// Number of y ticks plotters aims at.
     n_y: usize,
     /// Tick positions of the y axis (their labels decide its width).
     y_ticks: Vec<f64>,
+    /// Label of an x tick.
     x_tick_label: Box<dyn Fn(&f64) -> String>,
+    /// Label of a y tick.
     y_tick_label: Box<dyn Fn(&f64) -> String>,
 }
 

@@ -13,10 +13,11 @@
 //! empty or not positive on a log axis, a tiny canvas) are errors, never panics
 //! ([`Figure::validate`], [`NetworkPicture::validate`] check them up front).
 //!
-//! Layout: [`axis`] (scales and ranges) and [`ticks`] (tick labels), [`series`] (drawable
-//! geometry of a series), [`clip`] (the one Liang–Barsky clipper), [`chart`] (the chart
-//! renderer) with [`look`] (fonts, sizes, colours) and [`legend`], [`network`] (network
-//! pictures), [`font`] and [`draw_error`].
+//! Layout: `axis` (scales and ranges) and `ticks` (tick labels), `series` (the drawable
+//! geometry of a series), `clip` (the one Liang–Barsky clipper, also used by
+//! [`figures::network_picture`]), `chart` (the chart renderer) with `look` (fonts, sizes,
+//! colours) and `legend`, `network` (network pictures), `font` (the embedded font) and
+//! `draw_error` (why something cannot be drawn).
 #![warn(missing_docs)]
 
 mod axis;

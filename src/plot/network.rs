@@ -44,6 +44,7 @@ impl NetworkPicture {
         self.check_size().map_err(DrawError::into_setting)
     }
 
+    /// The size check of [`validate`](Self::validate), as the drawing code reports it.
     fn check_size(&self) -> Result<(), DrawError> {
         if (MIN_PICTURE_SIZE..=MAX_SIDE).contains(&self.size) {
             Ok(())
@@ -71,6 +72,8 @@ pub fn render_network_svg_string(pic: &NetworkPicture) -> crate::Result<String> 
     network_svg(pic).map_err(|e| e.at(Path::new(IN_MEMORY)))
 }
 
+/// `s` with the XML special characters escaped and control characters (except tab and
+/// newline) dropped.
 fn xml_escape(s: &str) -> String {
     let mut out = String::with_capacity(s.len());
     for c in s.chars() {
@@ -87,6 +90,7 @@ fn xml_escape(s: &str) -> String {
     out
 }
 
+/// Draws `pic` as an SVG document: frame, title, disks, caption, contacts.
 fn network_svg(pic: &NetworkPicture) -> Result<String, DrawError> {
     pic.check_size()?;
     let (disks, segs) = drawable_parts(pic);
@@ -210,6 +214,8 @@ struct Layout {
 }
 
 impl Layout {
+    /// The layout of `pic` with its drawable `disks` and `segs` in the box `bb` of width `w`
+    /// and height `h` (packing units).
     fn new(
         pic: &NetworkPicture,
         disks: &[([f64; 2], f64)],

@@ -26,11 +26,11 @@ pub struct HistogramRow {
     pub density: f64,
     /// Batch-means standard error of `density`, per force unit.
     pub density_se: f64,
-    /// Lower edge of the bin in x = f / <f> (<f> the class's mean force).
+    /// Lower edge of the bin in `x = f / <f>` (`<f>` the class's mean force).
     pub x_lo: f64,
-    /// Upper edge of the bin in x = f / <f>.
+    /// Upper edge of the bin in `x = f / <f>`.
     pub x_hi: f64,
-    /// P(x) = <f> P(f) in the bin (dimensionless).
+    /// `P(x) = <f> P(f)` in the bin (dimensionless).
     pub density_x: f64,
     /// Standard error of `density_x`.
     pub density_x_se: f64,
@@ -106,7 +106,7 @@ pub fn exact_density(name: &str) -> Result<Box<dyn Fn(f64) -> f64>> {
 pub struct PdfOptions {
     /// Classes to draw (empty: every class except "all" when others exist).
     pub classes: Vec<String>,
-    /// Plot P(f/<f>) instead of P(f).
+    /// Plot `P(f / <f>)` instead of P(f).
     pub scaled: bool,
     /// Logarithmic y axis.
     pub log_y: bool,
