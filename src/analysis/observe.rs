@@ -4,28 +4,81 @@
 //!
 //! Accumulators are plain sums and counts, so chains (and shards) merge exactly.
 
+#![warn(missing_docs)]
+
 use crate::analysis::diagnostics;
+use crate::error::{FneError, Result};
 use serde::{Deserialize, Serialize};
 
 /// What to histogram: classes, their members and bin ranges `[0, upper)`.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct HistogramSpec {
+    /// Name of each force class (e.g. "all", "wall").
     pub class_names: Vec<String>,
+    /// Force indices of each class (indices into the network's forces, below `n_forces`).
     pub members: Vec<Vec<usize>>,
-    /// Upper edge of the histogram of each class (forces units).
+    /// Upper edge of the histogram of each class, in force units (positive, finite).
     #[serde(with = "crate::io::bits::vec")]
     pub upper: Vec<f64>,
+    /// Bins per class on `[0, upper)` (at least 1).
     pub n_bins: usize,
     /// B: each chain keeps at most 2B batch slots of equal length; errors use its completed
-    /// batches (between B and 2B once it has 2B samples).
+    /// batches (between B and 2B once it has 2B samples). At least 1.
     pub n_batches: usize,
-    /// Most trace points kept per chain (even); traces hold between half of it and all of it.
+    /// Most trace points kept per chain (even, at least 2); traces hold between half of it
+    /// and all of it. Default [`TRACE_CAP`].
     pub trace_cap: usize,
+    /// Number of forces of the network (the length of every recorded sample).
     pub n_forces: usize,
 }
 
 /// Default [`HistogramSpec::trace_cap`].
 pub const TRACE_CAP: usize = 8192;
+
+impl HistogramSpec {
+    /// Refuse a spec the accumulators cannot use: per-class lists (`class_names`, `members`,
+    /// `upper`) of different lengths, a member index not below `n_forces`, an upper edge that
+    /// is not positive and finite, no bins, no batches, or a `trace_cap` that is odd or below
+    /// 2. The error names the field.
+    pub fn validate(&self) -> Result<()> {
+        let nc = self.class_names.len();
+        if self.members.len() != nc || self.upper.len() != nc {
+            return Err(FneError::setting(
+                "members/upper",
+                format!(
+                    "{nc} classes but {} member lists and {} upper edges",
+                    self.members.len(),
+                    self.upper.len()
+                ),
+            ));
+        }
+        if let Some(&i) = self.members.iter().flatten().find(|&&i| i >= self.n_forces) {
+            return Err(FneError::setting(
+                "members",
+                format!("force {i} is not below n_forces = {}", self.n_forces),
+            ));
+        }
+        if let Some(u) = self.upper.iter().find(|u| !(u.is_finite() && **u > 0.0)) {
+            return Err(FneError::setting(
+                "upper",
+                format!("histogram upper edges must be positive and finite, found {u}"),
+            ));
+        }
+        if self.n_bins == 0 {
+            return Err(FneError::setting("n_bins", "needs at least one bin"));
+        }
+        if self.n_batches == 0 {
+            return Err(FneError::setting("n_batches", "needs at least one batch"));
+        }
+        if self.trace_cap < 2 || self.trace_cap % 2 != 0 {
+            return Err(FneError::setting(
+                "trace_cap",
+                format!("must be even and at least 2, found {}", self.trace_cap),
+            ));
+        }
+        Ok(())
+    }
+}
 
 /// Accumulated observations of one chain.
 ///
@@ -36,41 +89,53 @@ pub const TRACE_CAP: usize = 8192;
 /// depend only on the number of samples, so chains of one run stay aligned and merge exactly.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct ChainObservations {
+    /// Samples recorded.
     pub samples: u64,
     /// Samples per batch slot (a power of two, starting at 1).
     pub batch_len: u64,
     /// Samples between trace points (a power of two, starting at 1).
     pub trace_stride: u64,
-    /// `class * n_bins + bin`.
+    /// Histogram counts, `class * n_bins + bin`.
     pub counts: Vec<u64>,
+    /// Per class: observations at or above the class's upper edge (not binned).
     pub overflow: Vec<u64>,
     /// Slots in use (`ceil(samples / batch_len)`, at most 2B): `(slot * n_classes + class) *
     /// n_bins + bin`.
     pub batch_counts: Vec<u64>,
+    /// Per class: sum of f over all samples and members, in force units.
     #[serde(with = "crate::io::bits::vec")]
     pub sum: Vec<f64>,
+    /// Per class: sum of f^2 over all samples and members, in force units squared.
     #[serde(with = "crate::io::bits::vec")]
     pub sum2: Vec<f64>,
     /// `slot * n_classes + class`: sums of the class mean per sample.
     #[serde(with = "crate::io::bits::vec")]
     pub batch_mean_sum: Vec<f64>,
+    /// Per class: largest force seen, in force units (-inf before the first sample).
     #[serde(with = "crate::io::bits::vec")]
     pub max_seen: Vec<f64>,
+    /// Per class: smallest force seen, in force units (+inf before the first sample).
     #[serde(with = "crate::io::bits::vec")]
     pub min_seen: Vec<f64>,
-    /// Per class: class mean of f and of f^2 at the trace points.
+    /// Per class: class mean of f at the trace points.
     pub trace_mean: Vec<Trace>,
+    /// Per class: class mean of f^2 at the trace points.
     pub trace_m2: Vec<Trace>,
     /// `slot * n_forces + i`: sum of f_i over the slot.
     #[serde(with = "crate::io::bits::vec")]
     pub force_batch_sum: Vec<f64>,
+    /// Per force: sum of f_i^2 over all samples, in force units squared.
     #[serde(with = "crate::io::bits::vec")]
     pub force_sum2: Vec<f64>,
 }
 
 /// A bit-exact serialisable series.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq, Default)]
-pub struct Trace(#[serde(with = "crate::io::bits::vec")] pub Vec<f64>);
+pub struct Trace(
+    /// The trace points, in sample order.
+    #[serde(with = "crate::io::bits::vec")]
+    pub Vec<f64>,
+);
 
 /// Add slots `2j` and `2j + 1` (each `w` wide) into slot `j`, for `j < pairs`; keep `pairs`.
 fn pair_slots<T: Copy + std::ops::Add<Output = T>>(v: &mut Vec<T>, w: usize, pairs: usize) {
@@ -83,6 +148,7 @@ fn pair_slots<T: Copy + std::ops::Add<Output = T>>(v: &mut Vec<T>, w: usize, pai
 }
 
 impl ChainObservations {
+    /// Empty accumulators for `spec` (which should pass [`HistogramSpec::validate`]).
     pub fn new(spec: &HistogramSpec) -> Self {
         let nc = spec.class_names.len();
         ChainObservations {
@@ -161,7 +227,7 @@ impl ChainObservations {
         (slot, keep)
     }
 
-    /// Record one sample of the forces.
+    /// Record one sample of the forces (`f` holds `spec.n_forces` forces).
     pub fn record(&mut self, spec: &HistogramSpec, f: &[f64]) {
         let nb = spec.n_bins;
         let nc = spec.class_names.len();
@@ -209,40 +275,61 @@ impl ChainObservations {
 /// Result for one force class, pooled over chains.
 #[derive(Debug, Clone, Serialize)]
 pub struct ClassResult {
+    /// The class's name.
     pub name: String,
+    /// Forces in the class.
     pub n_forces: usize,
+    /// Mean force <f> of the class, in force units.
     pub mean: f64,
+    /// Batch-means standard error of `mean`, in force units.
     pub mean_se: f64,
+    /// <f^2> of the class, in force units squared.
     pub second_moment: f64,
+    /// <f^2> - <f>^2, in force units squared.
     pub variance: f64,
+    /// Largest force seen in any sample, in force units.
     pub f_max_seen: f64,
+    /// Smallest force seen in any sample, in force units.
     pub f_min_seen: f64,
     /// Exact largest value of any force in the class (LP), when computed.
     pub f_max_exact: Option<f64>,
+    /// Upper edge of the class's histogram, in force units.
     pub histogram_upper: f64,
+    /// Observations at or above `histogram_upper` (not binned).
     pub overflow: u64,
-    /// R-hat / ESS of the class mean and class second moment (per-sample class averages).
+    /// R-hat / ESS of the class mean (per-sample class averages).
     pub mean_diag: diagnostics::Diagnostics,
+    /// R-hat / ESS of the class second moment (per-sample class averages).
     pub second_moment_diag: diagnostics::Diagnostics,
+    /// The histogram of f.
     pub bins: Vec<Bin>,
 }
 
 /// One histogram bin of a class: density of f with its standard error.
 #[derive(Debug, Clone, Serialize)]
 pub struct Bin {
+    /// Lower edge, in force units.
     pub lo: f64,
+    /// Upper edge, in force units.
     pub hi: f64,
+    /// Observations in the bin (all chains, samples and class members).
     pub count: u64,
+    /// Density of f, per force unit (integrates to the binned fraction).
     pub density: f64,
+    /// Batch-means standard error of `density`, per force unit.
     pub density_se: f64,
 }
 
 /// The slowest-mixing individual force by batch-means ESS.
 #[derive(Debug, Clone, Serialize)]
 pub struct SlowestForce {
+    /// Index of the force.
     pub force: usize,
+    /// Its batch-means ESS (samples of all chains).
     pub ess: f64,
+    /// Its mean, in force units.
     pub mean: f64,
+    /// Batch-means standard error of `mean`, in force units.
     pub mean_se: f64,
 }
 
@@ -290,8 +377,9 @@ fn batch_variance(
     diagnostics::batch_means_variance_flat(buf, m)
 }
 
-/// Pool chains into per-class results. Every chain must have the same number of samples
-/// (chains of one run do).
+/// Pool chains into per-class results, the slowest force and the batch report. Every chain
+/// must have the same number of samples (chains of one run do) and have been recorded with
+/// `spec`; `f_max_exact` holds the exact class maxima where known (by class index).
 pub fn summarise(
     spec: &HistogramSpec,
     chains: &[ChainObservations],
@@ -471,6 +559,34 @@ fn slowest_force(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn validate_names_the_bad_field() {
+        let spec = HistogramSpec {
+            class_names: vec!["all".into()],
+            members: vec![vec![0, 1]],
+            upper: vec![2.0],
+            n_bins: 4,
+            n_batches: 3,
+            trace_cap: TRACE_CAP,
+            n_forces: 2,
+        };
+        spec.validate().unwrap();
+        let bad = |f: fn(&mut HistogramSpec)| {
+            let mut s = spec.clone();
+            f(&mut s);
+            match s.validate() {
+                Err(FneError::Setting { name, .. }) => name,
+                other => panic!("expected a setting error, got {other:?}"),
+            }
+        };
+        assert_eq!(bad(|s| s.upper.push(1.0)), "members/upper");
+        assert_eq!(bad(|s| s.members[0].push(2)), "members");
+        assert_eq!(bad(|s| s.upper[0] = f64::NAN), "upper");
+        assert_eq!(bad(|s| s.n_bins = 0), "n_bins");
+        assert_eq!(bad(|s| s.n_batches = 0), "n_batches");
+        assert_eq!(bad(|s| s.trace_cap = 7), "trace_cap");
+    }
 
     /// Two classes of two forces; sample t has forces (t mod 7, t mod 3, ...) / 7 so that every
     /// sample is known.

@@ -38,6 +38,8 @@
 //! sequence can be formed) fall back to the cap S·log10(S), as in Stan and ArviZ; they carry no
 //! information. (`posterior`'s R code gives S/2 there, an artefact of R's `1:0` indexing.)
 
+#![warn(missing_docs)]
+
 mod batch;
 mod chains;
 mod ess;
@@ -46,7 +48,9 @@ mod rhat;
 #[cfg(test)]
 mod tests;
 
-pub use batch::{batch_means_ess, batch_means_variance, batch_means_variance_flat, BatchMeans, BatchVariance};
+pub use batch::{
+    batch_means_ess, batch_means_variance, batch_means_variance_flat, BatchMeans, BatchVariance,
+};
 pub use ess::{ess_basic, ess_bulk, ess_quantile, ess_tail};
 pub use normal::inv_normal_cdf;
 pub use rhat::{rank_normalized_split_rhat, rhat_bulk, rhat_tail, split_rhat};

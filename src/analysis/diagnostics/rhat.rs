@@ -1,6 +1,8 @@
 //! R̂: the classic split-R̂ and the rank-normalised bulk and tail R̂ of Vehtari et al. (2021).
 
-use super::chains::{fold, is_degenerate, mean, nan_max, sample_var, split_chains, z_scale, Chains};
+use super::chains::{
+    fold, is_degenerate, mean, nan_max, sample_var, split_chains, z_scale, Chains,
+};
 
 /// within-chain variance and B/n the variance of the chain means.
 pub(super) fn rhat_core(chains: &Chains) -> f64 {
