@@ -70,7 +70,7 @@ impl HistogramSpec {
         if self.n_batches == 0 {
             return Err(FneError::setting("n_batches", "needs at least one batch"));
         }
-        if self.trace_cap < 2 || self.trace_cap % 2 != 0 {
+        if self.trace_cap < 2 || !self.trace_cap.is_multiple_of(2) {
             return Err(FneError::setting(
                 "trace_cap",
                 format!("must be even and at least 2, found {}", self.trace_cap),

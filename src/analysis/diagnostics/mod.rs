@@ -45,8 +45,6 @@ mod chains;
 mod ess;
 mod normal;
 mod rhat;
-#[cfg(test)]
-mod tests;
 
 pub use batch::{
     batch_means_ess, batch_means_variance, batch_means_variance_flat, BatchMeans, BatchVariance,
@@ -56,8 +54,6 @@ pub use normal::inv_normal_cdf;
 pub use rhat::{rank_normalized_split_rhat, rhat_bulk, rhat_tail, split_rhat};
 
 use chains::{fold, nan_max, nan_min, split_chains, z_scale};
-#[cfg(test)]
-use chains::{mean, sample_var};
 use ess::{ess_core, ess_quantile_split};
 use rhat::rhat_core;
 use serde::Serialize;
@@ -97,3 +93,6 @@ impl Diagnostics {
         self.rhat < 1.01 && self.ess_bulk >= min_ess && self.ess_tail >= min_ess
     }
 }
+
+#[cfg(test)]
+mod tests;

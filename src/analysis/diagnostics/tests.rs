@@ -1,6 +1,7 @@
 //! Unit tests of the diagnostics: known values, an independent reference implementation,
 //! AR(1) chains and degenerate input.
 
+use super::chains::{mean, sample_var};
 use super::*;
 use rand::{RngExt, SeedableRng};
 use rand_distr::StandardNormal;

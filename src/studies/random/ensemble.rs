@@ -233,7 +233,11 @@ pub fn line_at_zero(d: &[f64], b: &XBinning) -> (f64, f64) {
 /// Least-squares fit ln d = c0 + c1 x + c2 x^2 over `bins` of the density `d` on `b`:
 /// (c0, c1, c2); NaN with fewer than 4 bins, a bin outside `d` or a non-positive density.
 pub fn tail_fit(d: &[f64], bins: &[usize], b: &XBinning) -> [f64; 3] {
-    if bins.len() < 4 || bins.iter().any(|&k| d.get(k).is_none_or(|&x| !(x > 0.0))) {
+    if bins.len() < 4
+        || bins
+            .iter()
+            .any(|&k| d.get(k).is_none_or(|&x| x.is_nan() || x <= 0.0))
+    {
         return [f64::NAN; 3];
     }
     // normal equations in the centred variable for conditioning
@@ -274,8 +278,9 @@ fn solve3(mut m: [[f64; 3]; 3], mut r: [f64; 3]) -> Option<[f64; 3]> {
         for row in 0..3 {
             if row != col {
                 let f = m[row][col] / m[col][col];
-                for k in 0..3 {
-                    m[row][k] -= f * m[col][k];
+                let pivot = m[col];
+                for (x, p) in m[row].iter_mut().zip(pivot) {
+                    *x -= f * p;
                 }
                 r[row] -= f * r[col];
             }

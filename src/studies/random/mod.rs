@@ -48,8 +48,6 @@ mod ensemble;
 mod matrices;
 mod output;
 mod realization;
-#[cfg(test)]
-mod tests;
 
 pub use comparison::{compare, ks_distance, l1_distance, Comparison};
 pub use ensemble::{
@@ -339,3 +337,6 @@ impl RandomSettings {
         self.sample.validate()
     }
 }
+
+#[cfg(test)]
+mod tests;

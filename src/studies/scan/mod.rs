@@ -19,8 +19,6 @@ mod histogram;
 mod omega;
 mod output;
 mod points;
-#[cfg(test)]
-mod tests;
 mod windows;
 
 pub use anisotropy::Anisotropy;
@@ -148,3 +146,6 @@ impl ScanSettings {
         self.sample.validate()
     }
 }
+
+#[cfg(test)]
+mod tests;

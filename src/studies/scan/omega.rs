@@ -52,9 +52,10 @@ pub struct OmegaCurve {
 ///   narrow windows does not pay for a failed full-width attempt each time.
 /// - The offset of window w against w - 1 is ln P_{w-1}(S) - ln P_w(S), P the fraction of a
 ///   window's samples in the shared bins S (with hard walls both are Z(S) over the window's
-///   Z); each bin is the inverse-variance weighted mean of the windows covering it. Its error relative to the reference bin counts
-///   the offsets between the two bins' windows once, and within each window the correlation
-///   of the fractions involved (batch means of their linear combination).
+///   Z); each bin is the inverse-variance weighted mean of the windows covering it. Its error
+///   relative to the reference bin counts the offsets between the two bins' windows once, and
+///   within each window the correlation of the fractions involved (batch means of their
+///   linear combination).
 ///
 /// Why K = N/8: in a steep tail, a window of N samples advances by about
 /// x ln(1/q) / (m + 1) (density ~ x^m, q = K/N), and each offset has a variance ~ 2/(qN); the
@@ -64,8 +65,8 @@ pub struct OmegaCurve {
 /// factor 2 across a window. The floor of 50 counts keeps the Poisson error of a shared bin
 /// below ~0.15 in ln and gives the batch-means errors a few counts per batch.
 ///
-/// Errors: invalid settings ([`ScanSettings::validate`]) are a setting error; otherwise
-/// ([`FneError::ScanWindows`](crate::error::FneError::ScanWindows), naming tau): fewer than `min_shared` counts leave the
+/// Errors: invalid settings ([`ScanSettings::validate`]) are a setting error. The windows get
+/// stuck ([`FneError::ScanWindows`], naming tau) when fewer than `min_shared` counts leave the
 /// lowest bin of a window (the density falls by more than the samples resolve within a bin),
 /// a window narrowed to its minimum still has fewer than `min_shared` counts in the shared
 /// bins (it rises that steeply), or `max_windows` windows do not reach `to`.
@@ -160,8 +161,8 @@ fn reference_bin(s: &ScanSettings, grid: &Grid, ln: &[f64]) -> usize {
 ///
 /// off_w = d_1 + ... + d_w with d_i = ln P_{i-1}(S_i) - ln P_i(S_i), so ln[g] - ln[ref] is a
 /// sum over windows of linear combinations of ln fractions of that window's samples:
-/// a_w(g) ln p_w(g) - a_w(ref) ln p_w(ref) + (A_{w+1}(g) - A_{w+1}(ref)) ln P_w(S_{w+1})
-/// - (A_w(g) - A_w(ref)) ln P_w(S_w), where A_i = sum_{w >= i} a_w. Windows are independent;
+/// a_w(g) ln p_w(g) - a_w(ref) ln p_w(ref) + (A_{w+1}(g) - A_{w+1}(ref)) ln P_w(S_{w+1}) -
+/// (A_w(g) - A_w(ref)) ln P_w(S_w), where A_i = sum_{w >= i} a_w. Windows are independent;
 /// within a window these fractions are correlated (a chain that lingers at one end of the
 /// window moves them all), so each combination's variance is taken from batch means of the
 /// combination itself (see `combination_variance`).

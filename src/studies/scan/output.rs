@@ -11,7 +11,10 @@ use std::path::Path;
 /// f_cos2_over_f, error`), and one row with only tau and the quoted error for a tau without
 /// an ensemble.
 pub fn scan_csv(points: &[ScanPoint]) -> String {
-    let mut csv = String::from("tau,class,mean,mean_se,variance,ess_second_moment,dimension,implicit_zeros,fabric_xx,fabric_yy,fabric_xy,f_cos2_over_f,error\n");
+    let mut csv = String::from(
+        "tau,class,mean,mean_se,variance,ess_second_moment,dimension,implicit_zeros,\
+         fabric_xx,fabric_yy,fabric_xy,f_cos2_over_f,error\n",
+    );
     for p in points {
         if p.classes.is_empty() {
             csv.push_str(&format!(

@@ -31,8 +31,6 @@
 mod bisection;
 mod extremum;
 mod output;
-#[cfg(test)]
-mod tests;
 
 pub use bisection::{bisect, feasible_at};
 pub use output::{extremal_csv, threshold_json, write_threshold_outputs};
@@ -281,12 +279,26 @@ fn stress_volume(p: &Packing) -> Result<f64> {
     }
 }
 
+/// The network of the threshold LPs and τ as a linear function of its forces.
+#[derive(Debug, Clone)]
+pub struct ThresholdNetwork {
+    /// Balance, pressure and (if the packing fixes it) shear rows: the anisotropy row left
+    /// out.
+    pub network: ForceNetwork,
+    /// τ(f) = Σ g_c f_c: (force index, g_c in 1 / force units) pairs.
+    pub tau_coeffs: Vec<(usize, f64)>,
+    /// The fixed pressure p = (σ11 + σ22)/2, in stress units.
+    pub pressure: f64,
+    /// The fixed shear σ12 in the rotated axes, or None if the shear is free.
+    pub shear: Option<f64>,
+    /// Stress axes, degrees counter-clockwise from the packing's x axis.
+    pub angle_deg: f64,
+}
+
 /// The network without the anisotropy row (balance, pressure, shear if fixed) and the
-/// coefficients of τ(f) = Σ g_c f_c.
-pub fn threshold_network(
-    p: &Packing,
-    angle_deg: Option<f64>,
-) -> Result<(ForceNetwork, Vec<(usize, f64)>, f64, Option<f64>, f64)> {
+/// coefficients of τ(f) = Σ g_c f_c, with the stress axes at `angle_deg` (default: the
+/// target's angle).
+pub fn threshold_network(p: &Packing, angle_deg: Option<f64>) -> Result<ThresholdNetwork> {
     let (pressure, shear, file_angle) = stress_target(p)?;
     let angle = angle_deg.unwrap_or(file_angle);
     if !angle.is_finite() {
@@ -304,7 +316,13 @@ pub fn threshold_network(
         .into_iter()
         .map(|(c, g)| (c, g / pressure))
         .collect();
-    Ok((net, tau_coeffs, pressure, shear, angle))
+    Ok(ThresholdNetwork {
+        network: net,
+        tau_coeffs,
+        pressure,
+        shear,
+        angle_deg: angle,
+    })
 }
 
 /// The exact biaxial thresholds `τ_min ≤ 0 ≤ τ_max` (if τ = 0 is feasible) of a 2D packing
@@ -320,7 +338,13 @@ pub fn threshold(
     settings: &ThresholdSettings,
 ) -> Result<Threshold> {
     settings.validate()?;
-    let (net, tau_coeffs, pressure, shear, angle) = threshold_network(p, angle_deg)?;
+    let ThresholdNetwork {
+        network: net,
+        tau_coeffs,
+        pressure,
+        shear,
+        angle_deg: angle,
+    } = threshold_network(p, angle_deg)?;
     let (eq, eq_rhs) = lp_equalities(&net, settings.rank_rtol)?;
     let max = extremum(
         &net,
@@ -381,3 +405,6 @@ pub fn triangular_lattice_thresholds(angle_deg: f64) -> (f64, f64) {
     let tmin = -1.0 / (2.0 * max_cos(2.0 * angle_deg));
     (tmin, tmax)
 }
+
+#[cfg(test)]
+mod tests;
