@@ -1,5 +1,5 @@
 //! Observables of the ensemble: per force class, the histogram of f (P(f) and, by rescaling
-//! the axis, P(f/<f>)) with batch-means standard errors, moments, extremes, traces for R-hat
+//! the axis, P(f/\<f>)) with batch-means standard errors, moments, extremes, traces for R-hat
 //! and ESS, and per-force batch means for the slowest force's ESS.
 //!
 //! Accumulators are plain sums and counts, so chains (and shards) merge exactly.
@@ -279,13 +279,13 @@ pub struct ClassResult {
     pub name: String,
     /// Forces in the class.
     pub n_forces: usize,
-    /// Mean force <f> of the class, in force units.
+    /// Mean force \<f> of the class, in force units.
     pub mean: f64,
     /// Batch-means standard error of `mean`, in force units.
     pub mean_se: f64,
     /// <f^2> of the class, in force units squared.
     pub second_moment: f64,
-    /// <f^2> - <f>^2, in force units squared.
+    /// \<f^2> - \<f>^2, in force units squared.
     pub variance: f64,
     /// Largest force seen in any sample, in force units.
     pub f_max_seen: f64,

@@ -2,8 +2,8 @@
 //! structure of the balance block is thrown away?
 //!
 //! A [`Template`] holds a packing's constraint system. Each [`EnsembleSpec`] builds, per
-//! realization, a [`ForceNetwork`] with the packing's number of forces whose balance block is
-//! replaced ([`random_network`]):
+//! realization, a [`ForceNetwork`](crate::constraints::ForceNetwork) with the packing's
+//! number of forces whose balance block is replaced ([`random_network`]):
 //!
 //! - [`RandomKind::Packing`]: the packing's own matrix (the reference; realizations differ
 //!   only in the chain seeds, so their spread is pure sampling noise);
@@ -22,12 +22,13 @@
 //! stress rows from the random directions (the fictitious packing then carries the target
 //! stress in its own axes). docs/random-matrices.md argues the choice.
 //!
-//! Observables are in x = f/<f>, with <f> the realization's ensemble mean over all n forces,
+//! Observables are in x = f/\<f>, with \<f> the realization's ensemble mean over all n forces,
 //! on a common binning [0, x_max) ([`XBinning`]). Each realization is sampled with
-//! [`run::sample`] on `fine_bins` bins in f and re-binned into x by overlap (uniform
-//! density inside a fine bin). Forces pinned as implicit zeros are exactly 0 in every sample:
-//! they are removed from bin 0 and reported as a delta weight `zero_fraction` (the histogram
-//! stays normalised over all n forces, so it integrates to 1 - zero_fraction - overflow).
+//! [`run::sample`](crate::run::sample) on `fine_bins` bins in f and re-binned into x by
+//! overlap (uniform density inside a fine bin). Forces pinned as implicit zeros are exactly
+//! 0 in every sample: they are removed from bin 0 and reported as a delta weight
+//! `zero_fraction` (the histogram stays normalised over all n forces, so it integrates to
+//! 1 - zero_fraction - overflow).
 //!
 //! Realizations whose polytope is empty, unbounded, inconsistent, or where a solver failed
 //! have no P(x): they are counted by [`Outcome`], never dropped silently.
@@ -76,7 +77,7 @@ pub const DEFAULT_SEED: u64 = 1;
 pub const DEFAULT_SAMPLES_PER_CHAIN: u64 = 4000;
 /// Default `chains` of [`RandomSettings::sample`]: chains per realization.
 pub const DEFAULT_CHAINS: usize = 2;
-/// Default [`XBinning::x_max`]: upper end of the common binning in x = f/<f>.
+/// Default [`XBinning::x_max`]: upper end of the common binning in x = f/\<f>.
 pub const DEFAULT_X_MAX: f64 = 6.0;
 /// Default [`XBinning::n_bins`]: bins of the common binning in x.
 pub const DEFAULT_X_BINS: usize = 60;
@@ -230,10 +231,10 @@ pub fn ensembles(
     v
 }
 
-/// Common binning in x = f/<f>: `n_bins` bins on `[0, x_max)`.
+/// Common binning in x = f/\<f>: `n_bins` bins on `[0, x_max)`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct XBinning {
-    /// Upper end of the binning in x = f/<f> (> 0, finite). Default [`DEFAULT_X_MAX`].
+    /// Upper end of the binning in x = f/\<f> (> 0, finite). Default [`DEFAULT_X_MAX`].
     pub x_max: f64,
     /// Number of bins (at least 4). Default [`DEFAULT_X_BINS`].
     pub n_bins: usize,
@@ -283,7 +284,7 @@ pub struct RandomSettings {
     /// Seed of the study; realization r uses [`realization_seed`]`(seed, r)`. Default
     /// [`DEFAULT_SEED`].
     pub seed: u64,
-    /// The common binning in x = f/<f>.
+    /// The common binning in x = f/\<f>.
     pub binning: XBinning,
     /// Bins in f per realization before re-binning into x (at least `binning.n_bins`).
     /// Default [`DEFAULT_FINE_BINS`].

@@ -1,4 +1,4 @@
-//! One realization: its random network sampled and its P(f) re-binned into x = f/<f>, or the
+//! One realization: its random network sampled and its P(f) re-binned into x = f/\<f>, or the
 //! reason it has no ensemble.
 
 use super::{random_network, realization_seed, EnsembleSpec, RandomSettings, Template, XBinning};
@@ -44,9 +44,9 @@ pub struct Realization {
     pub dimension: usize,
     /// Rank of the balance block of this realization (from the null-space summary).
     pub balance_rank: usize,
-    /// <f> over all forces (force units).
+    /// \<f> over all forces (force units).
     pub mean_force: f64,
-    /// Variance of x = f/<f> over all forces and samples.
+    /// Variance of x = f/\<f> over all forces and samples.
     pub variance_x: f64,
     /// Fraction of forces pinned to zero (delta weight at x = 0).
     pub zero_fraction: f64,

@@ -20,7 +20,7 @@ pub struct ScanPoint {
     pub classes: Vec<ClassMoments>,
     /// Force-weighted fabric (1/N_c) sum_c <f_c> u_c u_c^T: [xx, yy, xy], in force units.
     pub fabric: [f64; 3],
-    /// <f cos^2 phi> / <f> over all contacts, phi the angle to the (rotated) x axis.
+    /// \<f cos^2 phi> / \<f> over all contacts, phi the angle to the (rotated) x axis.
     pub f_cos2_over_f: f64,
     /// Why this tau has no ensemble (the error message), or None.
     pub error: Option<String>,

@@ -93,8 +93,8 @@ impl<'a> FixedTau<'a> {
     }
 }
 
-/// Cross-check of [`threshold`] by bisection on τ with the max-min-force LP: the upper
-/// threshold in [0, 1), the lower in (−1, 0], each to `settings.bisect_tol`.
+/// Cross-check of [`threshold`](super::threshold()) by bisection on τ with the max-min-force
+/// LP: the upper threshold in [0, 1), the lower in (−1, 0], each to `settings.bisect_tol`.
 ///
 /// Errors: invalid settings ([`ThresholdSettings::validate`]), no strictly repulsive network
 /// at τ = 0 (then bisection from 0 is meaningless: [`FneError::Infeasible`]), solver
