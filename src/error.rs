@@ -81,6 +81,18 @@ pub enum FneError {
     /// A checkpoint could not be used to resume.
     #[error("cannot resume from {path}: {problem}")]
     Resume { path: PathBuf, problem: String },
+
+    /// A method that is only attempted does not apply to this input or gave up, e.g. the
+    /// local (wheel) basis of a packing that is not a triangulation, or the analytic-centre
+    /// start where the Newton iteration stalls; the caller falls back to another method.
+    /// It proves nothing about the input. `reason` is the whole message.
+    #[error("{reason}")]
+    Unavailable {
+        /// The method that was attempted, e.g. "local (wheel) basis", "analytic centre".
+        method: String,
+        /// Why it does not apply or gave up (the whole message).
+        reason: String,
+    },
 }
 
 /// Result alias used throughout the library.

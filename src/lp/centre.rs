@@ -21,6 +21,7 @@
 //! (the projector's independent rows are).
 
 use crate::constraints::{ForceNetwork, SparseRows};
+use crate::error::{FneError, Result};
 use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
 use faer::linalg::cholesky::llt::factor::LltRegularization;
 use faer::perm::PermRef;
@@ -32,68 +33,143 @@ use faer::sparse::linalg::cholesky::{
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
 use faer::{Conj, MatMut, Par, Side};
 
+/// Default [`CentreSettings::max_iterations`].
+pub const DEFAULT_MAX_ITERATIONS: usize = 60;
+/// Default [`CentreSettings::stall_window`].
+pub const DEFAULT_STALL_WINDOW: usize = 10;
+/// Default [`CentreSettings::decrement_tol`]: then every `x_j` is within a factor 2 of its
+/// value at the centre's Newton step.
+pub const DEFAULT_DECREMENT_TOL: f64 = 0.5;
+/// Default [`CentreSettings::feasibility_tol`].
+pub const DEFAULT_FEASIBILITY_TOL: f64 = 1e-11;
+
 /// Settings of the Newton iteration.
 #[derive(Debug, Clone, Copy, serde::Serialize)]
 pub struct CentreSettings {
-    /// Most Newton iterations (each one numeric Cholesky factorisation). Default 60.
+    /// Most Newton iterations (each one numeric Cholesky factorisation); at least 1. Default
+    /// [`DEFAULT_MAX_ITERATIONS`].
     pub max_iterations: usize,
     /// Give up when the primal residual has not halved over this many iterations (an empty
     /// polytope or implicit zeros: some `x_j` are driven to 0 and the steps shrink). 0 never.
-    /// Default 10.
+    /// Default [`DEFAULT_STALL_WINDOW`].
     pub stall_window: usize,
     /// Stop once `|M x − c| / max(|c|, 1)` is below `feasibility_tol` and the Newton
-    /// decrement `λ = |X⁻¹ Δx|` is below this. Default 0.5 (then every `x_j` is within a factor
-    /// 2 of its value at the centre's Newton step).
+    /// decrement `λ = |X⁻¹ Δx|` is below this (dimensionless); in (0, 1), so that the final
+    /// full step keeps every `x_j > 0`. Default [`DEFAULT_DECREMENT_TOL`].
     pub decrement_tol: f64,
-    /// Relative primal residual (rows of unit norm, x in force units) counted as feasible.
-    /// Default 1e-11.
+    /// Relative primal residual (rows of unit norm, x in force units) counted as feasible;
+    /// positive and finite. Default [`DEFAULT_FEASIBILITY_TOL`].
     pub feasibility_tol: f64,
 }
 
 impl Default for CentreSettings {
     fn default() -> Self {
         CentreSettings {
-            max_iterations: 60,
-            stall_window: 10,
-            decrement_tol: 0.5,
-            feasibility_tol: 1e-11,
+            max_iterations: DEFAULT_MAX_ITERATIONS,
+            stall_window: DEFAULT_STALL_WINDOW,
+            decrement_tol: DEFAULT_DECREMENT_TOL,
+            feasibility_tol: DEFAULT_FEASIBILITY_TOL,
         }
+    }
+}
+
+impl CentreSettings {
+    /// [`FneError::Setting`] naming the first field out of its range (see the field docs).
+    pub fn validate(&self) -> Result<()> {
+        if self.max_iterations == 0 {
+            return Err(FneError::setting(
+                "centre.max_iterations",
+                "must be at least 1 Newton iteration",
+            ));
+        }
+        let d = self.decrement_tol;
+        if !(d.is_finite() && d > 0.0 && d < 1.0) {
+            return Err(FneError::setting(
+                "centre.decrement_tol",
+                format!("{d:e} is not in (0, 1)"),
+            ));
+        }
+        let t = self.feasibility_tol;
+        if !(t.is_finite() && t > 0.0) {
+            return Err(FneError::setting(
+                "centre.feasibility_tol",
+                format!("{t:e} is not positive and finite"),
+            ));
+        }
+        Ok(())
     }
 }
 
 /// The point found.
 #[derive(Debug, Clone)]
 pub struct Centre {
-    /// Forces (all of them; pinned ones 0).
+    /// Forces, in force units (all of them; pinned ones 0).
     pub forces: Vec<f64>,
-    /// Smallest free force and smallest distance `(h − g.f)/|g|` to an inequality row.
+    /// Smallest free force and smallest distance `(h − g.f)/|g|` to an inequality row, in
+    /// force units.
     pub margin: f64,
     /// Newton iterations (= numeric factorisations).
     pub iterations: usize,
-    /// `|M x − c| / max(|c|, 1)` at the end (scaled rows, force units).
+    /// `|M x − c| / max(|c|, 1)` at the end (scaled rows, force units; dimensionless).
     pub residual: f64,
-    /// Newton decrement at the last step.
+    /// Newton decrement `|X⁻¹ Δx|` at the last step (dimensionless).
     pub decrement: f64,
+}
+
+/// Why the Newton iteration gave up ([`FneError::Unavailable`]).
+fn gave_up(reason: impl Into<String>) -> FneError {
+    FneError::Unavailable {
+        method: "analytic centre".into(),
+        reason: reason.into(),
+    }
+}
+
+/// The centre's equality system `M x = c`: unit-norm rows on the variables (the free forces,
+/// then one slack per inequality row that constrains them), right-hand sides in force units.
+struct CentreSystem {
+    m_rows: SparseRows,
+    c: Vec<f64>,
+    /// The free forces, in variable order.
+    free: Vec<usize>,
+    /// Balance rows among the first rows of `m_rows`.
+    n_bal: usize,
+    /// The force unit the variables are measured in.
+    unit: f64,
 }
 
 /// The analytic centre of `{f >= 0 on the free forces, rows f = rhs, g.f <= h}` of `net`,
 /// with `rows` linearly independent equality rows on the free forces (unit norm or not;
-/// balance rows first, `n_balance` of them) equivalent to `A f = b`. `Err` says why the
-/// iteration gave up; it proves nothing about the polytope.
+/// balance rows first, `n_balance` of them) equivalent to `A f = b`.
+///
+/// Errors: [`FneError::Unavailable`] says why the iteration gave up (it proves nothing about
+/// the polytope); [`FneError::State`] for rows and right-hand sides that do not match;
+/// [`FneError::Setting`] for bad `settings`.
 pub fn analytic_centre(
     net: &ForceNetwork,
     rows: &SparseRows,
     rhs: &[f64],
     n_balance: usize,
     settings: &CentreSettings,
-) -> Result<Centre, String> {
+) -> Result<Centre> {
+    settings.validate()?;
+    let system = centre_system(net, rows, rhs, n_balance)?;
+    newton(net.n_forces(), &system, settings)
+}
+
+/// Build `M x = c` from the equality rows and the inequality rows of `net`.
+fn centre_system(
+    net: &ForceNetwork,
+    rows: &SparseRows,
+    rhs: &[f64],
+    n_balance: usize,
+) -> Result<CentreSystem> {
     let n = net.n_forces();
     if rhs.len() != rows.n_rows() {
-        return Err(format!(
+        return Err(FneError::State(format!(
             "{} right-hand sides for {} rows",
             rhs.len(),
             rows.n_rows()
-        ));
+        )));
     }
     let unit = if net.force_unit.is_finite() && net.force_unit > 0.0 {
         net.force_unit
@@ -120,16 +196,18 @@ pub fn analytic_centre(
                 c: &mut Vec<f64>,
                 entries: Vec<(usize, f64)>,
                 b: f64|
-     -> Result<(), String> {
+     -> Result<()> {
         let norm = entries.iter().map(|e| e.1 * e.1).sum::<f64>().sqrt();
         if !(norm.is_finite() && b.is_finite()) {
-            return Err("a row or right-hand side is not finite".into());
+            return Err(gave_up("a row or right-hand side is not finite"));
         }
         if norm == 0.0 {
             return if b == 0.0 {
                 Ok(())
             } else {
-                Err("a row without free forces has a non-zero right-hand side".into())
+                Err(gave_up(
+                    "a row without free forces has a non-zero right-hand side",
+                ))
             };
         }
         m_rows.push_row(entries.into_iter().map(|(j, v)| (j, v / norm)).collect());
@@ -142,7 +220,7 @@ pub fn analytic_centre(
         let mut e = Vec::with_capacity(cols.len());
         for (&i, &v) in cols.iter().zip(vals) {
             if i >= n {
-                return Err(format!("row {r} has column {i} of {n}"));
+                return Err(FneError::State(format!("row {r} has column {i} of {n}")));
             }
             if !pinned[i] {
                 e.push((var[i], v));
@@ -165,17 +243,41 @@ pub fn analytic_centre(
             if g.upper > 0.0 {
                 continue; // 0 <= h: no constraint on the free forces
             }
-            return Err(format!("inequality '{}' cannot hold strictly", g.name));
+            return Err(gave_up(format!(
+                "inequality '{}' cannot hold strictly",
+                g.name
+            )));
         }
         // slack s = (h − g.f)/|g| after normalisation: coefficient |g| before it
         e.push((nf + k, gn));
         push(&mut m_rows, &mut c, e, g.upper)?;
     }
+    Ok(CentreSystem {
+        m_rows,
+        c,
+        free,
+        n_bal,
+        unit,
+    })
+}
+
+/// Infeasible-start Newton on `max Σ log x_j s.t. M x = c` from `x = 1` (module docs); `n`
+/// forces in all.
+fn newton(n: usize, system: &CentreSystem, settings: &CentreSettings) -> Result<Centre> {
+    let CentreSystem {
+        m_rows,
+        c,
+        free,
+        n_bal,
+        unit,
+    } = system;
+    let (n_bal, unit) = (*n_bal, *unit);
+    let nv = m_rows.n_cols;
     let m = m_rows.n_rows();
     let cn = c.iter().map(|v| v * v).sum::<f64>().sqrt().max(1.0);
     let mut x = vec![1.0; nv];
     let mut mt_nu = vec![0.0; nv];
-    let mut gram = Gram::new(&m_rows, n_bal)?;
+    let mut gram = Gram::new(m_rows, n_bal)?;
     let mut d = vec![0.0; nv];
     let mut mx = vec![0.0; m];
     let mut rp = vec![0.0; m];
@@ -193,20 +295,20 @@ pub fn analytic_centre(
         history.push(res);
         let w = settings.stall_window;
         if w > 0 && it >= w && res > settings.feasibility_tol && res > 0.5 * history[it - w] {
-            return Err(format!(
+            return Err(gave_up(format!(
                 "the Newton iteration stalled: the primal residual fell from {:.1e} to only {res:.1e} in {w} iterations (iteration {}; smallest x {:.1e} of the force unit)",
                 history[it - w],
                 it + 1,
                 x.iter().cloned().fold(f64::INFINITY, f64::min)
-            ));
+            )));
         }
         for j in 0..nv {
             d[j] = x[j] * x[j];
         }
-        gram.factor(&m_rows, &d)?;
+        gram.factor(m_rows, &d)?;
         let mut nu_new: Vec<f64> = (0..m).map(|r| mx[r] + rp[r]).collect();
         gram.solve(&mut nu_new);
-        mul_t(&m_rows, &nu_new, &mut mt_new);
+        mul_t(m_rows, &nu_new, &mut mt_new);
         let mut lambda2 = 0.0;
         for j in 0..nv {
             dx[j] = x[j] - d[j] * mt_new[j];
@@ -215,7 +317,10 @@ pub fn analytic_centre(
         }
         let lambda = lambda2.sqrt();
         if !lambda.is_finite() {
-            return Err(format!("non-finite Newton step at iteration {}", it + 1));
+            return Err(gave_up(format!(
+                "non-finite Newton step at iteration {}",
+                it + 1
+            )));
         }
         if res <= settings.feasibility_tol && lambda <= settings.decrement_tol {
             // λ < 1: the full step keeps every x_j > 0 (|Δx_j| <= λ x_j).
@@ -267,21 +372,21 @@ pub fn analytic_centre(
             t *= 0.5;
         }
         if t <= 1e-12 {
-            return Err(format!(
+            return Err(gave_up(format!(
                 "the Newton iteration stalled at iteration {} (primal residual {res:.1e}, smallest x {:.1e})",
                 it + 1,
                 x.iter().cloned().fold(f64::INFINITY, f64::min)
-            ));
+            )));
         }
         for j in 0..nv {
             x[j] += t * dx[j];
             mt_nu[j] = (1.0 - t) * mt_nu[j] + t * mt_new[j];
         }
     }
-    Err(format!(
+    Err(gave_up(format!(
         "no convergence in {} Newton iterations",
         settings.max_iterations
-    ))
+    )))
 }
 
 /// out = M x.
@@ -320,7 +425,7 @@ struct Gram {
 }
 
 impl Gram {
-    fn new(m: &SparseRows, n_balance: usize) -> Result<Gram, String> {
+    fn new(m: &SparseRows, n_balance: usize) -> Result<Gram> {
         let nv = m.n_cols;
         let mr = m.n_rows();
         let mut col_ptr = vec![0usize; nv + 1];
@@ -380,7 +485,7 @@ impl Gram {
             let mut perm_inv = vec![0usize; n_balance];
             let mut mem =
                 MemBuffer::try_new(amd::order_maybe_unsorted_scratch::<usize>(n_balance, nnz))
-                    .map_err(|_| "out of memory for the AMD ordering".to_string())?;
+                    .map_err(|_| gave_up("out of memory for the AMD ordering"))?;
             amd::order_maybe_unsorted(
                 &mut perm,
                 &mut perm_inv,
@@ -388,7 +493,7 @@ impl Gram {
                 amd::Control::default(),
                 MemStack::new(&mut mem),
             )
-            .map_err(|e| format!("AMD ordering: {e:?}"))?;
+            .map_err(|e| gave_up(format!("AMD ordering: {e:?}")))?;
             fwd[..n_balance].copy_from_slice(&perm);
         }
         let mut inv = vec![0usize; mr];
@@ -403,16 +508,16 @@ impl Gram {
             SymmetricOrdering::Custom(PermRef::new_checked(&fwd, &inv, mr)),
             CholeskySymbolicParams::default(),
         )
-        .map_err(|e| format!("symbolic Cholesky: {e:?}"))?;
+        .map_err(|e| gave_up(format!("symbolic Cholesky: {e:?}")))?;
         let mut l_values = Vec::new();
         l_values
             .try_reserve_exact(symbolic.len_val())
-            .map_err(|_| "out of memory for the Cholesky factor".to_string())?;
+            .map_err(|_| gave_up("out of memory for the Cholesky factor"))?;
         l_values.resize(symbolic.len_val(), 0.0);
         let factor_req =
             symbolic.factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default());
         let solve_req: StackReq = symbolic.solve_in_place_scratch::<f64>(1, Par::Seq);
-        let oom = |_| "out of memory for the Cholesky work space".to_string();
+        let oom = |_| gave_up("out of memory for the Cholesky work space");
         Ok(Gram {
             col_ptr,
             col_rows,
@@ -428,7 +533,7 @@ impl Gram {
     }
 
     /// Factor `M diag(d) Mᵀ`.
-    fn factor(&mut self, m: &SparseRows, d: &[f64]) -> Result<(), String> {
+    fn factor(&mut self, m: &SparseRows, d: &[f64]) -> Result<()> {
         let mr = m.n_rows();
         if mr == 0 {
             return Ok(());
@@ -463,7 +568,7 @@ impl Gram {
                 MemStack::new(&mut self.factor_mem),
                 Default::default(),
             )
-            .map_err(|e| format!("Cholesky of M X² Mᵀ: {e:?}"))?;
+            .map_err(|e| gave_up(format!("Cholesky of M X² Mᵀ: {e:?}")))?;
         Ok(())
     }
 

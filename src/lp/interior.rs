@@ -9,39 +9,67 @@
 
 use crate::constraints::ForceNetwork;
 use crate::error::{FneError, Result};
-use crate::lp::{LinearProgram, LpOutcome, LpSolution};
-use crate::nullspace::independent_rows;
+use crate::lp::{LinearProgram, LpOutcome, LpResult, LpSolution};
+use crate::nullspace::{independent_rows, DEFAULT_RANK_RTOL};
 
-/// Settings of the interior-point search.
+/// Default [`InteriorSettings::margin_rtol`].
+pub const DEFAULT_MARGIN_RTOL: f64 = 1e-9;
+/// Default [`InteriorSettings::positive_rtol`].
+pub const DEFAULT_POSITIVE_RTOL: f64 = 1e-7;
+
+/// Settings of the interior-point search. Tolerances are relative to the network's
+/// `force_unit` (margins, forces) or to the largest pivot (ranks).
 #[derive(Debug, Clone, Copy, serde::Serialize)]
 pub struct InteriorSettings {
-    /// Margins `t <= margin_rtol * force_unit` count as zero (degenerate polytope). Default 1e-9.
+    /// Margins `t <= margin_rtol * force_unit` count as zero (degenerate polytope); in
+    /// [0, 1). Default [`DEFAULT_MARGIN_RTOL`].
     pub margin_rtol: f64,
     /// A force counts as able to be positive when it reaches `positive_rtol * force_unit`
-    /// in the implicit-equality LPs. Default 1e-7.
+    /// in the implicit-equality LPs; in (0, 1). Default [`DEFAULT_POSITIVE_RTOL`].
     pub positive_rtol: f64,
-    /// Relative rank tolerance for choosing independent equality rows. Default 1e-10.
+    /// Relative rank tolerance for choosing independent equality rows; in [0, 1). Default
+    /// [`DEFAULT_RANK_RTOL`].
     pub rank_rtol: f64,
 }
 
 impl Default for InteriorSettings {
     fn default() -> Self {
         InteriorSettings {
-            margin_rtol: 1e-9,
-            positive_rtol: 1e-7,
-            rank_rtol: 1e-10,
+            margin_rtol: DEFAULT_MARGIN_RTOL,
+            positive_rtol: DEFAULT_POSITIVE_RTOL,
+            rank_rtol: DEFAULT_RANK_RTOL,
         }
+    }
+}
+
+impl InteriorSettings {
+    /// [`FneError::Setting`] naming the first field out of its range (see the field docs).
+    pub fn validate(&self) -> Result<()> {
+        let unit_interval = |name: &str, v: f64, zero_ok: bool| {
+            if v.is_finite() && v < 1.0 && (v > 0.0 || (zero_ok && v == 0.0)) {
+                Ok(())
+            } else {
+                let range = if zero_ok { "[0, 1)" } else { "(0, 1)" };
+                Err(FneError::setting(
+                    name,
+                    format!("{v:e} is not in {range} (relative to the force unit or pivot)"),
+                ))
+            }
+        };
+        unit_interval("interior.margin_rtol", self.margin_rtol, true)?;
+        unit_interval("interior.positive_rtol", self.positive_rtol, false)?;
+        unit_interval("interior.rank_rtol", self.rank_rtol, true)
     }
 }
 
 /// The max-min-force point.
 #[derive(Debug, Clone)]
 pub struct InteriorPoint {
-    /// The forces at the LP optimum.
+    /// The forces at the LP optimum, in force units (all of them; pinned ones 0).
     pub forces: Vec<f64>,
-    /// The margin t = min_i f_i (and distance to extra rows) at the optimum.
+    /// The margin t = min_i f_i (and distance to extra rows) at the optimum, in force units.
     pub margin: f64,
-    /// The LP record (status, residuals).
+    /// The LP record (status text, residuals) as summaries report it.
     pub lp: LpSolution,
 }
 
@@ -83,6 +111,7 @@ fn has_positive_row(net: &ForceNetwork) -> bool {
 /// Check that the repulsive polytope is bounded: no non-zero `f >= 0` with `A f = 0` and
 /// `g.f <= 0`. One LP unless a positive row makes it evident.
 pub fn check_bounded(net: &ForceNetwork, settings: &InteriorSettings) -> Result<()> {
+    settings.validate()?;
     if has_positive_row(net) {
         return Ok(());
     }
@@ -124,6 +153,7 @@ pub fn check_bounded_with(net: &ForceNetwork, eq: Vec<Vec<(usize, f64)>>) -> Res
 
 /// Solve the max-min-force LP.
 pub fn max_min_force(net: &ForceNetwork, settings: &InteriorSettings) -> Result<InteriorPoint> {
+    settings.validate()?;
     let (eq, eq_rhs) = lp_equalities(net, settings.rank_rtol)?;
     max_min_force_with(net, eq, eq_rhs)
 }
@@ -163,7 +193,7 @@ pub fn max_min_force_with(
     lp.add_le(vec![(t, 1.0)], cap);
     lp.objective[t] = -1.0;
     let sol = solve_in_units(lp, unit)?;
-    match sol.outcome() {
+    match sol.status.outcome() {
         LpOutcome::Optimal => {}
         LpOutcome::Infeasible => {
             return Err(FneError::Infeasible(
@@ -174,7 +204,7 @@ pub fn max_min_force_with(
         LpOutcome::Failed => {
             return Err(FneError::Solver {
                 problem: "max-min-force interior point".into(),
-                status: sol.status.clone(),
+                status: sol.status.to_string(),
             })
         }
     }
@@ -192,7 +222,7 @@ pub fn max_min_force_with(
     Ok(InteriorPoint {
         forces: sol.x[..n].to_vec(),
         margin,
-        lp: sol,
+        lp: sol.into(),
     })
 }
 
@@ -209,6 +239,7 @@ pub fn max_min_force_with(
 /// optimum 0 proves every remaining force is zero in every solution (of `τ P` for some
 /// `τ >= 1`, hence of P). `τ >= 1` keeps an empty polytope infeasible.
 pub fn implicit_zeros(net: &ForceNetwork, settings: &InteriorSettings) -> Result<Vec<usize>> {
+    settings.validate()?;
     let (eq, eq_rhs) = lp_equalities(net, settings.rank_rtol)?;
     implicit_zeros_with(net, eq, eq_rhs, settings)
 }
@@ -225,6 +256,7 @@ pub fn implicit_zeros_with(
     eq_rhs: Vec<f64>,
     settings: &InteriorSettings,
 ) -> Result<Vec<usize>> {
+    settings.validate()?;
     let n = net.n_forces();
     let unit = net.force_unit;
     // τ is dimensionless: its column carries b / unit and its bounds unit and cap * unit,
@@ -272,7 +304,7 @@ pub fn implicit_zeros_with(
             lp.objective[n + s] = -1.0;
         }
         let sol = solve_in_units(lp, unit)?;
-        match sol.outcome() {
+        match sol.status.outcome() {
             LpOutcome::Optimal => {}
             LpOutcome::Infeasible => {
                 return Err(FneError::Infeasible(
@@ -282,7 +314,7 @@ pub fn implicit_zeros_with(
             _ => {
                 return Err(FneError::Solver {
                     problem: "implicit-equality search".into(),
-                    status: sol.status.clone(),
+                    status: sol.status.to_string(),
                 })
             }
         }
@@ -308,7 +340,8 @@ pub fn maximise(
     net: &ForceNetwork,
     coeffs: &[(usize, f64)],
     settings: &InteriorSettings,
-) -> Result<LpSolution> {
+) -> Result<LpResult> {
+    settings.validate()?;
     let n = net.n_forces();
     let (eq, eq_rhs) = lp_equalities(net, settings.rank_rtol)?;
     let mut lp = LinearProgram::new(n);
@@ -341,6 +374,7 @@ pub fn face_dimension(
     value: f64,
     settings: &InteriorSettings,
 ) -> Result<usize> {
+    settings.validate()?;
     let relax = 1e-9;
     let mut face = net.clone();
     face.scale.push_row(coeffs.to_vec());
@@ -364,7 +398,7 @@ pub fn face_dimension(
 /// scene with its target scaled by 1e12 fails (`InsufficientProgress`) and one scaled by
 /// 1e-12 gets a different interior point; in units of the force scale every scaled copy of a
 /// scene is the same LP up to the rounding of the right-hand sides (scale covariance).
-fn solve_in_units(mut lp: LinearProgram, unit: f64) -> Result<LpSolution> {
+fn solve_in_units(mut lp: LinearProgram, unit: f64) -> Result<LpResult> {
     if !(unit.is_finite() && unit > 0.0) {
         return lp.solve();
     }

@@ -20,36 +20,62 @@
 //!
 //! Units: forces in the network's units; `zero_rtol` relative to `force_unit`.
 
-use crate::constraints::ForceNetwork;
+use crate::constraints::{ForceNetwork, Inequality};
 use crate::error::{FneError, Result};
-use crate::nullspace::{self, NullSpaceSettings};
+use crate::nullspace::{self, NullSpaceSettings, DEFAULT_RANK_RTOL};
 use faer::Mat;
 use serde::Serialize;
+
+/// Default [`VertexSettings::zero_rtol`].
+pub const DEFAULT_ZERO_RTOL: f64 = 1e-7;
 
 /// Settings of [`purify`].
 #[derive(Debug, Clone, Copy, Serialize)]
 pub struct VertexSettings {
     /// Fallback zero threshold (relative to force_unit) when the start forces show no clear
-    /// gap between vanishing and loaded forces (see `zero_threshold`). Default 1e-7. The
-    /// same tolerance removes forces that the exact reduced solve leaves at round-off.
+    /// gap between vanishing and loaded forces (see `zero_threshold`); in (0, 1). The same
+    /// tolerance removes forces that the exact reduced solve leaves at round-off. Default
+    /// [`DEFAULT_ZERO_RTOL`].
     pub zero_rtol: f64,
-    /// Singular values below `rank_rtol * sigma_max` count as zero. Default 1e-10.
+    /// Singular values below `rank_rtol * sigma_max` count as zero; in [0, 1). Default
+    /// [`DEFAULT_RANK_RTOL`].
     pub rank_rtol: f64,
 }
 
 impl Default for VertexSettings {
     fn default() -> Self {
         VertexSettings {
-            zero_rtol: 1e-7,
-            rank_rtol: 1e-10,
+            zero_rtol: DEFAULT_ZERO_RTOL,
+            rank_rtol: DEFAULT_RANK_RTOL,
         }
+    }
+}
+
+impl VertexSettings {
+    /// [`FneError::Setting`] naming the first field out of its range (see the field docs).
+    pub fn validate(&self) -> Result<()> {
+        let z = self.zero_rtol;
+        if !(z.is_finite() && z > 0.0 && z < 1.0) {
+            return Err(FneError::setting(
+                "vertex.zero_rtol",
+                format!("{z:e} is not in (0, 1)"),
+            ));
+        }
+        let r = self.rank_rtol;
+        if !(r.is_finite() && (0.0..1.0).contains(&r)) {
+            return Err(FneError::setting(
+                "vertex.rank_rtol",
+                format!("{r:e} is not in [0, 1)"),
+            ));
+        }
+        Ok(())
     }
 }
 
 /// A vertex of the optimal face, from [`purify`].
 #[derive(Debug, Clone, Serialize)]
 pub struct Vertex {
-    /// `c.f` recomputed from the purified forces.
+    /// `c.f` recomputed from the purified forces (units of `c.f`).
     pub value: f64,
     /// Size of the support (forces not at zero): the number of loaded forces.
     pub n_loaded: usize,
@@ -60,8 +86,9 @@ pub struct Vertex {
     pub is_vertex: bool,
     /// Extra inequality rows active at the vertex.
     pub active_inequalities: usize,
-    /// Forces zero at the start point (including pins) and walk steps taken after that.
+    /// Forces zero at the start point (including pins).
     pub zeros_at_start: usize,
+    /// Walk steps taken after the start (each makes one more constraint active).
     pub steps: usize,
     /// Dimension of the face the start point lies in: the number of independent walk
     /// directions at the start (forces at zero and active rows kept). For an interior-point
@@ -80,7 +107,7 @@ pub struct Vertex {
     /// Smallest singular value of the reduced system over the largest (its inverse condition
     /// number; round-off in the forces is about `1e-16 / rcond`).
     pub rcond: f64,
-    /// The purified force vector (not serialised).
+    /// The purified force vector, in force units (not serialised).
     #[serde(skip)]
     pub forces: Vec<f64>,
 }
@@ -146,8 +173,8 @@ fn zero_threshold(start: &[f64], unit: f64, zero_rtol: f64) -> f64 {
 ///
 /// Errors: a start point with the wrong length or non-finite entries
 /// ([`FneError::Numerical`]), an unbounded direction on the face ([`FneError::Unbounded`]),
-/// SVD failures. A reduced system without full column rank is not an error: it is reported
-/// by `is_vertex = false`.
+/// SVD failures, bad `settings` ([`FneError::Setting`]). A reduced system without full
+/// column rank is not an error: it is reported by `is_vertex = false`.
 pub fn purify(
     net: &ForceNetwork,
     c: &[(usize, f64)],
@@ -155,6 +182,7 @@ pub fn purify(
     start: &[f64],
     settings: &VertexSettings,
 ) -> Result<Vertex> {
+    settings.validate()?;
     let n = net.n_forces();
     let unit = net.force_unit;
     if start.len() != n || start.iter().any(|x| !x.is_finite()) {
@@ -183,47 +211,9 @@ pub fn purify(
 
     let tol = zero_threshold(start, unit, settings.zero_rtol);
     let trim = settings.zero_rtol * unit;
-    let mut f = start.to_vec();
-    let mut zero = vec![false; n];
-    for &p in &net.pins {
-        zero[p] = true;
-    }
-    for i in 0..n {
-        if f[i] <= tol {
-            zero[i] = true;
-        }
-    }
-    let ineq = &net.inequalities;
-    let mut ineq_active: Vec<bool> = ineq
-        .iter()
-        .map(|g| g.upper - g.eval(&f) <= tol * g.norm().max(f64::MIN_POSITIVE))
-        .collect();
-    for i in 0..n {
-        if zero[i] {
-            f[i] = 0.0;
-        }
-    }
-    let zeros_at_start = zero.iter().filter(|&&z| z).count();
-
-    // Rows of the active constraints in null-space coordinates.
-    let ineq_row = |k: usize| -> Vec<f64> {
-        let mut r = vec![0.0; dim];
-        for &(i, gi) in &ineq[k].coeffs {
-            for (j, rj) in r.iter_mut().enumerate() {
-                *rj += gi * nmat[(i, j)];
-            }
-        }
-        r
-    };
-    let mut active_rows: Vec<Vec<f64>> = (0..n)
-        .filter(|&i| zero[i])
-        .map(|i| (0..dim).map(|j| nmat[(i, j)]).collect())
-        .collect();
-    for (k, &a) in ineq_active.iter().enumerate() {
-        if a {
-            active_rows.push(ineq_row(k));
-        }
-    }
+    let mut walk = Walk::start(net, nmat, start, tol);
+    let zeros_at_start = walk.zero.iter().filter(|&&z| z).count();
+    let active_rows = walk.active_rows();
     let cmat = Mat::from_fn(active_rows.len(), dim, |r, j| active_rows[r][j]);
     let mut y = null_basis(&cmat, settings.rank_rtol)?;
     let optimal_face_dimension = y.ncols();
@@ -234,92 +224,13 @@ pub fn purify(
             return Err(num("vertex walk", format!("no vertex after {steps} steps")));
         }
         steps += 1;
-        // Direction d = N y_0 on the face that keeps every active constraint active.
-        let mut d: Vec<f64> = (0..n)
-            .map(|i| (0..dim).map(|j| nmat[(i, j)] * y[(j, 0)]).sum())
-            .collect();
-        for i in 0..n {
-            if zero[i] {
-                d[i] = 0.0;
-            }
-        }
-        let dmax = d.iter().fold(0.0f64, |m, x| m.max(x.abs()));
-        let tiny = 1e-12 * dmax.max(f64::MIN_POSITIVE);
-        let ratio = |d: &[f64], f: &[f64]| -> Option<(f64, usize)> {
-            // blocking constraint: index < n a force, n + k an extra row
-            let mut best: Option<(f64, usize)> = None;
-            for i in 0..n {
-                if !zero[i] && d[i] < -tiny {
-                    let t = f[i].max(0.0) / -d[i];
-                    if best.is_none_or(|b| t < b.0) {
-                        best = Some((t, i));
-                    }
-                }
-            }
-            for (k, g) in ineq.iter().enumerate() {
-                if !ineq_active[k] {
-                    let gd: f64 = g.coeffs.iter().map(|&(i, c)| c * d[i]).sum();
-                    if gd > tiny * g.norm() {
-                        let t = (g.upper - g.eval(f)).max(0.0) / gd;
-                        if best.is_none_or(|b| t < b.0) {
-                            best = Some((t, n + k));
-                        }
-                    }
-                }
-            }
-            best
-        };
-        let (t, b) = match ratio(&d, &f) {
-            Some(tb) => tb,
-            None => {
-                for x in d.iter_mut() {
-                    *x = -*x;
-                }
-                ratio(&d, &f).ok_or_else(|| {
-                    FneError::Unbounded(
-                        "the optimal face contains a line: the scale rows do not bound the forces"
-                            .into(),
-                    )
-                })?
-            }
-        };
-        for i in 0..n {
-            if !zero[i] {
-                f[i] += t * d[i];
-            }
-        }
-        // New active row in null-space coordinates, projected on the current directions.
-        let row: Vec<f64> = if b < n {
-            zero[b] = true;
-            f[b] = 0.0;
-            (0..dim).map(|j| nmat[(b, j)]).collect()
-        } else {
-            ineq_active[b - n] = true;
-            ineq_row(b - n)
-        };
-        let k = y.ncols();
-        let r: Vec<f64> = (0..k)
-            .map(|c| (0..dim).map(|j| row[j] * y[(j, c)]).sum())
-            .collect();
-        let rn = r.iter().map(|x| x * x).sum::<f64>().sqrt();
-        if rn == 0.0 {
-            return Err(num(
-                "vertex walk",
-                "the blocking constraint does not cut the direction set",
-            ));
-        }
-        // Householder H with H r ∥ e_0: columns 1.. of Y H span the directions orthogonal
-        // to the new row.
-        let mut w: Vec<f64> = r.iter().map(|x| x / rn).collect();
-        w[0] += if w[0] >= 0.0 { 1.0 } else { -1.0 };
-        let ww: f64 = w.iter().map(|x| x * x).sum();
-        let yw: Vec<f64> = (0..dim)
-            .map(|j| (0..k).map(|c| y[(j, c)] * w[c]).sum())
-            .collect();
-        y = Mat::from_fn(dim, k - 1, |j, c| {
-            y[(j, c + 1)] - 2.0 * yw[j] * w[c + 1] / ww
-        });
+        y = walk.step(&y)?;
     }
+    let Walk {
+        mut zero,
+        ineq_active,
+        ..
+    } = walk;
 
     // Purification: solve the reduced system on the support exactly. Forces that the reduced
     // system forces to zero (a degenerate step brings several to zero at once) leave the
@@ -344,6 +255,176 @@ pub fn purify(
         for i in tiny {
             zero[i] = true;
         }
+    }
+}
+
+/// The walk on the optimal face: the current point, its active constraints (forces at zero,
+/// extra rows at equality) and the basis N (n x dim) of the face's affine hull.
+struct Walk<'a> {
+    ineq: &'a [Inequality],
+    nmat: Mat<f64>,
+    f: Vec<f64>,
+    zero: Vec<bool>,
+    ineq_active: Vec<bool>,
+}
+
+impl<'a> Walk<'a> {
+    /// The start point with every force at or below `tol` (and every pin) set to zero and
+    /// the extra rows within `tol |g|` of their bound active.
+    fn start(net: &'a ForceNetwork, nmat: Mat<f64>, start: &[f64], tol: f64) -> Walk<'a> {
+        let n = net.n_forces();
+        let mut f = start.to_vec();
+        let mut zero = vec![false; n];
+        for &p in &net.pins {
+            zero[p] = true;
+        }
+        for i in 0..n {
+            if f[i] <= tol {
+                zero[i] = true;
+            }
+        }
+        let ineq = &net.inequalities;
+        let ineq_active: Vec<bool> = ineq
+            .iter()
+            .map(|g| g.upper - g.eval(&f) <= tol * g.norm().max(f64::MIN_POSITIVE))
+            .collect();
+        for i in 0..n {
+            if zero[i] {
+                f[i] = 0.0;
+            }
+        }
+        Walk {
+            ineq,
+            nmat,
+            f,
+            zero,
+            ineq_active,
+        }
+    }
+
+    /// Row `k` of the extra rows in null-space coordinates, `g_k N`.
+    fn ineq_row(&self, k: usize) -> Vec<f64> {
+        let dim = self.nmat.ncols();
+        let mut r = vec![0.0; dim];
+        for &(i, gi) in &self.ineq[k].coeffs {
+            for (j, rj) in r.iter_mut().enumerate() {
+                *rj += gi * self.nmat[(i, j)];
+            }
+        }
+        r
+    }
+
+    /// Rows of the active constraints in null-space coordinates: forces at zero, then the
+    /// active extra rows.
+    fn active_rows(&self) -> Vec<Vec<f64>> {
+        let (n, dim) = (self.nmat.nrows(), self.nmat.ncols());
+        let mut rows: Vec<Vec<f64>> = (0..n)
+            .filter(|&i| self.zero[i])
+            .map(|i| (0..dim).map(|j| self.nmat[(i, j)]).collect())
+            .collect();
+        for (k, &a) in self.ineq_active.iter().enumerate() {
+            if a {
+                rows.push(self.ineq_row(k));
+            }
+        }
+        rows
+    }
+
+    /// Ratio test along `d`: the first blocking constraint (index < n a force, n + k an
+    /// extra row) and the step to it; None if nothing blocks.
+    fn ratio(&self, d: &[f64], tiny: f64) -> Option<(f64, usize)> {
+        let n = self.f.len();
+        let f = &self.f;
+        let mut best: Option<(f64, usize)> = None;
+        for i in 0..n {
+            if !self.zero[i] && d[i] < -tiny {
+                let t = f[i].max(0.0) / -d[i];
+                if best.is_none_or(|b| t < b.0) {
+                    best = Some((t, i));
+                }
+            }
+        }
+        for (k, g) in self.ineq.iter().enumerate() {
+            if !self.ineq_active[k] {
+                let gd: f64 = g.coeffs.iter().map(|&(i, c)| c * d[i]).sum();
+                if gd > tiny * g.norm() {
+                    let t = (g.upper - g.eval(f)).max(0.0) / gd;
+                    if best.is_none_or(|b| t < b.0) {
+                        best = Some((t, n + k));
+                    }
+                }
+            }
+        }
+        best
+    }
+
+    /// One step along the first of the directions `y` (dim x k, in null-space coordinates)
+    /// that keep every active constraint active, to the first blocking constraint, which
+    /// becomes active; returns the k - 1 directions that keep it active too.
+    fn step(&mut self, y: &Mat<f64>) -> Result<Mat<f64>> {
+        let (n, dim) = (self.nmat.nrows(), self.nmat.ncols());
+        let nmat = &self.nmat;
+        // Direction d = N y_0 on the face that keeps every active constraint active.
+        let mut d: Vec<f64> = (0..n)
+            .map(|i| (0..dim).map(|j| nmat[(i, j)] * y[(j, 0)]).sum())
+            .collect();
+        for i in 0..n {
+            if self.zero[i] {
+                d[i] = 0.0;
+            }
+        }
+        let dmax = d.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        let tiny = 1e-12 * dmax.max(f64::MIN_POSITIVE);
+        let (t, b) = match self.ratio(&d, tiny) {
+            Some(tb) => tb,
+            None => {
+                for x in d.iter_mut() {
+                    *x = -*x;
+                }
+                self.ratio(&d, tiny).ok_or_else(|| {
+                    FneError::Unbounded(
+                        "the optimal face contains a line: the scale rows do not bound the forces"
+                            .into(),
+                    )
+                })?
+            }
+        };
+        for i in 0..n {
+            if !self.zero[i] {
+                self.f[i] += t * d[i];
+            }
+        }
+        // New active row in null-space coordinates, projected on the current directions.
+        let row: Vec<f64> = if b < n {
+            self.zero[b] = true;
+            self.f[b] = 0.0;
+            (0..dim).map(|j| self.nmat[(b, j)]).collect()
+        } else {
+            self.ineq_active[b - n] = true;
+            self.ineq_row(b - n)
+        };
+        let k = y.ncols();
+        let r: Vec<f64> = (0..k)
+            .map(|c| (0..dim).map(|j| row[j] * y[(j, c)]).sum())
+            .collect();
+        let rn = r.iter().map(|x| x * x).sum::<f64>().sqrt();
+        if rn == 0.0 {
+            return Err(num(
+                "vertex walk",
+                "the blocking constraint does not cut the direction set",
+            ));
+        }
+        // Householder H with H r ∥ e_0: columns 1.. of Y H span the directions orthogonal
+        // to the new row.
+        let mut w: Vec<f64> = r.iter().map(|x| x / rn).collect();
+        w[0] += if w[0] >= 0.0 { 1.0 } else { -1.0 };
+        let ww: f64 = w.iter().map(|x| x * x).sum();
+        let yw: Vec<f64> = (0..dim)
+            .map(|j| (0..k).map(|c| y[(j, c)] * w[c]).sum())
+            .collect();
+        Ok(Mat::from_fn(dim, k - 1, |j, c| {
+            y[(j, c + 1)] - 2.0 * yw[j] * w[c + 1] / ww
+        }))
     }
 }
 
@@ -476,4 +557,35 @@ fn reduced_solve(
         rcond,
         active_ineq: active_ineq.len(),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bad_vertex_settings_are_refused_with_the_field_named() {
+        assert!(VertexSettings::default().validate().is_ok());
+        for (s, field) in [
+            (
+                VertexSettings {
+                    zero_rtol: 0.0,
+                    ..Default::default()
+                },
+                "vertex.zero_rtol",
+            ),
+            (
+                VertexSettings {
+                    rank_rtol: f64::NAN,
+                    ..Default::default()
+                },
+                "vertex.rank_rtol",
+            ),
+        ] {
+            match s.validate() {
+                Err(FneError::Setting { name, .. }) => assert_eq!(name, field),
+                other => panic!("{field}: {other:?}"),
+            }
+        }
+    }
 }

@@ -8,27 +8,55 @@ use crate::constraints::{ForceNetwork, SparseRows};
 use crate::error::{FneError, Result};
 use faer::Mat;
 
+/// Default relative rank tolerance of the dense rank decisions (SVD, pivoted QR): singular
+/// values (or pivots) below `DEFAULT_RANK_RTOL * largest` count as zero.
+pub const DEFAULT_RANK_RTOL: f64 = 1e-10;
+/// Default [`NullSpaceSettings::max_dense_forces`].
+pub const DEFAULT_MAX_DENSE_FORCES: usize = 20_000;
+
 /// Settings of the null-space computation.
 #[derive(Debug, Clone, Copy, serde::Serialize)]
 pub struct NullSpaceSettings {
-    /// Singular values below `rank_rtol * sigma_max` count as zero. Default 1e-10.
+    /// Singular values below `rank_rtol * sigma_max` count as zero; in [0, 1). Default
+    /// [`DEFAULT_RANK_RTOL`].
     pub rank_rtol: f64,
-    /// Largest number of forces for which the dense route is allowed. Default 20000.
+    /// Largest number of forces for which the dense route is allowed (memory O(n^2)); at
+    /// least 1. Default [`DEFAULT_MAX_DENSE_FORCES`].
     pub max_dense_forces: usize,
 }
 
 impl Default for NullSpaceSettings {
     fn default() -> Self {
         NullSpaceSettings {
-            rank_rtol: 1e-10,
-            max_dense_forces: 20_000,
+            rank_rtol: DEFAULT_RANK_RTOL,
+            max_dense_forces: DEFAULT_MAX_DENSE_FORCES,
         }
+    }
+}
+
+impl NullSpaceSettings {
+    /// [`FneError::Setting`] naming the first field out of its range (see the field docs).
+    pub fn validate(&self) -> Result<()> {
+        if !(self.rank_rtol.is_finite() && (0.0..1.0).contains(&self.rank_rtol)) {
+            return Err(FneError::setting(
+                "nullspace.rank_rtol",
+                format!("{:e} is not in [0, 1)", self.rank_rtol),
+            ));
+        }
+        if self.max_dense_forces == 0 {
+            return Err(FneError::setting(
+                "nullspace.max_dense_forces",
+                "must be at least 1 force",
+            ));
+        }
+        Ok(())
     }
 }
 
 /// Orthonormal null-space basis and particular solution of a force network.
 #[derive(Debug, Clone)]
 pub struct NullSpace {
+    /// Number of forces n (columns of A).
     pub n_forces: usize,
     /// Number of equality rows (balance + scale/stress + pins).
     pub n_rows: usize,
@@ -38,21 +66,22 @@ pub struct NullSpace {
     pub balance_rank: usize,
     /// Dimension of the solution space, `n_forces - rank`.
     pub dimension: usize,
-    /// Largest singular value of A.
+    /// Largest singular value of A (units of A's entries).
     pub sigma_max: f64,
-    /// Absolute rank tolerance used.
+    /// Absolute rank tolerance used, `rank_rtol * sigma_max`.
     pub rank_tol: f64,
-    /// Smallest singular value counted as non-zero, and largest one counted as zero (0 if none):
-    /// the gap between them says how clear the rank decision was.
+    /// Smallest singular value counted as non-zero (0 if none); with `largest_dropped_sigma`
+    /// the gap says how clear the rank decision was.
     pub smallest_kept_sigma: f64,
+    /// Largest singular value counted as zero (0 if none).
     pub largest_dropped_sigma: f64,
     /// Column-major `n_forces x dimension`, orthonormal columns.
     pub basis: Vec<f64>,
-    /// Least-norm solution of A f = b.
+    /// Least-norm solution of A f = b, in force units.
     pub particular: Vec<f64>,
-    /// max |A V| / sigma_max.
+    /// max |A V| / sigma_max (dimensionless).
     pub residual_basis: f64,
-    /// |A f0 - b| / |b|.
+    /// |A f0 - b| / |b| (dimensionless).
     pub residual_particular: f64,
 }
 
@@ -60,6 +89,44 @@ impl NullSpace {
     /// Column k of the basis.
     pub fn column(&self, k: usize) -> &[f64] {
         &self.basis[k * self.n_forces..(k + 1) * self.n_forces]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bad_null_space_settings_are_refused_with_the_field_named() {
+        assert!(NullSpaceSettings::default().validate().is_ok());
+        for (s, field) in [
+            (
+                NullSpaceSettings {
+                    rank_rtol: f64::NAN,
+                    ..Default::default()
+                },
+                "nullspace.rank_rtol",
+            ),
+            (
+                NullSpaceSettings {
+                    rank_rtol: -1e-3,
+                    ..Default::default()
+                },
+                "nullspace.rank_rtol",
+            ),
+            (
+                NullSpaceSettings {
+                    max_dense_forces: 0,
+                    ..Default::default()
+                },
+                "nullspace.max_dense_forces",
+            ),
+        ] {
+            match s.validate() {
+                Err(FneError::Setting { name, .. }) => assert_eq!(name, field),
+                other => panic!("{field}: {other:?}"),
+            }
+        }
     }
 }
 
@@ -94,6 +161,7 @@ pub fn dense_rank(m: &SparseRows, rank_rtol: f64) -> Result<usize> {
 
 /// Dense null space by full SVD of A (Eq. 6.2.12).
 pub fn dense(net: &ForceNetwork, settings: &NullSpaceSettings) -> Result<NullSpace> {
+    settings.validate()?;
     let n = net.n_forces();
     if n > settings.max_dense_forces {
         return Err(FneError::setting(

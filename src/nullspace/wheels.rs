@@ -29,28 +29,49 @@
 //! leaves the uniform measure invariant.
 
 use crate::constraints::ForceNetwork;
-use crate::nullspace;
+use crate::error::{FneError, Result};
+use crate::nullspace::{self, DEFAULT_RANK_RTOL};
 use crate::nullspace::basis::Directions;
 use faer::Mat;
 use serde::Serialize;
+
+/// Default [`LocalSettings::residual_tol`].
+pub const DEFAULT_RESIDUAL_TOL: f64 = 1e-12;
+/// Default [`LocalSettings::dense_check_max_forces`].
+pub const DEFAULT_DENSE_CHECK_MAX_FORCES: usize = 3000;
 
 /// Settings of the wheel construction.
 #[derive(Debug, Clone, Copy, Serialize)]
 pub struct LocalSettings {
     /// A wheel is accepted when `max |A w| <= residual_tol * max|A_row|` for every balance
-    /// and stress row (dimensionless). Default 1e-12.
+    /// and stress row (dimensionless); in (0, 1). Default [`DEFAULT_RESIDUAL_TOL`].
     pub residual_tol: f64,
     /// Largest number of forces for which the span of the wheels is checked by dense SVD;
-    /// above it the count argument is used. Default 3000.
+    /// above it the count argument is used (0: always the count argument). Default
+    /// [`DEFAULT_DENSE_CHECK_MAX_FORCES`].
     pub dense_check_max_forces: usize,
 }
 
 impl Default for LocalSettings {
     fn default() -> Self {
         LocalSettings {
-            residual_tol: 1e-12,
-            dense_check_max_forces: 3000,
+            residual_tol: DEFAULT_RESIDUAL_TOL,
+            dense_check_max_forces: DEFAULT_DENSE_CHECK_MAX_FORCES,
         }
+    }
+}
+
+impl LocalSettings {
+    /// [`FneError::Setting`] naming the first field out of its range (see the field docs).
+    pub fn validate(&self) -> Result<()> {
+        let t = self.residual_tol;
+        if !(t.is_finite() && t > 0.0 && t < 1.0) {
+            return Err(FneError::setting(
+                "local.residual_tol",
+                format!("{t:e} is not in (0, 1)"),
+            ));
+        }
+        Ok(())
     }
 }
 
@@ -60,7 +81,9 @@ impl Default for LocalSettings {
 pub enum SpanCheck {
     /// Dense SVD: rank of the wheel matrix equals the dense null-space dimension.
     Dense {
+        /// Rank of the n x N wheel matrix.
         wheel_rank: usize,
+        /// Dimension of null(A), `n - rank(A)`.
         null_dimension: usize,
     },
     /// Count argument for a perfect periodic 2D triangulation (see module docs).
@@ -80,15 +103,25 @@ pub struct LocalBasis {
     pub residual_balance: f64,
     /// Largest |stress row . w| over all wheels and rows, relative to the row's largest entry.
     pub residual_scale: f64,
+    /// How the span of the wheels was established.
     pub span_check: SpanCheck,
 }
 
+/// The reason the wheel basis does not exist here ([`FneError::Unavailable`]).
+fn unavailable(reason: impl Into<String>) -> FneError {
+    FneError::Unavailable {
+        method: "local (wheel) basis".into(),
+        reason: reason.into(),
+    }
+}
+
 /// The two end particles of every force, read from the balance rows (`d` rows per particle).
-/// Errors (as a reason) if a force touches other than two particles (walls, 0-d systems).
-pub fn endpoints(net: &ForceNetwork) -> Result<Vec<[usize; 2]>, String> {
+/// [`FneError::Unavailable`] if a force touches other than two particles (walls, 0-d
+/// systems).
+pub fn endpoints(net: &ForceNetwork) -> Result<Vec<[usize; 2]>> {
     let d = net.dimension;
     if d == 0 || net.n_particles == 0 {
-        return Err("the system has no particles".into());
+        return Err(unavailable("the system has no particles"));
     }
     let n = net.n_forces();
     let mut ends: Vec<Vec<usize>> = vec![Vec::with_capacity(2); n];
@@ -105,16 +138,16 @@ pub fn endpoints(net: &ForceNetwork) -> Result<Vec<[usize; 2]>, String> {
         .enumerate()
         .map(|(c, e)| match e.as_slice() {
             [a, b] if a != b => Ok([*a, *b]),
-            _ => Err(format!(
+            _ => Err(unavailable(format!(
                 "force {c} does not join two particles (wall contact?)"
-            )),
+            ))),
         })
         .collect()
 }
 
 /// The wheel of every particle as (force, +-1) lists, sorted by force, or the reason none
 /// exists (a particle with two contacts to the same neighbour, no ring, ...).
-fn wheels(net: &ForceNetwork, ends: &[[usize; 2]]) -> Result<Vec<Vec<(usize, f64)>>, String> {
+fn wheels(net: &ForceNetwork, ends: &[[usize; 2]]) -> Result<Vec<Vec<(usize, f64)>>> {
     let np = net.n_particles;
     let mut adj: Vec<Vec<(usize, usize)>> = vec![Vec::new(); np];
     for (c, &[i, j]) in ends.iter().enumerate() {
@@ -126,7 +159,9 @@ fn wheels(net: &ForceNetwork, ends: &[[usize; 2]]) -> Result<Vec<Vec<(usize, f64
         let q: Vec<usize> = adj[p].iter().map(|e| e.0).collect();
         for (k, a) in q.iter().enumerate() {
             if q[..k].contains(a) {
-                return Err(format!("particle {p} has two contacts with particle {a}"));
+                return Err(unavailable(format!(
+                    "particle {p} has two contacts with particle {a}"
+                )));
             }
         }
         let mut w: Vec<(usize, f64)> = adj[p].iter().map(|&(_, c)| (c, 1.0)).collect();
@@ -139,7 +174,9 @@ fn wheels(net: &ForceNetwork, ends: &[[usize; 2]]) -> Result<Vec<Vec<(usize, f64
             }
         }
         if w.len() == n_spokes {
-            return Err(format!("particle {p} has no ring of contacts around it"));
+            return Err(unavailable(format!(
+                "particle {p} has no ring of contacts around it"
+            )));
         }
         w.sort_unstable_by_key(|e| e.0);
         out.push(w);
@@ -147,18 +184,43 @@ fn wheels(net: &ForceNetwork, ends: &[[usize; 2]]) -> Result<Vec<Vec<(usize, f64
     Ok(out)
 }
 
-/// Build and verify the wheel basis of `net`, or say why it is not available.
-pub fn wheel_basis(net: &ForceNetwork, settings: &LocalSettings) -> Result<LocalBasis, String> {
+/// Build and verify the wheel basis of `net`. [`FneError::Unavailable`] says why it does
+/// not exist here (pins, not a triangulation, wheels that miss null(A) or do not span it);
+/// [`FneError::Setting`] for bad `settings`.
+pub fn wheel_basis(net: &ForceNetwork, settings: &LocalSettings) -> Result<LocalBasis> {
+    settings.validate()?;
     if !net.pins.is_empty() {
-        return Err(
-            "forces are pinned to zero (implicit equalities); wheels would move them".into(),
-        );
+        return Err(unavailable(
+            "forces are pinned to zero (implicit equalities); wheels would move them",
+        ));
     }
-    let n = net.n_forces();
-    let d = net.dimension;
-    let np = net.n_particles;
     let ends = endpoints(net)?;
     let ws = wheels(net, &ends)?;
+    let (res_b, res_s) = wheel_residuals(net, &ws, settings.residual_tol)?;
+    let (dimension, balance_rank, span_check) = if net.n_forces() <= settings.dense_check_max_forces
+    {
+        dense_span_check(net, &ws)?
+    } else {
+        count_span_check(net, &ws, settings.dense_check_max_forces)?
+    };
+    Ok(LocalBasis {
+        directions: wheel_directions(net.n_forces(), &ws),
+        dimension,
+        balance_rank,
+        residual_balance: res_b,
+        residual_scale: res_s,
+        span_check,
+    })
+}
+
+/// The largest relative residuals of the wheels on the balance rows and on the scale/stress
+/// rows (each relative to the row's largest entry); unavailable if a wheel exceeds `tol`.
+fn wheel_residuals(
+    net: &ForceNetwork,
+    ws: &[Vec<(usize, f64)>],
+    tol: f64,
+) -> Result<(f64, f64)> {
+    let n = net.n_forces();
     // Column access to the balance rows.
     let mb = net.balance.n_rows();
     let mut col_rows: Vec<Vec<(usize, f64)>> = vec![Vec::new(); n];
@@ -203,67 +265,92 @@ pub fn wheel_basis(net: &ForceNetwork, settings: &LocalSettings) -> Result<Local
             let s: f64 = w.iter().map(|&(c, x)| x * scale_dense[r * n + c]).sum();
             worst_s = worst_s.max(s.abs() / scale_max[r].max(f64::MIN_POSITIVE));
         }
-        if worst > settings.residual_tol {
-            return Err(format!("the wheel of particle {p} does not balance its particles (relative residual {worst:.2e})"));
+        if worst > tol {
+            return Err(unavailable(format!("the wheel of particle {p} does not balance its particles (relative residual {worst:.2e})")));
         }
-        if worst_s > settings.residual_tol {
-            return Err(format!("the wheel of particle {p} changes a stress/scale row (relative residual {worst_s:.2e})"));
+        if worst_s > tol {
+            return Err(unavailable(format!("the wheel of particle {p} changes a stress/scale row (relative residual {worst_s:.2e})")));
         }
         res_b = res_b.max(worst);
         res_s = res_s.max(worst_s);
     }
-    let (dimension, balance_rank, span_check) = if n <= settings.dense_check_max_forces {
-        let mut wm = Mat::<f64>::zeros(n, np);
-        for (p, w) in ws.iter().enumerate() {
-            for &(c, x) in w {
-                wm[(c, p)] = x;
-            }
+    Ok((res_b, res_s))
+}
+
+/// Span of the wheels by dense SVD: (dimension of null(A), balance rank, the check), or
+/// unavailable when the wheels span fewer dimensions than null(A) has.
+fn dense_span_check(
+    net: &ForceNetwork,
+    ws: &[Vec<(usize, f64)>],
+) -> Result<(usize, usize, SpanCheck)> {
+    let (n, np) = (net.n_forces(), net.n_particles);
+    let mut wm = Mat::<f64>::zeros(n, np);
+    for (p, w) in ws.iter().enumerate() {
+        for &(c, x) in w {
+            wm[(c, p)] = x;
         }
-        let sv = wm
-            .singular_values()
-            .map_err(|e| format!("SVD of the wheel matrix failed: {e:?}"))?;
-        let smax = sv.iter().cloned().fold(0.0, f64::max);
-        let wheel_rank = sv.iter().filter(|&&x| x > 1e-10 * smax).count();
-        let rank = nullspace::dense_rank(&net.rows(), 1e-10).map_err(|e| e.to_string())?;
-        let balance_rank = nullspace::dense_rank(&net.balance, 1e-10).map_err(|e| e.to_string())?;
-        let null_dimension = n - rank;
-        if wheel_rank != null_dimension {
-            return Err(format!(
-                "the {np} wheels span {wheel_rank} dimensions but null(A) has {null_dimension}"
-            ));
-        }
-        (
+    }
+    let sv = wm
+        .singular_values()
+        .map_err(|e| unavailable(format!("SVD of the wheel matrix failed: {e:?}")))?;
+    let smax = sv.iter().cloned().fold(0.0, f64::max);
+    let wheel_rank = sv.iter().filter(|&&x| x > DEFAULT_RANK_RTOL * smax).count();
+    let rank = nullspace::dense_rank(&net.rows(), DEFAULT_RANK_RTOL)?;
+    let balance_rank = nullspace::dense_rank(&net.balance, DEFAULT_RANK_RTOL)?;
+    let null_dimension = n - rank;
+    if wheel_rank != null_dimension {
+        return Err(unavailable(format!(
+            "the {np} wheels span {wheel_rank} dimensions but null(A) has {null_dimension}"
+        )));
+    }
+    Ok((
+        null_dimension,
+        balance_rank,
+        SpanCheck::Dense {
+            wheel_rank,
             null_dimension,
-            balance_rank,
-            SpanCheck::Dense {
-                wheel_rank,
-                null_dimension,
-            },
-        )
-    } else {
-        if !(net.periodic && d == 2 && n == 3 * np && ms == 3) {
-            return Err(format!(
-                "{n} forces is above the dense span check ({}) and the scene is not a periodic 2D triangulation with 3 stress rows (count argument)",
-                settings.dense_check_max_forces
+        },
+    ))
+}
+
+/// Span of the wheels by the count argument of a perfect periodic 2D triangulation (module
+/// docs): (N - 1, dN - d, [`SpanCheck::Count`]), or unavailable when the scene is not one.
+fn count_span_check(
+    net: &ForceNetwork,
+    ws: &[Vec<(usize, f64)>],
+    dense_check_max_forces: usize,
+) -> Result<(usize, usize, SpanCheck)> {
+    let (n, np, d) = (net.n_forces(), net.n_particles, net.dimension);
+    if !(net.periodic && d == 2 && n == 3 * np && net.scale.n_rows() == 3) {
+        return Err(unavailable(format!(
+            "{n} forces is above the dense span check ({dense_check_max_forces}) and the scene is not a periodic 2D triangulation with 3 stress rows (count argument)"
+        )));
+    }
+    let mut ring_count = vec![0u8; n];
+    for w in ws {
+        let spokes = w.iter().filter(|e| e.1 > 0.0).count();
+        if spokes != 6 || w.len() != 12 {
+            return Err(unavailable(
+                "not every particle has 6 spokes and a ring of 6 contacts",
             ));
         }
-        let mut ring_count = vec![0u8; n];
-        for w in &ws {
-            let spokes = w.iter().filter(|e| e.1 > 0.0).count();
-            if spokes != 6 || w.len() != 12 {
-                return Err("not every particle has 6 spokes and a ring of 6 contacts".into());
-            }
-            for &(c, x) in w {
-                if x < 0.0 {
-                    ring_count[c] = ring_count[c].saturating_add(1);
-                }
+        for &(c, x) in w {
+            if x < 0.0 {
+                ring_count[c] = ring_count[c].saturating_add(1);
             }
         }
-        if ring_count.iter().any(|&k| k != 2) {
-            return Err("some contact is not in exactly two rings (not a triangulation)".into());
-        }
-        (np - 1, d * np - d, SpanCheck::Count)
-    };
+    }
+    if ring_count.iter().any(|&k| k != 2) {
+        return Err(unavailable(
+            "some contact is not in exactly two rings (not a triangulation)",
+        ));
+    }
+    Ok((np - 1, d * np - d, SpanCheck::Count))
+}
+
+/// The wheels as sparse columns (one per particle, not orthonormal).
+fn wheel_directions(n: usize, ws: &[Vec<(usize, f64)>]) -> Directions {
+    let np = ws.len();
     let mut dirs = Directions {
         n_forces: n,
         col_ptr: Vec::with_capacity(np + 1),
@@ -272,21 +359,14 @@ pub fn wheel_basis(net: &ForceNetwork, settings: &LocalSettings) -> Result<Local
         orthonormal: false,
     };
     dirs.col_ptr.push(0);
-    for w in &ws {
+    for w in ws {
         for &(c, x) in w {
             dirs.rows.push(c as u32);
             dirs.vals.push(x);
         }
         dirs.col_ptr.push(dirs.rows.len());
     }
-    Ok(LocalBasis {
-        directions: dirs,
-        dimension,
-        balance_rank,
-        residual_balance: res_b,
-        residual_scale: res_s,
-        span_check,
-    })
+    dirs
 }
 
 #[cfg(test)]
@@ -371,7 +451,9 @@ mod tests {
         net.scale_rhs = vec![net.scale_rhs[keep]];
         net.scale_names = vec!["pressure".into()];
         net.scale = scale;
-        let e = wheel_basis(&net, &LocalSettings::default()).unwrap_err();
+        let e = wheel_basis(&net, &LocalSettings::default())
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("span 35 dimensions but null(A) has 37"), "{e}");
         let e = wheel_basis(
             &net,
@@ -380,7 +462,23 @@ mod tests {
                 ..Default::default()
             },
         )
-        .unwrap_err();
+        .unwrap_err()
+        .to_string();
         assert!(e.contains("3 stress rows"), "{e}");
+    }
+
+    #[test]
+    fn bad_local_settings_are_refused_with_the_field_named() {
+        assert!(LocalSettings::default().validate().is_ok());
+        for bad in [0.0, -1e-12, f64::NAN, 1.0] {
+            let s = LocalSettings {
+                residual_tol: bad,
+                ..Default::default()
+            };
+            match s.validate() {
+                Err(FneError::Setting { name, .. }) => assert_eq!(name, "local.residual_tol"),
+                other => panic!("{bad}: {other:?}"),
+            }
+        }
     }
 }

@@ -26,7 +26,7 @@ use crate::constraints::{ForceNetwork, StressComponent, StressRows};
 use crate::error::{FneError, Result};
 use crate::geometry::{ContactKind, Packing, TargetSpec};
 use crate::lp::interior::{lp_equalities, max_min_force, max_min_force_with, InteriorSettings};
-use crate::lp::{LinearProgram, LpOutcome, LpSolution};
+use crate::lp::{LinearProgram, LpOutcome, LpResult};
 use crate::lp::vertex::{purify, Vertex, VertexSettings};
 use serde::Serialize;
 
@@ -67,10 +67,10 @@ pub struct LpRecord {
     pub objective_dual: f64,
 }
 
-impl From<&LpSolution> for LpRecord {
-    fn from(s: &LpSolution) -> Self {
+impl From<&LpResult> for LpRecord {
+    fn from(s: &LpResult) -> Self {
         LpRecord {
-            status: s.status.clone(),
+            status: s.status.to_string(),
             primal_residual: s.primal_residual,
             dual_residual: s.dual_residual,
             iterations: s.iterations,
@@ -271,7 +271,7 @@ fn extremum(
         LpOutcome::Failed => {
             return Err(FneError::Solver {
                 problem: format!("biaxial threshold ({what})"),
-                status: sol.status.clone(),
+                status: sol.status.to_string(),
             })
         }
     }
