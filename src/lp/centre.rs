@@ -287,7 +287,7 @@ fn newton(n: usize, system: &CentreSystem, settings: &CentreSettings) -> Result<
     let norm = |v: &[f64]| v.iter().map(|a| a * a).sum::<f64>().sqrt();
     let mut history = Vec::with_capacity(settings.max_iterations);
     for it in 0..settings.max_iterations {
-        mul(&m_rows, &x, &mut mx);
+        mul(m_rows, &x, &mut mx);
         for r in 0..m {
             rp[r] = mx[r] - c[r];
         }
@@ -327,7 +327,7 @@ fn newton(n: usize, system: &CentreSystem, settings: &CentreSettings) -> Result<
             for j in 0..nv {
                 x[j] += dx[j];
             }
-            mul(&m_rows, &x, &mut mx);
+            mul(m_rows, &x, &mut mx);
             for r in 0..m {
                 rp[r] = mx[r] - c[r];
             }
@@ -344,7 +344,7 @@ fn newton(n: usize, system: &CentreSystem, settings: &CentreSettings) -> Result<
                 decrement: lambda,
             });
         }
-        mul(&m_rows, &dx, &mut mdx);
+        mul(m_rows, &dx, &mut mdx);
         // Norm of the primal-dual residual (−1/x + Mᵀν, M x − c) along the step, its dual
         // part scaled by the current x (a fixed norm: the Newton step is still a descent
         // direction, and the scaling keeps forces near 0 from dominating it).
@@ -585,5 +585,44 @@ impl Gram {
             Par::Seq,
             MemStack::new(&mut self.solve_mem),
         );
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bad_centre_settings_are_refused_with_the_field_named() {
+        let d = CentreSettings::default();
+        assert!(d.validate().is_ok());
+        for (s, field) in [
+            (
+                CentreSettings {
+                    max_iterations: 0,
+                    ..d
+                },
+                "centre.max_iterations",
+            ),
+            (
+                CentreSettings {
+                    decrement_tol: 1.0,
+                    ..d
+                },
+                "centre.decrement_tol",
+            ),
+            (
+                CentreSettings {
+                    feasibility_tol: f64::INFINITY,
+                    ..d
+                },
+                "centre.feasibility_tol",
+            ),
+        ] {
+            match s.validate() {
+                Err(FneError::Setting { name, .. }) => assert_eq!(name, field),
+                other => panic!("{field}: {other:?}"),
+            }
+        }
     }
 }

@@ -413,3 +413,42 @@ fn solve_in_units(mut lp: LinearProgram, unit: f64) -> Result<LpResult> {
     sol.objective_dual *= unit;
     Ok(sol)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bad_interior_settings_are_refused_with_the_field_named() {
+        let d = InteriorSettings::default();
+        assert!(d.validate().is_ok());
+        for (s, field) in [
+            (
+                InteriorSettings {
+                    margin_rtol: -1e-9,
+                    ..d
+                },
+                "interior.margin_rtol",
+            ),
+            (
+                InteriorSettings {
+                    positive_rtol: 0.0,
+                    ..d
+                },
+                "interior.positive_rtol",
+            ),
+            (
+                InteriorSettings {
+                    rank_rtol: f64::NAN,
+                    ..d
+                },
+                "interior.rank_rtol",
+            ),
+        ] {
+            match s.validate() {
+                Err(FneError::Setting { name, .. }) => assert_eq!(name, field),
+                other => panic!("{field}: {other:?}"),
+            }
+        }
+    }
+}

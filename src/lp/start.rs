@@ -104,13 +104,13 @@ pub fn reduced_equalities(net: &ForceNetwork) -> (Vec<Vec<(usize, f64)>>, Vec<f6
     let skip = if net.periodic { net.dimension } else { 0 };
     let mut eq = Vec::new();
     let mut r_out = Vec::new();
-    for r in 0..rows.n_rows() {
+    for (r, &b) in rhs.iter().enumerate().take(rows.n_rows()) {
         if r + skip >= mb && r < mb {
             continue;
         }
         let (c, v) = rows.row(r);
         eq.push(c.iter().cloned().zip(v.iter().cloned()).collect());
-        r_out.push(rhs[r]);
+        r_out.push(b);
     }
     (eq, r_out)
 }

@@ -278,9 +278,9 @@ impl<'a> Walk<'a> {
         for &p in &net.pins {
             zero[p] = true;
         }
-        for i in 0..n {
-            if f[i] <= tol {
-                zero[i] = true;
+        for (z, &fi) in zero.iter_mut().zip(&f) {
+            if fi <= tol {
+                *z = true;
             }
         }
         let ineq = &net.inequalities;
@@ -288,9 +288,9 @@ impl<'a> Walk<'a> {
             .iter()
             .map(|g| g.upper - g.eval(&f) <= tol * g.norm().max(f64::MIN_POSITIVE))
             .collect();
-        for i in 0..n {
-            if zero[i] {
-                f[i] = 0.0;
+        for (fi, &z) in f.iter_mut().zip(&zero) {
+            if z {
+                *fi = 0.0;
             }
         }
         Walk {
@@ -368,9 +368,9 @@ impl<'a> Walk<'a> {
         let mut d: Vec<f64> = (0..n)
             .map(|i| (0..dim).map(|j| nmat[(i, j)] * y[(j, 0)]).sum())
             .collect();
-        for i in 0..n {
-            if self.zero[i] {
-                d[i] = 0.0;
+        for (di, &z) in d.iter_mut().zip(&self.zero) {
+            if z {
+                *di = 0.0;
             }
         }
         let dmax = d.iter().fold(0.0f64, |m, x| m.max(x.abs()));
@@ -389,9 +389,9 @@ impl<'a> Walk<'a> {
                 })?
             }
         };
-        for i in 0..n {
-            if !self.zero[i] {
-                self.f[i] += t * d[i];
+        for ((fi, &z), &di) in self.f.iter_mut().zip(&self.zero).zip(&d) {
+            if !z {
+                *fi += t * di;
             }
         }
         // New active row in null-space coordinates, projected on the current directions.

@@ -4,12 +4,17 @@
 use faer::{Mat, Par};
 use faer::dyn_stack::{MemBuffer, MemStack};
 
-/// Sparse columns spanning null(A) in force space.
+/// Sparse columns spanning null(A) in force space (CSC: column k holds the entries
+/// `col_ptr[k]..col_ptr[k + 1]` of `rows` and `vals`).
 #[derive(Debug, Clone, Default)]
 pub struct Directions {
+    /// Number of forces n (length of a column).
     pub n_forces: usize,
+    /// Start of each column in `rows`/`vals`, K + 1 entries (the last is the nnz).
     pub col_ptr: Vec<usize>,
+    /// Force index of each stored entry.
     pub rows: Vec<u32>,
+    /// Value of each stored entry, in force units per unit coefficient.
     pub vals: Vec<f64>,
     /// Whether the columns are orthonormal (isotropic moves are then uniform on the sphere of
     /// null(A)).
@@ -22,6 +27,7 @@ impl Directions {
         self.col_ptr.len() - 1
     }
 
+    /// Whether there are no columns.
     pub fn is_empty(&self) -> bool {
         self.len() == 0
     }

@@ -92,44 +92,6 @@ impl NullSpace {
     }
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn bad_null_space_settings_are_refused_with_the_field_named() {
-        assert!(NullSpaceSettings::default().validate().is_ok());
-        for (s, field) in [
-            (
-                NullSpaceSettings {
-                    rank_rtol: f64::NAN,
-                    ..Default::default()
-                },
-                "nullspace.rank_rtol",
-            ),
-            (
-                NullSpaceSettings {
-                    rank_rtol: -1e-3,
-                    ..Default::default()
-                },
-                "nullspace.rank_rtol",
-            ),
-            (
-                NullSpaceSettings {
-                    max_dense_forces: 0,
-                    ..Default::default()
-                },
-                "nullspace.max_dense_forces",
-            ),
-        ] {
-            match s.validate() {
-                Err(FneError::Setting { name, .. }) => assert_eq!(name, field),
-                other => panic!("{field}: {other:?}"),
-            }
-        }
-    }
-}
-
 /// Dense matrix of a sparse one.
 pub fn to_dense(m: &SparseRows) -> Mat<f64> {
     let mut a = Mat::<f64>::zeros(m.n_rows(), m.n_cols);
@@ -278,4 +240,42 @@ pub fn independent_rows(rows: &SparseRows, rank_rtol: f64) -> Result<Vec<usize>>
     let mut sel: Vec<usize> = fwd[..rank].to_vec();
     sel.sort_unstable();
     Ok(sel)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bad_null_space_settings_are_refused_with_the_field_named() {
+        assert!(NullSpaceSettings::default().validate().is_ok());
+        for (s, field) in [
+            (
+                NullSpaceSettings {
+                    rank_rtol: f64::NAN,
+                    ..Default::default()
+                },
+                "nullspace.rank_rtol",
+            ),
+            (
+                NullSpaceSettings {
+                    rank_rtol: -1e-3,
+                    ..Default::default()
+                },
+                "nullspace.rank_rtol",
+            ),
+            (
+                NullSpaceSettings {
+                    max_dense_forces: 0,
+                    ..Default::default()
+                },
+                "nullspace.max_dense_forces",
+            ),
+        ] {
+            match s.validate() {
+                Err(FneError::Setting { name, .. }) => assert_eq!(name, field),
+                other => panic!("{field}: {other:?}"),
+            }
+        }
+    }
 }

@@ -33,6 +33,7 @@ use std::collections::VecDeque;
 pub struct LevelSummary {
     /// Hat radius in contact hops (1: the wheels themselves).
     pub radius: usize,
+    /// Columns of this level.
     pub columns: usize,
     /// Mean non-zeros per column.
     pub mean_nnz: f64,

@@ -225,11 +225,11 @@ fn wheel_residuals(
     let mb = net.balance.n_rows();
     let mut col_rows: Vec<Vec<(usize, f64)>> = vec![Vec::new(); n];
     let mut row_max = vec![0.0f64; mb];
-    for r in 0..mb {
+    for (r, rm) in row_max.iter_mut().enumerate() {
         let (cols, vals) = net.balance.row(r);
         for (&c, &v) in cols.iter().zip(vals) {
             col_rows[c].push((r, v));
-            row_max[r] = row_max[r].max(v.abs());
+            *rm = rm.max(v.abs());
         }
     }
     let ms = net.scale.n_rows();

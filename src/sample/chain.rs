@@ -56,15 +56,19 @@ pub enum DirectionSource {
 /// The polytope a chain samples: offset, directions, extra inequality rows.
 #[derive(Debug, Clone)]
 pub struct Polytope {
-    /// `f0`, a point with `A f0 = b` (chains start here, so it should be interior).
+    /// `f0`, a point with `A f0 = b`, in force units (chains start here, so it should be
+    /// interior).
     pub offset: Vec<f64>,
+    /// Where the moves' directions come from.
     pub source: DirectionSource,
+    /// Extra rows `g.f <= h` besides `f >= 0`.
     pub inequalities: Vec<Inequality>,
     /// `g_r . w_k`, stored per column: index `k * m + r` (columns only).
     ineq_dir: Vec<f64>,
     /// `1 / w` for every stored entry of the directions (same layout as `directions.vals`).
     inv_vals: Vec<f64>,
-    /// Typical force, the unit of tolerances.
+    /// Typical force, the unit of tolerances (the target's mean force = 1 in the usual
+    /// scaling).
     pub force_unit: f64,
 }
 
@@ -128,6 +132,7 @@ impl Polytope {
         }
     }
 
+    /// Number of forces n.
     pub fn n_forces(&self) -> usize {
         self.offset.len()
     }
@@ -220,12 +225,16 @@ pub fn chain_rng(seed: u64, c: usize) -> Xoshiro256PlusPlus {
 /// State of one chain; serialisable bit-exactly for checkpoints.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct ChainState {
+    /// Coefficients of the stored directions, `f = f0 + W a` (empty on the projected route).
     #[serde(with = "crate::io::bits::vec")]
     pub a: Vec<f64>,
+    /// The current forces, in force units.
     #[serde(with = "crate::io::bits::vec")]
     pub f: Vec<f64>,
+    /// Slacks `h - g.f` of the extra rows at `f`.
     #[serde(with = "crate::io::bits::vec")]
     pub slack: Vec<f64>,
+    /// The chain's random stream (directions of coordinate moves, chord positions).
     pub rng: Xoshiro256PlusPlus,
     /// Moves made so far.
     pub moves: u64,
@@ -240,18 +249,51 @@ pub struct ChainState {
     pub direction_rng: Option<Xoshiro256PlusPlus>,
 }
 
+/// Sweeps between resyncs on the column routes ([`resync_every_for`]).
+pub const RESYNC_SWEEPS: u64 = 64;
+/// Fewest moves between resyncs on the column routes ([`resync_every_for`]).
+pub const MIN_RESYNC_EVERY: u64 = 1000;
+
+/// The usual [`ChainSettings::resync_every`] for `directions` stored columns: 64 sweeps'
+/// worth of moves ([`RESYNC_SWEEPS`]), at least [`MIN_RESYNC_EVERY`].
+pub fn resync_every_for(directions: u64) -> u64 {
+    (RESYNC_SWEEPS * directions).max(MIN_RESYNC_EVERY)
+}
+
 /// Settings of the Markov chain.
 #[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq)]
 pub struct ChainSettings {
+    /// How a move picks its direction.
     pub moves: MoveKind,
-    /// Recompute f from a every this many moves. Default: 64 sweeps' worth, at least 1000.
+    /// Recompute f from a (or re-project it) every this many moves; at least 1. Usually
+    /// [`resync_every_for`] the number of columns.
     pub resync_every: u64,
     /// Probability that a coordinate move reflects the point through the chord's midpoint
     /// (lambda = lo + hi: an involution of the chord that preserves length, so the uniform
-    /// measure stays invariant) instead of drawing uniformly on the chord (over-relaxation).
-    /// 0 (the default, and for checkpoints without the field) draws no extra random number.
+    /// measure stays invariant) instead of drawing uniformly on the chord (over-relaxation);
+    /// in [0, 1). 0 (the default for checkpoints without the field) draws no extra random
+    /// number.
     #[serde(default)]
     pub reflect: f64,
+}
+
+impl ChainSettings {
+    /// [`FneError::Setting`] naming the first field out of its range (see the field docs).
+    pub fn validate(&self) -> Result<()> {
+        if self.resync_every == 0 {
+            return Err(FneError::setting(
+                "chain.resync_every",
+                "must be at least 1 move",
+            ));
+        }
+        if !(0.0..1.0).contains(&self.reflect) {
+            return Err(FneError::setting(
+                "chain.reflect",
+                format!("{} is not a probability in [0, 1)", self.reflect),
+            ));
+        }
+        Ok(())
+    }
 }
 
 /// Scratch space for isotropic moves (one per chain; a batch cached here is only used by
@@ -300,7 +342,10 @@ impl ChainState {
         Ok(())
     }
 
-    /// Make `n` hit-and-run moves.
+    /// Make `n` hit-and-run moves ([`FneError::Setting`] for bad `settings`).
+    // The hot loop stays as measured (docs/benchmarks.md): `%` rather than
+    // `is_multiple_of` (whose zero check would add a branch per move).
+    #[allow(clippy::manual_is_multiple_of)]
     pub fn advance(
         &mut self,
         p: &Polytope,
@@ -308,6 +353,7 @@ impl ChainState {
         n: u64,
         scratch: &mut Scratch,
     ) -> Result<()> {
+        settings.validate()?;
         if p.n_directions() == 0 {
             // A zero-dimensional polytope (a single force network): nothing moves.
             self.moves += n;
@@ -375,6 +421,8 @@ impl ChainState {
         Ok(Some(lo + hi))
     }
 
+    // Index loops over the extra rows kept as measured (hot loop).
+    #[allow(clippy::needless_range_loop)]
     fn coordinate_move(&mut self, p: &Polytope, reflect: f64) -> Result<()> {
         let Some(dirs) = p.columns() else {
             return Err(FneError::setting(
@@ -412,6 +460,8 @@ impl ChainState {
         Ok(())
     }
 
+    // Index loops kept as measured (hot loop).
+    #[allow(clippy::needless_range_loop)]
     fn isotropic_move(&mut self, p: &Polytope, s: &mut Scratch) -> Result<()> {
         let Some(dirs) = p.columns() else {
             return Err(FneError::setting(
@@ -510,5 +560,44 @@ impl ChainState {
             self.direction_rng = s.batch.next.clone();
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bad_chain_settings_are_refused_with_the_field_named() {
+        let ok = ChainSettings {
+            moves: MoveKind::Coordinate,
+            resync_every: resync_every_for(10),
+            reflect: 0.0,
+        };
+        assert!(ok.validate().is_ok());
+        assert_eq!(ok.resync_every, 1000);
+        assert_eq!(resync_every_for(100), 6400);
+        for (s, field) in [
+            (
+                ChainSettings {
+                    resync_every: 0,
+                    ..ok
+                },
+                "chain.resync_every",
+            ),
+            (ChainSettings { reflect: 1.0, ..ok }, "chain.reflect"),
+            (
+                ChainSettings {
+                    reflect: f64::NAN,
+                    ..ok
+                },
+                "chain.reflect",
+            ),
+        ] {
+            match s.validate() {
+                Err(FneError::Setting { name, .. }) => assert_eq!(name, field),
+                other => panic!("{field}: {other:?}"),
+            }
+        }
     }
 }

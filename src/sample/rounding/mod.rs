@@ -56,18 +56,24 @@
 //! eigenvalues O(D^3); per pilot `sweeps * D` coordinate moves of O(n) and the covariance
 //! O(m D^2) with `m` pilot samples; per covariance round a Cholesky O(D^3 / 3) and `W L`.
 
+#![warn(missing_docs)]
+
 use crate::error::{FneError, Result};
-use crate::nullspace::basis::{thin_q, Directions};
-use crate::sample::{
-    chain_rng, ChainSettings, ChainState, MoveKind, Polytope, Scratch,
-};
-use faer::diag::Diag;
-use faer::dyn_stack::{MemBuffer, MemStack};
+use crate::sample::{chain_rng, ChainState, Polytope, Scratch};
 use faer::linalg::matmul::matmul;
 use faer::{Accum, Mat, Par};
 use rand_xoshiro::Xoshiro256PlusPlus;
 use serde::{Deserialize, Serialize};
 use std::time::Instant;
+
+mod affine;
+mod pilot;
+#[cfg(test)]
+mod tests;
+
+pub use affine::dikin_condition;
+use affine::{affine, polytope_with, scaled_basis, stored};
+use pilot::{cholesky, pilot_run};
 
 /// Whether to round the dense route's directions.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -112,6 +118,7 @@ pub const RIDGE_RTOL: f64 = 1e-12;
 /// [`RoundingReport::seconds`] and timing.json).
 #[derive(Debug, Clone, Default, Serialize, PartialEq)]
 pub struct RoundingSummary {
+    /// The mode asked for.
     pub mode: Rounding,
     /// Whether the directions were replaced.
     pub applied: bool,
@@ -123,9 +130,11 @@ pub struct RoundingSummary {
     pub affine_scaling: bool,
     /// Covariance rounds done.
     pub rounds: usize,
-    /// Pilot runs, sweeps (of D moves) per pilot, and records per pilot (0: no pilot).
+    /// Pilot runs made (0: no pilot).
     pub pilot_runs: usize,
+    /// Sweeps (of D moves) per pilot.
     pub pilot_sweeps: u64,
+    /// Records per pilot.
     pub pilot_samples: usize,
     /// Condition number of the first pilot's covariance (orthonormal coordinates).
     pub condition_before: Option<f64>,
@@ -136,11 +145,18 @@ pub struct RoundingSummary {
     pub conditions: Vec<f64>,
 }
 
-/// A [`RoundingSummary`] and the seconds it took (QR, pilots, factorisations, products).
+/// A [`RoundingSummary`] and what summary.json does not carry: the seconds it took and the
+/// pilots' spectra.
 #[derive(Debug, Clone, Default)]
 pub struct RoundingReport {
+    /// What rounding did (written to summary.json).
     pub summary: RoundingSummary,
+    /// Seconds for the QRs, pilots, factorisations and products (timing.json).
     pub seconds: f64,
+    /// Eigenvalues of the ridged covariance of each pilot that estimated one, largest first,
+    /// in the order of [`RoundingSummary::conditions`] (units of the squared coefficients):
+    /// diagnostics, e.g. for examples/rounding_bench.rs.
+    pub pilot_spectra: Vec<Vec<f64>>,
 }
 
 /// The pilot's random stream: the seeded stream long-jumped twice (2 x 2^192 draws), apart
@@ -172,11 +188,12 @@ pub struct RoundingParams {
     /// force's typical size in the ensemble), each followed by a pilot. Default
     /// [`MEAN_SCALINGS`].
     pub mean_scalings: usize,
-    /// Least and most covariance rounds; between them, rounds go on while the pilot's
-    /// condition number exceeds [`CONDITION_THRESHOLD`]. Default 0 and 0.
+    /// Least covariance rounds; between `min_rounds` and `max_rounds`, rounds go on while
+    /// the pilot's condition number exceeds [`CONDITION_THRESHOLD`]. Default 0.
     pub min_rounds: usize,
+    /// Most covariance rounds, at least `min_rounds`. Default 0 (covariance rounds off).
     pub max_rounds: usize,
-    /// Least sweeps per pilot. Default [`PILOT_SWEEPS`].
+    /// Least sweeps per pilot; at least 1. Default [`PILOT_SWEEPS`].
     pub pilot_sweeps: u64,
     /// Run the diagnostic pilots (condition numbers before and after). Default true.
     pub pilots: bool,
@@ -195,6 +212,28 @@ impl Default for RoundingParams {
     }
 }
 
+impl RoundingParams {
+    /// [`FneError::Setting`] naming the first field out of its range (see the field docs).
+    pub fn validate(&self) -> Result<()> {
+        if self.min_rounds > self.max_rounds {
+            return Err(FneError::setting(
+                "rounding.min_rounds",
+                format!(
+                    "{} is more than max_rounds = {}",
+                    self.min_rounds, self.max_rounds
+                ),
+            ));
+        }
+        if self.pilot_sweeps == 0 {
+            return Err(FneError::setting(
+                "rounding.pilot_sweeps",
+                "must be at least 1 sweep",
+            ));
+        }
+        Ok(())
+    }
+}
+
 /// Round `polytope` (dense route) as `mode` says, with the default [`RoundingParams`].
 /// `eligible` is false on routes that are not rounded (local); `seed` is the run's seed.
 /// Returns the polytope to sample (the input when not applied) and the report.
@@ -207,7 +246,7 @@ pub fn apply(
     apply_with(polytope, mode, eligible, seed, &RoundingParams::default())
 }
 
-/// [`apply`] with explicit parameters.
+/// [`apply`] with explicit parameters ([`FneError::Setting`] for bad `params`).
 pub fn apply_with(
     polytope: Polytope,
     mode: Rounding,
@@ -215,24 +254,27 @@ pub fn apply_with(
     seed: u64,
     params: &RoundingParams,
 ) -> Result<(Polytope, RoundingReport)> {
+    params.validate()?;
     let t0 = Instant::now();
     let d = polytope.n_directions();
     let mut summary = RoundingSummary {
         mode,
         ..Default::default()
     };
-    let done = |mut s: RoundingSummary, note: String, p: Polytope| {
+    let mut spectra: Vec<Vec<f64>> = Vec::new();
+    let done = |mut s: RoundingSummary, note: String, p: Polytope, spectra: Vec<Vec<f64>>| {
         s.note = note;
         Ok((
             p,
             RoundingReport {
                 summary: s,
                 seconds: t0.elapsed().as_secs_f64(),
+                pilot_spectra: spectra,
             },
         ))
     };
     if mode == Rounding::Off {
-        return done(summary, "off".into(), polytope);
+        return done(summary, "off".into(), polytope, spectra);
     }
     let on = mode == Rounding::On;
     if !eligible || polytope.columns().is_none() {
@@ -242,13 +284,14 @@ pub fn apply_with(
                 "rounding needs the dense route (use --basis dense)",
             ));
         }
-        return done(summary, "auto: not the dense route".into(), polytope);
+        return done(summary, "auto: not the dense route".into(), polytope, spectra);
     }
     if d < 2 {
         return done(
             summary,
             format!("dimension {d}: nothing to round"),
             polytope,
+            spectra,
         );
     }
     if d > MAX_DIMENSION {
@@ -262,6 +305,7 @@ pub fn apply_with(
             summary,
             format!("auto: dimension {d} > {MAX_DIMENSION}"),
             polytope,
+            spectra,
         );
     }
     let (x0, q0, dikin) = scaled_basis(&polytope, &polytope.offset, true)?;
@@ -271,6 +315,7 @@ pub fn apply_with(
             summary,
             format!("auto: Dikin condition number {dikin:.3e} <= {AUTO_DIKIN_THRESHOLD}"),
             polytope,
+            spectra,
         );
     }
     let sweeps = pilot_sweeps(d, params.pilot_sweeps);
@@ -279,19 +324,24 @@ pub fn apply_with(
     let mut pilot = polytope.start_chain(rounding_rng(seed));
     let mut cov = None;
     // One pilot run; its covariance (and condition number) only when `want` it.
-    let run_pilot = |p: &Polytope, pilot: &mut ChainState, s: &mut RoundingSummary, want: bool| {
+    let run_pilot = |p: &Polytope,
+                     pilot: &mut ChainState,
+                     s: &mut RoundingSummary,
+                     spectra: &mut Vec<Vec<f64>>,
+                     want: bool| {
         let (c, mean) = pilot_run(p, pilot, sweeps, stride, want)?;
         s.pilot_runs += 1;
         s.pilot_sweeps = sweeps;
         s.pilot_samples = (sweeps * d as u64 / stride) as usize;
-        let c = c.map(|(c, kappa)| {
-            s.conditions.push(kappa);
-            c
+        let c = c.map(|c| {
+            s.conditions.push(c.condition);
+            spectra.push(c.spectrum);
+            c.matrix
         });
         Ok::<_, FneError>((c, mean))
     };
     if params.pilots || (!params.affine_scaling && params.max_rounds > 0) {
-        cov = run_pilot(&polytope, &mut pilot, &mut summary, true)?.0;
+        cov = run_pilot(&polytope, &mut pilot, &mut summary, &mut spectra, true)?.0;
         summary.condition_before = summary.conditions.first().copied();
     }
     let mut current = polytope.clone();
@@ -303,7 +353,7 @@ pub fn apply_with(
             if last && !want_end {
                 break;
             }
-            let (c, mean) = run_pilot(&current, &mut pilot, &mut summary, last)?;
+            let (c, mean) = run_pilot(&current, &mut pilot, &mut summary, &mut spectra, last)?;
             if last {
                 cov = c;
                 break;
@@ -339,7 +389,7 @@ pub fn apply_with(
         );
         pilot.a = (0..d).map(|i| a[(i, 0)]).collect();
         pilot.resync(&current, &mut Scratch::default())?;
-        cov = run_pilot(&current, &mut pilot, &mut summary, true)?.0;
+        cov = run_pilot(&current, &mut pilot, &mut summary, &mut spectra, true)?.0;
         summary.rounds = round;
     }
     summary.applied = params.affine_scaling || summary.rounds > 0;
@@ -361,282 +411,7 @@ pub fn apply_with(
         kappa(summary.condition_after),
     );
     let out = if summary.applied { current } else { polytope };
-    done(summary, note, out)
-}
-
-/// The forces at which to scale: `x`, with every free force (non-zero row of W) at least
-/// the smallest positive free value (a free force at or below 0 would freeze).
-fn scale_point(p: &Polytope, x: &[f64]) -> Result<Vec<f64>> {
-    let d = stored(p)?;
-    let mut free = vec![false; p.n_forces()];
-    for &r in &d.rows {
-        free[r as usize] = true;
-    }
-    let floor = x
-        .iter()
-        .zip(&free)
-        .filter(|(&v, &fr)| fr && v > 0.0)
-        .map(|(&v, _)| v)
-        .fold(f64::INFINITY, f64::min);
-    if !floor.is_finite() {
-        return Err(FneError::Numerical {
-            stage: "rounding".into(),
-            detail: "no free force is positive at the scaling point".into(),
-        });
-    }
-    Ok(x.iter()
-        .zip(&free)
-        .map(|(&v, &fr)| if fr { v.max(floor) } else { 0.0 })
-        .collect())
-}
-
-/// For the scaling point `x` ([`scale_point`] applied): an orthonormal basis Q (n x D) of
-/// `X^-1 range(W)`, `X = diag(x)`, and the Dikin condition number at x: largest / smallest
-/// eigenvalue of `(X Q)^T (X Q)`, the squared axis ratio of the Dikin ellipsoid of the log
-/// barrier at x in orthonormal coordinates (1 when x is uniform; NaN unless `kappa`).
-fn scaled_basis(p: &Polytope, x: &[f64], kappa: bool) -> Result<(Vec<f64>, Mat<f64>, f64)> {
-    let (n, d) = (p.n_forces(), p.n_directions());
-    let x = scale_point(p, x)?;
-    let w = crate::nullspace::basis::dense_columns(stored(p)?);
-    let q = thin_q(Mat::from_fn(n, d, |i, j| {
-        if x[i] > 0.0 {
-            w[(i, j)] / x[i]
-        } else {
-            0.0
-        }
-    }));
-    if !kappa {
-        return Ok((x, q, f64::NAN));
-    }
-    let xq = Mat::from_fn(n, d, |i, j| x[i] * q[(i, j)]);
-    let mut g = Mat::<f64>::zeros(d, d);
-    matmul(
-        g.as_mut(),
-        Accum::Replace,
-        xq.transpose(),
-        xq.as_ref(),
-        1.0,
-        Par::Seq,
-    );
-    let ev = eigenvalues(&g)?;
-    let (lo, hi) = ev.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), &e| {
-        (lo.min(e), hi.max(e))
-    });
-    Ok((x, q, hi / lo.max(hi * 1e-16)))
-}
-
-/// The Dikin condition number at the polytope's interior point f0 (see [`scaled_basis`]).
-pub fn dikin_condition(p: &Polytope) -> Result<f64> {
-    Ok(scaled_basis(p, &p.offset, true)?.2)
-}
-
-/// Directions `W M`, `M = W^T X Q` (D x D), for the scaling point `x` and its basis `q`
-/// ([`scaled_basis`]): `X Q` projected onto range(W) again, since Q carries round-off
-/// relative to the largest row of `X^-1 W` (forces of 1e-6 f_max would leave A f = b by
-/// ~1e-10). `W` must be orthonormal (the dense route). The pilot's coordinates follow:
-/// `X^-1 (f - f0) = Q a'`, so `a' = Q^T X^-1 (f - f0)`.
-fn affine(
-    p: &Polytope,
-    x: &[f64],
-    q: &Mat<f64>,
-    pilot: &mut ChainState,
-) -> Result<(Mat<f64>, Polytope)> {
-    let (n, d) = (p.n_forces(), p.n_directions());
-    let w = crate::nullspace::basis::dense_columns(stored(p)?);
-    let xq = Mat::from_fn(n, d, |i, j| x[i] * q[(i, j)]);
-    let mut m = Mat::<f64>::zeros(d, d);
-    matmul(
-        m.as_mut(),
-        Accum::Replace,
-        w.transpose(),
-        xq.as_ref(),
-        1.0,
-        Par::Seq,
-    );
-    let mut wm = Mat::<f64>::zeros(n, d);
-    matmul(
-        wm.as_mut(),
-        Accum::Replace,
-        w.as_ref(),
-        m.as_ref(),
-        1.0,
-        Par::Seq,
-    );
-    let current = polytope_with(p, &wm);
-    let f0 = &p.offset;
-    pilot.a = (0..d)
-        .map(|j| {
-            (0..n)
-                .filter(|&i| x[i] > 0.0)
-                .map(|i| q[(i, j)] * (pilot.f[i] - f0[i]) / x[i])
-                .sum()
-        })
-        .collect();
-    pilot.resync(&current, &mut Scratch::default())?;
-    Ok((wm, current))
-}
-
-/// A ridged pilot covariance (D x D) and its condition number.
-type Covariance = (Mat<f64>, f64);
-
-/// Run the pilot `sweeps` sweeps of coordinate moves, recording every `stride` moves: the
-/// mean forces over the records and, if `want_cov`, the ridged sample covariance (D x D)
-/// of `a` with its condition number.
-fn pilot_run(
-    p: &Polytope,
-    state: &mut ChainState,
-    sweeps: u64,
-    stride: u64,
-    want_cov: bool,
-) -> Result<(Option<Covariance>, Vec<f64>)> {
-    let d = p.n_directions();
-    let chain = ChainSettings {
-        moves: MoveKind::Coordinate,
-        resync_every: (64 * d as u64).max(1000),
-        reflect: 0.0,
-    };
-    let m = (sweeps * d as u64 / stride) as usize;
-    let mut x = Mat::<f64>::zeros(if want_cov { m } else { 0 }, d);
-    let mut s = Scratch::default();
-    let mut mean_f = vec![0.0; p.n_forces()];
-    for i in 0..m {
-        state.advance(p, &chain, stride, &mut s)?;
-        if want_cov {
-            for (j, &aj) in state.a.iter().enumerate() {
-                x[(i, j)] = aj;
-            }
-        }
-        for (mf, &f) in mean_f.iter_mut().zip(&state.f) {
-            *mf += f;
-        }
-    }
-    for mf in mean_f.iter_mut() {
-        *mf /= m as f64;
-    }
-    if !want_cov {
-        return Ok((None, mean_f));
-    }
-    for j in 0..d {
-        let mean = (0..m).map(|i| x[(i, j)]).sum::<f64>() / m as f64;
-        for i in 0..m {
-            x[(i, j)] -= mean;
-        }
-    }
-    let mut cov = Mat::<f64>::zeros(d, d);
-    matmul(
-        cov.as_mut(),
-        Accum::Replace,
-        x.transpose(),
-        x.as_ref(),
-        1.0 / (m as f64 - 1.0),
-        Par::Seq,
-    );
-    Ok((Some(ridged(cov)?), mean_f))
-}
-
-/// Add the ridge `RIDGE_RTOL * tr S / D` to the diagonal; the condition number
-/// (largest / smallest eigenvalue) of the result.
-fn ridged(mut cov: Mat<f64>) -> Result<(Mat<f64>, f64)> {
-    let d = cov.nrows();
-    let trace: f64 = (0..d).map(|i| cov[(i, i)]).sum();
-    if !(trace.is_finite() && trace > 0.0) {
-        return Err(FneError::Numerical {
-            stage: "rounding".into(),
-            detail: format!("the pilot covariance has trace {trace:e}: the pilot did not move"),
-        });
-    }
-    let ridge = RIDGE_RTOL * trace / d as f64;
-    for i in 0..d {
-        cov[(i, i)] += ridge;
-    }
-    let ev = eigenvalues(&cov)?;
-    if std::env::var("FNE_ROUNDING_DEBUG").is_ok() {
-        let mut e = ev.clone();
-        e.sort_by(|a, b| b.partial_cmp(a).unwrap());
-        eprintln!("eig top {:?}", &e[..e.len().min(10)]);
-        eprintln!("eig bottom {:?}", &e[e.len().saturating_sub(5)..]);
-    }
-    let (lo, hi) = ev.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), &e| {
-        (lo.min(e), hi.max(e))
-    });
-    // Round-off can push the smallest eigenvalue below the ridge; it is at least the ridge.
-    Ok((cov, hi / lo.max(ridge)))
-}
-
-/// Eigenvalues of a symmetric matrix (sequential).
-fn eigenvalues(a: &Mat<f64>) -> Result<Vec<f64>> {
-    use faer::linalg::evd::{self_adjoint_evd, self_adjoint_evd_scratch, ComputeEigenvectors};
-    let d = a.nrows();
-    let mut s = Diag::<f64>::zeros(d);
-    let req =
-        self_adjoint_evd_scratch::<f64>(d, ComputeEigenvectors::No, Par::Seq, Default::default());
-    let mut buf = MemBuffer::new(req);
-    self_adjoint_evd(
-        a.as_ref(),
-        s.as_mut(),
-        None,
-        Par::Seq,
-        MemStack::new(&mut buf),
-        Default::default(),
-    )
-    .map_err(|e| FneError::Numerical {
-        stage: "rounding".into(),
-        detail: format!("eigenvalues of the pilot covariance: {e:?}"),
-    })?;
-    Ok((0..d).map(|i| s[i]).collect())
-}
-
-/// Lower Cholesky factor (sequential), with a growing ridge if a pivot fails.
-fn cholesky(cov: &Mat<f64>) -> Result<Mat<f64>> {
-    use faer::linalg::cholesky::llt::factor::{
-        cholesky_in_place, cholesky_in_place_scratch, LltRegularization,
-    };
-    let d = cov.nrows();
-    let mean = (0..d).map(|i| cov[(i, i)]).sum::<f64>() / d as f64;
-    let mut extra = 0.0;
-    loop {
-        let mut l = cov.clone();
-        for i in 0..d {
-            l[(i, i)] += extra * mean;
-        }
-        let req = cholesky_in_place_scratch::<f64>(d, Par::Seq, Default::default());
-        let mut buf = MemBuffer::new(req);
-        let ok = cholesky_in_place(
-            l.as_mut(),
-            LltRegularization::default(),
-            Par::Seq,
-            MemStack::new(&mut buf),
-            Default::default(),
-        )
-        .is_ok();
-        if ok {
-            for j in 1..d {
-                for i in 0..j {
-                    l[(i, j)] = 0.0;
-                }
-            }
-            return Ok(l);
-        }
-        extra = if extra == 0.0 { 1e-10 } else { extra * 100.0 };
-        if extra > 1e-4 {
-            return Err(FneError::Numerical {
-                stage: "rounding".into(),
-                detail: "the pilot covariance is not positive definite even with a ridge of 1e-4 of its mean eigenvalue".into(),
-            });
-        }
-    }
-}
-
-/// `p` with its directions replaced by the dense columns of `w` (n x D).
-fn polytope_with(p: &Polytope, w: &Mat<f64>) -> Polytope {
-    let (n, d) = (w.nrows(), w.ncols());
-    let basis: Vec<f64> = (0..d).flat_map(|j| w.col_as_slice(j).to_vec()).collect();
-    Polytope::new(
-        p.offset.clone(),
-        Directions::from_dense(n, &basis, 0.0, &[], false),
-        p.inequalities.clone(),
-        p.force_unit,
-    )
+    done(summary, note, out, spectra)
 }
 
 /// `max_i |f0 + W a - f|_i / force_unit` of a chain state against the polytope's stored
@@ -651,48 +426,4 @@ pub fn coordinate_mismatch(p: &Polytope, c: &ChainState) -> f64 {
         .zip(&c.f)
         .fold(0.0f64, |m, (x, y)| m.max((x - y).abs()))
         / p.force_unit
-}
-
-/// The stored columns of `p` (the dense route always stores them).
-fn stored(p: &Polytope) -> Result<&Directions> {
-    p.columns().ok_or_else(|| {
-        FneError::setting(
-            "rounding",
-            "rounding needs stored directions (the dense route)",
-        )
-    })
-}
-
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn cholesky_reproduces_the_matrix() {
-        let a = Mat::from_fn(3, 3, |i, j| if i == j { 4.0 } else { 1.0 });
-        let l = cholesky(&a).expect("chol");
-        let mut p = Mat::<f64>::zeros(3, 3);
-        matmul(
-            p.as_mut(),
-            Accum::Replace,
-            l.as_ref(),
-            l.transpose(),
-            1.0,
-            Par::Seq,
-        );
-        for i in 0..3 {
-            for j in 0..3 {
-                assert!((p[(i, j)] - a[(i, j)]).abs() < 1e-12);
-            }
-            for j in i + 1..3 {
-                assert_eq!(l[(i, j)], 0.0);
-            }
-        }
-        let ev = eigenvalues(&a).expect("evd");
-        let (lo, hi) = ev
-            .iter()
-            .fold((9.0f64, 0.0f64), |(l, h), &e| (l.min(e), h.max(e)));
-        assert!((lo - 3.0).abs() < 1e-12 && (hi - 6.0).abs() < 1e-12);
-    }
 }
