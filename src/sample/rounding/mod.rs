@@ -182,20 +182,23 @@ pub fn pilot_sweeps(d: usize, least: u64) -> u64 {
 /// values are for measurements (examples/rounding_bench.rs) and tests.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RoundingParams {
-    /// Affine scaling at f0. Default true.
+    /// Whether to scale affinely at f0 (default: [`RoundingParams::default`]).
     pub affine_scaling: bool,
     /// After it, this many affine scalings at the previous pilot's mean forces (each
     /// force's typical size in the ensemble), each followed by a pilot. Default
     /// [`MEAN_SCALINGS`].
     pub mean_scalings: usize,
     /// Least covariance rounds; between `min_rounds` and `max_rounds`, rounds go on while
-    /// the pilot's condition number exceeds [`CONDITION_THRESHOLD`]. Default 0.
+    /// the pilot's condition number exceeds [`CONDITION_THRESHOLD`] (default:
+    /// [`RoundingParams::default`]).
     pub min_rounds: usize,
-    /// Most covariance rounds, at least `min_rounds`. Default 0 (covariance rounds off).
+    /// Most covariance rounds, at least `min_rounds`; 0 turns them off (default:
+    /// [`RoundingParams::default`]).
     pub max_rounds: usize,
     /// Least sweeps per pilot; at least 1. Default [`PILOT_SWEEPS`].
     pub pilot_sweeps: u64,
-    /// Run the diagnostic pilots (condition numbers before and after). Default true.
+    /// Whether to run the diagnostic pilots (condition numbers before and after; default:
+    /// [`RoundingParams::default`]).
     pub pilots: bool,
 }
 
@@ -261,7 +264,7 @@ pub fn apply_with(
         mode,
         ..Default::default()
     };
-    let mut spectra: Vec<Vec<f64>> = Vec::new();
+    let spectra: Vec<Vec<f64>> = Vec::new();
     let done = |mut s: RoundingSummary, note: String, p: Polytope, spectra: Vec<Vec<f64>>| {
         s.note = note;
         Ok((
@@ -318,87 +321,139 @@ pub fn apply_with(
             spectra,
         );
     }
-    let sweeps = pilot_sweeps(d, params.pilot_sweeps);
-    let stride = stride_of(d);
     let want_end = params.pilots || params.max_rounds > 0;
-    let mut pilot = polytope.start_chain(rounding_rng(seed));
-    let mut cov = None;
-    // One pilot run; its covariance (and condition number) only when `want` it.
-    let run_pilot = |p: &Polytope,
-                     pilot: &mut ChainState,
-                     s: &mut RoundingSummary,
-                     spectra: &mut Vec<Vec<f64>>,
-                     want: bool| {
-        let (c, mean) = pilot_run(p, pilot, sweeps, stride, want)?;
-        s.pilot_runs += 1;
-        s.pilot_sweeps = sweeps;
-        s.pilot_samples = (sweeps * d as u64 / stride) as usize;
-        let c = c.map(|c| {
-            s.conditions.push(c.condition);
-            spectra.push(c.spectrum);
-            c.matrix
-        });
-        Ok::<_, FneError>((c, mean))
+    let mut pilots = Pilots {
+        chain: polytope.start_chain(rounding_rng(seed)),
+        sweeps: pilot_sweeps(d, params.pilot_sweeps),
+        stride: stride_of(d),
+        d,
+        summary,
+        spectra,
     };
+    let mut cov = None;
     if params.pilots || (!params.affine_scaling && params.max_rounds > 0) {
-        cov = run_pilot(&polytope, &mut pilot, &mut summary, &mut spectra, true)?.0;
-        summary.condition_before = summary.conditions.first().copied();
+        cov = pilots.run(&polytope, true)?.0;
+        pilots.summary.condition_before = pilots.summary.conditions.first().copied();
     }
     let mut current = polytope.clone();
     let mut w = crate::nullspace::basis::dense_columns(stored(&polytope)?);
     if params.affine_scaling {
-        (w, current) = affine(&polytope, &x0, &q0, &mut pilot)?;
+        (w, current) = affine(&polytope, &x0, &q0, &mut pilots.chain)?;
         for k in 0..=params.mean_scalings {
             let last = k == params.mean_scalings;
             if last && !want_end {
                 break;
             }
-            let (c, mean) = run_pilot(&current, &mut pilot, &mut summary, &mut spectra, last)?;
+            let (c, mean) = pilots.run(&current, last)?;
             if last {
                 cov = c;
                 break;
             }
             let (x, q, _) = scaled_basis(&polytope, &mean, false)?;
-            (w, current) = affine(&polytope, &x, &q, &mut pilot)?;
+            (w, current) = affine(&polytope, &x, &q, &mut pilots.chain)?;
         }
     }
     for round in 1..=params.max_rounds {
-        let last = summary.conditions.last().copied().unwrap_or(f64::INFINITY);
+        let last = pilots
+            .summary
+            .conditions
+            .last()
+            .copied()
+            .unwrap_or(f64::INFINITY);
         let Some(c) = cov.as_ref() else { break };
         if round > params.min_rounds && last <= CONDITION_THRESHOLD {
             break;
         }
-        let l = cholesky(c)?;
-        let mut next = Mat::<f64>::zeros(w.nrows(), d);
-        matmul(
-            next.as_mut(),
-            Accum::Replace,
-            w.as_ref(),
-            l.as_ref(),
-            1.0,
-            Par::Seq,
-        );
-        w = next;
-        current = polytope_with(&polytope, &w);
-        // The pilot continues in the new coordinates: a' = L^-1 a.
-        let mut a = Mat::from_fn(d, 1, |i, _| pilot.a[i]);
-        faer::linalg::triangular_solve::solve_lower_triangular_in_place(
-            l.as_ref(),
-            a.as_mut(),
-            Par::Seq,
-        );
-        pilot.a = (0..d).map(|i| a[(i, 0)]).collect();
-        pilot.resync(&current, &mut Scratch::default())?;
-        cov = run_pilot(&current, &mut pilot, &mut summary, &mut spectra, true)?.0;
-        summary.rounds = round;
+        (w, current) = covariance_round(&polytope, &w, c, &mut pilots.chain)?;
+        cov = pilots.run(&current, true)?.0;
+        pilots.summary.rounds = round;
     }
+    let Pilots {
+        mut summary,
+        spectra,
+        ..
+    } = pilots;
     summary.applied = params.affine_scaling || summary.rounds > 0;
     summary.affine_scaling = params.affine_scaling;
     if summary.applied && summary.condition_before.is_some() && summary.conditions.len() > 1 {
         summary.condition_after = summary.conditions.last().copied();
     }
+    let note = applied_note(on, dikin, params, &summary);
+    let out = if summary.applied { current } else { polytope };
+    done(summary, note, out, spectra)
+}
+
+/// The pilot chain of the rounding and what its runs record.
+struct Pilots {
+    /// The pilot's state (it continues from run to run, in the current coordinates).
+    chain: ChainState,
+    /// Sweeps per run and moves between records.
+    sweeps: u64,
+    stride: u64,
+    /// Dimension D of the polytope.
+    d: usize,
+    /// Pilot counts and condition numbers are recorded here.
+    summary: RoundingSummary,
+    /// Eigenvalues of each covariance estimated ([`RoundingReport::pilot_spectra`]).
+    spectra: Vec<Vec<f64>>,
+}
+
+impl Pilots {
+    /// One pilot run on `p`: its covariance (and condition number) only when `want` it,
+    /// and the mean forces.
+    fn run(&mut self, p: &Polytope, want: bool) -> Result<(Option<Mat<f64>>, Vec<f64>)> {
+        let (sweeps, stride) = (self.sweeps, self.stride);
+        let (c, mean) = pilot_run(p, &mut self.chain, sweeps, stride, want)?;
+        let s = &mut self.summary;
+        s.pilot_runs += 1;
+        s.pilot_sweeps = sweeps;
+        s.pilot_samples = (sweeps * self.d as u64 / stride) as usize;
+        let c = c.map(|c| {
+            s.conditions.push(c.condition);
+            self.spectra.push(c.spectrum);
+            c.matrix
+        });
+        Ok((c, mean))
+    }
+}
+
+/// One covariance round: directions `W L` with `S = L L^T` the pilot covariance `cov`, and
+/// the pilot carried into the new coordinates (`a' = L^-1 a`). Returns `W L` and the
+/// polytope with these directions.
+fn covariance_round(
+    polytope: &Polytope,
+    w: &Mat<f64>,
+    cov: &Mat<f64>,
+    pilot: &mut ChainState,
+) -> Result<(Mat<f64>, Polytope)> {
+    let d = polytope.n_directions();
+    let l = cholesky(cov)?;
+    let mut next = Mat::<f64>::zeros(w.nrows(), d);
+    matmul(
+        next.as_mut(),
+        Accum::Replace,
+        w.as_ref(),
+        l.as_ref(),
+        1.0,
+        Par::Seq,
+    );
+    let current = polytope_with(polytope, &next);
+    // The pilot continues in the new coordinates: a' = L^-1 a.
+    let mut a = Mat::from_fn(d, 1, |i, _| pilot.a[i]);
+    faer::linalg::triangular_solve::solve_lower_triangular_in_place(
+        l.as_ref(),
+        a.as_mut(),
+        Par::Seq,
+    );
+    pilot.a = (0..d).map(|i| a[(i, 0)]).collect();
+    pilot.resync(&current, &mut Scratch::default())?;
+    Ok((next, current))
+}
+
+/// The summary note of a rounding that got past the checks (`on`: mode on, else auto).
+fn applied_note(on: bool, dikin: f64, params: &RoundingParams, summary: &RoundingSummary) -> String {
     let kappa = |k: Option<f64>| k.map_or("-".to_string(), |k| format!("{k:.3e}"));
-    let note = format!(
+    format!(
         "{}: Dikin condition number {dikin:.3e}; {}{} covariance round(s); pilot condition number {} -> {}",
         if on { "on" } else { "auto" },
         if params.affine_scaling {
@@ -409,9 +464,7 @@ pub fn apply_with(
         summary.rounds,
         kappa(summary.condition_before),
         kappa(summary.condition_after),
-    );
-    let out = if summary.applied { current } else { polytope };
-    done(summary, note, out, spectra)
+    )
 }
 
 /// `max_i |f0 + W a - f|_i / force_unit` of a chain state against the polytope's stored
