@@ -46,7 +46,7 @@ pub(super) fn extremum(
         LpOutcome::Failed => {
             return Err(FneError::Solver {
                 problem: format!("biaxial threshold ({what})"),
-                status: sol.status.clone(),
+                status: sol.status.to_string(),
             })
         }
     }

@@ -40,7 +40,7 @@ use crate::error::{FneError, Result};
 use crate::geometry::{Packing, TargetSpec};
 use crate::lp::interior::lp_equalities;
 use crate::lp::vertex::Vertex;
-use crate::lp::LpSolution;
+use crate::lp::LpResult;
 use extremum::extremum;
 use serde::Serialize;
 
@@ -131,10 +131,10 @@ pub struct LpRecord {
     pub objective_dual: f64,
 }
 
-impl From<&LpSolution> for LpRecord {
-    fn from(s: &LpSolution) -> Self {
+impl From<&LpResult> for LpRecord {
+    fn from(s: &LpResult) -> Self {
         LpRecord {
-            status: s.status.clone(),
+            status: s.status.to_string(),
             primal_residual: s.primal_residual,
             dual_residual: s.dual_residual,
             iterations: s.iterations,
