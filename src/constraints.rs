@@ -5,6 +5,7 @@
 //!
 //! Invariant: every row is stored sparse; `rhs` has one entry per row of [`ForceNetwork::rows`]
 //! (balance rows have right-hand side 0).
+#![warn(missing_docs)]
 
 use crate::error::{FneError, Result};
 use crate::geometry::{ContactKind, Packing, TargetSpec};
@@ -12,9 +13,13 @@ use crate::geometry::{ContactKind, Packing, TargetSpec};
 /// A sparse row-major matrix (CSR). Column indices within a row are unique.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct SparseRows {
+    /// Number of columns (forces).
     pub n_cols: usize,
+    /// Row `r` is entries `row_ptr[r]..row_ptr[r + 1]` of `cols` and `vals`; starts with 0.
     pub row_ptr: Vec<usize>,
+    /// Column index of each entry, increasing within a row.
     pub cols: Vec<usize>,
+    /// Value of each entry, non-zero (units of the row: dimensionless for balance rows).
     pub vals: Vec<f64>,
 }
 
@@ -117,8 +122,12 @@ impl SparseRows {
 /// An extra inequality row `coeffs . f <= upper` of the force polytope.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Inequality {
+    /// Name shown in summaries (e.g. the bound it imposes).
     pub name: String,
+    /// Sparse coefficients `(force index, coefficient)` of the row.
     pub coeffs: Vec<(usize, f64)>,
+    /// Upper bound of `coeffs . f`, in the units of `coeffs . f` (force units times the
+    /// coefficients' units).
     pub upper: f64,
 }
 
@@ -138,7 +147,9 @@ impl Inequality {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum ForceKind {
+    /// A contact between two particles.
     Interparticle,
+    /// A contact between a particle and a wall.
     Wall,
 }
 
@@ -146,7 +157,9 @@ pub enum ForceKind {
 /// "interparticle" where non-empty, then each user label in order of first appearance.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ForceClasses {
+    /// Class names, "all" first.
     pub names: Vec<String>,
+    /// Force indices of each class (parallel to `names`), increasing.
     pub members: Vec<Vec<usize>>,
 }
 
@@ -220,16 +233,19 @@ pub struct ForceNetwork {
     pub labels: Vec<Option<String>>,
     /// Force-balance rows, d per particle, row `p d + alpha` is component alpha on particle p.
     pub balance: SparseRows,
-    /// Scale or stress rows, with names and right-hand sides.
+    /// Scale or stress rows (wall load, total force, or stress components).
     pub scale: SparseRows,
+    /// Name of each scale row (`wall_load:NAME`, `total_force`, `pressure`, `sigma_xy`, ...).
     pub scale_names: Vec<String>,
+    /// Right-hand side of each scale row: a force sum in force units, or a stress component
+    /// in force per length^(d-1).
     pub scale_rhs: Vec<f64>,
     /// Forces pinned to zero (implicit equalities).
     pub pins: Vec<usize>,
     /// Extra inequality rows `g . f <= h` (e.g. an anisotropy window); part of the polytope.
     pub inequalities: Vec<Inequality>,
     /// Typical force magnitude implied by the target (mean force when all forces share the
-    /// load): the unit for tolerances such as "no force below -eps * force_unit".
+    /// load), in force units: the unit for tolerances such as "no force below -eps * force_unit".
     pub force_unit: f64,
     /// Whether the balance rows have d known dependencies (periodic packing).
     pub periodic: bool,
@@ -449,12 +465,17 @@ impl StressComponent {
 /// rotated by `angle_deg` from the packing's x axis.
 #[derive(Debug, Clone, Copy)]
 pub struct StressRows {
+    /// Spatial dimension d.
     pub dimension: usize,
+    /// Volume V (area in 2D) the stress is averaged over, in length^d.
     pub volume: f64,
+    /// Rotation of the 2D stress axes from the packing's x axis, in degrees.
     pub angle_deg: f64,
 }
 
 impl StressRows {
+    /// Stress rows in dimension `dimension` over volume `volume` (length^d), 2D axes rotated
+    /// by `angle_deg` degrees.
     pub fn new(dimension: usize, volume: f64, angle_deg: f64) -> Self {
         StressRows {
             dimension,
@@ -463,7 +484,8 @@ impl StressRows {
         }
     }
 
-    /// Coefficient of force c in the given component.
+    /// Coefficient of a force with unit direction `u` and branch length `r` (in the
+    /// packing's length unit) in the given component, in 1/length^(d-1).
     pub fn coefficient(&self, comp: StressComponent, u: &[f64], r: f64) -> f64 {
         let d = self.dimension;
         let (c, s) = (
@@ -497,10 +519,7 @@ impl StressRows {
 }
 
 /// The rows `sel` of `rows` as (column, value) lists, the form LPs take.
-pub fn selected_rows(
-    rows: &SparseRows,
-    sel: &[usize],
-) -> Vec<Vec<(usize, f64)>> {
+pub fn selected_rows(rows: &SparseRows, sel: &[usize]) -> Vec<Vec<(usize, f64)>> {
     sel.iter()
         .map(|&r| {
             let (c, v) = rows.row(r);
@@ -508,4 +527,3 @@ pub fn selected_rows(
         })
         .collect()
 }
-

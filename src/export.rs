@@ -3,6 +3,7 @@
 //! triplets. For a periodic packing the d balance rows of the last particle are dropped
 //! (they are the negative sum of the others), so `A_eq` has full row rank when the stress
 //! rows are independent, as peers that factor `A_eq A_eq^T` need.
+#![warn(missing_docs)]
 
 use crate::constraints::ForceNetwork;
 use crate::nullspace::wheels;
@@ -11,28 +12,47 @@ use serde::Serialize;
 /// The exported polytope. Force `i` is column `i`; units are those of the packing file.
 #[derive(Debug, Clone, Serialize)]
 pub struct PolytopeExport {
+    /// Format tag, [`POLYTOPE_FORMAT`].
     pub format: &'static str,
+    /// Scene name (the packing's name).
     pub scene: String,
+    /// Number of forces (columns).
     pub n_forces: usize,
     /// Rows of `A_eq`.
     pub n_eq: usize,
-    /// `A_eq` as triplets: `A_eq[eq_rows[k], eq_cols[k]] = eq_vals[k]`.
+    /// Row index of each `A_eq` triplet: `A_eq[eq_rows[k], eq_cols[k]] = eq_vals[k]`.
     pub eq_rows: Vec<usize>,
+    /// Column (force) index of each `A_eq` triplet.
     pub eq_cols: Vec<usize>,
+    /// Value of each `A_eq` triplet (dimensionless for balance rows, 1/length^(d-1) for stress rows).
     pub eq_vals: Vec<f64>,
+    /// Right-hand side of each `A_eq` row (0 for balance rows; force units or stress units).
     pub b_eq: Vec<f64>,
-    /// Lower bound of every force (0: repulsive).
+    /// Lower bound of every force, in force units (0: repulsive).
     pub lower: f64,
-    /// Extra rows `G f <= h`, dense-free: `(row, col, val)` triplets.
+    /// Row index of each `G` triplet (extra rows `G f <= h`, sparse).
     pub ineq_rows: Vec<usize>,
+    /// Column (force) index of each `G` triplet.
     pub ineq_cols: Vec<usize>,
+    /// Value of each `G` triplet.
     pub ineq_vals: Vec<f64>,
+    /// Upper bound of each `G` row, in the units of `G f`.
     pub h: Vec<f64>,
-    /// A strictly interior point when a class-uniform one exists (else absent).
+    /// A strictly interior point, in force units, when a class-uniform one exists (else absent).
     pub interior_point: Option<Vec<f64>>,
-    /// Typical force (the mean force of the target).
+    /// Typical force (the mean force of the target), in force units.
     pub force_unit: f64,
 }
+
+/// Format tag of [`PolytopeExport`].
+pub const POLYTOPE_FORMAT: &str = "fne-polytope-v1";
+/// Format tag of [`BasisExport`].
+pub const BASIS_FORMAT: &str = "fne-basis-v1";
+/// Relative backward error per row allowed for the class-uniform interior point of an export.
+const INTERIOR_POINT_TOL: f64 = 1e-10;
+/// Singular values below this fraction of the largest count as zero in the rank check of an
+/// exported wheel basis.
+const RANK_TOL: f64 = 1e-10;
 
 /// Build the export of a constraint system.
 pub fn polytope(net: &ForceNetwork) -> PolytopeExport {
@@ -54,7 +74,7 @@ pub fn polytope(net: &ForceNetwork) -> PolytopeExport {
         }
     }
     PolytopeExport {
-        format: "fne-polytope-v1",
+        format: POLYTOPE_FORMAT,
         scene: net.name.clone(),
         n_forces: net.n_forces(),
         n_eq: eq.len(),
@@ -67,7 +87,7 @@ pub fn polytope(net: &ForceNetwork) -> PolytopeExport {
         ineq_cols: ic,
         ineq_vals: iv,
         h: net.inequalities.iter().map(|g| g.upper).collect(),
-        interior_point: crate::lp::start::class_uniform_point(net, 1e-10).map(|x| x.0),
+        interior_point: crate::lp::start::class_uniform_point(net, INTERIOR_POINT_TOL).map(|x| x.0),
         force_unit: net.force_unit,
     }
 }
@@ -81,16 +101,23 @@ pub fn polytope(net: &ForceNetwork) -> PolytopeExport {
 /// out (on a periodic triangulation the wheels sum to zero, so any one can go).
 #[derive(Debug, Clone, Serialize)]
 pub struct BasisExport {
+    /// Format tag, [`BASIS_FORMAT`].
     pub format: &'static str,
+    /// Scene name (the packing's name).
     pub scene: String,
+    /// Number of forces (rows of `W`).
     pub n_forces: usize,
+    /// Number of basis directions (columns of `W`).
     pub n_directions: usize,
     /// Dimension of null(A).
     pub dimension: usize,
     /// Index of the wheel (particle) left out, if any.
     pub dropped: Option<usize>,
+    /// Row (force) index of each `W` triplet: `W[rows[k], cols[k]] = vals[k]`.
     pub rows: Vec<usize>,
+    /// Column (direction) index of each `W` triplet.
     pub cols: Vec<usize>,
+    /// Value of each `W` triplet (+-1, dimensionless).
     pub vals: Vec<f64>,
 }
 
@@ -138,7 +165,7 @@ pub fn wheel_basis(net: &ForceNetwork) -> crate::Result<BasisExport> {
                     detail: format!("{e:?}"),
                 })?;
             let smax = sv.iter().cloned().fold(0.0, f64::max);
-            let rank = sv.iter().filter(|&&x| x > 1e-10 * smax).count();
+            let rank = sv.iter().filter(|&&x| x > RANK_TOL * smax).count();
             if rank != lb.dimension {
                 return Err(unavailable(format!(
                     "dropping the last wheel leaves rank {rank} < {}",
@@ -148,7 +175,7 @@ pub fn wheel_basis(net: &ForceNetwork) -> crate::Result<BasisExport> {
         }
     }
     Ok(BasisExport {
-        format: "fne-basis-v1",
+        format: BASIS_FORMAT,
         scene: net.name.clone(),
         n_forces: net.n_forces(),
         n_directions: keep,

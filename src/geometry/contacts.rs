@@ -329,7 +329,7 @@ pub fn detect_contacts(
         return out;
     }
     grid.for_each_neighbour_pair(positions, lbox, test);
-    out.sort_by(|a, b| (a.0, a.1).cmp(&(b.0, b.1)));
+    out.sort_by_key(|a| (a.0, a.1));
     out
 }
 

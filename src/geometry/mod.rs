@@ -111,7 +111,13 @@ impl Packing {
             return Err(err.at("contacts", "the packing has no contacts"));
         }
         let walls_in_use: Vec<&str> = file.walls.iter().map(|w| w.wall.as_str()).collect();
-        validate::target(&file.target, file.dimension, lbox.is_some(), &walls_in_use, err)?;
+        validate::target(
+            &file.target,
+            file.dimension,
+            lbox.is_some(),
+            &walls_in_use,
+            err,
+        )?;
         Ok(Packing {
             name: file.name,
             dimension: file.dimension,

@@ -1,6 +1,7 @@
 //! Files: atomic writes (temporary file, fsync, rename) and the content hash of inputs.
 //! Every file fne writes goes through [`write_atomic`] or [`write_atomic_with`], so a crash
 //! never leaves a half-written result.
+#![warn(missing_docs)]
 
 pub mod bits;
 

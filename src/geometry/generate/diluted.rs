@@ -145,7 +145,7 @@ mod tests {
         let b = disordered(8, 3, 0.2).unwrap();
         assert_eq!(a, b);
         assert_eq!(a.contacts.len(), 3 * 64 - (0.2f64 * 192.0).round() as usize);
-        let mut masks = vec![0u8; 64];
+        let mut masks = [0u8; 64];
         for c in &a.contacts {
             let d = bond_direction(c.label.as_deref()).unwrap();
             masks[c.i] |= 1 << d;

@@ -555,7 +555,10 @@ pub fn shipped_geometries() -> Result<Vec<(&'static str, PackingFile)>> {
         ("fcc-2.json", fcc(2, 1.0, true)?),
         (
             "jammed-256.json",
-            crate::geometry::generate::jammed::jammed(&crate::geometry::generate::jammed::JammedSettings::new(256))?.file,
+            crate::geometry::generate::jammed::jammed(
+                &crate::geometry::generate::jammed::JammedSettings::new(256),
+            )?
+            .file,
         ),
     ])
 }

@@ -46,7 +46,6 @@ pub(super) struct Eval {
 }
 
 /// `v` wrapped into [0, l).
-
 fn wrap(v: f64, l: f64) -> f64 {
     let w = v.rem_euclid(l);
     if w >= l {

@@ -89,7 +89,8 @@ fn setting_name(e: FneError) -> String {
 #[test]
 fn settings_validation_names_the_field() {
     assert!(JammedSettings::new(64).validate().is_ok());
-    let cases: [(&str, fn(&mut JammedSettings)); 7] = [
+    type Spoil = fn(&mut JammedSettings);
+    let cases: [(&str, Spoil); 7] = [
         ("n", |s| s.n = 8),
         ("radii", |s| s.radii = RadiusLaw::Bidisperse { ratio: 0.5 }),
         ("phi", |s| s.density = Density::Phi(f64::NAN)),
