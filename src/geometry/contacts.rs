@@ -474,3 +474,70 @@ impl CellGrid {
         Some(cj)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::generate::{hexagonal, snooker};
+
+    /// Every pair by brute force, the definition the cell list must reproduce.
+    fn brute(
+        positions: &[Vec<f64>],
+        radii: &[f64],
+        lbox: Option<&[f64]>,
+        tol: f64,
+    ) -> Vec<(usize, usize, Vec<i64>)> {
+        let n = radii.len();
+        let mut out = Vec::new();
+        for i in 0..n {
+            for j in (i + 1)..n {
+                if let Some(s) = touching(positions, radii, lbox, tol, i, j) {
+                    out.push((i, j, s));
+                }
+            }
+        }
+        out
+    }
+
+    fn centres(file: &PackingFile) -> (Vec<Vec<f64>>, Vec<f64>) {
+        let x = file.particles.iter().map(|p| p.position.clone()).collect();
+        let r = file.particles.iter().map(|p| p.radius).collect();
+        (x, r)
+    }
+
+    #[test]
+    fn cell_list_finds_the_brute_force_pairs() {
+        // Periodic: the 16 x 16 triangular lattice (256 disks, 768 bonds).
+        let hex = hexagonal(16, 16, 0.0, 1.0).unwrap();
+        let (x, r) = centres(&hex);
+        let lbox = hex.periodic_box.clone().unwrap();
+        let found = detect_contacts(&x, &r, Some(&lbox), 1e-9);
+        assert_eq!(found.len(), 768);
+        assert_eq!(found, brute(&x, &r, Some(&lbox), 1e-9));
+        // Open: a 12-row snooker triangle (78 disks).
+        let tri = snooker(12).unwrap();
+        let (x, r) = centres(&tri);
+        let found = detect_contacts(&x, &r, None, 1e-9);
+        assert_eq!(found.len(), tri.contacts.len());
+        assert_eq!(found, brute(&x, &r, None, 1e-9));
+        // Scattered disks of two sizes with a loose tolerance, open and periodic.
+        let mut state = 12345u64;
+        let mut next = || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let x: Vec<Vec<f64>> = (0..300)
+            .map(|_| vec![20.0 * next(), 20.0 * next()])
+            .collect();
+        let r: Vec<f64> = (0..300)
+            .map(|k| if k % 2 == 0 { 0.5 } else { 0.7 })
+            .collect();
+        for lbox in [None, Some(&[20.0, 20.0][..])] {
+            let found = detect_contacts(&x, &r, lbox, 0.1);
+            assert!(!found.is_empty());
+            assert_eq!(found, brute(&x, &r, lbox, 0.1));
+        }
+    }
+}

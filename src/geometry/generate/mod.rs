@@ -1,4 +1,5 @@
-//! Packing generators: lattices and snooker triangles ([`lattice`], re-exported here),
+//! Packing generators: lattices and snooker triangles (`lattice.rs`, re-exported here:
+//! [`snooker`], [`hexagonal`], [`tetrahedral_frame`], [`fcc`], [`shipped_geometries`]),
 //! bond-diluted lattices ([`diluted`]) and disordered jammed packings ([`jammed`]).
 
 mod lattice;
