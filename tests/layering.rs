@@ -139,19 +139,17 @@ fn modules_import_only_from_their_own_or_earlier_stages() {
     assert!(upward.is_empty(), "upward imports:\n{}", upward.join("\n"));
 }
 
-#[test]
-fn no_two_library_files_import_each_other_in_a_loop() {
-    let g = graph();
-    // Depth-first search with colours; report the first cycle found.
+/// A cycle of the directed graph `edges`, if any (depth-first search with colours).
+fn find_cycle(edges: &BTreeMap<Vec<String>, BTreeSet<Vec<String>>>) -> Option<Vec<String>> {
     fn visit<'a>(
-        g: &'a Graph,
+        edges: &'a BTreeMap<Vec<String>, BTreeSet<Vec<String>>>,
         m: &'a Vec<String>,
         colour: &mut BTreeMap<&'a Vec<String>, u8>,
         path: &mut Vec<&'a Vec<String>>,
     ) -> Option<Vec<String>> {
         colour.insert(m, 1);
         path.push(m);
-        for t in g.edges.get(m).into_iter().flatten() {
+        for t in edges.get(m).into_iter().flatten() {
             match colour.get(t).copied().unwrap_or(0) {
                 1 => {
                     let start = path.iter().position(|p| *p == t).unwrap_or(0);
@@ -160,7 +158,7 @@ fn no_two_library_files_import_each_other_in_a_loop() {
                     return Some(c);
                 }
                 0 => {
-                    if let Some(c) = visit(g, t, colour, path) {
+                    if let Some(c) = visit(edges, t, colour, path) {
                         return Some(c);
                     }
                 }
@@ -172,12 +170,20 @@ fn no_two_library_files_import_each_other_in_a_loop() {
         None
     }
     let mut colour = BTreeMap::new();
-    for m in g.edges.keys() {
+    for m in edges.keys() {
         if colour.get(m).copied().unwrap_or(0) == 0 {
-            if let Some(c) = visit(&g, m, &mut colour, &mut Vec::new()) {
-                panic!("import loop: {}", c.join(" -> "));
+            if let Some(c) = visit(edges, m, &mut colour, &mut Vec::new()) {
+                return Some(c);
             }
         }
+    }
+    None
+}
+
+#[test]
+fn no_two_library_files_import_each_other_in_a_loop() {
+    if let Some(c) = find_cycle(&graph().edges) {
+        panic!("import loop: {}", c.join(" -> "));
     }
 }
 
@@ -188,6 +194,15 @@ fn the_checks_see_an_upward_import_and_a_loop() {
     let p = crate_paths(&code(text));
     assert_eq!(p, vec![vec!["run".to_string(), "Setup".into()], vec!["io".into(), "write_atomic".into()]]);
     assert!(stage(&["run".into()]) > stage(&["geometry".into()]));
+    // The cycle search finds a loop of three and accepts a chain.
+    let m = |s: &str| vec![s.to_string()];
+    let mut edges: BTreeMap<Vec<String>, BTreeSet<Vec<String>>> = BTreeMap::new();
+    edges.insert(m("a"), [m("b")].into());
+    edges.insert(m("b"), [m("c")].into());
+    edges.insert(m("c"), BTreeSet::new());
+    assert!(find_cycle(&edges).is_none());
+    edges.insert(m("c"), [m("a")].into());
+    assert_eq!(find_cycle(&edges).map(|c| c.len()), Some(4));
 }
 
 #[test]

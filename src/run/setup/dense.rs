@@ -11,8 +11,8 @@ use crate::nullspace::NullSpaceSettings;
 use crate::run::setup::start::interior_summary;
 use crate::run::setup::start::pinned_interior_point;
 use crate::run::setup::start::Face;
-use crate::run::setup::Parts;
-use crate::run::NullSpaceSummary;
+use crate::run::setup::types::Parts;
+use crate::run::setup::types::NullSpaceSummary;
 use crate::sample::Polytope;
 
 /// Dense route: LP interior point (implicit zeros pinned), SVD basis.

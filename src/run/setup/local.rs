@@ -9,8 +9,8 @@ use crate::nullspace::wheels;
 use crate::nullspace::wheels::LocalBasis;
 use crate::run::setup::start::class_uniform_interior;
 use crate::run::setup::start::interior_summary;
-use crate::run::setup::Parts;
-use crate::run::NullSpaceSummary;
+use crate::run::setup::types::Parts;
+use crate::run::setup::types::NullSpaceSummary;
 use crate::sample::Polytope;
 
 /// Local route: wheel basis, interior point without dense linear algebra (a class-uniform

@@ -8,7 +8,7 @@ use crate::lp::interior;
 use crate::lp::interior::InteriorSettings;
 use crate::nullspace::projector::ProjectionWork;
 use crate::nullspace::projector::Projector;
-use crate::run::InteriorSummary;
+use crate::run::setup::types::InteriorSummary;
 use std::time::Instant;
 
 /// A class-uniform solution of `A f = b` ([`crate::lp::start::class_uniform_point`]) as an interior
