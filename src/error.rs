@@ -10,8 +10,10 @@ pub enum FneError {
     /// A packing file could not be read from disk.
     #[error("{path}: cannot read the file: {source}")]
     Io {
+        /// The file that could not be read.
         path: PathBuf,
         #[source]
+        /// What the operating system said.
         source: std::io::Error,
     },
 
@@ -19,8 +21,11 @@ pub enum FneError {
     /// `place` is "line L, column C" or a field path such as `particles[3].radius`.
     #[error("{path}: {place}: {problem}")]
     Geometry {
+        /// The packing file.
         path: PathBuf,
+        /// Where in it: "line L, column C" or a field path.
         place: String,
+        /// What is wrong, and what to change.
         problem: String,
     },
 
@@ -39,27 +44,49 @@ pub enum FneError {
 
     /// A linear program (clarabel) did not end in a usable state.
     #[error("linear program '{problem}' failed: solver status {status}")]
-    Solver { problem: String, status: String },
+    Solver {
+        /// Which LP.
+        problem: String,
+        /// clarabel's final status.
+        status: String,
+    },
 
     /// A numerical factorisation failed.
     #[error("numerical failure in {stage}: {detail}")]
-    Numerical { stage: String, detail: String },
+    Numerical {
+        /// The step that failed.
+        stage: String,
+        /// What happened, with the numbers.
+        detail: String,
+    },
 
     /// The adaptive umbrella windows of a biaxial scan (`fne scan`) cannot cover the range:
     /// near `tau` the density of tau changes faster than the samples resolve within one bin,
     /// or the window budget ran out there. `problem` says which and what to change.
     #[error("ln Omega umbrella windows stuck at tau = {tau:.6}: {problem}")]
-    ScanWindows { tau: f64, problem: String },
+    ScanWindows {
+        /// The anisotropy where the placement stopped.
+        tau: f64,
+        /// Which limit was hit and what to change.
+        problem: String,
+    },
 
     /// Settings or command-line values that do not make sense.
     #[error("invalid setting '{name}': {problem}")]
-    Setting { name: String, problem: String },
+    Setting {
+        /// The setting (its command-line flag name).
+        name: String,
+        /// What is wrong and the valid range.
+        problem: String,
+    },
 
     /// Writing results failed.
     #[error("{path}: cannot write: {source}")]
     Write {
+        /// The file or directory that could not be written.
         path: PathBuf,
         #[source]
+        /// What the operating system said.
         source: std::io::Error,
     },
 
@@ -68,8 +95,11 @@ pub enum FneError {
     /// field path.
     #[error("{path}: {place}: {problem}")]
     Parse {
+        /// The output file read back.
         path: PathBuf,
+        /// Where in it: a line, column or field path.
         place: String,
+        /// What is wrong.
         problem: String,
     },
 
@@ -80,7 +110,12 @@ pub enum FneError {
 
     /// A checkpoint could not be used to resume.
     #[error("cannot resume from {path}: {problem}")]
-    Resume { path: PathBuf, problem: String },
+    Resume {
+        /// The checkpoint (or geometry) file.
+        path: PathBuf,
+        /// What does not fit.
+        problem: String,
+    },
 
     /// A method that is only attempted does not apply to this input or gave up, e.g. the
     /// local (wheel) basis of a packing that is not a triangulation, or the analytic-centre

@@ -62,7 +62,7 @@ fn max_abs_z(
     let mut worst: f64 = 0.0;
     let mut used = 0;
     for b in 0..s.binning.n_bins {
-        if r.pooled_counts[b] < min_count || !(r.density_se[b] > 0.0) {
+        if r.pooled_counts[b] < min_count || r.density_se[b].is_nan() || r.density_se[b] <= 0.0 {
             continue;
         }
         let (lo, hi) = (b as f64 * w, (b + 1) as f64 * w);

@@ -154,7 +154,7 @@ fn six_ball_force_tails_vanish_with_the_face_dimension_exponent() {
             "force {i}"
         );
     }
-    let expected = (d - 0) as f64; // survival exponent D - k
+    let expected = d as f64; // survival exponent D - k, with k = 0
     let delta0 = 0.25;
     let n_batches = 20;
     let per_batch = 100_000;

@@ -112,20 +112,10 @@ fn plot(figure: PlotFigure, quiet: bool) -> fne::Result<()> {
             title,
         } => {
             let h = figures::read_histograms(&dir.join("histograms.csv"))?;
-            let summary_path = dir.join("summary.json");
-            let text = std::fs::read_to_string(&summary_path).map_err(|source| FneError::Io {
-                path: summary_path.clone(),
-                source,
-            })?;
-            let v: serde_json::Value = serde_json::from_str(&text)
-                .map_err(|e| FneError::geometry(&summary_path, "file", e.to_string()))?;
-            let all = v["results"]["classes"]
-                .as_array()
-                .cloned()
-                .unwrap_or_default();
+            let all = fne::run::report::read_summary_classes(&dir.join("summary.json"))?;
             let names: Vec<String> = if classes.is_empty() {
                 all.iter()
-                    .filter_map(|c| c["name"].as_str().map(String::from))
+                    .map(|c| c.name.clone())
                     .filter(|n| n != "all")
                     .collect()
             } else {
@@ -135,13 +125,14 @@ fn plot(figure: PlotFigure, quiet: bool) -> fne::Result<()> {
             for n in names {
                 let c = all
                     .iter()
-                    .find(|c| c["name"] == n.as_str())
+                    .find(|c| c.name == n)
                     .ok_or_else(|| FneError::setting("classes", format!("no class '{n}'")))?;
-                let m = c["f_max_exact"].as_f64().ok_or_else(|| {
+                let m = c.f_max_exact.ok_or_else(|| {
                     FneError::setting(
                         "classes",
                         format!(
-                            "class '{n}' has no exact f_max (computed for scenes up to 400 forces)"
+                            "class '{n}' has no exact f_max (computed for scenes up to {} forces)",
+                            fne::run::DEFAULT_EXACT_FMAX_LIMIT
                         ),
                     )
                 })?;

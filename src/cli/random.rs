@@ -86,10 +86,7 @@ pub(crate) fn run(args: RandomArgs) -> fne::Result<()> {
         source,
     })?;
     let specs = random::ensembles(&args.kind, &args.entries, args.stress_rows);
-    let mut results = Vec::new();
-    let mut timing = Vec::new();
-    for spec in &specs {
-        let ts = Instant::now();
+    let study = random::run_study(&template, &specs, &settings, |spec| {
         if !args.quiet {
             eprintln!(
                 "{}: {} realizations ...",
@@ -97,43 +94,17 @@ pub(crate) fn run(args: RandomArgs) -> fne::Result<()> {
                 settings.realizations
             );
         }
-        results.push(random::run_ensemble(&template, spec, &settings)?);
-        timing.push(
-            serde_json::json!({"ensemble": spec.label(), "seconds": ts.elapsed().as_secs_f64()}),
-        );
-    }
-    let comparisons: Vec<random::Comparison> = results
-        .iter()
-        .map(|r| random::compare(&results[0], r, &settings))
-        .collect();
-    let table = serde_json::json!({
-        "fne_version": env!("CARGO_PKG_VERSION"),
-        "like": args.like.display().to_string(),
-        "scene": template.network.name,
-        "n_forces": template.n_forces(),
-        "balance_rows": template.network.balance.n_rows(),
-        "balance_rank": template.balance_rank,
-        "scale_rows": template.network.scale_names,
-        "settings": settings,
-        "comparisons": comparisons,
-    });
-    let json = serde_json::to_vec_pretty(&table).map_err(|e| FneError::Write {
-        path: args.out.join("comparison.json"),
-        source: std::io::Error::other(e),
     })?;
-    fne::io::write_atomic(
-        &args.out.join("histograms.csv"),
-        &random::histograms_csv(&results, &settings.binning)?,
+    random::write_random_outputs(
+        &args.out,
+        &args.like,
+        &template,
+        &settings,
+        &study,
+        t0.elapsed().as_secs_f64(),
     )?;
-    fne::io::write_atomic(
-        &args.out.join("realizations.csv"),
-        &random::realizations_csv(&results)?,
-    )?;
-    fne::io::write_atomic(&args.out.join("comparison.json"), &json)?;
-    let tj = serde_json::json!({"ensembles": timing, "wall_seconds": t0.elapsed().as_secs_f64()});
-    fne::io::write_atomic(&args.out.join("timing.json"), tj.to_string().as_bytes())?;
     if !args.quiet {
-        print_random_table(&comparisons);
+        print_random_table(&study.comparisons);
         println!(
             "results in {}/ (comparison.json, histograms.csv, realizations.csv)",
             args.out.display()

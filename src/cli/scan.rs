@@ -110,80 +110,13 @@ pub(crate) fn run(args: ScanArgs) -> fne::Result<()> {
         None
     };
     bar.finish_and_clear();
-    std::fs::create_dir_all(&args.out).map_err(|source| FneError::Write {
-        path: args.out.clone(),
-        source,
-    })?;
-    let mut csv = String::from("tau,class,mean,mean_se,variance,ess_second_moment,dimension,implicit_zeros,fabric_xx,fabric_yy,fabric_xy,f_cos2_over_f,error\n");
-    for p in &points {
-        if p.classes.is_empty() {
-            csv.push_str(&format!(
-                "{},,,,,,,,,,,,\"{}\"\n",
-                p.tau,
-                p.error.clone().unwrap_or_default().replace('"', "'")
-            ));
-        }
-        for c in &p.classes {
-            csv.push_str(&format!(
-                "{},{},{:.10e},{:.3e},{:.10e},{:.1},{},{},{:.10e},{:.10e},{:.10e},{:.10e},\n",
-                p.tau,
-                c.name,
-                c.mean,
-                c.mean_se,
-                c.variance,
-                c.ess_second_moment,
-                p.dimension,
-                p.implicit_zeros,
-                p.fabric[0],
-                p.fabric[1],
-                p.fabric[2],
-                p.f_cos2_over_f
-            ));
-        }
-    }
-    fne::io::write_atomic(&args.out.join("scan.csv"), csv.as_bytes())?;
-    if let Some(c) = &curve {
-        let mut o = String::from("tau_lo,tau_hi,ln_omega,ln_omega_se,count\n");
-        for g in 0..c.ln_omega.len() {
-            o.push_str(&format!(
-                "{:.8},{:.8},{:.6e},{:.3e},{}\n",
-                c.tau_lo[g], c.tau_hi[g], c.ln_omega[g], c.ln_omega_se[g], c.counts[g]
-            ));
-        }
-        fne::io::write_atomic(&args.out.join("omega.csv"), o.as_bytes())?;
-        let mut o = String::from(
-            "window,lo,hi,first_bin,bins,samples,narrowed,attempts,shared_bins,\
-             shared_counts_previous,shared_counts\n",
-        );
-        for (w, x) in c.windows.iter().enumerate() {
-            o.push_str(&format!(
-                "{w},{:.8},{:.8},{},{},{},{},{},{},{},{}\n",
-                x.lo,
-                x.hi,
-                x.first_bin,
-                x.bins,
-                x.samples,
-                x.narrowed,
-                x.attempts,
-                x.shared_bins,
-                x.shared_counts_previous,
-                x.shared_counts
-            ));
-        }
-        fne::io::write_atomic(&args.out.join("windows.csv"), o.as_bytes())?;
-    }
-    let json = serde_json::json!({
-        "geometry": args.geometry.display().to_string(),
-        "tau_min": tmin, "tau_max": tmax,
-        "settings": settings,
-        "points": points,
-        "omega": curve,
-    });
-    fne::io::write_atomic(
-        &args.out.join("scan.json"),
-        serde_json::to_string_pretty(&json)
-            .unwrap_or_default()
-            .as_bytes(),
+    let written = fne::studies::scan::write_scan_outputs(
+        &args.out,
+        &args.geometry,
+        (tmin, tmax),
+        &settings,
+        &points,
+        curve.as_ref(),
     )?;
     if !args.quiet {
         println!("exact anisotropy range: tau_min = {tmin:.9}, tau_max = {tmax:.9}");
@@ -218,8 +151,9 @@ pub(crate) fn run(args: ScanArgs) -> fne::Result<()> {
             }
         }
         println!(
-            "results in {}/ (scan.csv, omega.csv, windows.csv, scan.json)",
-            args.out.display()
+            "results in {}/ ({})",
+            args.out.display(),
+            written.join(", ")
         );
     }
     Ok(())

@@ -1,7 +1,6 @@
 //! `fne threshold`: exact biaxial failure thresholds and extremal networks.
 
 use clap::Args;
-use fne::error::FneError;
 use fne::geometry::Packing;
 use std::path::PathBuf;
 
@@ -79,29 +78,7 @@ pub(crate) fn run(args: ThresholdArgs) -> fne::Result<()> {
         );
     }
     if let Some(out) = &args.out {
-        std::fs::create_dir_all(out).map_err(|source| FneError::Write {
-            path: out.clone(),
-            source,
-        })?;
-        let v = serde_json::json!({
-            "fne_version": env!("CARGO_PKG_VERSION"),
-            "geometry": args.geometry.display().to_string(),
-            "threshold": t,
-            "bisection": b,
-        });
-        let json = serde_json::to_vec_pretty(&v).map_err(|e| FneError::Write {
-            path: out.join("threshold.json"),
-            source: std::io::Error::other(e),
-        })?;
-        fne::io::write_atomic(
-            &out.join("extremal-max.csv"),
-            &th::extremal_csv(&packing, &t.max, t.force_unit)?,
-        )?;
-        fne::io::write_atomic(
-            &out.join("extremal-min.csv"),
-            &th::extremal_csv(&packing, &t.min, t.force_unit)?,
-        )?;
-        fne::io::write_atomic(&out.join("threshold.json"), &json)?;
+        th::write_threshold_outputs(out, &args.geometry, &packing, &t, b.as_ref())?;
         say!(
             "results in {}/ (threshold.json, extremal-max.csv, extremal-min.csv)",
             out.display()

@@ -44,7 +44,8 @@ pub const DEFAULT_DECREMENT_TOL: f64 = 0.5;
 pub const DEFAULT_FEASIBILITY_TOL: f64 = 1e-11;
 
 /// Settings of the Newton iteration.
-#[derive(Debug, Clone, Copy, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default)]
 pub struct CentreSettings {
     /// Most Newton iterations (each one numeric Cholesky factorisation); at least 1. Default
     /// [`DEFAULT_MAX_ITERATIONS`].

@@ -19,7 +19,8 @@ pub const DEFAULT_POSITIVE_RTOL: f64 = 1e-7;
 
 /// Settings of the interior-point search. Tolerances are relative to the network's
 /// `force_unit` (margins, forces) or to the largest pivot (ranks).
-#[derive(Debug, Clone, Copy, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default)]
 pub struct InteriorSettings {
     /// Margins `t <= margin_rtol * force_unit` count as zero (degenerate polytope); in
     /// [0, 1). Default [`DEFAULT_MARGIN_RTOL`].

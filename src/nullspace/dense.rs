@@ -15,7 +15,8 @@ pub const DEFAULT_RANK_RTOL: f64 = 1e-10;
 pub const DEFAULT_MAX_DENSE_FORCES: usize = 20_000;
 
 /// Settings of the null-space computation.
-#[derive(Debug, Clone, Copy, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default)]
 pub struct NullSpaceSettings {
     /// Singular values below `rank_rtol * sigma_max` count as zero; in [0, 1). Default
     /// [`DEFAULT_RANK_RTOL`].

@@ -13,13 +13,3 @@ pub mod multiscale;
 pub mod projector;
 pub mod wheels;
 
-/// Transitional: the message of an error as text, for callers that still keep the errors of
-/// [`wheels::endpoints`] and [`crate::lp::centre::analytic_centre`] as strings
-/// (src/run/pipeline.rs: `FneError::setting("basis", e)` and `?` into a `String` error).
-/// The text is the error's `Display`, so those messages are unchanged. Remove once the
-/// callers format the typed error themselves (`e.to_string()`).
-impl From<crate::error::FneError> for String {
-    fn from(e: crate::error::FneError) -> String {
-        e.to_string()
-    }
-}

@@ -41,7 +41,8 @@ pub const DEFAULT_RESIDUAL_TOL: f64 = 1e-12;
 pub const DEFAULT_DENSE_CHECK_MAX_FORCES: usize = 3000;
 
 /// Settings of the wheel construction.
-#[derive(Debug, Clone, Copy, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, serde::Deserialize)]
+#[serde(default)]
 pub struct LocalSettings {
     /// A wheel is accepted when `max |A w| <= residual_tol * max|A_row|` for every balance
     /// and stress row (dimensionless); in (0, 1). Default [`DEFAULT_RESIDUAL_TOL`].

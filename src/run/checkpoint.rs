@@ -47,17 +47,22 @@ pub struct Input {
 /// A resumable checkpoint: the input it belongs to and the full run state.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Checkpoint {
+    /// The geometry the run belongs to.
     pub input: Input,
+    /// The run: settings, chains, observations.
     pub run: RunState,
 }
 
 /// The small facts in a checkpoint's header, readable without loading the arrays.
 #[derive(Debug, Clone)]
 pub struct Peek {
+    /// Version of the fne that wrote the checkpoint.
     pub fne_version: String,
+    /// Whether burn-in was complete.
     pub burned_in: bool,
     /// Samples recorded per chain.
     pub samples_per_chain: u64,
+    /// Chains stored in the checkpoint.
     pub chains: usize,
     /// Whether sampling is over (fixed length reached, or the target-ESS rule stopped it).
     pub complete: bool,
@@ -234,6 +239,7 @@ impl Default for Checksum {
 
 impl Checksum {
     #[inline]
+    /// Add one 64-bit word.
     pub fn word(&mut self, w: u64) {
         let y = (self.0 ^ w).wrapping_mul(0x9E37_79B9_7F4A_7C15);
         self.0 = y ^ (y >> 32);
@@ -249,6 +255,7 @@ impl Checksum {
         }
     }
 
+    /// The checksum of the words added so far.
     pub fn value(&self) -> u64 {
         self.0
     }

@@ -14,10 +14,13 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct EssReached {
     #[serde(with = "crate::io::bits::scalar")]
+    /// Smallest bulk ESS of a class mean.
     pub class_mean: f64,
     #[serde(with = "crate::io::bits::scalar")]
+    /// Smallest bulk ESS of a class second moment.
     pub class_second_moment: f64,
     #[serde(with = "crate::io::bits::scalar")]
+    /// The slowest force's batch-means ESS.
     pub slowest_force: f64,
 }
 
@@ -51,7 +54,9 @@ impl EssReached {
 /// One target-ESS check.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct EssCheck {
+    /// Samples per chain at the check.
     pub samples_per_chain: u64,
+    /// The ESS values at the check.
     pub ess: EssReached,
 }
 
@@ -70,7 +75,9 @@ pub enum StopReason {
 /// State of a target-ESS run (empty for a fixed-length run).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
 pub struct RunControl {
+    /// The target-ESS checks made so far, in order.
     pub checks: Vec<EssCheck>,
+    /// Why the run stopped; None while it goes on.
     pub stopped: Option<StopReason>,
 }
 
@@ -79,8 +86,11 @@ pub struct RunControl {
 pub struct Stopping {
     /// The rule in words.
     pub rule: String,
+    /// Samples per chain recorded.
     pub samples_per_chain: u64,
+    /// The target ESS, if the run had one.
     pub target_ess: Option<f64>,
+    /// With a target: the most samples per chain allowed.
     pub max_samples_per_chain: Option<u64>,
     /// `fixed`, `target_reached` or `max_samples`; `not_stopped` (None) for a target-ESS run
     /// whose rule has not decided yet.
@@ -88,8 +98,11 @@ pub struct Stopping {
     pub stopped_because: Option<StopReason>,
     /// ESS of the final result (see [`EssReached`]) and its smallest value.
     pub ess_class_mean: f64,
+    /// Smallest bulk ESS of a class second moment in the final result.
     pub ess_class_second_moment: f64,
+    /// The slowest force's batch-means ESS in the final result.
     pub ess_slowest_force: f64,
+    /// The smallest of the three ESS values.
     pub ess_min: f64,
     /// With a target: (samples per chain, smallest ESS) at every check.
     pub checks: Vec<(u64, f64)>,

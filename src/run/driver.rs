@@ -42,7 +42,7 @@ impl Default for DriverSettings {
 impl DriverSettings {
     /// Reject a checkpoint interval that is negative or not a number.
     pub fn validate(&self) -> Result<()> {
-        if !(self.checkpoint_secs >= 0.0) {
+        if self.checkpoint_secs.is_nan() || self.checkpoint_secs < 0.0 {
             return Err(FneError::setting(
                 "checkpoint-secs",
                 format!(

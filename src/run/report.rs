@@ -64,22 +64,35 @@ fn fmt(x: f64) -> String {
 /// The JSON summary of a run.
 #[derive(Debug, Serialize)]
 pub struct Summary<'a> {
+    /// Version of the fne that wrote the summary.
     pub fne_version: &'static str,
+    /// Name of the scene (the packing file's `name`).
     pub scene: &'a str,
+    /// The packing file as given on the command line.
     pub geometry: &'a str,
+    /// The force unit: forces in the outputs are in this unit (the target's scale).
     pub force_unit: f64,
+    /// Counts, ranks, dimension and route of the null space.
     pub counts: &'a crate::run::NullSpaceSummary,
+    /// Forces that vanish in every solution (pinned to 0).
     pub implicit_zeros: &'a [usize],
+    /// The interior start point and how it was found.
     pub interior: &'a crate::run::InteriorSummary,
+    /// The settings of the run.
     pub settings: &'a SampleSettings,
+    /// Move kind of the chains.
     pub moves: crate::sample::MoveKind,
+    /// Moves per sweep.
     pub moves_per_sweep: usize,
+    /// Moves between resyncs of the chain state onto A f = b.
     pub resync_every: u64,
     /// Rounding of the dense route (its seconds are in timing.json).
     pub rounding: &'a crate::sample::rounding::RoundingSummary,
     /// Global chain range [first, last) this result covers (a shard covers part of the run).
     pub chain_range: (usize, usize),
+    /// The pooled results.
     pub results: &'a RunResults,
+    /// Warnings a user should read (R-hat, overflow, short batches, target not reached).
     pub warnings: Vec<String>,
 }
 
@@ -152,4 +165,40 @@ pub fn summary<'a>(
         results: res,
         warnings: warnings(res),
     }
+}
+
+/// A class of a summary.json read back: its name and exact maximum force.
+#[derive(Debug, Clone, PartialEq, serde::Deserialize)]
+pub struct SummaryClass {
+    /// The class name ("all", a label, "wall", ...).
+    pub name: String,
+    /// Exact largest force of the class (LP), in force units; absent above
+    /// [`crate::run::DEFAULT_EXACT_FMAX_LIMIT`] forces.
+    #[serde(default)]
+    pub f_max_exact: Option<f64>,
+}
+
+/// The classes of the summary.json at `path` (written by `fne sample` or `fne merge`), in
+/// its order.
+pub fn read_summary_classes(path: &std::path::Path) -> Result<Vec<SummaryClass>> {
+    #[derive(serde::Deserialize)]
+    struct Results {
+        classes: Vec<SummaryClass>,
+    }
+    #[derive(serde::Deserialize)]
+    struct File {
+        results: Results,
+    }
+    let text = std::fs::read_to_string(path).map_err(|source| FneError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let f: File = serde_json::from_str(&text).map_err(|e| {
+        FneError::parse(
+            path,
+            format!("line {}, column {}", e.line(), e.column()),
+            format!("not a summary.json of fne sample: {e}"),
+        )
+    })?;
+    Ok(f.results.classes)
 }

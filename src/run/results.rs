@@ -14,7 +14,9 @@ use serde::Serialize;
 /// Per-chain counters.
 #[derive(Debug, Clone, Serialize)]
 pub struct ChainReport {
+    /// Moves made by the chain.
     pub moves: u64,
+    /// Moves whose chord had zero length (the point stayed).
     pub zero_chords: u64,
     /// Largest |f_incremental - f_recomputed| / force_unit at a resync.
     pub max_drift: f64,
@@ -27,11 +29,15 @@ pub struct RunResults {
     pub stopping: Stopping,
     /// The batches behind the standard errors.
     pub batches: observe::BatchReport,
+    /// P(f), moments and diagnostics per force class (`all` first).
     pub classes: Vec<ClassResult>,
+    /// The force with the smallest batch-means ESS, when there are forces to measure.
     pub slowest_force: Option<SlowestForce>,
+    /// Counters per chain, in global chain order.
     pub chains: Vec<ChainReport>,
     /// max over chains of |A f - b| / |b| in the final state.
     pub final_residual: f64,
+    /// Smallest force of the final states over all chains / force_unit.
     pub final_min_force_relative: f64,
     /// Smallest recorded force / force_unit.
     pub min_force_seen_relative: f64,

@@ -5,6 +5,11 @@ use crate::error::{FneError, Result};
 use crate::run::Setup;
 use crate::sample::rounding::Rounding;
 use crate::sample::MoveKind;
+use crate::lp::centre::CentreSettings;
+use crate::lp::interior::InteriorSettings;
+use crate::nullspace::projector::ProjectorSettings;
+use crate::nullspace::wheels::LocalSettings;
+use crate::nullspace::NullSpaceSettings;
 use serde::{Deserialize, Serialize};
 
 /// Which null-space route to use.
@@ -122,6 +127,44 @@ pub struct SampleSettings {
     /// very large scenes possible. Default None.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub sweep_moves: Option<u64>,
+    /// Tolerances and limits of the setup stages (null space, LPs, wheels, projector,
+    /// analytic centre). Default: each stage's defaults; written to summaries and
+    /// checkpoints only when changed.
+    #[serde(default, skip_serializing_if = "NumericsSettings::is_default")]
+    pub numerics: NumericsSettings,
+}
+
+/// The settings of the setup stages, passed through by [`crate::run::prepare`] so that
+/// every tolerance can be set from the library. Each stage documents its defaults.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct NumericsSettings {
+    /// Dense route: the SVD's rank decision.
+    pub nullspace: NullSpaceSettings,
+    /// LPs: interior point, implicit zeros, boundedness, exact force maxima.
+    pub interior: InteriorSettings,
+    /// Local route: the wheel basis and its span check.
+    pub local: LocalSettings,
+    /// Projected route: the sparse Cholesky projector.
+    pub projector: ProjectorSettings,
+    /// Projected route: the analytic-centre start.
+    pub centre: CentreSettings,
+}
+
+impl NumericsSettings {
+    /// Whether every stage has its default settings.
+    pub fn is_default(&self) -> bool {
+        *self == NumericsSettings::default()
+    }
+
+    /// Validate every stage's settings.
+    pub fn validate(&self) -> Result<()> {
+        self.nullspace.validate()?;
+        self.interior.validate()?;
+        self.local.validate()?;
+        self.projector.validate()?;
+        self.centre.validate()
+    }
 }
 
 fn default_coarse_levels() -> usize {
@@ -155,6 +198,7 @@ impl Default for SampleSettings {
             target_ess: None,
             max_samples_per_chain: DEFAULT_MAX_SAMPLES,
             sweep_moves: None,
+            numerics: NumericsSettings::default(),
         }
     }
 }
@@ -162,6 +206,7 @@ impl Default for SampleSettings {
 impl SampleSettings {
     /// Reject settings that cannot work.
     pub fn validate(&self) -> Result<()> {
+        self.numerics.validate()?;
         if self.chains == 0 {
             return Err(FneError::setting("chains", "needs at least one chain"));
         }

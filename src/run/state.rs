@@ -27,11 +27,15 @@ use serde::{Deserialize, Serialize};
 /// than `settings.chains`) merges exactly with [`RunState::merge`].
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct RunState {
+    /// Settings of the run.
     pub settings: SampleSettings,
+    /// Histogram ranges and batches, fixed at the end of burn-in.
     pub spec: Option<HistogramSpec>,
     /// Global index of `chains[0]` in the run.
     pub first_chain: usize,
+    /// The chains of this range, in global order.
     pub chains: Vec<ChainState>,
+    /// Observations of each chain (empty before burn-in).
     pub observations: Vec<ChainObservations>,
     /// Whether burn-in is complete.
     pub burned_in: bool,

@@ -15,7 +15,7 @@ pub fn max_abs_z(
     let mut worst: f64 = 0.0;
     let mut used = 0;
     for b in &class.bins {
-        if b.count < min_count || !(b.density_se > 0.0) {
+        if b.count < min_count || b.density_se.is_nan() || b.density_se <= 0.0 {
             continue;
         }
         let exact = (exact_cdf(b.hi) - exact_cdf(b.lo)) / (b.hi - b.lo);

@@ -55,7 +55,8 @@ pub const DEFAULT_FAIL_TOL: f64 = 1e-10;
 pub const DEFAULT_BATCH_DOUBLES: usize = 1 << 22;
 
 /// Settings of the projector. Tolerances are dimensionless (rows of unit norm).
-#[derive(Debug, Clone, Copy, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, serde::Deserialize)]
+#[serde(default)]
 pub struct ProjectorSettings {
     /// Pivots of the unit-diagonal `A Aᵀ` at or below this count as dependent rows; in
     /// (0, 1). Default [`DEFAULT_PIVOT_TOL`].

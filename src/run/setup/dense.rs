@@ -20,6 +20,7 @@ pub(super) fn prepare_dense(
     mut net: ForceNetwork,
     note: String,
     isettings: &InteriorSettings,
+    nsettings: &NullSpaceSettings,
     ns_before_pins: nullspace::NullSpace,
 ) -> Result<Parts> {
     let isettings = *isettings;
@@ -34,7 +35,7 @@ pub(super) fn prepare_dense(
     let ns = if implicit_zeros.is_empty() {
         ns_before_pins
     } else {
-        nullspace::dense(&net, &NullSpaceSettings::default())?
+        nullspace::dense(&net, nsettings)?
     };
     let n = net.n_forces();
     // Project the LP point onto A f = b exactly: f = f0 + V V^T (f_lp - f0).

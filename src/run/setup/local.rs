@@ -42,7 +42,7 @@ pub(super) fn prepare_local(
     };
     let residual_particular = rows.relative_residual(&offset, &b);
     let note = format!("{note}; span check {:?}", basis.span_check);
-    let ends = wheels::endpoints(&net).map_err(|e| FneError::setting("basis", e))?;
+    let ends = wheels::endpoints(&net).map_err(|e| FneError::setting("basis", e.to_string()))?;
     let (directions, levels) =
         multiscale::add_coarse_levels(basis.directions, &ends, coarse_levels);
 

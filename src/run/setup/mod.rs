@@ -10,8 +10,6 @@ use crate::lp::interior::InteriorSettings;
 use crate::nullspace;
 use crate::nullspace::wheels;
 use crate::nullspace::wheels::LocalBasis;
-use crate::nullspace::wheels::LocalSettings;
-use crate::nullspace::NullSpaceSettings;
 use crate::run::setup::dense::prepare_dense;
 use crate::run::setup::local::prepare_local;
 use crate::run::setup::projected::prepare_projected;
@@ -42,9 +40,10 @@ pub(crate) use types::Parts;
 pub fn prepare(net: ForceNetwork, settings: &SampleSettings) -> Result<Setup> {
     settings.validate()?;
     let t0 = Instant::now();
-    let isettings = InteriorSettings::default();
+    let numerics = &settings.numerics;
+    let isettings = numerics.interior;
     let n = net.n_forces();
-    let lsettings = LocalSettings::default();
+    let lsettings = numerics.local;
     let route = match settings.basis {
         BasisKind::Dense => Route::Dense("dense: requested".to_string()),
         BasisKind::Projected => Route::Projected("projected: requested".to_string()),
@@ -84,14 +83,14 @@ pub fn prepare(net: ForceNetwork, settings: &SampleSettings) -> Result<Setup> {
             // The null space first: it reports an inconsistent A f = b (e.g. a load on a
             // cluster that no wall holds) as such. The LPs see only independent rows and
             // would misreport it.
-            let ns = nullspace::dense(&net, &NullSpaceSettings::default())?;
+            let ns = nullspace::dense(&net, &numerics.nullspace)?;
             interior::check_bounded(&net, &isettings)?;
-            prepare_dense(net, note, &isettings, ns)?
+            prepare_dense(net, note, &isettings, &numerics.nullspace, ns)?
         }
         Route::Projected(note) => {
             let budget = (settings.basis == BasisKind::Auto)
                 .then_some(AUTO_DENSE_FROM_PROJECTOR_MAX_ENTRIES);
-            prepare_projected(net, note, &isettings, budget)?
+            prepare_projected(net, note, numerics, budget)?
         }
     };
     finish(parts, settings, &isettings, t0)
@@ -147,7 +146,7 @@ fn finish(
     let k = polytope.n_directions().max(1) as u64;
     let resync_every = match &polytope.source {
         DirectionSource::Projected(_) => PROJECTED_RESYNC_EVERY,
-        DirectionSource::Columns(_) => (64 * k).max(1000),
+        DirectionSource::Columns(_) => crate::sample::resync_every_for(k),
     };
     let chain = ChainSettings {
         moves,

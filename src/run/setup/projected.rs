@@ -1,14 +1,13 @@
 //! Projected route: the sparse Cholesky projector onto null(A), or the dense orthonormal
 //! basis built from it.
+use crate::run::NumericsSettings;
 use crate::run::BasisRoute;
 use crate::constraints::ForceNetwork;
 use crate::error::{FneError, Result};
 use crate::lp::interior;
-use crate::lp::interior::InteriorSettings;
 use crate::nullspace::basis::Directions;
 use crate::nullspace::projector::ProjectionWork;
 use crate::nullspace::projector::Projector;
-use crate::nullspace::projector::ProjectorSettings;
 use crate::run::setup::start::centre_point;
 use crate::run::setup::start::class_uniform_interior;
 use crate::run::setup::start::interior_summary;
@@ -31,10 +30,11 @@ const DENSE_FROM_PROJECTOR_MAX_RESIDUAL: f64 = 1e-10;
 pub(super) fn prepare_projected(
     mut net: ForceNetwork,
     note: String,
-    isettings: &InteriorSettings,
+    numerics: &NumericsSettings,
     dense_budget: Option<usize>,
 ) -> Result<Parts> {
-    let psettings = ProjectorSettings::default();
+    let psettings = numerics.projector;
+    let isettings = &numerics.interior;
     let mut proj = Projector::new(&net, &psettings)?;
     // The balance rank is reported for the network as given (as on the dense route), before
     // implicit zeros are removed as columns.
@@ -61,7 +61,7 @@ pub(super) fn prepare_projected(
                     proj = Projector::new(nw, &psettings)?;
                 }
                 let (eq, rhs) = proj.lp_equalities(nw);
-                let start = Some(centre_point(nw, &proj, &mut work));
+                let start = Some(centre_point(nw, &proj, &mut work, &numerics.centre));
                 Ok(Face { eq, rhs, start })
             })?;
             let s = interior_summary(&ip, margin_full, net.force_unit);

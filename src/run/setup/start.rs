@@ -58,7 +58,7 @@ pub(super) fn interior_summary(
 pub(super) struct Face {
     pub(super) eq: Vec<Vec<(usize, f64)>>,
     pub(super) rhs: Vec<f64>,
-    pub(super) start: Option<std::result::Result<interior::InteriorPoint, String>>,
+    pub(super) start: Option<Result<interior::InteriorPoint>>,
 }
 
 /// An interior point with implicit zeros pinned into `net` (dense and projected routes).
@@ -82,7 +82,7 @@ pub(super) fn pinned_interior_point(
                 ip.margin / net.force_unit,
                 isettings.margin_rtol
             )),
-            Some(Err(reason)) => Some(reason),
+            Some(Err(reason)) => Some(reason.to_string()),
             None => None,
         };
         let mut ip = interior::max_min_force_with(net, f.eq, f.rhs)?;
@@ -124,12 +124,13 @@ pub(super) fn centre_point(
     net: &ForceNetwork,
     proj: &Projector,
     work: &mut ProjectionWork,
-) -> std::result::Result<interior::InteriorPoint, String> {
+    csettings: &CentreSettings,
+) -> Result<interior::InteriorPoint> {
     let t0 = Instant::now();
     let (rows, rhs, n_balance) = proj.independent_rows(net);
-    let c = centre::analytic_centre(net, &rows, &rhs, n_balance, &CentreSettings::default())?;
+    let c = centre::analytic_centre(net, &rows, &rhs, n_balance, csettings)?;
     let mut f = c.forces;
-    proj.correct(&mut f, work).map_err(|e| e.to_string())?;
+    proj.correct(&mut f, work)?;
     let mut margin = f64::INFINITY;
     for (i, &x) in f.iter().enumerate() {
         if !proj.is_pinned(i) {

@@ -14,11 +14,17 @@ use serde::Serialize;
 pub struct Setup {
     /// The constraint system with implicit zeros pinned.
     pub network: ForceNetwork,
+    /// Force classes: the contacts of each label, and `all`.
     pub classes: ForceClasses,
+    /// Counts, ranks and route of the null space.
     pub nullspace: NullSpaceSummary,
+    /// The interior start point and how it was found.
     pub interior: InteriorSummary,
+    /// Forces zero in every solution, pinned before sampling.
     pub implicit_zeros: Vec<usize>,
+    /// The polytope the chains sample.
     pub polytope: Polytope,
+    /// Move kind, resync interval and reflection of the chains.
     pub chain: ChainSettings,
     /// Exact maximum of each force (LP), when computed.
     pub force_max: Option<Vec<f64>>,
@@ -26,6 +32,7 @@ pub struct Setup {
     pub rounding: RoundingSummary,
     /// Seconds of rounding (QR, pilots, products), included in `setup_seconds`.
     pub rounding_seconds: f64,
+    /// Seconds of the whole setup (null space, LPs, rounding, force maxima).
     pub setup_seconds: f64,
 }
 
@@ -209,9 +216,13 @@ pub struct InteriorSummary {
     pub margin_relative: f64,
     /// Margin before implicit zeros were pinned (0 when there are any).
     pub margin_full: f64,
+    /// How the start was found: the LP status, or "not needed: ..." for the starts without an LP.
     pub lp_status: String,
+    /// |A f - b| of the LP (or of the start without an LP).
     pub primal_residual: f64,
+    /// The LP's dual residual (the analytic centre's Newton decrement).
     pub dual_residual: f64,
+    /// Iterations of the LP or of Newton.
     pub iterations: u32,
 }
 
