@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Wheels only vs wheels + coarse hats (src/multiscale.rs) on the hexagonal L x L lattice.
+# Wheels only vs wheels + coarse hats (src/nullspace/multiscale.rs) on the hexagonal L x L lattice.
 # Usage: benches/coarse.sh L [SAMPLES] [BURN_IN]   (defaults 4000, 200; 2 chains)
 # Prints per variant: CPU seconds of the whole `fne sample` (perf stat task-clock, both
 # threads), ESS of the slowest force (batch means) and bulk ESS / R-hat / value of the pooled

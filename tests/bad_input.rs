@@ -2,20 +2,11 @@
 //! message on stderr naming the file, the place (field path or line/column) and the problem,
 //! no panic, and no output files.
 
-use std::path::{Path, PathBuf};
+mod common;
+
+use std::path::Path;
 use std::process::{Command, Output};
-use std::sync::atomic::{AtomicUsize, Ordering};
 
-static COUNTER: AtomicUsize = AtomicUsize::new(0);
-
-/// A fresh, empty directory under the system temp dir, unique per process and call.
-fn scratch_dir(tag: &str) -> PathBuf {
-    let k = COUNTER.fetch_add(1, Ordering::SeqCst);
-    let d = std::env::temp_dir().join(format!("fne-bad-input-{}-{k}-{tag}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).expect("create scratch dir");
-    d
-}
 
 fn fne(args: &[&std::ffi::OsStr]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_fne"))
@@ -68,7 +59,7 @@ fn check_rejected(path: &Path, scratch: &Path, expect: &[&str]) {
 
 /// Write `text` as a geometry file and check it is rejected with `expect` in the message.
 fn rejects(tag: &str, text: &str, expect: &[&str]) {
-    let d = scratch_dir(tag);
+    let d = common::scratch_dir(tag);
     let path = d.join(format!("{tag}.json"));
     std::fs::write(&path, text).expect("write");
     check_rejected(&path, &d, expect);
@@ -94,7 +85,7 @@ fn scene(edit: impl Fn(&mut serde_json::Value)) -> String {
 #[test]
 fn the_base_scene_is_accepted() {
     // Guards the other tests: they fail for the reason they name, not because the base is bad.
-    let d = scratch_dir("ok");
+    let d = common::scratch_dir("ok");
     let path = d.join("ok.json");
     std::fs::write(&path, scene(|_| {})).expect("write");
     let out = d.join("out");
@@ -383,7 +374,7 @@ fn absurd_sizes() {
 
 #[test]
 fn unreadable_file_and_directory() {
-    let d = scratch_dir("missing");
+    let d = common::scratch_dir("missing");
     check_rejected(
         &d.join("does-not-exist.json"),
         &d,
@@ -415,7 +406,7 @@ fn unreadable_file_and_directory() {
 /// exit 2, and no output directory.
 #[test]
 fn reflect_outside_zero_one_is_rejected() {
-    let d = scratch_dir("reflect");
+    let d = common::scratch_dir("reflect");
     let geom = Path::new(env!("CARGO_MANIFEST_DIR")).join("geometries/snooker-3.json");
     for bad in ["1", "1.5", "-0.1", "nan"] {
         let out = d.join(format!("out-{bad}"));

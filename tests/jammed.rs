@@ -3,12 +3,14 @@
 //! is n_forces − rank with the rank of a rigid periodic network (2N' − 2 + stress rows), the
 //! pipeline samples it, and the generator is deterministic by seed.
 
+mod common;
+
 use fne::constraints::ForceNetwork;
 use fne::error::FneError;
 use fne::geometry::{ContactKind, Packing};
 use fne::geometry::generate::jammed::{self, Density, JammedPacking, JammedSettings, RadiusLaw, StressChoice};
 use fne::run::{self, SampleSettings};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::Command;
 
 fn generate(n: usize, seed: u64) -> JammedPacking {
@@ -233,16 +235,9 @@ fn fne() -> Command {
     Command::new(env!("CARGO_BIN_EXE_fne"))
 }
 
-fn scratch(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("fne-jammed-test-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
 #[test]
 fn cli_is_deterministic_by_seed_and_writes_forces() {
-    let d = scratch("det");
+    let d = common::scratch_dir("det");
     let run = |seed: &str, out: &str, extra: &[&str]| {
         let st = fne()
             .args([
@@ -291,7 +286,7 @@ fn cli_is_deterministic_by_seed_and_writes_forces() {
 
 #[test]
 fn cli_bad_input_fails_cleanly_without_output() {
-    let d = scratch("bad");
+    let d = common::scratch_dir("bad");
     for args in [
         vec!["--n", "64", "--radii", "gaussian:0.2"],
         vec!["--n", "4"],

@@ -1,21 +1,13 @@
 //! Same input, seed and settings give identical bytes, whatever the thread count; shards of a
 //! run merge into exactly the unsharded result; a different seed gives different samples.
 
-use std::path::{Path, PathBuf};
+mod common;
+
+use std::path::Path;
 use std::process::Command;
 
 fn fne() -> Command {
     Command::new(env!("CARGO_BIN_EXE_fne"))
-}
-
-fn scratch(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("fne-merge-test-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    d
-}
-
-fn geometry() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("geometries/snooker-6.json")
 }
 
 fn run(out: &Path, extra: &[&str], threads: &str) {
@@ -25,7 +17,7 @@ fn run(out: &Path, extra: &[&str], threads: &str) {
 fn run_seed(out: &Path, extra: &[&str], threads: &str, seed: &str) {
     let st = fne()
         .arg("sample")
-        .arg(geometry())
+        .arg(common::shipped("snooker-6.json"))
         .args([
             "--samples",
             "1000",
@@ -50,13 +42,13 @@ fn read(p: &Path) -> Vec<u8> {
 
 #[test]
 fn shards_merge_into_the_unsharded_run_bit_for_bit() {
-    let full = scratch("full");
+    let full = common::scratch_path("full");
     run(&full, &[], "2");
-    let (a, b, c) = (scratch("s0"), scratch("s1"), scratch("s2"));
+    let (a, b, c) = (common::scratch_path("s0"), common::scratch_path("s1"), common::scratch_path("s2"));
     run(&a, &["--shard", "0/3"], "2");
     run(&b, &["--shard", "1/3"], "1");
     run(&c, &["--shard", "2/3"], "2");
-    let merged = scratch("merged");
+    let merged = common::scratch_path("merged");
     // any order of shard directories
     let st = fne()
         .args(["merge", "--quiet", "--out"])
@@ -76,7 +68,7 @@ fn shards_merge_into_the_unsharded_run_bit_for_bit() {
     // a missing shard is refused
     let st = fne()
         .args(["merge", "--quiet", "--out"])
-        .arg(scratch("partial"))
+        .arg(common::scratch_path("partial"))
         .arg(&a)
         .arg(&c)
         .output()
@@ -89,8 +81,8 @@ fn shards_merge_into_the_unsharded_run_bit_for_bit() {
 
 #[test]
 fn same_seed_gives_identical_output_for_any_thread_count_and_another_seed_does_not() {
-    let one = scratch("t1");
-    let two = scratch("t2");
+    let one = common::scratch_path("t1");
+    let two = common::scratch_path("t2");
     run(&one, &[], "1");
     run(&two, &[], "2");
     for f in ["histograms.csv", "summary.json"] {
@@ -99,7 +91,7 @@ fn same_seed_gives_identical_output_for_any_thread_count_and_another_seed_does_n
             "{f} depends on the thread count"
         );
     }
-    let other = scratch("seed");
+    let other = common::scratch_path("seed");
     run_seed(&other, &[], "2", "10");
     assert!(read(&one.join("histograms.csv")) != read(&other.join("histograms.csv")));
 }

@@ -4,16 +4,11 @@
 //! geometry, a truncated or corrupted checkpoint and an old JSON checkpoint; `--out` refuses a
 //! directory that already holds a run.
 
-use std::path::{Path, PathBuf};
+mod common;
+
+use std::path::Path;
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
-
-fn scratch_dir(tag: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("fne-resume-{}-{tag}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).expect("create scratch dir");
-    d
-}
 
 fn fne() -> Command {
     let mut c = Command::new(env!("CARGO_BIN_EXE_fne"));
@@ -35,7 +30,7 @@ fn checkpoint_progress(path: &Path) -> Option<(u64, bool)> {
 /// SIGKILL `fne sample GEOMETRY ARGS` after its first checkpoint with more than `kill_after`
 /// samples per chain, before it is complete; resume it; compare with an uninterrupted run.
 fn kill_resume_compare(tag: &str, geometry: &str, extra: &[&str], kill_after: u64) {
-    let d = scratch_dir(tag);
+    let d = common::scratch_dir(tag);
     let (d1, d2) = (d.join("D1"), d.join("D2"));
     let args = |out: &Path| -> Vec<std::ffi::OsString> {
         let mut v: Vec<std::ffi::OsString> = vec![
@@ -134,7 +129,7 @@ fn killed_and_resumed_target_ess_run_equals_uninterrupted_run() {
 
 #[test]
 fn resume_refuses_a_changed_geometry_and_out_refuses_an_existing_run() {
-    let d = scratch_dir("changed");
+    let d = common::scratch_dir("changed");
     let geo = d.join("scene.json");
     let original = std::fs::read_to_string(
         Path::new(env!("CARGO_MANIFEST_DIR")).join("geometries/snooker-3.json"),
@@ -230,7 +225,7 @@ fn patch_header(bytes: &[u8], from: &str, to: &str) -> Vec<u8> {
 
 #[test]
 fn resume_and_merge_refuse_damaged_old_or_foreign_checkpoints() {
-    let d = scratch_dir("damaged");
+    let d = common::scratch_dir("damaged");
     let out = d.join("run");
     let o = run(fne()
         .arg("sample")
@@ -366,7 +361,7 @@ fn binary_checkpoint_round_trips_the_run_state_exactly() {
         state.advance(&setup, 97).unwrap();
     }
     assert!(!state.control.checks.is_empty() && !state.is_complete());
-    let d = scratch_dir("roundtrip");
+    let d = common::scratch_dir("roundtrip");
     let input = Input {
         geometry: path.clone(),
         geometry_display: "snooker-6".into(),

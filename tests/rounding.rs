@@ -12,7 +12,7 @@ use fne::analysis::observe::ClassResult;
 use fne::run::{self, BasisKind, RunResults, RunState, SampleSettings};
 use fne::sample::rounding::Rounding;
 use fne::sample::MoveKind;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
@@ -249,7 +249,7 @@ fn resumed_rounded_run_equals_uninterrupted_run() {
     let mut run = RunState::new(&setup, &s);
     run.burn_in(&setup).expect("burn-in");
     run.advance(&setup, 1500).expect("advance");
-    let d = scratch_dir("lib");
+    let d = common::scratch_dir("lib");
     let ck = d.join(fne::run::checkpoint::CHECKPOINT_FILE);
     let input = fne::run::checkpoint::Input {
         geometry: d.join("generated.json"),
@@ -284,13 +284,6 @@ fn resumed_rounded_run_equals_uninterrupted_run() {
     let _ = std::fs::remove_dir_all(&d);
 }
 
-fn scratch_dir(tag: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("fne-rounding-{}-{tag}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).expect("scratch dir");
-    d
-}
-
 fn fne() -> Command {
     Command::new(env!("CARGO_BIN_EXE_fne"))
 }
@@ -298,7 +291,7 @@ fn fne() -> Command {
 #[test]
 fn cli_kill_and_resume_with_rounding_is_byte_identical() {
     // As tests/resume.rs, with --rounding on, on a sliver; plus the same run on one thread.
-    let d = scratch_dir("kill");
+    let d = common::scratch_dir("kill");
     let geo = d.join("sliver.json");
     let file = lattice_file(4, 15.0, (1.0 / 3f64.sqrt()) * (1.0 - 1e-6));
     std::fs::write(&geo, serde_json::to_vec(&file).expect("json")).expect("write");

@@ -3,29 +3,17 @@
 //! refused; the sample cap is reported. Batch-means errors of very short runs are calibrated
 //! against the exact stress-only law (Sec. 6.3).
 
-use fne::constraints::ForceNetwork;
-use fne::geometry::Packing;
-use fne::run::{sample, EssReached, RunState, SampleSettings};
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod common;
 
-fn network(name: &str) -> ForceNetwork {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("geometries")
-        .join(name);
-    ForceNetwork::from_packing(&Packing::load(&path).unwrap()).unwrap()
-}
+use fne::constraints::ForceNetwork;
+use fne::run::{sample, EssReached, RunState, SampleSettings};
+use std::path::Path;
+use std::process::{Command, Output};
 
 fn fne() -> Command {
     let mut c = Command::new(env!("CARGO_BIN_EXE_fne"));
     c.current_dir(env!("CARGO_MANIFEST_DIR"));
     c
-}
-
-fn scratch(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("fne-run-control-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    d
 }
 
 fn run(c: &mut Command) -> Output {
@@ -45,7 +33,7 @@ fn target_ess_run_stops_at_the_first_check_that_reaches_the_target() {
         seed: 3,
         ..Default::default()
     };
-    let (_, run, res) = sample(network("snooker-6.json"), &settings).unwrap();
+    let (_, run, res) = sample(common::shipped_network("snooker-6.json"), &settings).unwrap();
     let checks = &run.control.checks;
     assert!(
         checks.len() >= 3,
@@ -114,7 +102,7 @@ fn target_ess_stop_is_the_same_for_any_thread_count_and_the_cap_is_reported() {
             .env("RAYON_NUM_THREADS", threads));
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     };
-    let (one, two) = (scratch("t1"), scratch("t2"));
+    let (one, two) = (common::scratch_path("t1"), common::scratch_path("t2"));
     go(&one, "1", &[]);
     go(&two, "2", &[]);
     for f in ["histograms.csv", "summary.json", "checkpoint.bin"] {
@@ -133,7 +121,7 @@ fn target_ess_stop_is_the_same_for_any_thread_count_and_the_cap_is_reported() {
         .iter()
         .all(|w| !w.as_str().unwrap().contains("target ESS")));
     // with a cap below the stop the run ends there, with a warning
-    let capped = scratch("cap");
+    let capped = common::scratch_path("cap");
     go(&capped, "2", &["--max-samples", "1500"]);
     let s = summary(&capped);
     let st = &s["results"]["stopping"];
@@ -175,7 +163,7 @@ fn bad_target_ess_settings_are_refused_with_the_flag_named() {
         (&["--max-samples", "1000"], "--target-ess"),
     ];
     for (i, (extra, want)) in cases.iter().enumerate() {
-        let out = scratch(&format!("bad{i}"));
+        let out = common::scratch_path(&format!("bad{i}"));
         let o = run(fne()
             .arg("sample")
             .arg("geometries/snooker-3.json")

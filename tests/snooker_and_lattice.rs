@@ -4,25 +4,15 @@
 
 mod common;
 use common::{class, max_abs_z};
-use fne::constraints::ForceNetwork;
-use fne::geometry::Packing;
 use fne::lp::interior::{face_dimension, maximise, InteriorSettings};
 use fne::run::{prepare, sample, SampleSettings};
 use fne::sample::{chain_rng, Scratch};
-use std::path::Path;
-
-fn network(name: &str) -> ForceNetwork {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("geometries")
-        .join(name);
-    ForceNetwork::from_packing(&Packing::load(&path).unwrap()).unwrap()
-}
 
 const S3: f64 = 1.7320508075688772;
 
 #[test]
 fn three_ball_has_dimension_two_and_contains_the_uniform_solution() {
-    let net = network("snooker-3.json");
+    let net = common::shipped_network("snooker-3.json");
     let setup = prepare(net.clone(), &SampleSettings::default()).unwrap();
     assert_eq!(setup.nullspace.n_forces, 9);
     assert_eq!(setup.nullspace.rank, 7);
@@ -53,7 +43,7 @@ fn three_ball_run() -> fne::run::RunResults {
         seed: 11,
         ..Default::default()
     };
-    sample(network("snooker-3.json"), &settings).unwrap().2
+    sample(common::shipped_network("snooker-3.json"), &settings).unwrap().2
 }
 
 #[test]
@@ -105,7 +95,7 @@ fn six_ball_sampled_maxima_approach_the_lp_maxima() {
         seed: 5,
         ..Default::default()
     };
-    let (setup, _, res) = sample(network("snooker-6.json"), &settings).unwrap();
+    let (setup, _, res) = sample(common::shipped_network("snooker-6.json"), &settings).unwrap();
     assert_eq!(setup.nullspace.dimension, 5);
     assert_eq!(setup.nullspace.n_forces, 18);
     for name in ["typeI", "typeII", "boundary"] {
@@ -131,7 +121,7 @@ fn six_ball_sampled_maxima_approach_the_lp_maxima() {
 /// density e y^(e-1), e = D - k, whose maximum-likelihood estimate is -1/<ln y>.
 #[test]
 fn six_ball_force_tails_vanish_with_the_face_dimension_exponent() {
-    let net = network("snooker-6.json");
+    let net = common::shipped_network("snooker-6.json");
     let settings = SampleSettings::default();
     let setup = prepare(net.clone(), &settings).unwrap();
     let d = setup.nullspace.dimension;
@@ -202,7 +192,7 @@ fn six_ball_force_tails_vanish_with_the_face_dimension_exponent() {
 
 #[test]
 fn hexagonal_mean_force_follows_from_the_stress_and_every_sample_is_balanced_and_repulsive() {
-    let net = network("hexagonal-16x16.json");
+    let net = common::shipped_network("hexagonal-16x16.json");
     let settings = SampleSettings {
         samples_per_chain: 400,
         n_batches: 20,

@@ -3,6 +3,8 @@
 //! agreement with bisection, and the diluted lattice (shipped geometry) lying inside the
 //! lattice's window.
 
+mod common;
+
 use fne::geometry::generate::diluted::disordered;
 use fne::geometry::generate::hexagonal;
 use fne::geometry::{Packing, PackingFile};
@@ -13,10 +15,6 @@ use std::path::Path;
 /// at clarabel tolerance 1e-10 and reach the closed form to ~3e-9 (measured), so 1e-7 is
 /// a margin of ~30, and far below the differences the wrong formulas make (> 1e-2).
 const TOL: f64 = 1e-7;
-
-fn packing(file: PackingFile) -> Packing {
-    Packing::from_file(file, Path::new("generated")).expect("valid packing")
-}
 
 /// The closed form with the stress-axis angle not doubled (the classic slip: bond angles
 /// enter the stress through 2α). Differs from the right one unless θ is a multiple of 60°.
@@ -57,7 +55,7 @@ fn lattice_threshold_matches_closed_form_and_not_n() {
         let (wmin, wmax) = wrong_thresholds_undoubled(angle);
         let mut by_size = Vec::new();
         for n in [6, 12] {
-            let p = packing(hexagonal(n, n, angle, 1.0).unwrap());
+            let p = common::packing_of(hexagonal(n, n, angle, 1.0).unwrap());
             let t = threshold(&p, None, &settings).unwrap();
             for e in [&t.max, &t.min] {
                 assert_eq!(e.lp.status, "Solved", "{angle} {n}");
@@ -102,8 +100,8 @@ fn lattice_threshold_matches_closed_form_and_not_n() {
 #[test]
 fn angle_override_equals_regenerated_packing() {
     let settings = ThresholdSettings::default();
-    let p0 = packing(hexagonal(6, 6, 0.0, 1.0).unwrap());
-    let p15 = packing(hexagonal(6, 6, 15.0, 1.0).unwrap());
+    let p0 = common::packing_of(hexagonal(6, 6, 0.0, 1.0).unwrap());
+    let p15 = common::packing_of(hexagonal(6, 6, 15.0, 1.0).unwrap());
     let a = threshold(&p0, Some(15.0), &settings).unwrap();
     let b = threshold(&p15, None, &settings).unwrap();
     assert!((a.tau_max - b.tau_max).abs() < 1e-12 && (a.tau_min - b.tau_min).abs() < 1e-12);
@@ -118,7 +116,7 @@ fn bisection_agrees_with_lp() {
     // margin's slope is small (measured worst shift 2.4e-8, diluted lattice at 30°).
     let agree = settings.bisect_tol + 5e-8;
     for angle in [0.0, 30.0] {
-        let p = packing(hexagonal(6, 6, angle, 1.0).unwrap());
+        let p = common::packing_of(hexagonal(6, 6, angle, 1.0).unwrap());
         let t = threshold(&p, None, &settings).unwrap();
         let b = bisect(&p, None, &settings).unwrap();
         assert!(b.tau_max_bracket[1] - b.tau_max_bracket[0] <= settings.bisect_tol);
@@ -204,7 +202,7 @@ fn diluted_threshold_lies_inside_the_lattice_window() {
 
 #[test]
 fn non_stress_target_is_a_setting_error() {
-    let p = packing(fne::geometry::generate::snooker(3).unwrap());
+    let p = common::packing_of(fne::geometry::generate::snooker(3).unwrap());
     let e = threshold(&p, None, &ThresholdSettings::default()).unwrap_err();
     assert!(matches!(e, fne::FneError::Setting { .. }), "{e}");
 }

@@ -2,18 +2,16 @@
 //! threshold recomputed from the purified forces, the cached bisection, and sampling just
 //! inside the threshold.
 
+mod common;
+
 use fne::constraints::ForceNetwork;
 use fne::geometry::generate::{hexagonal, hexagonal_with_anisotropy};
-use fne::geometry::{ContactKind, Packing, PackingFile};
+use fne::geometry::{ContactKind, Packing};
 use fne::run::{sample, SampleSettings};
 use fne::studies::threshold::{
     bisect, feasible_at, threshold, triangular_lattice_thresholds, ThresholdSettings,
 };
 use std::path::Path;
-
-fn packing(file: PackingFile) -> Packing {
-    Packing::from_file(file, Path::new("generated")).expect("valid packing")
-}
 
 /// Row of each loaded force of the 0° lattice if every loaded force is a horizontal bond
 /// (label bond0), else None.
@@ -37,7 +35,7 @@ fn rows_of_loaded(p: &Packing, f: &[f64], unit: f64) -> Option<Vec<usize>> {
 #[test]
 fn lattice_tau_max_vertex_at_zero_degrees_is_one_straight_row() {
     let settings = ThresholdSettings::default();
-    let p = packing(hexagonal(6, 6, 0.0, 1.0).unwrap());
+    let p = common::packing_of(hexagonal(6, 6, 0.0, 1.0).unwrap());
     let t = threshold(&p, None, &settings).unwrap();
     let e = &t.max;
     assert!(e.vertex_error.is_none(), "{:?}", e.vertex_error);
@@ -72,7 +70,7 @@ fn vertex_thresholds_equal_the_closed_form_to_round_off() {
     for n in [6, 12] {
         for angle in [0.0, 15.0, 30.0] {
             let (amin, amax) = triangular_lattice_thresholds(angle);
-            let p = packing(hexagonal(n, n, angle, 1.0).unwrap());
+            let p = common::packing_of(hexagonal(n, n, angle, 1.0).unwrap());
             let t = threshold(&p, None, &settings).unwrap();
             for (e, exact) in [(&t.max, amax), (&t.min, amin)] {
                 assert!(
@@ -130,7 +128,7 @@ fn diluted_vertices_pass_their_checks() {
 #[test]
 fn cached_bisection_margin_equals_the_uncached_one() {
     let settings = ThresholdSettings::default();
-    let p = packing(hexagonal(6, 6, 15.0, 1.0).unwrap());
+    let p = common::packing_of(hexagonal(6, 6, 15.0, 1.0).unwrap());
     let b = bisect(&p, None, &settings).unwrap();
     let (ok, m) = feasible_at(&p, 0.0, None, &settings).unwrap();
     assert!(ok);
@@ -142,7 +140,7 @@ fn cached_bisection_margin_equals_the_uncached_one() {
 fn sample_near_threshold(eps: f64) {
     let (_, tc) = triangular_lattice_thresholds(15.0);
     let tau = tc * (1.0 - eps);
-    let p = packing(hexagonal_with_anisotropy(6, 6, 15.0, 1.0, tau).unwrap());
+    let p = common::packing_of(hexagonal_with_anisotropy(6, 6, 15.0, 1.0, tau).unwrap());
     let net = ForceNetwork::from_packing(&p).unwrap();
     let s = SampleSettings {
         samples_per_chain: 1000,

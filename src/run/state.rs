@@ -143,6 +143,8 @@ impl RunState {
             .spec
             .as_ref()
             .ok_or_else(|| RunMismatch("no histogram specification after burn-in".into()))?;
+        spec.validate()
+            .map_err(|e| RunMismatch(format!("the histogram specification is invalid: {e}")))?;
         let nc = setup.classes.len();
         if spec.n_forces != n
             || spec.members != setup.classes.members
@@ -284,6 +286,7 @@ impl RunState {
             trace_cap: observe::TRACE_CAP,
             n_forces: setup.network.n_forces(),
         };
+        spec.validate()?;
         self.observations = (0..self.chains.len())
             .map(|_| ChainObservations::new(&spec))
             .collect();

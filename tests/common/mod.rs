@@ -49,3 +49,43 @@ pub fn max_z(a: &ClassResult, b: &ClassResult) -> (f64, usize) {
     }
     (worst, used)
 }
+
+/// A shipped geometry file, `geometries/NAME` (with its extension).
+pub fn shipped(name: &str) -> std::path::PathBuf {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("geometries")
+        .join(name)
+}
+
+/// The constraint system of a shipped geometry.
+pub fn shipped_network(name: &str) -> fne::constraints::ForceNetwork {
+    let p = fne::geometry::Packing::load(&shipped(name)).expect("shipped geometry loads");
+    fne::constraints::ForceNetwork::from_packing(&p).expect("shipped geometry has a network")
+}
+
+/// A generated packing file, validated as if read from a file named "generated".
+pub fn packing_of(file: fne::geometry::PackingFile) -> fne::geometry::Packing {
+    fne::geometry::Packing::from_file(file, std::path::Path::new("generated"))
+        .expect("valid packing")
+}
+
+/// A fresh, empty scratch directory for one test (unique per process, test binary and tag).
+pub fn scratch_dir(tag: &str) -> std::path::PathBuf {
+    let d = scratch_path(tag);
+    std::fs::create_dir_all(&d).expect("create scratch dir");
+    d
+}
+
+/// A scratch path for one test that does not exist yet (for commands that create it);
+/// every call gives a new path.
+pub fn scratch_path(tag: &str) -> std::path::PathBuf {
+    static CALLS: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+    let k = CALLS.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+    let bin = std::env::current_exe()
+        .ok()
+        .and_then(|p| p.file_stem().map(|s| s.to_string_lossy().into_owned()))
+        .unwrap_or_default();
+    let d = std::env::temp_dir().join(format!("fne-test-{bin}-{}-{k}-{tag}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
