@@ -527,3 +527,19 @@ pub fn selected_rows(rows: &SparseRows, sel: &[usize]) -> Vec<Vec<(usize, f64)>>
         })
         .collect()
 }
+
+/// Networks the unit tests of later stages share.
+#[cfg(test)]
+pub(crate) mod test_fixtures {
+    use super::ForceNetwork;
+    use crate::geometry::{generate, Packing};
+    use std::path::Path;
+
+    /// The periodic triangular lattice of lx x ly disks at the given anisotropy (stress axes
+    /// at 17 degrees, pressure 1).
+    pub(crate) fn hex(lx: usize, ly: usize, anisotropy: f64) -> ForceNetwork {
+        let file = generate::hexagonal_with_anisotropy(lx, ly, 17.0, 1.0, anisotropy).unwrap();
+        let p = Packing::from_file(file, Path::new("hex")).unwrap();
+        ForceNetwork::from_packing(&p).unwrap()
+    }
+}

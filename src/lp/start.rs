@@ -118,15 +118,8 @@ pub fn reduced_equalities(net: &ForceNetwork) -> (Vec<Vec<(usize, f64)>>, Vec<f6
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::geometry::generate;
-    use crate::geometry::Packing;
-    use std::path::Path;
+    use crate::constraints::test_fixtures::hex;
 
-    fn hex(lx: usize, ly: usize, anisotropy: f64) -> ForceNetwork {
-        let file = generate::hexagonal_with_anisotropy(lx, ly, 17.0, 1.0, anisotropy).unwrap();
-        let p = Packing::from_file(file, Path::new("hex")).unwrap();
-        ForceNetwork::from_packing(&p).unwrap()
-    }
 
     #[test]
     fn class_uniform_point_solves_anisotropic_target() {

@@ -373,15 +373,11 @@ fn wheel_directions(n: usize, ws: &[Vec<(usize, f64)>]) -> Directions {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::constraints::test_fixtures::hex;
     use crate::geometry::generate;
     use crate::geometry::Packing;
     use std::path::Path;
 
-    fn hex(lx: usize, ly: usize, anisotropy: f64) -> ForceNetwork {
-        let file = generate::hexagonal_with_anisotropy(lx, ly, 17.0, 1.0, anisotropy).unwrap();
-        let p = Packing::from_file(file, Path::new("hex")).unwrap();
-        ForceNetwork::from_packing(&p).unwrap()
-    }
 
     #[test]
     fn wheels_lie_in_null_space_and_span_it() {
