@@ -439,16 +439,16 @@ fn long_chain_3e6_moves() {
     long_chain(3_000_000);
 }
 
-/// 1e7 moves: 92 s measured (`cargo test --release --test hard_cases -- --ignored long_chain_1e7`).
+/// 1e7 moves: 0.9 s on the local route (`cargo test --release --test hard_cases -- --ignored long_chain_1e7`).
 #[test]
-#[ignore = "1e7 moves: about 90 s; run with --ignored"]
+#[ignore = "1e7 moves: about 1 s; run with --ignored"]
 fn long_chain_1e7_moves() {
     long_chain(10_000_000);
 }
 
-/// 1e9 moves: about 2.5 h at the measured 9 us per move.
+/// 1e9 moves: 82 s measured on the local route (about 80 ns per move).
 #[test]
-#[ignore = "1e9 moves: about 2.5 h; run with --ignored"]
+#[ignore = "1e9 moves: about 90 s; run with --ignored"]
 fn long_chain_1e9_moves() {
     long_chain(1_000_000_000);
 }
