@@ -357,6 +357,7 @@ fn wheel_directions(n: usize, ws: &[Vec<(usize, f64)>]) -> Directions {
         rows: Vec::with_capacity(12 * np),
         vals: Vec::with_capacity(12 * np),
         orthonormal: false,
+        dense: false,
     };
     dirs.col_ptr.push(0);
     for w in ws {

@@ -23,7 +23,8 @@
 
 use crate::constraints::Inequality;
 use crate::error::{FneError, Result};
-use crate::nullspace::basis::Directions;
+use crate::nullspace::basis::{Column, Directions};
+use crate::sample::chord::{dense_chord, dense_update};
 use crate::nullspace::projector::{ProjectionWork, Projector};
 use rand::{RngExt, SeedableRng};
 use rand_distr::StandardNormal;
@@ -65,7 +66,8 @@ pub struct Polytope {
     pub inequalities: Vec<Inequality>,
     /// `g_r . w_k`, stored per column: index `k * m + r` (columns only).
     ineq_dir: Vec<f64>,
-    /// `1 / w` for every stored entry of the directions (same layout as `directions.vals`).
+    /// `1 / w` for every stored value of the directions (same layout as `directions.vals`;
+    /// 0 for the zeros of dense columns).
     inv_vals: Vec<f64>,
     /// Typical force, the unit of tolerances (the target's mean force = 1 in the usual
     /// scaling).
@@ -91,19 +93,19 @@ impl Polytope {
                     dense[i] += c;
                 }
                 for c in 0..k {
-                    let (rows, vals) = directions.column(c);
-                    ineq_dir[c * m + r] = rows
-                        .iter()
-                        .zip(vals)
-                        .map(|(&i, &v)| dense[i as usize] * v)
-                        .sum();
+                    ineq_dir[c * m + r] =
+                        directions.col(c).entries().map(|(i, v)| dense[i] * v).sum();
                 }
                 for &(i, _) in &g.coeffs {
                     dense[i] = 0.0;
                 }
             }
         }
-        let inv_vals = directions.vals.iter().map(|&v| 1.0 / v).collect();
+        let inv_vals = directions
+            .vals
+            .iter()
+            .map(|&v| if v != 0.0 { 1.0 / v } else { 0.0 })
+            .collect();
         Polytope {
             offset,
             source: DirectionSource::Columns(directions),
@@ -431,12 +433,19 @@ impl ChainState {
             ));
         };
         let c = self.rng.random_range(0..dirs.len());
-        let (rows, vals) = dirs.column(c);
-        let (mut lo, mut hi) = (f64::NEG_INFINITY, f64::INFINITY);
+        let column = dirs.col(c);
         let inv = p.inverse_column(c);
-        for ((&i, &w), &iw) in rows.iter().zip(vals).zip(inv) {
-            Self::chord_end(&mut lo, &mut hi, self.f[i as usize], w, iw);
-        }
+        let (mut lo, mut hi) = match column {
+            // The same chord as the per-entry loop, bit for bit (crate::sample::chord).
+            Column::Dense(w) => dense_chord(&self.f, w, inv),
+            Column::Sparse(rows, vals) => {
+                let (mut lo, mut hi) = (f64::NEG_INFINITY, f64::INFINITY);
+                for ((&i, &w), &iw) in rows.iter().zip(vals).zip(inv) {
+                    Self::chord_end(&mut lo, &mut hi, self.f[i as usize], w, iw);
+                }
+                (lo, hi)
+            }
+        };
         let m = p.inequalities.len();
         let gw = &p.ineq_dir[c * m..(c + 1) * m];
         for r in 0..m {
@@ -449,8 +458,13 @@ impl ChainState {
             self.pick(lo, hi)?
         };
         if let Some(lambda) = lambda {
-            for (&i, &w) in rows.iter().zip(vals) {
-                self.f[i as usize] += lambda * w;
+            match column {
+                Column::Dense(w) => dense_update(&mut self.f, w, lambda),
+                Column::Sparse(rows, vals) => {
+                    for (&i, &w) in rows.iter().zip(vals) {
+                        self.f[i as usize] += lambda * w;
+                    }
+                }
             }
             for r in 0..m {
                 self.slack[r] -= lambda * gw[r];

@@ -5,5 +5,6 @@
 
 mod chain;
 pub use chain::*;
+mod chord;
 
 pub mod rounding;

@@ -12,11 +12,7 @@ use super::pilot::eigenvalues;
 /// The forces at which to scale: `x`, with every free force (non-zero row of W) at least
 /// the smallest positive free value (a free force at or below 0 would freeze).
 fn scale_point(p: &Polytope, x: &[f64]) -> Result<Vec<f64>> {
-    let d = stored(p)?;
-    let mut free = vec![false; p.n_forces()];
-    for &r in &d.rows {
-        free[r as usize] = true;
-    }
+    let free = stored(p)?.free_rows();
     let floor = x
         .iter()
         .zip(&free)
