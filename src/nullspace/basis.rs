@@ -249,6 +249,85 @@ pub fn thin_q(mut a: Mat<f64>) -> Mat<f64> {
     q
 }
 
+/// Largest `D max|Xᵀ X - I|` for which [`cholesky_q`]'s output counts as orthonormal to
+/// round-off: then `‖Xᵀ X - I‖₂ <= 0.1`, cond(X)² <= 1.23, and Cholesky QR's loss of
+/// orthogonality (~ eps cond(X)²) is at round-off.
+pub const CHOLESKY_QR_MAX_DEVIATION: f64 = 0.1;
+
+/// Cholesky QR (sequential): `Q = X R⁻¹` with `Rᵀ R = Xᵀ X` (n x D, n >= D), and
+/// `D max|Xᵀ X - I|`, how far X itself was from orthonormal. About 2 n D² flops at matrix
+/// product speed (the Gram matrix's lower half, then a triangular product), 2-3x faster than
+/// the Householder QR of [`thin_q`] for large D. Q is orthonormal to round-off only when X is
+/// well conditioned (see [`CHOLESKY_QR_MAX_DEVIATION`]); None when the Gram matrix is not
+/// numerically positive definite (cond(X) beyond ~1e8).
+pub fn cholesky_q(x: &Mat<f64>) -> Option<(Mat<f64>, f64)> {
+    use faer::linalg::cholesky::llt::factor::{
+        cholesky_in_place, cholesky_in_place_scratch, LltRegularization,
+    };
+    use faer::linalg::matmul::triangular::{matmul, BlockStructure};
+    use faer::linalg::triangular_inverse::invert_lower_triangular;
+    use faer::Accum;
+    let (n, d) = (x.nrows(), x.ncols());
+    let mut g = Mat::<f64>::zeros(d, d);
+    matmul(
+        g.as_mut(),
+        BlockStructure::TriangularLower,
+        Accum::Replace,
+        x.transpose(),
+        BlockStructure::Rectangular,
+        x.as_ref(),
+        BlockStructure::Rectangular,
+        1.0,
+        Par::Seq,
+    );
+    let mut deviation = 0.0f64;
+    for j in 0..d {
+        for i in j..d {
+            let want = if i == j { 1.0 } else { 0.0 };
+            deviation = deviation.max((g[(i, j)] - want).abs());
+        }
+    }
+    if !deviation.is_finite() {
+        return None;
+    }
+    let req = cholesky_in_place_scratch::<f64>(d, Par::Seq, Default::default());
+    cholesky_in_place(
+        g.as_mut(),
+        LltRegularization::default(),
+        Par::Seq,
+        MemStack::new(&mut MemBuffer::new(req)),
+        Default::default(),
+    )
+    .ok()?;
+    for j in 0..d {
+        if !(g[(j, j)] > 0.0) {
+            return None;
+        }
+        for i in 0..j {
+            g[(i, j)] = 0.0;
+        }
+    }
+    // Q = X L⁻ᵀ (G = L Lᵀ, R = Lᵀ).
+    let mut linv = Mat::<f64>::zeros(d, d);
+    invert_lower_triangular(linv.as_mut(), g.as_ref(), Par::Seq);
+    let mut q = Mat::<f64>::zeros(n, d);
+    matmul(
+        q.as_mut(),
+        BlockStructure::Rectangular,
+        Accum::Replace,
+        x.as_ref(),
+        BlockStructure::Rectangular,
+        linv.transpose(),
+        BlockStructure::TriangularUpper,
+        1.0,
+        Par::Seq,
+    );
+    if q.col_iter().any(|c| c.iter().any(|v| !v.is_finite())) {
+        return None;
+    }
+    Some((q, deviation * d as f64))
+}
+
 /// The columns of `dirs` as a dense n x K matrix.
 pub fn dense_columns(dirs: &Directions) -> Mat<f64> {
     let mut w = Mat::<f64>::zeros(dirs.n_forces, dirs.len());
@@ -258,4 +337,71 @@ pub fn dense_columns(dirs: &Directions) -> Mat<f64> {
         }
     }
     w
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn random(n: usize, d: usize, seed: u64) -> Mat<f64> {
+        let mut x = seed;
+        Mat::from_fn(n, d, |_, _| {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            (x >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        })
+    }
+
+    fn orthogonality(q: &Mat<f64>) -> f64 {
+        let (n, d) = (q.nrows(), q.ncols());
+        let mut worst = 0.0f64;
+        for a in 0..d {
+            for b in 0..=a {
+                let x: f64 = (0..n).map(|i| q[(i, a)] * q[(i, b)]).sum();
+                worst = worst.max((x - if a == b { 1.0 } else { 0.0 }).abs());
+            }
+        }
+        worst
+    }
+
+    #[test]
+    fn cholesky_qr_twice_is_orthonormal_and_spans_the_input() {
+        let x = random(300, 40, 7);
+        let (q1, dev1) = cholesky_q(&x).expect("well conditioned");
+        assert!(dev1 > 1.0, "a random matrix is far from orthonormal: {dev1}");
+        let (q2, dev2) = cholesky_q(&q1).expect("orthonormal to round-off");
+        assert!(dev2 <= CHOLESKY_QR_MAX_DEVIATION, "{dev2}");
+        assert!(orthogonality(&q2) < 1e-14, "{:e}", orthogonality(&q2));
+        // the span: x - Q Qᵀ x = 0
+        for j in 0..x.ncols() {
+            let c: Vec<f64> = (0..q2.ncols())
+                .map(|k| (0..x.nrows()).map(|i| q2[(i, k)] * x[(i, j)]).sum())
+                .collect();
+            for i in 0..x.nrows() {
+                let r: f64 = (0..q2.ncols()).map(|k| q2[(i, k)] * c[k]).sum();
+                assert!((r - x[(i, j)]).abs() < 1e-13);
+            }
+        }
+    }
+
+    #[test]
+    fn cholesky_qr_refuses_a_rank_deficient_matrix() {
+        let mut x = random(200, 20, 9);
+        for i in 0..200 {
+            x[(i, 7)] = 2.0 * x[(i, 3)] - x[(i, 11)];
+        }
+        match cholesky_q(&x) {
+            None => {}
+            // a pivot may survive round-off: then Q is not orthonormal and a second pass
+            // sees it
+            Some((q, _)) => {
+                let second = cholesky_q(&q);
+                assert!(
+                    second.is_none_or(|(_, dev)| dev > CHOLESKY_QR_MAX_DEVIATION),
+                    "a rank-deficient matrix passed"
+                );
+            }
+        }
+    }
 }

@@ -1,5 +1,6 @@
 //! A dense orthonormal basis of null(A) built from the projector: D projected Gaussian
-//! directions and a Householder QR, no SVD (for scenes too large for [`crate::nullspace::dense`]).
+//! directions orthonormalised (Cholesky QR, Householder where it cannot be trusted),
+//! projected again and orthonormalised again; no SVD.
 
 use super::{ProjectionWork, Projector};
 use crate::constraints::ForceNetwork;
@@ -7,10 +8,18 @@ use crate::error::Result;
 
 impl Projector {
     /// An orthonormal basis (column-major n x D, D = [`Self::dimension`]) of null(A): D Gaussian
-    /// directions from a fixed stream, projected in batches, then a Householder QR; and
-    /// `max |A Q|` relative to the largest entry of A. Q is orthonormal by construction; a
-    /// residual far above round-off means the D columns did not span a D-dimensional subspace
-    /// of null(A) (a rank the projector misjudged), and the caller must not use Q.
+    /// directions from a fixed stream, projected in batches and orthonormalised, projected
+    /// again and orthonormalised again; and `max |A Q|` relative to the largest entry of A.
+    ///
+    /// The orthonormalisations are Cholesky QR ([`crate::nullspace::basis::cholesky_q`],
+    /// ~2 n D² flops at matrix-product speed): the first one where the Gram matrix of the
+    /// projected Gaussians (condition number ~D) factors, else a Householder QR; the second
+    /// one on columns orthonormal to ~eps cond², accepted only when their Gram matrix is
+    /// within [`crate::nullspace::basis::CHOLESKY_QR_MAX_DEVIATION`] of the identity (then Q is
+    /// orthonormal to round-off), else a Householder QR, orthonormal by construction. All
+    /// sequential: the same input gives the same bits. A residual far above round-off means
+    /// the D columns did not span a D-dimensional subspace of null(A) (a rank the projector
+    /// misjudged), and the caller must not use Q.
     pub fn dense_null_basis(
         &self,
         net: &ForceNetwork,
@@ -45,9 +54,16 @@ impl Projector {
         project_columns(&mut g)?;
         // Q = (P G) R^-1 amplifies the projections' round-off by cond(P G) (~D for Gaussian
         // G); projecting Q once more and re-orthonormalising brings |A Q| back to round-off.
-        let mut q = crate::nullspace::basis::thin_q(g);
+        use crate::nullspace::basis::{cholesky_q, thin_q, CHOLESKY_QR_MAX_DEVIATION};
+        let mut q = match cholesky_q(&g) {
+            Some((q, _)) => q,
+            None => thin_q(g),
+        };
         project_columns(&mut q)?;
-        let q = crate::nullspace::basis::thin_q(q);
+        let q = match cholesky_q(&q) {
+            Some((q2, deviation)) if deviation <= CHOLESKY_QR_MAX_DEVIATION => q2,
+            _ => thin_q(q),
+        };
         let rows = net.rows();
         let scale = rows.max_abs().max(f64::MIN_POSITIVE);
         let mut col = vec![0.0; n];

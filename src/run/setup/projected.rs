@@ -109,9 +109,9 @@ pub(super) fn prepare_projected(
             let mut nullspace = nullspace;
             nullspace.route = BasisRoute::DenseFromProjector;
             nullspace.basis_note = format!(
-                "dense: auto, an orthonormal basis of null(A) from the sparse projector ({n} x {d} = {} MB <= {} MB: {d} projected Gaussian directions, Householder QR, |A Q| {residual:.1e}; no SVD), instead of {}",
-                n * d * 8 / 1_000_000,
-                budget * 8 / 1_000_000,
+                "dense: auto, an orthonormal basis of null(A) from the sparse projector ({n} x {d} = {} MB <= {} MB: {d} projected Gaussian directions orthonormalised, projected and orthonormalised again (Cholesky QR, Householder where it fails), |A Q| {residual:.1e}; no SVD), instead of {}",
+                n * d * 16 / 1_000_000,
+                budget * 16 / 1_000_000,
                 nullspace.basis_note
             );
             nullspace.residual_basis = residual;
