@@ -300,7 +300,7 @@ pub fn cholesky_q(x: &Mat<f64>) -> Option<(Mat<f64>, f64)> {
     )
     .ok()?;
     for j in 0..d {
-        if !(g[(j, j)] > 0.0) {
+        if g[(j, j)].is_nan() || g[(j, j)] <= 0.0 {
             return None;
         }
         for i in 0..j {
