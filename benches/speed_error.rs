@@ -34,11 +34,11 @@
 //! `--quick` stops each sweep after its first two counts and uses 10x their largest for the
 //! reference).
 
+use fne::analysis::observe::ClassResult;
 use fne::constraints::ForceNetwork;
 use fne::geometry::Packing;
-use fne::analysis::observe::ClassResult;
-use fne::run::{sample, BasisKind, SampleSettings};
 use fne::plot::{render_svg, Figure, Scale, Series};
+use fne::run::{sample, BasisKind, SampleSettings};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::time::Instant;

@@ -6,9 +6,9 @@
 //! (default 40 41: the 2B and B + 1 batch slots of B = 20, the largest and smallest states).
 //! Timings are wall-clock on whatever else the machine is doing; files go to the temp dir.
 
-use fne::run::checkpoint::{self, Input};
 use fne::constraints::ForceNetwork;
 use fne::geometry::Packing;
+use fne::run::checkpoint::{self, Input};
 use fne::run::{prepare, RunState, SampleSettings};
 use std::path::Path;
 use std::time::Instant;

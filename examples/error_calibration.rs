@@ -14,8 +14,8 @@
 //! [0, 4/N]) or `hex-L` (hexagonal L x L, pressure 1, against a reference run of 4 x 10^5
 //! samples, bins on [0, 5<f>]); default R = 400, S = 40 80 160 320 640 1280.
 
-use fne::constraints::ForceNetwork;
 use fne::analysis::diagnostics::batch_means_variance_flat;
+use fne::constraints::ForceNetwork;
 use fne::geometry::Packing;
 use fne::run::{sample, SampleSettings};
 use std::path::Path;

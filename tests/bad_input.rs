@@ -7,7 +7,6 @@ mod common;
 use std::path::Path;
 use std::process::{Command, Output};
 
-
 fn fne(args: &[&std::ffi::OsStr]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_fne"))
         .args(args)

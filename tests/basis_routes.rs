@@ -8,10 +8,10 @@
 
 mod common;
 use common::max_z;
+use fne::analysis::observe::ClassResult;
 use fne::constraints::ForceNetwork;
 use fne::geometry::generate;
 use fne::geometry::Packing;
-use fne::analysis::observe::ClassResult;
 use fne::run::{prepare, BasisKind, RunResults, RunState, SampleSettings, Setup};
 use std::path::Path;
 
@@ -77,7 +77,11 @@ fn dense_and_local_bases_give_the_same_force_distribution() {
     assert_eq!(sl.nullspace.levels()[0].columns, 64);
     assert_eq!(
         sl.polytope.n_directions(),
-        sl.nullspace.levels().iter().map(|l| l.columns).sum::<usize>()
+        sl.nullspace
+            .levels()
+            .iter()
+            .map(|l| l.columns)
+            .sum::<usize>()
     );
     // the local basis and its offset are exact to round-off, and the chains stay on A f = b
     assert!(

@@ -5,9 +5,9 @@
 
 use fne::constraints::ForceNetwork;
 use fne::geometry::Packing;
+use fne::nullspace::projector::{ProjectionWork, Projector, ProjectorSettings};
 use fne::nullspace::{self, NullSpaceSettings};
 use fne::run::{prepare, BasisKind, SampleSettings};
-use fne::nullspace::projector::{ProjectionWork, Projector, ProjectorSettings};
 use std::path::Path;
 
 fn diluted(l: usize, seed: u64, dilution: f64) -> ForceNetwork {

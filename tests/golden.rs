@@ -56,12 +56,87 @@ const SHIPPED: [&str; 8] = [
 fn cases() -> Vec<Case> {
     let mut v = vec![
         // Generators.
-        case("gen-snooker", &["generate", "--quiet", "snooker", "--rows", "3", "--out", "$R/gen-snooker/p.json"]),
-        case("gen-hexagonal", &["generate", "--quiet", "hexagonal", "--lx", "4", "--ly", "4", "--angle", "15", "--out", "$R/gen-hexagonal/p.json"]),
-        case("gen-tetrahedron", &["generate", "--quiet", "tetrahedron", "--out", "$R/gen-tetrahedron/p.json"]),
-        case("gen-diluted", &["generate", "--quiet", "diluted", "--n", "8", "--dilution", "0.1", "--seed", "3", "--out", "$R/gen-diluted/p.json"]),
-        case("gen-jammed", &["generate", "--quiet", "jammed", "--n", "64", "--seed", "1", "--out", "$R/gen-jammed/p.json"]),
-        case("gen-fcc", &["generate", "--quiet", "fcc", "--n", "2", "--six-rows", "--out", "$R/gen-fcc/p.json"]),
+        case(
+            "gen-snooker",
+            &[
+                "generate",
+                "--quiet",
+                "snooker",
+                "--rows",
+                "3",
+                "--out",
+                "$R/gen-snooker/p.json",
+            ],
+        ),
+        case(
+            "gen-hexagonal",
+            &[
+                "generate",
+                "--quiet",
+                "hexagonal",
+                "--lx",
+                "4",
+                "--ly",
+                "4",
+                "--angle",
+                "15",
+                "--out",
+                "$R/gen-hexagonal/p.json",
+            ],
+        ),
+        case(
+            "gen-tetrahedron",
+            &[
+                "generate",
+                "--quiet",
+                "tetrahedron",
+                "--out",
+                "$R/gen-tetrahedron/p.json",
+            ],
+        ),
+        case(
+            "gen-diluted",
+            &[
+                "generate",
+                "--quiet",
+                "diluted",
+                "--n",
+                "8",
+                "--dilution",
+                "0.1",
+                "--seed",
+                "3",
+                "--out",
+                "$R/gen-diluted/p.json",
+            ],
+        ),
+        case(
+            "gen-jammed",
+            &[
+                "generate",
+                "--quiet",
+                "jammed",
+                "--n",
+                "64",
+                "--seed",
+                "1",
+                "--out",
+                "$R/gen-jammed/p.json",
+            ],
+        ),
+        case(
+            "gen-fcc",
+            &[
+                "generate",
+                "--quiet",
+                "fcc",
+                "--n",
+                "2",
+                "--six-rows",
+                "--out",
+                "$R/gen-fcc/p.json",
+            ],
+        ),
     ];
     // info (text and JSON) and a default-settings sample of every shipped geometry.
     for g in SHIPPED {
@@ -70,51 +145,432 @@ fn cases() -> Vec<Case> {
         let info_json: &'static str = Box::leak(format!("info-json-{g}").into_boxed_str());
         let sample: &'static str = Box::leak(format!("sample-{g}").into_boxed_str());
         let out: &'static str = Box::leak(format!("$R/sample-{g}").into_boxed_str());
-        v.push(printed(info, Box::leak(vec!["info", path].into_boxed_slice())));
-        v.push(printed(info_json, Box::leak(vec!["info", "--json", path].into_boxed_slice())));
+        v.push(printed(
+            info,
+            Box::leak(vec!["info", path].into_boxed_slice()),
+        ));
+        v.push(printed(
+            info_json,
+            Box::leak(vec!["info", "--json", path].into_boxed_slice()),
+        ));
         v.push(case(
             sample,
             Box::leak(
-                vec!["sample", path, "--samples", "1000", "--chains", "2", "--quiet", "--out", out]
-                    .into_boxed_slice(),
+                vec![
+                    "sample",
+                    path,
+                    "--samples",
+                    "1000",
+                    "--chains",
+                    "2",
+                    "--quiet",
+                    "--out",
+                    out,
+                ]
+                .into_boxed_slice(),
             ),
         ));
     }
     v.extend([
         // Sampler variants.
-        printed("sample-printed", &["sample", "geometries/snooker-6.json", "--samples", "1000", "--out", "$R/sample-printed"]),
-        case("sample-coordinate", &["sample", "geometries/snooker-6.json", "--moves", "coordinate", "--samples", "1000", "--seed", "7", "--quiet", "--out", "$R/sample-coordinate"]),
-        case("sample-reflect", &["sample", "geometries/hexagonal-16x16.json", "--reflect", "0.9", "--samples", "500", "--chains", "2", "--quiet", "--out", "$R/sample-reflect"]),
-        case("sample-dense", &["sample", "geometries/hexagonal-16x16.json", "--basis", "dense", "--samples", "300", "--chains", "2", "--quiet", "--out", "$R/sample-dense"]),
-        case("sample-projected", &["sample", "geometries/hexagonal-16x16.json", "--basis", "projected", "--samples", "200", "--chains", "2", "--burn-in", "20", "--quiet", "--out", "$R/sample-projected"]),
-        case("sample-local", &["sample", "geometries/hexagonal-16x16.json", "--basis", "local", "--coarse-levels", "2", "--samples", "500", "--chains", "2", "--quiet", "--out", "$R/sample-local"]),
-        case("sample-rounding", &["sample", "geometries/jammed-256.json", "--rounding", "on", "--samples", "300", "--chains", "2", "--quiet", "--out", "$R/sample-rounding"]),
-        case("sample-target-ess", &["sample", "geometries/snooker-6.json", "--target-ess", "300", "--samples", "200", "--max-samples", "20000", "--thin", "2", "--bins", "20", "--batches", "10", "--quiet", "--out", "$R/sample-target-ess"]),
-        case("sample-sweep-moves", &["sample", "geometries/fcc-2.json", "--sweep-moves", "7", "--samples", "500", "--chains", "3", "--seed", "5", "--quiet", "--out", "$R/sample-sweep-moves"]),
+        printed(
+            "sample-printed",
+            &[
+                "sample",
+                "geometries/snooker-6.json",
+                "--samples",
+                "1000",
+                "--out",
+                "$R/sample-printed",
+            ],
+        ),
+        case(
+            "sample-coordinate",
+            &[
+                "sample",
+                "geometries/snooker-6.json",
+                "--moves",
+                "coordinate",
+                "--samples",
+                "1000",
+                "--seed",
+                "7",
+                "--quiet",
+                "--out",
+                "$R/sample-coordinate",
+            ],
+        ),
+        case(
+            "sample-reflect",
+            &[
+                "sample",
+                "geometries/hexagonal-16x16.json",
+                "--reflect",
+                "0.9",
+                "--samples",
+                "500",
+                "--chains",
+                "2",
+                "--quiet",
+                "--out",
+                "$R/sample-reflect",
+            ],
+        ),
+        case(
+            "sample-dense",
+            &[
+                "sample",
+                "geometries/hexagonal-16x16.json",
+                "--basis",
+                "dense",
+                "--samples",
+                "300",
+                "--chains",
+                "2",
+                "--quiet",
+                "--out",
+                "$R/sample-dense",
+            ],
+        ),
+        case(
+            "sample-projected",
+            &[
+                "sample",
+                "geometries/hexagonal-16x16.json",
+                "--basis",
+                "projected",
+                "--samples",
+                "200",
+                "--chains",
+                "2",
+                "--burn-in",
+                "20",
+                "--quiet",
+                "--out",
+                "$R/sample-projected",
+            ],
+        ),
+        case(
+            "sample-local",
+            &[
+                "sample",
+                "geometries/hexagonal-16x16.json",
+                "--basis",
+                "local",
+                "--coarse-levels",
+                "2",
+                "--samples",
+                "500",
+                "--chains",
+                "2",
+                "--quiet",
+                "--out",
+                "$R/sample-local",
+            ],
+        ),
+        case(
+            "sample-rounding",
+            &[
+                "sample",
+                "geometries/jammed-256.json",
+                "--rounding",
+                "on",
+                "--samples",
+                "300",
+                "--chains",
+                "2",
+                "--quiet",
+                "--out",
+                "$R/sample-rounding",
+            ],
+        ),
+        case(
+            "sample-target-ess",
+            &[
+                "sample",
+                "geometries/snooker-6.json",
+                "--target-ess",
+                "300",
+                "--samples",
+                "200",
+                "--max-samples",
+                "20000",
+                "--thin",
+                "2",
+                "--bins",
+                "20",
+                "--batches",
+                "10",
+                "--quiet",
+                "--out",
+                "$R/sample-target-ess",
+            ],
+        ),
+        case(
+            "sample-sweep-moves",
+            &[
+                "sample",
+                "geometries/fcc-2.json",
+                "--sweep-moves",
+                "7",
+                "--samples",
+                "500",
+                "--chains",
+                "3",
+                "--seed",
+                "5",
+                "--quiet",
+                "--out",
+                "$R/sample-sweep-moves",
+            ],
+        ),
         // Shards and their merge.
-        case("shard-0", &["sample", "geometries/snooker-6.json", "--samples", "800", "--shard", "0/2", "--quiet", "--out", "$R/shard-0"]),
-        case("shard-1", &["sample", "geometries/snooker-6.json", "--samples", "800", "--shard", "1/2", "--quiet", "--out", "$R/shard-1"]),
-        case("merge", &["merge", "$R/shard-0", "$R/shard-1", "--quiet", "--out", "$R/merge"]),
+        case(
+            "shard-0",
+            &[
+                "sample",
+                "geometries/snooker-6.json",
+                "--samples",
+                "800",
+                "--shard",
+                "0/2",
+                "--quiet",
+                "--out",
+                "$R/shard-0",
+            ],
+        ),
+        case(
+            "shard-1",
+            &[
+                "sample",
+                "geometries/snooker-6.json",
+                "--samples",
+                "800",
+                "--shard",
+                "1/2",
+                "--quiet",
+                "--out",
+                "$R/shard-1",
+            ],
+        ),
+        case(
+            "merge",
+            &[
+                "merge",
+                "$R/shard-0",
+                "$R/shard-1",
+                "--quiet",
+                "--out",
+                "$R/merge",
+            ],
+        ),
         // Thresholds.
-        printed("threshold-hexagonal", &["threshold", "geometries/hexagonal-16x16.json", "--angle", "15", "--out", "$R/threshold-hexagonal"]),
-        printed("threshold-diluted", &["threshold", "geometries/diluted-16x16.json", "--bisect", "--out", "$R/threshold-diluted"]),
-        printed("threshold-jammed", &["threshold", "geometries/jammed-256.json", "--out", "$R/threshold-jammed"]),
+        printed(
+            "threshold-hexagonal",
+            &[
+                "threshold",
+                "geometries/hexagonal-16x16.json",
+                "--angle",
+                "15",
+                "--out",
+                "$R/threshold-hexagonal",
+            ],
+        ),
+        printed(
+            "threshold-diluted",
+            &[
+                "threshold",
+                "geometries/diluted-16x16.json",
+                "--bisect",
+                "--out",
+                "$R/threshold-diluted",
+            ],
+        ),
+        printed(
+            "threshold-jammed",
+            &[
+                "threshold",
+                "geometries/jammed-256.json",
+                "--out",
+                "$R/threshold-jammed",
+            ],
+        ),
         // Scan on a small lattice (adaptive and fixed windows).
-        case("scan", &["scan", "$R/gen-hexagonal/p.json", "--steps", "3", "--windows", "4", "--samples", "300", "--chains", "2", "--burn-in", "50", "--quiet", "--out", "$R/scan"]),
-        case("scan-fixed", &["scan", "$R/gen-hexagonal/p.json", "--steps", "2", "--windows", "3", "--fixed-windows", "--samples", "2000", "--chains", "2", "--burn-in", "50", "--quiet", "--out", "$R/scan-fixed"]),
+        case(
+            "scan",
+            &[
+                "scan",
+                "$R/gen-hexagonal/p.json",
+                "--steps",
+                "3",
+                "--windows",
+                "4",
+                "--samples",
+                "300",
+                "--chains",
+                "2",
+                "--burn-in",
+                "50",
+                "--quiet",
+                "--out",
+                "$R/scan",
+            ],
+        ),
+        case(
+            "scan-fixed",
+            &[
+                "scan",
+                "$R/gen-hexagonal/p.json",
+                "--steps",
+                "2",
+                "--windows",
+                "3",
+                "--fixed-windows",
+                "--samples",
+                "2000",
+                "--chains",
+                "2",
+                "--burn-in",
+                "50",
+                "--quiet",
+                "--out",
+                "$R/scan-fixed",
+            ],
+        ),
         // Random matrices.
-        printed("random", &["random", "--like", "geometries/snooker-6.json", "--realizations", "2", "--samples", "500", "--out", "$R/random"]),
-        case("random-entries", &["random", "--like", "geometries/snooker-10.json", "--kind", "sparse,dense", "--entries", "gaussian,cauchy", "--realizations", "2", "--samples", "300", "--seed", "4", "--quiet", "--out", "$R/random-entries"]),
+        printed(
+            "random",
+            &[
+                "random",
+                "--like",
+                "geometries/snooker-6.json",
+                "--realizations",
+                "2",
+                "--samples",
+                "500",
+                "--out",
+                "$R/random",
+            ],
+        ),
+        case(
+            "random-entries",
+            &[
+                "random",
+                "--like",
+                "geometries/snooker-10.json",
+                "--kind",
+                "sparse,dense",
+                "--entries",
+                "gaussian,cauchy",
+                "--realizations",
+                "2",
+                "--samples",
+                "300",
+                "--seed",
+                "4",
+                "--quiet",
+                "--out",
+                "$R/random-entries",
+            ],
+        ),
         // Exports.
-        case("export-snooker", &["export", "geometries/snooker-6.json", "--out", "$R/export-snooker/polytope.json"]),
-        case("export-hexagonal", &["export", "geometries/hexagonal-16x16.json", "--out", "$R/export-hexagonal/polytope.json", "--basis-out", "$R/export-hexagonal/basis.json"]),
+        case(
+            "export-snooker",
+            &[
+                "export",
+                "geometries/snooker-6.json",
+                "--out",
+                "$R/export-snooker/polytope.json",
+            ],
+        ),
+        case(
+            "export-hexagonal",
+            &[
+                "export",
+                "geometries/hexagonal-16x16.json",
+                "--out",
+                "$R/export-hexagonal/polytope.json",
+                "--basis-out",
+                "$R/export-hexagonal/basis.json",
+            ],
+        ),
         // Figures.
-        case("plot-pdf", &["plot", "--quiet", "pdf", "$R/sample-snooker-6", "--out", "$R/plot-pdf/pdf.svg", "--title", "golden"]),
-        case("plot-pdf-exact", &["plot", "--quiet", "pdf", "$R/sample-snooker-3", "--log", "--exact", "snooker3-interparticle,snooker3-wall", "--out", "$R/plot-pdf-exact/pdf.svg"]),
-        case("plot-pdf-scaled", &["plot", "--quiet", "pdf", "$R/sample-jammed-256", "--scaled", "--classes", "small-small,large-large", "--out", "$R/plot-pdf-scaled/pdf.svg"]),
-        case("plot-tail", &["plot", "--quiet", "tail", "$R/sample-snooker-6", "--out", "$R/plot-tail/tail.svg"]),
-        case("plot-omega", &["plot", "--quiet", "omega", "$R/scan", "--out", "$R/plot-omega/omega.svg"]),
-        case("plot-network", &["plot", "--quiet", "network", "geometries/hexagonal-16x16.json", "--forces", "$R/threshold-hexagonal/extremal-max.csv", "--out", "$R/plot-network/network.svg"]),
+        case(
+            "plot-pdf",
+            &[
+                "plot",
+                "--quiet",
+                "pdf",
+                "$R/sample-snooker-6",
+                "--out",
+                "$R/plot-pdf/pdf.svg",
+                "--title",
+                "golden",
+            ],
+        ),
+        case(
+            "plot-pdf-exact",
+            &[
+                "plot",
+                "--quiet",
+                "pdf",
+                "$R/sample-snooker-3",
+                "--log",
+                "--exact",
+                "snooker3-interparticle,snooker3-wall",
+                "--out",
+                "$R/plot-pdf-exact/pdf.svg",
+            ],
+        ),
+        case(
+            "plot-pdf-scaled",
+            &[
+                "plot",
+                "--quiet",
+                "pdf",
+                "$R/sample-jammed-256",
+                "--scaled",
+                "--classes",
+                "small-small,large-large",
+                "--out",
+                "$R/plot-pdf-scaled/pdf.svg",
+            ],
+        ),
+        case(
+            "plot-tail",
+            &[
+                "plot",
+                "--quiet",
+                "tail",
+                "$R/sample-snooker-6",
+                "--out",
+                "$R/plot-tail/tail.svg",
+            ],
+        ),
+        case(
+            "plot-omega",
+            &[
+                "plot",
+                "--quiet",
+                "omega",
+                "$R/scan",
+                "--out",
+                "$R/plot-omega/omega.svg",
+            ],
+        ),
+        case(
+            "plot-network",
+            &[
+                "plot",
+                "--quiet",
+                "network",
+                "geometries/hexagonal-16x16.json",
+                "--forces",
+                "$R/threshold-hexagonal/extremal-max.csv",
+                "--out",
+                "$R/plot-network/network.svg",
+            ],
+        ),
     ]);
     v
 }
@@ -149,7 +605,11 @@ fn run_all(root: &Path) -> Vec<(String, String, Vec<u8>)> {
         );
         if c.stdout {
             let text = String::from_utf8_lossy(&out.stdout).replace(rs, "$R");
-            produced.push((c.name.to_string(), "stdout.txt".to_string(), text.into_bytes()));
+            produced.push((
+                c.name.to_string(),
+                "stdout.txt".to_string(),
+                text.into_bytes(),
+            ));
         }
         let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
             .unwrap_or_else(|e| panic!("case {}: no output in {}: {e}", c.name, dir.display()))
@@ -157,7 +617,11 @@ fn run_all(root: &Path) -> Vec<(String, String, Vec<u8>)> {
             .collect();
         files.sort();
         for f in files {
-            let n = f.file_name().and_then(|n| n.to_str()).expect("file name").to_string();
+            let n = f
+                .file_name()
+                .and_then(|n| n.to_str())
+                .expect("file name")
+                .to_string();
             if unpinned(&n) {
                 continue;
             }
@@ -296,7 +760,10 @@ fn every_output_matches_its_golden_copy() {
                 f.file_name().unwrap().to_string_lossy().to_string(),
             );
             if !now.contains(&key) {
-                problems.push(format!("{}/{}: golden output no longer written", key.0, key.1));
+                problems.push(format!(
+                    "{}/{}: golden output no longer written",
+                    key.0, key.1
+                ));
             }
         }
     }

@@ -458,7 +458,9 @@ fn long_chain_1e9_moves() {
 #[test]
 fn infeasible_anisotropy_is_reported() {
     // At angle 0 the anisotropy of the triangular lattice lies in [-1/2, 1]: -0.99 is impossible.
-    let net = net_of(fne::geometry::generate::hexagonal_with_anisotropy(4, 4, 0.0, 1.0, -0.99).expect("gen"));
+    let net = net_of(
+        fne::geometry::generate::hexagonal_with_anisotropy(4, 4, 0.0, 1.0, -0.99).expect("gen"),
+    );
     match run::prepare(net, &settings(100)) {
         Err(FneError::Infeasible(m)) => {
             assert!(m.contains("attractive") || m.contains("repulsive"), "{m}")
@@ -531,8 +533,9 @@ fn disconnected_packings() {
 
 /// The 4x4 lattice at angle 0 with the anisotropy row set to `tau * p`.
 fn lattice_at(tau: f64) -> ForceNetwork {
-    let mut net =
-        net_of(fne::geometry::generate::hexagonal_with_anisotropy(4, 4, 0.0, 1.0, 0.5).expect("gen"));
+    let mut net = net_of(
+        fne::geometry::generate::hexagonal_with_anisotropy(4, 4, 0.0, 1.0, 0.5).expect("gen"),
+    );
     assert_eq!(net.scale_names[1], "anisotropy*pressure");
     net.scale_rhs[1] = tau * net.scale_rhs[0];
     net

@@ -14,12 +14,12 @@
 
 mod common;
 use common::max_z;
+use fne::analysis::observe::ClassResult;
 use fne::constraints::ForceNetwork;
 use fne::error::FneError;
 use fne::geometry::Packing;
-use fne::analysis::observe::ClassResult;
-use fne::run::{prepare, BasisKind, RunResults, RunState, SampleSettings, Setup};
 use fne::nullspace::projector::ProjectionWork;
+use fne::run::{prepare, BasisKind, RunResults, RunState, SampleSettings, Setup};
 use fne::sample::DirectionSource;
 use std::path::Path;
 

@@ -7,8 +7,10 @@ mod common;
 
 use fne::constraints::ForceNetwork;
 use fne::error::FneError;
+use fne::geometry::generate::jammed::{
+    self, Density, JammedPacking, JammedSettings, RadiusLaw, StressChoice,
+};
 use fne::geometry::{ContactKind, Packing};
-use fne::geometry::generate::jammed::{self, Density, JammedPacking, JammedSettings, RadiusLaw, StressChoice};
 use fne::run::{self, SampleSettings};
 use std::path::Path;
 use std::process::Command;

@@ -192,7 +192,13 @@ fn the_checks_see_an_upward_import_and_a_loop() {
     // The parser finds paths in code and ignores comments and unit tests.
     let text = "use crate::run::Setup;\n// crate::plot::x\nfn f() { crate::io::write_atomic(p, b) }\n#[cfg(test)]\nmod tests { use crate::studies; }";
     let p = crate_paths(&code(text));
-    assert_eq!(p, vec![vec!["run".to_string(), "Setup".into()], vec!["io".into(), "write_atomic".into()]]);
+    assert_eq!(
+        p,
+        vec![
+            vec!["run".to_string(), "Setup".into()],
+            vec!["io".into(), "write_atomic".into()]
+        ]
+    );
     assert!(stage(&["run".into()]) > stage(&["geometry".into()]));
     // The cycle search finds a loop of three and accepts a chain.
     let m = |s: &str| vec![s.to_string()];
@@ -218,5 +224,9 @@ fn no_file_in_src_is_longer_than_the_limit() {
         })
         .collect();
     long.sort();
-    assert!(long.is_empty(), "files over {MAX_LINES} lines:\n{}", long.join("\n"));
+    assert!(
+        long.is_empty(),
+        "files over {MAX_LINES} lines:\n{}",
+        long.join("\n")
+    );
 }

@@ -44,7 +44,11 @@ fn read(p: &Path) -> Vec<u8> {
 fn shards_merge_into_the_unsharded_run_bit_for_bit() {
     let full = common::scratch_path("full");
     run(&full, &[], "2");
-    let (a, b, c) = (common::scratch_path("s0"), common::scratch_path("s1"), common::scratch_path("s2"));
+    let (a, b, c) = (
+        common::scratch_path("s0"),
+        common::scratch_path("s1"),
+        common::scratch_path("s2"),
+    );
     run(&a, &["--shard", "0/3"], "2");
     run(&b, &["--shard", "1/3"], "1");
     run(&c, &["--shard", "2/3"], "2");

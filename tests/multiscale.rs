@@ -7,8 +7,8 @@
 //! drift; with the coarse levels the same burn-in agrees with a 20x longer one. On 32x32, where a wheels-only
 //! chain can be burnt in 100x longer, both routes agree.
 
-use fne::constraints::ForceNetwork;
 use fne::analysis::diagnostics;
+use fne::constraints::ForceNetwork;
 use fne::geometry::generate;
 use fne::geometry::Packing;
 use fne::run::{prepare, BasisKind, RunState, SampleSettings};

@@ -343,9 +343,9 @@ fn resume_and_merge_refuse_damaged_old_or_foreign_checkpoints() {
 /// The binary checkpoint holds the run bit for bit, mid-run and with a target ESS.
 #[test]
 fn binary_checkpoint_round_trips_the_run_state_exactly() {
-    use fne::run::checkpoint::{read, write, Input};
     use fne::constraints::ForceNetwork;
     use fne::geometry::Packing;
+    use fne::run::checkpoint::{read, write, Input};
     use fne::run::{prepare, RunState, SampleSettings};
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("geometries/snooker-6.json");
     let net = ForceNetwork::from_packing(&Packing::load(&path).unwrap()).unwrap();

@@ -5,10 +5,10 @@
 
 mod common;
 
+use fne::analysis::observe::ClassResult;
 use fne::constraints::ForceNetwork;
 use fne::error::FneError;
 use fne::geometry::{Packing, PackingFile};
-use fne::analysis::observe::ClassResult;
 use fne::run::{self, BasisKind, RunResults, RunState, SampleSettings};
 use fne::sample::rounding::Rounding;
 use fne::sample::MoveKind;
@@ -261,7 +261,9 @@ fn resumed_rounded_run_equals_uninterrupted_run() {
     let cols = |st: &run::Setup| st.polytope.columns().expect("columns").vals.clone();
     assert_eq!(cols(&again), cols(&setup), "re-prepared directions differ");
     assert_eq!(again.rounding, setup.rounding);
-    let mut resumed = fne::run::checkpoint::read(&ck).expect("read checkpoint").run;
+    let mut resumed = fne::run::checkpoint::read(&ck)
+        .expect("read checkpoint")
+        .run;
     resumed.check_against(&again).expect("fits");
     // The unrounded setup does not fit the rounded coordinates.
     let plain = run::prepare(net.clone(), &settings(4000, 2, 3, Rounding::Off)).expect("off");

@@ -68,7 +68,10 @@ fn target_ess_run_stops_at_the_first_check_that_reaches_the_target() {
     assert_eq!(run.samples_done(), last.samples_per_chain);
     // the summary reports the ESS the rule saw, and each part of the rule
     let st = &res.stopping;
-    assert_eq!(st.stopped_because, Some(fne::run::StopReason::TargetReached));
+    assert_eq!(
+        st.stopped_because,
+        Some(fne::run::StopReason::TargetReached)
+    );
     assert_eq!(st.samples_per_chain, last.samples_per_chain);
     assert_eq!(st.ess_min, last.ess.min());
     let again = EssReached::of(&res.classes, res.slowest_force.as_ref());

@@ -20,7 +20,9 @@ use fne::error::FneError;
 use fne::geometry::generate;
 use fne::geometry::Packing;
 use fne::run::SampleSettings;
-use fne::studies::scan::{omega_curve, single_window_ln_omega, Anisotropy, OmegaCurve, ScanSettings};
+use fne::studies::scan::{
+    omega_curve, single_window_ln_omega, Anisotropy, OmegaCurve, ScanSettings,
+};
 use std::path::Path;
 
 const MIN_COUNT: u64 = 20;

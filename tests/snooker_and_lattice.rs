@@ -43,7 +43,9 @@ fn three_ball_run() -> fne::run::RunResults {
         seed: 11,
         ..Default::default()
     };
-    sample(common::shipped_network("snooker-3.json"), &settings).unwrap().2
+    sample(common::shipped_network("snooker-3.json"), &settings)
+        .unwrap()
+        .2
 }
 
 #[test]

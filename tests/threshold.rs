@@ -8,7 +8,9 @@ mod common;
 use fne::geometry::generate::diluted::disordered;
 use fne::geometry::generate::hexagonal;
 use fne::geometry::{Packing, PackingFile};
-use fne::studies::threshold::{bisect, threshold, triangular_lattice_thresholds, ThresholdSettings};
+use fne::studies::threshold::{
+    bisect, threshold, triangular_lattice_thresholds, ThresholdSettings,
+};
 use std::path::Path;
 
 /// Agreement required between the LP thresholds and the closed form. The threshold LPs run

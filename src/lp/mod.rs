@@ -352,7 +352,10 @@ mod tests {
         }
         assert_eq!(LpStatus::Solved.to_string(), "Solved");
         assert_eq!(LpStatus::AlmostSolved.outcome(), LpOutcome::Optimal);
-        assert_eq!(LpStatus::AlmostPrimalInfeasible.outcome(), LpOutcome::Infeasible);
+        assert_eq!(
+            LpStatus::AlmostPrimalInfeasible.outcome(),
+            LpOutcome::Infeasible
+        );
         assert_eq!(LpStatus::DualInfeasible.outcome(), LpOutcome::Unbounded);
         assert_eq!(LpStatus::MaxIterations.outcome(), LpOutcome::Failed);
     }

@@ -120,7 +120,6 @@ mod tests {
     use super::*;
     use crate::constraints::test_fixtures::hex;
 
-
     #[test]
     fn class_uniform_point_solves_anisotropic_target() {
         let net = hex(6, 6, 0.0);

@@ -2,8 +2,8 @@
 //! null(A) in force space (sparse or dense storage), and the thin QR that orthonormalises
 //! them.
 
-use faer::{Mat, Par};
 use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::{Mat, Par};
 
 /// A dense basis is stored dense (contiguous columns, zeros included, no row indices) when at
 /// least this fraction of its entries is kept: the moves then run over contiguous memory
@@ -52,10 +52,12 @@ impl<'a> Column<'a> {
             Column::Sparse(r, v) => (Some(r), v),
             Column::Dense(v) => (None, v),
         };
-        vals.iter().enumerate().filter_map(move |(j, &v)| match rows {
-            Some(r) => Some((r[j] as usize, v)),
-            None => (v != 0.0).then_some((j, v)),
-        })
+        vals.iter()
+            .enumerate()
+            .filter_map(move |(j, &v)| match rows {
+                Some(r) => Some((r[j] as usize, v)),
+                None => (v != 0.0).then_some((j, v)),
+            })
     }
 }
 
@@ -369,7 +371,10 @@ mod tests {
     fn cholesky_qr_twice_is_orthonormal_and_spans_the_input() {
         let x = random(300, 40, 7);
         let (q1, dev1) = cholesky_q(&x).expect("well conditioned");
-        assert!(dev1 > 1.0, "a random matrix is far from orthonormal: {dev1}");
+        assert!(
+            dev1 > 1.0,
+            "a random matrix is far from orthonormal: {dev1}"
+        );
         let (q2, dev2) = cholesky_q(&q1).expect("orthonormal to round-off");
         assert!(dev2 <= CHOLESKY_QR_MAX_DEVIATION, "{dev2}");
         assert!(orthogonality(&q2) < 1e-14, "{:e}", orthogonality(&q2));

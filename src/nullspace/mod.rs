@@ -12,4 +12,3 @@ pub mod basis;
 pub mod multiscale;
 pub mod projector;
 pub mod wheels;
-

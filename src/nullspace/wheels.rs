@@ -30,8 +30,8 @@
 
 use crate::constraints::ForceNetwork;
 use crate::error::{FneError, Result};
-use crate::nullspace::{self, DEFAULT_RANK_RTOL};
 use crate::nullspace::basis::Directions;
+use crate::nullspace::{self, DEFAULT_RANK_RTOL};
 use faer::Mat;
 use serde::Serialize;
 
@@ -216,11 +216,7 @@ pub fn wheel_basis(net: &ForceNetwork, settings: &LocalSettings) -> Result<Local
 
 /// The largest relative residuals of the wheels on the balance rows and on the scale/stress
 /// rows (each relative to the row's largest entry); unavailable if a wheel exceeds `tol`.
-fn wheel_residuals(
-    net: &ForceNetwork,
-    ws: &[Vec<(usize, f64)>],
-    tol: f64,
-) -> Result<(f64, f64)> {
+fn wheel_residuals(net: &ForceNetwork, ws: &[Vec<(usize, f64)>], tol: f64) -> Result<(f64, f64)> {
     let n = net.n_forces();
     // Column access to the balance rows.
     let mb = net.balance.n_rows();
@@ -378,7 +374,6 @@ mod tests {
     use crate::geometry::generate;
     use crate::geometry::Packing;
     use std::path::Path;
-
 
     #[test]
     fn wheels_lie_in_null_space_and_span_it() {

@@ -138,10 +138,9 @@ impl RunState {
 
     /// The target-ESS check at `goal` samples per chain.
     pub(super) fn check(&mut self, goal: u64) -> Result<()> {
-        let spec = self
-            .spec
-            .as_ref()
-            .ok_or_else(|| FneError::State("burn in first: call RunState::burn_in before sampling".into()))?;
+        let spec = self.spec.as_ref().ok_or_else(|| {
+            FneError::State("burn in first: call RunState::burn_in before sampling".into())
+        })?;
         let (classes, slowest, _) = observe::summarise(spec, &self.observations, &[]);
         let ess = EssReached::of(&classes, slowest.as_ref());
         self.control.checks.push(EssCheck {

@@ -294,7 +294,8 @@ impl RunDriver {
         observer.progress(self.run.samples_done(), total);
         while !self.run.is_complete() {
             let t = Instant::now();
-            let segment = (self.run.samples_done().max(self.settings.samples_per_chain) / 100).max(1);
+            let segment =
+                (self.run.samples_done().max(self.settings.samples_per_chain) / 100).max(1);
             self.run.advance(&self.setup, segment)?;
             self.timing.chain_seconds += t.elapsed().as_secs_f64();
             observer.progress(self.run.samples_done(), total);
@@ -344,7 +345,10 @@ pub fn write_results(
         path: out.join("summary.json"),
         source: std::io::Error::other(e),
     })?;
-    write_atomic(&out.join("histograms.csv"), &report::histograms_csv(&results)?)?;
+    write_atomic(
+        &out.join("histograms.csv"),
+        &report::histograms_csv(&results)?,
+    )?;
     if let Some(c) = run.chains.first() {
         let mut s = String::from("contact,force\n");
         for (i, f) in c.f.iter().enumerate() {

@@ -2,14 +2,14 @@
 //! every default in one place, and [`SampleSettings::validate`].
 use crate::analysis::observe;
 use crate::error::{FneError, Result};
-use crate::run::Setup;
-use crate::sample::rounding::Rounding;
-use crate::sample::MoveKind;
 use crate::lp::centre::CentreSettings;
 use crate::lp::interior::InteriorSettings;
 use crate::nullspace::projector::ProjectorSettings;
 use crate::nullspace::wheels::LocalSettings;
 use crate::nullspace::NullSpaceSettings;
+use crate::run::Setup;
+use crate::sample::rounding::Rounding;
+use crate::sample::MoveKind;
 use serde::{Deserialize, Serialize};
 
 /// Which null-space route to use.

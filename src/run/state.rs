@@ -372,10 +372,9 @@ impl RunState {
 
     /// Record `todo` more samples per chain.
     fn record(&mut self, setup: &Setup, todo: u64) -> Result<()> {
-        let spec = self
-            .spec
-            .as_ref()
-            .ok_or_else(|| FneError::State("burn in first: call RunState::burn_in before sampling".into()))?;
+        let spec = self.spec.as_ref().ok_or_else(|| {
+            FneError::State("burn in first: call RunState::burn_in before sampling".into())
+        })?;
         let k = self.settings.moves_per_sweep(setup);
         let moves = self.settings.thin_sweeps * k;
         let chain = setup.chain;
@@ -395,10 +394,9 @@ impl RunState {
 
     /// Pool the observations.
     pub fn results(&self, setup: &Setup) -> Result<RunResults> {
-        let spec = self
-            .spec
-            .as_ref()
-            .ok_or_else(|| FneError::State("no samples yet: burn in and advance the run first".into()))?;
+        let spec = self.spec.as_ref().ok_or_else(|| {
+            FneError::State("no samples yet: burn in and advance the run first".into())
+        })?;
         let exact: Vec<Option<f64>> = (0..setup.classes.len())
             .map(|ci| {
                 setup.force_max.as_ref().map(|fm| {

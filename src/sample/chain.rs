@@ -24,8 +24,8 @@
 use crate::constraints::Inequality;
 use crate::error::{FneError, Result};
 use crate::nullspace::basis::{Column, Directions};
-use crate::sample::chord::{dense_chord, dense_update};
 use crate::nullspace::projector::{ProjectionWork, Projector};
+use crate::sample::chord::{dense_chord, dense_update};
 use rand::{RngExt, SeedableRng};
 use rand_distr::StandardNormal;
 use rand_xoshiro::Xoshiro256PlusPlus;

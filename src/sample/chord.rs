@@ -106,7 +106,9 @@ fn chord<const L: usize>(f: &[f64], w: &[f64], inv: &[f64]) -> (f64, f64) {
     let lo = lo
         .iter()
         .fold(f64::NEG_INFINITY, |a, &b| if b > a { b } else { a });
-    let hi = hi.iter().fold(f64::INFINITY, |a, &b| if b < a { b } else { a });
+    let hi = hi
+        .iter()
+        .fold(f64::INFINITY, |a, &b| if b < a { b } else { a });
     (lo, hi)
 }
 
@@ -157,15 +159,26 @@ mod tests {
                 .collect();
             let (lo, hi) = dense_chord(&f, &w, &inv);
             let (rlo, rhi) = reference(&f, &w);
-            assert!(lo == rlo && hi == rhi, "n = {n}: ({lo}, {hi}) vs ({rlo}, {rhi})");
-            for (a, b) in [(lo, hi), chord::<8>(&f, &w, &inv), chord::<32>(&f, &w, &inv)] {
+            assert!(
+                lo == rlo && hi == rhi,
+                "n = {n}: ({lo}, {hi}) vs ({rlo}, {rhi})"
+            );
+            for (a, b) in [
+                (lo, hi),
+                chord::<8>(&f, &w, &inv),
+                chord::<32>(&f, &w, &inv),
+            ] {
                 assert!(a == rlo && b == rhi, "n = {n}");
             }
             let lambda = next() - 0.5;
             let mut g = f.clone();
             dense_update(&mut g, &w, lambda);
             for i in 0..n {
-                let want = if w[i] != 0.0 { f[i] + lambda * w[i] } else { f[i] };
+                let want = if w[i] != 0.0 {
+                    f[i] + lambda * w[i]
+                } else {
+                    f[i]
+                };
                 assert_eq!(g[i].to_bits(), want.to_bits(), "n = {n}, i = {i}");
             }
         }
@@ -189,7 +202,12 @@ mod tests {
         let n = net.n_forces();
         // f0 = f_lp projected onto A f = b, one force pinned at 0.
         let mut f0 = ns.particular.clone();
-        let diff: Vec<f64> = ip.forces.iter().zip(&ns.particular).map(|(a, b)| a - b).collect();
+        let diff: Vec<f64> = ip
+            .forces
+            .iter()
+            .zip(&ns.particular)
+            .map(|(a, b)| a - b)
+            .collect();
         for k in 0..ns.dimension {
             let col = ns.column(k);
             let c: f64 = col.iter().zip(&diff).map(|(a, b)| a * b).sum();

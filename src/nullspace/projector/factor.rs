@@ -205,7 +205,8 @@ impl Factor {
             }
             return Err(numerical("projector (Cholesky of A Aᵀ)", format!("{e:?}")));
         }
-        let (dependent, smallest_kept_pivot, clean) = classify_pivots(&symbolic, &values, pivot_tol);
+        let (dependent, smallest_kept_pivot, clean) =
+            classify_pivots(&symbolic, &values, pivot_tol);
         Ok(Factor {
             symbolic,
             values,

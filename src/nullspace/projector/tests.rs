@@ -145,11 +145,38 @@ fn bad_projector_settings_are_refused_with_the_field_named() {
     assert!(ProjectorSettings::default().validate().is_ok());
     let d = ProjectorSettings::default();
     for (s, field) in [
-        (ProjectorSettings { pivot_tol: 0.0, ..d }, "projector.pivot_tol"),
-        (ProjectorSettings { refine_tol: -1.0, ..d }, "projector.refine_tol"),
-        (ProjectorSettings { fail_tol: f64::NAN, ..d }, "projector.fail_tol"),
-        (ProjectorSettings { max_solves: 0, ..d }, "projector.max_solves"),
-        (ProjectorSettings { batch_doubles: 0, ..d }, "projector.batch_doubles"),
+        (
+            ProjectorSettings {
+                pivot_tol: 0.0,
+                ..d
+            },
+            "projector.pivot_tol",
+        ),
+        (
+            ProjectorSettings {
+                refine_tol: -1.0,
+                ..d
+            },
+            "projector.refine_tol",
+        ),
+        (
+            ProjectorSettings {
+                fail_tol: f64::NAN,
+                ..d
+            },
+            "projector.fail_tol",
+        ),
+        (
+            ProjectorSettings { max_solves: 0, ..d },
+            "projector.max_solves",
+        ),
+        (
+            ProjectorSettings {
+                batch_doubles: 0,
+                ..d
+            },
+            "projector.batch_doubles",
+        ),
     ] {
         match s.validate() {
             Err(FneError::Setting { name, .. }) => assert_eq!(name, field),

@@ -1,6 +1,4 @@
 //! Dense route: LP interior point (implicit zeros pinned), SVD basis.
-use crate::run::BasisRoute;
-use crate::run::SvdFacts;
 use crate::constraints::ForceNetwork;
 use crate::error::Result;
 use crate::lp::interior;
@@ -11,8 +9,10 @@ use crate::nullspace::NullSpaceSettings;
 use crate::run::setup::start::interior_summary;
 use crate::run::setup::start::pinned_interior_point;
 use crate::run::setup::start::Face;
-use crate::run::setup::types::Parts;
 use crate::run::setup::types::NullSpaceSummary;
+use crate::run::setup::types::Parts;
+use crate::run::BasisRoute;
+use crate::run::SvdFacts;
 use crate::sample::Polytope;
 
 /// Dense route: LP interior point (implicit zeros pinned), SVD basis.
@@ -64,8 +64,13 @@ pub(super) fn prepare_dense(
         smallest_kept_sigma: ns.smallest_kept_sigma,
         largest_dropped_sigma: ns.largest_dropped_sigma,
     };
-    let mut nullspace =
-        NullSpaceSummary::new(BasisRoute::DenseSvd(svd), note, &net, ns.rank, ns.balance_rank);
+    let mut nullspace = NullSpaceSummary::new(
+        BasisRoute::DenseSvd(svd),
+        note,
+        &net,
+        ns.rank,
+        ns.balance_rank,
+    );
     // The SVD's own counts (its matrix may hold rows the network does not list separately).
     nullspace.n_equations = ns.n_rows;
     nullspace.dimension = ns.dimension;

@@ -1,5 +1,4 @@
 //! Local route: the wheel basis of a triangulated packing with coarse hat levels.
-use crate::run::BasisRoute;
 use crate::constraints::ForceNetwork;
 use crate::error::{FneError, Result};
 use crate::lp::interior;
@@ -9,8 +8,9 @@ use crate::nullspace::wheels;
 use crate::nullspace::wheels::LocalBasis;
 use crate::run::setup::start::class_uniform_interior;
 use crate::run::setup::start::interior_summary;
-use crate::run::setup::types::Parts;
 use crate::run::setup::types::NullSpaceSummary;
+use crate::run::setup::types::Parts;
+use crate::run::BasisRoute;
 use crate::sample::Polytope;
 
 /// Local route: wheel basis, interior point without dense linear algebra (a class-uniform

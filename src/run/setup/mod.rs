@@ -32,8 +32,8 @@ mod projected;
 mod start;
 mod types;
 
-pub use types::{BasisRoute, InteriorSummary, NullSpaceSummary, Setup, SvdFacts};
 pub(crate) use types::Parts;
+pub use types::{BasisRoute, InteriorSummary, NullSpaceSummary, Setup, SvdFacts};
 
 /// Prepare a network for sampling: choose the null-space route ([`BasisKind`]), find an
 /// interior point, build the polytope.

@@ -1,7 +1,5 @@
 //! Projected route: the sparse Cholesky projector onto null(A), or the dense orthonormal
 //! basis built from it.
-use crate::run::NumericsSettings;
-use crate::run::BasisRoute;
 use crate::constraints::ForceNetwork;
 use crate::error::{FneError, Result};
 use crate::lp::interior;
@@ -13,8 +11,10 @@ use crate::run::setup::start::class_uniform_interior;
 use crate::run::setup::start::interior_summary;
 use crate::run::setup::start::pinned_interior_point;
 use crate::run::setup::start::Face;
-use crate::run::setup::types::Parts;
 use crate::run::setup::types::NullSpaceSummary;
+use crate::run::setup::types::Parts;
+use crate::run::BasisRoute;
+use crate::run::NumericsSettings;
 use crate::sample::Polytope;
 use rand::RngExt;
 use rand::SeedableRng;
@@ -94,8 +94,13 @@ pub(super) fn prepare_projected(
         test.solves,
         test.residual,
     );
-    let mut nullspace =
-        NullSpaceSummary::new(BasisRoute::Projected, basis_note, &net, proj.rank(), balance_rank);
+    let mut nullspace = NullSpaceSummary::new(
+        BasisRoute::Projected,
+        basis_note,
+        &net,
+        proj.rank(),
+        balance_rank,
+    );
     nullspace.dimension = proj.dimension();
     nullspace.residual_basis = test.residual;
     nullspace.residual_particular = rows.relative_residual(&offset, &net.rhs());

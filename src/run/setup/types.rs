@@ -1,11 +1,11 @@
 //! The types of a setup: [`Setup`] and the summaries of its null space and interior point.
-use crate::run::BasisKind;
 use crate::constraints::ForceClasses;
 use crate::constraints::ForceNetwork;
 use crate::nullspace::multiscale::LevelSummary;
+use crate::run::BasisKind;
+use crate::sample::rounding::RoundingSummary;
 use crate::sample::ChainSettings;
 use crate::sample::Polytope;
-use crate::sample::rounding::RoundingSummary;
 
 use serde::Serialize;
 
@@ -234,4 +234,3 @@ pub(crate) struct Parts {
     pub(crate) implicit_zeros: Vec<usize>,
     pub(crate) polytope: Polytope,
 }
-

@@ -35,7 +35,11 @@ fn scale_point(p: &Polytope, x: &[f64]) -> Result<Vec<f64>> {
 /// `X^-1 range(W)`, `X = diag(x)`, and the Dikin condition number at x: largest / smallest
 /// eigenvalue of `(X Q)^T (X Q)`, the squared axis ratio of the Dikin ellipsoid of the log
 /// barrier at x in orthonormal coordinates (1 when x is uniform; NaN unless `kappa`).
-pub(super) fn scaled_basis(p: &Polytope, x: &[f64], kappa: bool) -> Result<(Vec<f64>, Mat<f64>, f64)> {
+pub(super) fn scaled_basis(
+    p: &Polytope,
+    x: &[f64],
+    kappa: bool,
+) -> Result<(Vec<f64>, Mat<f64>, f64)> {
     let (n, d) = (p.n_forces(), p.n_directions());
     let x = scale_point(p, x)?;
     let w = crate::nullspace::basis::dense_columns(stored(p)?);

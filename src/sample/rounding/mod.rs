@@ -287,7 +287,12 @@ pub fn apply_with(
                 "rounding needs the dense route (use --basis dense)",
             ));
         }
-        return done(summary, "auto: not the dense route".into(), polytope, spectra);
+        return done(
+            summary,
+            "auto: not the dense route".into(),
+            polytope,
+            spectra,
+        );
     }
     if d < 2 {
         return done(
@@ -451,7 +456,12 @@ fn covariance_round(
 }
 
 /// The summary note of a rounding that got past the checks (`on`: mode on, else auto).
-fn applied_note(on: bool, dikin: f64, params: &RoundingParams, summary: &RoundingSummary) -> String {
+fn applied_note(
+    on: bool,
+    dikin: f64,
+    params: &RoundingParams,
+    summary: &RoundingSummary,
+) -> String {
     let kappa = |k: Option<f64>| k.map_or("-".to_string(), |k| format!("{k:.3e}"));
     format!(
         "{}: Dikin condition number {dikin:.3e}; {}{} covariance round(s); pilot condition number {} -> {}",
