@@ -2,7 +2,7 @@
 //! null(A) in force space (sparse or dense storage), and the thin QR that orthonormalises
 //! them.
 
-use faer::{Mat, Par};
+use faer::{Mat, MatRef, Par};
 use faer::dyn_stack::{MemBuffer, MemStack};
 
 /// A dense basis is stored dense (contiguous columns, zeros included, no row indices) when at
@@ -260,7 +260,13 @@ pub const CHOLESKY_QR_MAX_DEVIATION: f64 = 0.1;
 /// the Householder QR of [`thin_q`] for large D. Q is orthonormal to round-off only when X is
 /// well conditioned (see [`CHOLESKY_QR_MAX_DEVIATION`]); None when the Gram matrix is not
 /// numerically positive definite (cond(X) beyond ~1e8).
-pub fn cholesky_q(x: &Mat<f64>) -> Option<(Mat<f64>, f64)> {
+pub fn cholesky_q(x: MatRef<'_, f64>) -> Option<(Mat<f64>, f64)> {
+    cholesky_q_with(x, Par::Seq)
+}
+
+/// [`cholesky_q`] with the two n x D matrix products run with `par`; the same bits for every
+/// `par` (faer's products split the output, not the sums: the unit tests check it).
+pub fn cholesky_q_with(x: MatRef<'_, f64>, par: Par) -> Option<(Mat<f64>, f64)> {
     use faer::linalg::cholesky::llt::factor::{
         cholesky_in_place, cholesky_in_place_scratch, LltRegularization,
     };
@@ -275,10 +281,10 @@ pub fn cholesky_q(x: &Mat<f64>) -> Option<(Mat<f64>, f64)> {
         Accum::Replace,
         x.transpose(),
         BlockStructure::Rectangular,
-        x.as_ref(),
+        x,
         BlockStructure::Rectangular,
         1.0,
-        Par::Seq,
+        par,
     );
     let mut deviation = 0.0f64;
     for j in 0..d {
@@ -315,12 +321,12 @@ pub fn cholesky_q(x: &Mat<f64>) -> Option<(Mat<f64>, f64)> {
         q.as_mut(),
         BlockStructure::Rectangular,
         Accum::Replace,
-        x.as_ref(),
+        x,
         BlockStructure::Rectangular,
         linv.transpose(),
         BlockStructure::TriangularUpper,
         1.0,
-        Par::Seq,
+        par,
     );
     if q.col_iter().any(|c| c.iter().any(|v| !v.is_finite())) {
         return None;
@@ -368,9 +374,9 @@ mod tests {
     #[test]
     fn cholesky_qr_twice_is_orthonormal_and_spans_the_input() {
         let x = random(300, 40, 7);
-        let (q1, dev1) = cholesky_q(&x).expect("well conditioned");
+        let (q1, dev1) = cholesky_q(x.as_ref()).expect("well conditioned");
         assert!(dev1 > 1.0, "a random matrix is far from orthonormal: {dev1}");
-        let (q2, dev2) = cholesky_q(&q1).expect("orthonormal to round-off");
+        let (q2, dev2) = cholesky_q(q1.as_ref()).expect("orthonormal to round-off");
         assert!(dev2 <= CHOLESKY_QR_MAX_DEVIATION, "{dev2}");
         assert!(orthogonality(&q2) < 1e-14, "{:e}", orthogonality(&q2));
         // the span: x - Q Qᵀ x = 0
@@ -391,17 +397,34 @@ mod tests {
         for i in 0..200 {
             x[(i, 7)] = 2.0 * x[(i, 3)] - x[(i, 11)];
         }
-        match cholesky_q(&x) {
+        match cholesky_q(x.as_ref()) {
             None => {}
             // a pivot may survive round-off: then Q is not orthonormal and a second pass
             // sees it
             Some((q, _)) => {
-                let second = cholesky_q(&q);
+                let second = cholesky_q(q.as_ref());
                 assert!(
                     second.is_none_or(|(_, dev)| dev > CHOLESKY_QR_MAX_DEVIATION),
                     "a rank-deficient matrix passed"
                 );
             }
+        }
+    }
+
+    #[test]
+    fn cholesky_qr_gives_the_same_bits_on_any_number_of_threads() {
+        // Large enough for faer to split the products between threads.
+        let x = random(3000, 400, 11);
+        let bits = |q: &Mat<f64>| {
+            (0..q.ncols())
+                .flat_map(|j| q.col(j).iter().map(|v| v.to_bits()).collect::<Vec<_>>())
+                .collect::<Vec<_>>()
+        };
+        let (seq, dev) = cholesky_q_with(x.as_ref(), Par::Seq).unwrap();
+        for threads in [2, 3, 4] {
+            let (par, dev_par) = cholesky_q_with(x.as_ref(), Par::rayon(threads)).unwrap();
+            assert_eq!(dev.to_bits(), dev_par.to_bits(), "{threads} threads");
+            assert!(bits(&seq) == bits(&par), "{threads} threads: Q differs");
         }
     }
 }

@@ -5,6 +5,9 @@
 use super::{ProjectionWork, Projector};
 use crate::constraints::ForceNetwork;
 use crate::error::Result;
+use crate::nullspace::basis::{cholesky_q_with, thin_q, CHOLESKY_QR_MAX_DEVIATION};
+use faer::{Mat, MatRef, Par};
+use rayon::prelude::*;
 
 impl Projector {
     /// An orthonormal basis (column-major n x D, D = [`Self::dimension`]) of null(A): D Gaussian
@@ -16,9 +19,13 @@ impl Projector {
     /// projected Gaussians (condition number ~D) factors, else a Householder QR; the second
     /// one on columns orthonormal to ~eps cond², accepted only when their Gram matrix is
     /// within [`crate::nullspace::basis::CHOLESKY_QR_MAX_DEVIATION`] of the identity (then Q is
-    /// orthonormal to round-off), else a Householder QR, orthonormal by construction. All
-    /// sequential: the same input gives the same bits. A residual far above round-off means
-    /// the D columns did not span a D-dimensional subspace of null(A) (a rank the projector
+    /// orthonormal to round-off), else a Householder QR, orthonormal by construction.
+    ///
+    /// Threads (rayon's pool) share the work without changing a bit: the batches are
+    /// projected independently (each by one thread, as sequentially), and faer's matrix
+    /// products give the same bits for any number of threads (checked by the unit tests of
+    /// [`cholesky_q_with`]); the rest is sequential. A residual far above round-off means the D
+    /// columns did not span a D-dimensional subspace of null(A) (a rank the projector
     /// misjudged), and the caller must not use Q.
     pub fn dense_null_basis(
         &self,
@@ -27,56 +34,67 @@ impl Projector {
     ) -> Result<(Vec<f64>, f64)> {
         use rand::{RngExt, SeedableRng};
         let (n, d) = (net.n_forces(), self.dimension());
-        let proj = self;
-        let b = proj.batch_size().max(1);
+        if n == 0 || d == 0 {
+            return Ok((Vec::new(), 0.0));
+        }
+        let b = self.batch_size().max(1);
         let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(0x6a09_e667_f3bc_c908);
-        let mut g = faer::Mat::<f64>::from_fn(n, d, |_, _| {
-            rng.sample::<f64, _>(rand_distr::StandardNormal)
-        });
-        let mut batch = Vec::with_capacity(n * b);
-        // Project the columns of `m` in place, `b` at a time.
-        let mut project_columns = |m: &mut faer::Mat<f64>| -> Result<()> {
-            for j0 in (0..d).step_by(b) {
-                let k = b.min(d - j0);
-                batch.clear();
-                for c in 0..k {
-                    batch.extend((0..n).map(|i| m[(i, j0 + c)]));
-                }
-                proj.project(&mut batch, k, work)?;
-                for c in 0..k {
-                    for i in 0..n {
-                        m[(i, j0 + c)] = batch[c * n + i];
-                    }
-                }
+        // Column-major n x D, drawn column by column.
+        let mut g: Vec<f64> = (0..n * d)
+            .map(|_| rng.sample::<f64, _>(rand_distr::StandardNormal))
+            .collect();
+        // Project the columns of a column-major n x D buffer in place, b at a time.
+        let mut project_columns = |m: &mut [f64]| -> Result<()> {
+            if d <= b {
+                return self.project(m, d, work).map(|_| ());
             }
-            Ok(())
+            m.par_chunks_mut(n * b)
+                .try_for_each_init(ProjectionWork::default, |w, chunk| {
+                    self.project(chunk, chunk.len() / n, w).map(|_| ())
+                })
         };
         project_columns(&mut g)?;
         // Q = (P G) R^-1 amplifies the projections' round-off by cond(P G) (~D for Gaussian
         // G); projecting Q once more and re-orthonormalising brings |A Q| back to round-off.
-        use crate::nullspace::basis::{cholesky_q, thin_q, CHOLESKY_QR_MAX_DEVIATION};
-        let mut q = match cholesky_q(&g) {
+        let par = Par::rayon(0);
+        let view = MatRef::from_column_major_slice(&g, n, d);
+        let q1 = match cholesky_q_with(view, par) {
             Some((q, _)) => q,
-            None => thin_q(g),
+            None => thin_q(view.to_owned()),
         };
-        project_columns(&mut q)?;
-        let q = match cholesky_q(&q) {
+        drop(g);
+        let mut flat = column_major(&q1);
+        drop(q1);
+        project_columns(&mut flat)?;
+        let view = MatRef::from_column_major_slice(&flat, n, d);
+        let q = match cholesky_q_with(view, par) {
             Some((q2, deviation)) if deviation <= CHOLESKY_QR_MAX_DEVIATION => q2,
-            _ => thin_q(q),
+            _ => thin_q(view.to_owned()),
         };
+        drop(flat);
+        let flat = column_major(&q);
+        drop(q);
         let rows = net.rows();
         let scale = rows.max_abs().max(f64::MIN_POSITIVE);
-        let mut col = vec![0.0; n];
-        let mut residual = 0.0f64;
-        let mut flat = Vec::with_capacity(n * d);
-        for j in 0..d {
-            for i in 0..n {
-                col[i] = q[(i, j)];
-            }
-            let r = rows.mul_vec(&col);
-            residual = residual.max(r.iter().fold(0.0f64, |m, x| m.max(x.abs())) / scale);
-            flat.extend_from_slice(&col);
-        }
+        // A maximum does not depend on the order it is taken in.
+        let residual = flat
+            .par_chunks(n)
+            .map(|col| {
+                rows.mul_vec(col)
+                    .iter()
+                    .fold(0.0f64, |m, x| m.max(x.abs()))
+                    / scale
+            })
+            .reduce(|| 0.0, f64::max);
         Ok((flat, residual))
     }
+}
+
+/// The entries of `m` column by column.
+fn column_major(m: &Mat<f64>) -> Vec<f64> {
+    let mut out = Vec::with_capacity(m.nrows() * m.ncols());
+    for j in 0..m.ncols() {
+        out.extend(m.col(j).iter().copied());
+    }
+    out
 }
