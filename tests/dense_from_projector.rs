@@ -1,5 +1,5 @@
-//! `--basis auto` above 4000 forces without wheels stores a dense orthonormal basis of null(A)
-//! built from the sparse projector (projected Gaussian directions + Householder QR, no SVD)
+//! `--basis auto` above 500 forces without wheels stores a dense orthonormal basis of null(A)
+//! built from the sparse projector (projected Gaussian directions + Cholesky QR, no SVD)
 //! when forces x dimension fits the budget. The sampler on it is the dense route's (tested
 //! elsewhere against exact laws); what is new is the basis, so these tests pin its span.
 
@@ -9,6 +9,15 @@ use fne::nullspace::{self, NullSpaceSettings};
 use fne::run::{prepare, BasisKind, SampleSettings};
 use fne::nullspace::projector::{ProjectionWork, Projector, ProjectorSettings};
 use std::path::Path;
+
+fn jammed(n: usize) -> ForceNetwork {
+    let file = fne::geometry::generate::jammed::jammed(
+        &fne::geometry::generate::jammed::JammedSettings::new(n),
+    )
+    .unwrap()
+    .file;
+    ForceNetwork::from_packing(&Packing::from_file(file, Path::new("jammed")).unwrap()).unwrap()
+}
 
 fn diluted(l: usize, seed: u64, dilution: f64) -> ForceNetwork {
     let file = fne::geometry::generate::diluted::disordered(l, seed, dilution).unwrap();
@@ -38,6 +47,7 @@ fn projector_basis_is_orthonormal_and_spans_the_svd_null_space() {
             let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("geometries/jammed-256.json");
             ForceNetwork::from_packing(&Packing::load(&path).unwrap()).unwrap()
         }),
+        ("jammed 512", jammed(512)),
     ] {
         let n = net.n_forces();
         let svd = nullspace::dense(&net, &NullSpaceSettings::default()).unwrap();
@@ -114,4 +124,64 @@ fn auto_stores_the_projector_basis_above_the_projected_threshold() {
     .unwrap();
     assert_eq!(projected.nullspace.basis(), BasisKind::Projected);
     assert_eq!(projected.nullspace.dimension, ns.dimension);
+}
+
+#[test]
+fn auto_keeps_the_svd_for_small_scenes_and_the_projector_basis_above() {
+    let settings = SampleSettings {
+        samples_per_chain: 100,
+        exact_fmax_limit: 0,
+        ..Default::default()
+    };
+    // jammed 128: 254 forces, at most AUTO_DENSE_MAX_FORCES: the SVD
+    let small = jammed(128);
+    assert!(small.n_forces() <= fne::run::AUTO_DENSE_MAX_FORCES);
+    let s = prepare(small, &settings).unwrap();
+    assert!(
+        matches!(s.nullspace.route, fne::run::BasisRoute::DenseSvd(_)),
+        "{}",
+        s.nullspace.basis_note
+    );
+    // the shipped jammed-256 (532 forces, no wheels): the projector's dense basis, the same
+    // dimension as the SVD's, a start on A f = b
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("geometries/jammed-256.json");
+    let net = ForceNetwork::from_packing(&Packing::load(&path).unwrap()).unwrap();
+    assert!(net.n_forces() > fne::run::AUTO_PROJECTED_MIN_FORCES);
+    let s = prepare(net.clone(), &settings).unwrap();
+    assert_eq!(s.nullspace.route, fne::run::BasisRoute::DenseFromProjector);
+    assert!(s.nullspace.residual_basis < 1e-12);
+    let svd = nullspace::dense(&net, &NullSpaceSettings::default()).unwrap();
+    assert_eq!(s.nullspace.dimension, svd.dimension);
+    assert_eq!(s.polytope.n_directions(), svd.dimension);
+    assert!(net.rows().relative_residual(&s.polytope.offset, &net.rhs()) < 1e-10);
+    assert!(s.polytope.offset.iter().all(|&f| f > 0.0));
+    assert!(s.polytope.columns().is_some_and(|d| d.dense && d.orthonormal));
+}
+
+#[test]
+fn projector_basis_has_the_same_bits_on_any_number_of_threads() {
+    // jammed 1024: 2141 forces, D = 134, several batches projected in parallel
+    let net = jammed(1024);
+    let proj = Projector::new(&net, &ProjectorSettings::default()).unwrap();
+    assert!(proj.dimension() > proj.batch_size(), "one batch only");
+    let basis = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            proj.dense_null_basis(&net, &mut ProjectionWork::default())
+                .unwrap()
+        })
+    };
+    let (q1, r1) = basis(1);
+    assert!(r1 < 1e-12, "|A Q| = {r1:e}");
+    for threads in [2, 3] {
+        let (q, r) = basis(threads);
+        assert_eq!(r.to_bits(), r1.to_bits(), "{threads} threads");
+        assert!(
+            q.iter().zip(&q1).all(|(a, b)| a.to_bits() == b.to_bits()),
+            "{threads} threads: Q differs"
+        );
+    }
 }

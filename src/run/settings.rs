@@ -20,8 +20,10 @@ pub enum BasisKind {
     /// No stored basis: isotropic directions projected onto null(A) with a sparse Cholesky
     /// factor of A Aᵀ ([`crate::nullspace::projector`]); any packing, O(n + nnz L) per move.
     Projected,
-    /// Dense up to [`AUTO_DENSE_MAX_FORCES`] forces, else local where the wheels are
-    /// verified, else projected above [`AUTO_PROJECTED_MIN_FORCES`] forces, else dense.
+    /// Dense (SVD) up to [`AUTO_DENSE_MAX_FORCES`] forces, else local where the wheels are
+    /// verified, else the projector above [`AUTO_PROJECTED_MIN_FORCES`] forces (with the
+    /// dense basis built from it where it fits [`AUTO_DENSE_FROM_PROJECTOR_MAX_ENTRIES`]),
+    /// else dense (SVD).
     Auto,
 }
 
@@ -29,18 +31,25 @@ pub enum BasisKind {
 pub const ISOTROPIC_MAX_DIMENSION: usize = 16;
 /// `BasisKind::Auto` uses the dense basis up to this many forces.
 pub const AUTO_DENSE_MAX_FORCES: usize = 500;
-/// `BasisKind::Auto` uses the projected route, where the local basis does not exist, above
-/// this many forces: the dense setup (full SVD, O(m n^2) time, O(n^2) memory) took 26 s and
-/// 0.4 GB at 3072 forces and 134 s and 1 GB at 4560 (docs/benchmarks.md), the projected one
-/// about a second. Dense moves stay cheaper (O(n) against O(n + nnz L)), so long runs below
-/// the dense limit may still prefer `--basis dense`.
-pub const AUTO_PROJECTED_MIN_FORCES: usize = 4000;
+/// `BasisKind::Auto` uses the projector, where the local basis does not exist, above this
+/// many forces, and stores the dense orthonormal basis built from it where that fits
+/// ([`AUTO_DENSE_FROM_PROJECTOR_MAX_ENTRIES`]): the same dense moves as the SVD's basis,
+/// for a fraction of the setup. Measured (docs/benchmarks.md, "Setup that fits the scene"):
+/// the projector route's whole setup is faster than the SVD route's at every size tried,
+/// 30 to 2141 forces; the SVD route costs 0.2 s at 532 forces, 1.5 s at 1101, 9 s at 2141
+/// (O(m n²)), the projector route 0.01, 0.03 and 0.08 s. The SVD is kept below (the
+/// [`AUTO_DENSE_MAX_FORCES`] scenes), where it costs at most ~0.15 s and gives its rank
+/// diagnostics (the singular-value gap).
+pub const AUTO_PROJECTED_MIN_FORCES: usize = AUTO_DENSE_MAX_FORCES;
 
 /// `--basis auto` on the projected route stores a dense orthonormal basis of null(A) built
-/// from the projector (D projected Gaussian directions + Householder QR, no SVD) when
-/// forces x dimension is at most this many entries (8 bytes each: 400 MB). Coordinate moves
-/// along it cost O(n) instead of O(nnz A + nnz L), and the dense route's rounding applies.
-pub const AUTO_DENSE_FROM_PROJECTOR_MAX_ENTRIES: usize = 50_000_000;
+/// from the projector (D projected Gaussian directions + Cholesky QR, no SVD) when
+/// forces x dimension is at most this many entries (16 bytes each, the value and its
+/// reciprocal: 2 GB). Coordinate moves along it cost O(n) (0.6 ns per force in cache, ~2.5
+/// from memory) instead of O(nnz A + nnz L): at jammed 16384 (34996 x 2797 = 9.8e7 entries)
+/// 88 us against 6.6 ms per move, for a setup of ~30-45 s (O(n D²), docs/benchmarks.md)
+/// instead of 1 s. The dense route's rounding applies.
+pub const AUTO_DENSE_FROM_PROJECTOR_MAX_ENTRIES: usize = 125_000_000;
 
 /// Moves between resyncs on the projected route (each resync is one solve).
 pub const PROJECTED_RESYNC_EVERY: u64 = 1000;
