@@ -77,8 +77,8 @@ fn projector_basis_is_orthonormal_and_spans_the_svd_null_space() {
         // a deliberately wrong basis (one column replaced by a unit vector along one force,
         // which does not balance) is told apart
         let mut wrong = q.clone();
-        for i in 0..n {
-            wrong[i] = if i == 0 { 1.0 } else { 0.0 };
+        for (i, w) in wrong.iter_mut().enumerate().take(n) {
+            *w = if i == 0 { 1.0 } else { 0.0 };
         }
         let shared_wrong = shared_dimension(&svd.basis, &wrong, n);
         assert!(

@@ -306,7 +306,8 @@ pub fn cholesky_q_with(x: MatRef<'_, f64>, par: Par) -> Option<(Mat<f64>, f64)> 
     )
     .ok()?;
     for j in 0..d {
-        if !(g[(j, j)] > 0.0) {
+        let pivot = g[(j, j)];
+        if pivot.is_nan() || pivot <= 0.0 {
             return None;
         }
         for i in 0..j {
