@@ -128,6 +128,18 @@ pub enum FneError {
         /// Why it does not apply or gave up (the whole message).
         reason: String,
     },
+
+    /// An output path that fne refuses to write: it holds another run or result, is in use
+    /// by another fne process, is a directory where a file is wanted (or the reverse), is an
+    /// input of the same command, or is a special file that cannot be replaced safely.
+    /// `problem` says what is there and what to do.
+    #[error("{path}: {problem}")]
+    Output {
+        /// The output file or directory.
+        path: PathBuf,
+        /// What is there and what to do instead.
+        problem: String,
+    },
 }
 
 /// Result alias used throughout the library.
@@ -156,6 +168,14 @@ impl FneError {
         FneError::Parse {
             path: path.to_path_buf(),
             place: place.into(),
+            problem: problem.into(),
+        }
+    }
+
+    /// Shorthand for a refused output path.
+    pub fn output(path: &std::path::Path, problem: impl Into<String>) -> Self {
+        FneError::Output {
+            path: path.to_path_buf(),
             problem: problem.into(),
         }
     }

@@ -23,6 +23,10 @@ pub(crate) fn run(args: ExportArgs) -> fne::Result<()> {
 }
 
 fn export(path: &Path, out: &Path, basis_out: Option<&Path>) -> fne::Result<()> {
+    fne::io::outdir::check_output_file(out, &[path])?;
+    if let Some(bp) = basis_out {
+        fne::io::outdir::check_output_file(bp, &[path, out])?;
+    }
     let packing = Packing::load(path)?;
     let net = ForceNetwork::from_packing(&packing)?;
     if let Some(bp) = basis_out {

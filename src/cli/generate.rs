@@ -165,6 +165,10 @@ fn generate(scene: Scene, quiet: bool) -> fne::Result<()> {
     };
     // Validate before writing: a generator must never write a file fne rejects.
     Packing::from_file(file.clone(), &out)?;
+    fne::io::outdir::check_output_file(&out, &[])?;
+    if let Some((_, Some(fpath), _)) = &extra {
+        fne::io::outdir::check_output_file(fpath, &[&out])?;
+    }
     let text = serde_json::to_string_pretty(&file).map_err(|e| FneError::Write {
         path: out.clone(),
         source: std::io::Error::other(e),

@@ -84,7 +84,8 @@ fn exit_code(e: &FneError) -> u8 {
         | FneError::Infeasible(_)
         | FneError::Unbounded(_)
         | FneError::Parse { .. }
-        | FneError::Resume { .. } => 2,
+        | FneError::Resume { .. }
+        | FneError::Output { .. } => 2,
         _ => 1,
     }
 }

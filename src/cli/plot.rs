@@ -90,6 +90,7 @@ fn plot(figure: PlotFigure, quiet: bool) -> fne::Result<()> {
             exact,
             title,
         } => {
+            fne::io::outdir::check_output_file(&out, &[&dir.join("histograms.csv")])?;
             let h = figures::read_histograms(&dir.join("histograms.csv"))?;
             let fig = figures::pdf_figure(
                 &h,
@@ -111,6 +112,10 @@ fn plot(figure: PlotFigure, quiet: bool) -> fne::Result<()> {
             guides,
             title,
         } => {
+            fne::io::outdir::check_output_file(
+                &out,
+                &[&dir.join("histograms.csv"), &dir.join("summary.json")],
+            )?;
             let h = figures::read_histograms(&dir.join("histograms.csv"))?;
             let all = fne::run::report::read_summary_classes(&dir.join("summary.json"))?;
             let names: Vec<String> = if classes.is_empty() {
@@ -146,6 +151,7 @@ fn plot(figure: PlotFigure, quiet: bool) -> fne::Result<()> {
             out
         }
         PlotFigure::Omega { dir, out, title } => {
+            fne::io::outdir::check_output_file(&out, &[&dir.join("omega.csv")])?;
             figures::save(
                 &figures::omega_figure(&dir.join("omega.csv"), &title)?,
                 &out,
@@ -158,6 +164,7 @@ fn plot(figure: PlotFigure, quiet: bool) -> fne::Result<()> {
             out,
             title,
         } => {
+            fne::io::outdir::check_output_file(&out, &[&geometry, &forces])?;
             let p = Packing::load(&geometry)?;
             let f = figures::read_forces(&forces)?;
             let title = if title.is_empty() {

@@ -2,7 +2,6 @@
 use std::time::Instant;
 
 use clap::Args;
-use fne::error::FneError;
 use fne::geometry::Packing;
 use fne::run::SampleSettings;
 use std::path::PathBuf;
@@ -81,10 +80,7 @@ pub(crate) fn run(args: RandomArgs) -> fne::Result<()> {
         ..Default::default()
     };
     settings.validate()?;
-    std::fs::create_dir_all(&args.out).map_err(|source| FneError::Write {
-        path: args.out.clone(),
-        source,
-    })?;
+    let out = fne::io::outdir::OutputDir::create(&args.out, fne::io::outdir::OutputKind::Random)?;
     let specs = random::ensembles(&args.kind, &args.entries, args.stress_rows);
     let study = random::run_study(&template, &specs, &settings, |spec| {
         if !args.quiet {
@@ -96,7 +92,7 @@ pub(crate) fn run(args: RandomArgs) -> fne::Result<()> {
         }
     })?;
     random::write_random_outputs(
-        &args.out,
+        &out,
         &args.like,
         &template,
         &settings,

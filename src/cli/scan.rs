@@ -89,6 +89,7 @@ pub(crate) fn run(args: ScanArgs) -> fne::Result<()> {
         adaptive: !args.fixed_windows,
         sample,
     };
+    let out = fne::io::outdir::OutputDir::create(&args.out, fne::io::outdir::OutputKind::Scan)?;
     let bar = if args.quiet {
         indicatif::ProgressBar::hidden()
     } else {
@@ -111,7 +112,7 @@ pub(crate) fn run(args: ScanArgs) -> fne::Result<()> {
     };
     bar.finish_and_clear();
     let written = fne::studies::scan::write_scan_outputs(
-        &args.out,
+        &out,
         &args.geometry,
         (tmin, tmax),
         &settings,

@@ -26,6 +26,13 @@ pub(crate) fn run(args: ThresholdArgs) -> fne::Result<()> {
     use fne::studies::threshold as th;
     let packing = Packing::load(&args.geometry)?;
     let settings = th::ThresholdSettings::default();
+    let out = match &args.out {
+        Some(d) => Some(fne::io::outdir::OutputDir::create(
+            d,
+            fne::io::outdir::OutputKind::Threshold,
+        )?),
+        None => None,
+    };
     let t = th::threshold(&packing, args.angle, &settings)?;
     let quiet = args.quiet;
     macro_rules! say {
@@ -77,11 +84,11 @@ pub(crate) fn run(args: ThresholdArgs) -> fne::Result<()> {
             b.tau_min - t.tau_min
         );
     }
-    if let Some(out) = &args.out {
+    if let Some(out) = &out {
         th::write_threshold_outputs(out, &args.geometry, &packing, &t, b.as_ref())?;
         say!(
             "results in {}/ (threshold.json, extremal-max.csv, extremal-min.csv)",
-            out.display()
+            out.path().display()
         );
     }
     Ok(())

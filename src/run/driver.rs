@@ -12,6 +12,7 @@
 use crate::constraints::ForceNetwork;
 use crate::error::{FneError, Result};
 use crate::geometry::Packing;
+use crate::io::outdir::{OutputDir, OutputKind};
 use crate::io::{fnv1a_hex, write_atomic};
 use crate::run::checkpoint::{self, Checkpoint, Input, CHECKPOINT_FILE, LEGACY_CHECKPOINT_FILE};
 use crate::run::report;
@@ -144,6 +145,8 @@ pub struct RunDriver {
     /// This process's seconds.
     pub timing: Timing,
     started: Instant,
+    /// The lock on `dir`, held while the driver lives.
+    _lock: OutputDir,
 }
 
 /// Results of a completed run, as written to its directory.
@@ -168,26 +171,6 @@ pub fn read_checkpoint_in(dir: &Path) -> Result<Checkpoint> {
     checkpoint::read(&bin)
 }
 
-/// Refuse an output directory that already holds a run.
-fn refuse_existing_run(out: &Path) -> Result<()> {
-    for name in [CHECKPOINT_FILE, LEGACY_CHECKPOINT_FILE] {
-        if out.join(name).exists() {
-            return Err(FneError::setting(
-                "out",
-                format!("{} already holds a run ({name}); continue it with --resume {0}, or choose another --out", out.display()),
-            ));
-        }
-    }
-    Ok(())
-}
-
-fn create_dir(out: &Path) -> Result<()> {
-    std::fs::create_dir_all(out).map_err(|source| FneError::Write {
-        path: out.to_path_buf(),
-        source,
-    })
-}
-
 impl RunDriver {
     /// A new run of `geometry` into `out` (created; it must not hold another run), all
     /// chains or shard `i` of `n` of them.
@@ -198,10 +181,10 @@ impl RunDriver {
         shard: Option<(usize, usize)>,
     ) -> Result<RunDriver> {
         let started = Instant::now();
+        let lock = OutputDir::create(out, OutputKind::Run)?;
+        // (on an error the guard removes the directory it created)
         let g = GeometryInput::read(geometry)?;
         let setup = prepare(ForceNetwork::from_packing(&g.packing)?, settings)?;
-        refuse_existing_run(out)?;
-        create_dir(out)?;
         let range = match shard {
             Some((i, n)) => shard_range(settings.chains, i, n)?,
             None => 0..settings.chains,
@@ -220,12 +203,14 @@ impl RunDriver {
             run,
             timing: Timing::default(),
             started,
+            _lock: lock,
         })
     }
 
     /// Continue the run whose checkpoint is in `dir`, with its stored settings.
     pub fn resume(dir: &Path) -> Result<RunDriver> {
         let started = Instant::now();
+        let lock = OutputDir::resume(dir)?;
         let ck = read_checkpoint_in(dir)?;
         let checkpoint_read_seconds = started.elapsed().as_secs_f64();
         let ck_path = dir.join(CHECKPOINT_FILE);
@@ -257,6 +242,7 @@ impl RunDriver {
                 ..Timing::default()
             },
             started,
+            _lock: lock,
         })
     }
 
@@ -376,6 +362,12 @@ pub struct Merged {
 /// into `out`: checkpoint.bin, histograms.csv, summary.json and last-sample.csv exactly as
 /// the unsharded run writes them.
 pub fn merge(out: &Path, dirs: &[PathBuf]) -> Result<Merged> {
+    let lock = OutputDir::create(out, OutputKind::Run)?;
+    merge_into(&lock, dirs)
+}
+
+fn merge_into(lock: &OutputDir, dirs: &[PathBuf]) -> Result<Merged> {
+    let out = lock.path();
     let mut parts = Vec::new();
     let mut first: Option<Input> = None;
     for d in dirs {
@@ -403,7 +395,6 @@ pub fn merge(out: &Path, dirs: &[PathBuf]) -> Result<Merged> {
     let merged = RunState::merge(parts)?;
     let settings = merged.settings.clone();
     let setup = prepare(net, &settings)?;
-    create_dir(out)?;
     merged
         .check_against(&setup)
         .map_err(|problem| FneError::Resume {

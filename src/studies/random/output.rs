@@ -3,6 +3,7 @@
 
 use super::{EnsembleResult, RandomSettings, RandomStudy, Template, XBinning};
 use crate::error::{FneError, Result};
+use crate::io::outdir::OutputDir;
 use crate::io::write_atomic;
 use std::path::Path;
 
@@ -143,22 +144,19 @@ pub fn timing_json(study: &RandomStudy, wall_seconds: f64) -> String {
     serde_json::json!({"ensembles": ensembles, "wall_seconds": wall_seconds}).to_string()
 }
 
-/// Write the outputs of a random-matrix study into `dir` (created if missing), each file
+/// Write the outputs of a random-matrix study into `dir` (opened with [`OutputDir::create`], which refuses a directory holding another output and locks it), each file
 /// atomically: histograms.csv, realizations.csv, comparison.json, then timing.json. `like`
 /// is the packing's path as given, `wall_seconds` the study's wall-clock time (for
 /// timing.json). Returns the names of the files written, in that order.
 pub fn write_random_outputs(
-    dir: &Path,
+    out: &OutputDir,
     like: &Path,
     template: &Template,
     settings: &RandomSettings,
     study: &RandomStudy,
     wall_seconds: f64,
 ) -> Result<Vec<&'static str>> {
-    std::fs::create_dir_all(dir).map_err(|source| FneError::Write {
-        path: dir.to_path_buf(),
-        source,
-    })?;
+    let dir = out.path();
     let json_path = dir.join("comparison.json");
     let json = comparison_json(like, template, settings, &study.comparisons).map_err(|e| {
         FneError::Write {

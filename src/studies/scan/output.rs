@@ -3,6 +3,7 @@
 
 use super::{OmegaCurve, ScanPoint, ScanSettings};
 use crate::error::{FneError, Result};
+use crate::io::outdir::OutputDir;
 use crate::io::write_atomic;
 use std::path::Path;
 
@@ -102,22 +103,19 @@ pub fn scan_json(
     serde_json::to_string_pretty(&json)
 }
 
-/// Write the outputs of a scan into `dir` (created if missing), each file atomically:
+/// Write the outputs of a scan into `dir` (opened with [`OutputDir::create`], which refuses a directory holding another output and locks it), each file atomically:
 /// scan.csv, then with a curve omega.csv and windows.csv, then scan.json. `geometry` is the
 /// packing's path as given (recorded in scan.json), `tau_range` the exact anisotropy range.
 /// Returns the names of the files written, in that order.
 pub fn write_scan_outputs(
-    dir: &Path,
+    out: &OutputDir,
     geometry: &Path,
     tau_range: (f64, f64),
     settings: &ScanSettings,
     points: &[ScanPoint],
     curve: Option<&OmegaCurve>,
 ) -> Result<Vec<&'static str>> {
-    std::fs::create_dir_all(dir).map_err(|source| FneError::Write {
-        path: dir.to_path_buf(),
-        source,
-    })?;
+    let dir = out.path();
     let mut written = Vec::new();
     write_atomic(&dir.join("scan.csv"), scan_csv(points).as_bytes())?;
     written.push("scan.csv");

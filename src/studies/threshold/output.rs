@@ -4,6 +4,7 @@
 use super::{Bisection, Extremum, Threshold};
 use crate::error::{FneError, Result};
 use crate::geometry::{ContactKind, Packing};
+use crate::io::outdir::OutputDir;
 use crate::io::write_atomic;
 use std::path::Path;
 
@@ -89,22 +90,19 @@ pub fn threshold_json(
     serde_json::to_vec_pretty(&v)
 }
 
-/// Write the outputs of a threshold computation into `dir` (created if missing), each file
+/// Write the outputs of a threshold computation into `dir` (opened with [`OutputDir::create`], which refuses a directory holding another output and locks it), each file
 /// atomically: extremal-max.csv and extremal-min.csv ([`extremal_csv`] of `threshold.max` and
 /// `threshold.min`), then threshold.json ([`threshold_json`]). `packing` is the packing the
 /// threshold was computed for, `geometry` its path as given. Returns the names of the files
 /// written, in that order.
 pub fn write_threshold_outputs(
-    dir: &Path,
+    out: &OutputDir,
     geometry: &Path,
     packing: &Packing,
     threshold: &Threshold,
     bisection: Option<&Bisection>,
 ) -> Result<Vec<&'static str>> {
-    std::fs::create_dir_all(dir).map_err(|source| FneError::Write {
-        path: dir.to_path_buf(),
-        source,
-    })?;
+    let dir = out.path();
     let json_path = dir.join("threshold.json");
     let json = threshold_json(geometry, threshold, bisection).map_err(|e| FneError::Write {
         path: json_path.clone(),
