@@ -11,10 +11,13 @@ use std::path::{Path, PathBuf};
 pub(crate) struct SampleArgs {
     /// Packing file (JSON, docs/formats.md). Not needed with --resume.
     geometry: Option<PathBuf>,
-    /// Output directory (created; must not hold another run's checkpoint).
+    /// Output directory (created; must not hold another run or result of fne).
     #[arg(long)]
     out: Option<PathBuf>,
-    /// Continue the run whose checkpoint is in this directory.
+    /// Continue the run whose checkpoint is in this directory, with its stored settings.
+    /// --samples, --target-ess and --max-samples may extend it (the result equals an
+    /// uninterrupted run with the new values); any other flag that changes results must be
+    /// left out or equal the stored value.
     #[arg(long, conflicts_with_all = ["geometry", "out"])]
     resume: Option<PathBuf>,
     /// Recorded samples per chain (default 10000); with --target-ess the minimum, where the
@@ -26,48 +29,54 @@ pub(crate) struct SampleArgs {
     /// every quarter more samples). Not with --shard.
     #[arg(long, conflicts_with = "shard")]
     target_ess: Option<f64>,
-    /// With --target-ess: the most samples per chain (a warning in summary.json if reached).
-    #[arg(long, requires = "target_ess", default_value_t = run::DEFAULT_MAX_SAMPLES)]
-    max_samples: u64,
-    #[arg(long, default_value_t = 4)]
-    chains: usize,
-    #[arg(long, default_value_t = 1)]
-    seed: u64,
-    /// Burn-in sweeps per chain (a sweep = one move per direction).
-    #[arg(long, default_value_t = 200)]
-    burn_in: u64,
-    /// Sweeps between recorded samples.
-    #[arg(long, default_value_t = 1)]
-    thin: u64,
-    #[arg(long, default_value_t = 40)]
-    bins: usize,
-    #[arg(long, default_value_t = 20)]
-    batches: usize,
+    /// With --target-ess: the most samples per chain (a warning in summary.json if reached)
+    /// [default: 1000000].
+    #[arg(long)]
+    max_samples: Option<u64>,
+    /// Independent chains [default: 4].
+    #[arg(long)]
+    chains: Option<usize>,
+    /// Seed of the run [default: 1].
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Burn-in sweeps per chain (a sweep = one move per direction) [default: 200].
+    #[arg(long)]
+    burn_in: Option<u64>,
+    /// Sweeps between recorded samples [default: 1].
+    #[arg(long)]
+    thin: Option<u64>,
+    /// Histogram bins per class [default: 40].
+    #[arg(long)]
+    bins: Option<usize>,
+    /// Batches per chain for the error bars [default: 20].
+    #[arg(long)]
+    batches: Option<usize>,
     /// Move kind (default: isotropic for orthonormal bases up to dimension 16, coordinate otherwise).
     #[arg(long, value_enum)]
     moves: Option<MoveKind>,
     /// Null-space route: dense (SVD), local (wheel basis of a triangulated packing), projected
-    /// (sparse Cholesky projector, any packing), or auto.
-    #[arg(long, value_enum, default_value = "auto")]
-    basis: run::BasisKind,
+    /// (sparse Cholesky projector, any packing), or auto [default: auto].
+    #[arg(long, value_enum)]
+    basis: Option<run::BasisKind>,
     /// Local route: levels of coarse (multigrid) hat directions added to the wheels; 0 = wheels
-    /// only. They relax the long-wavelength force fluctuations that wheels alone relax slowly.
-    #[arg(long, default_value_t = 8)]
-    coarse_levels: usize,
+    /// only. They relax the long-wavelength force fluctuations that wheels alone relax slowly
+    /// [default: 8].
+    #[arg(long)]
+    coarse_levels: Option<usize>,
     /// Coordinate moves: probability of an over-relaxed move that reflects the point through
-    /// the chord's midpoint instead of drawing on the chord (0 = plain hit-and-run).
-    #[arg(long, default_value_t = 0.0)]
-    reflect: f64,
+    /// the chord's midpoint instead of drawing on the chord (0 = plain hit-and-run) [default: 0].
+    #[arg(long)]
+    reflect: Option<f64>,
     /// Dense route: rounding of the directions (affine scaling at the interior point) for thin
     /// polytopes near a failure threshold: off, auto (when the Dikin ellipsoid's condition
-    /// number exceeds 10), on.
-    #[arg(long, value_enum, default_value = "off")]
-    rounding: fne::sample::rounding::Rounding,
+    /// number exceeds 10), on [default: off].
+    #[arg(long, value_enum)]
+    rounding: Option<fne::sample::rounding::Rounding>,
     /// Moves per sweep (default: the number of directions; for the projected route the
     /// dimension D). Shortens sweeps of very large scenes.
     #[arg(long)]
     sweep_moves: Option<u64>,
-    /// Seconds between checkpoints (0: after every segment).
+    /// Seconds between checkpoints (0: after every segment). May differ on --resume.
     #[arg(long, default_value_t = 30.0)]
     checkpoint_secs: f64,
     /// Run only shard I of N of the chains (e.g. 0/4); combine the shards with `fne merge`.
@@ -121,36 +130,165 @@ fn progress_bar(quiet: bool) -> Progress {
     Progress(b)
 }
 
-/// The run's settings from the command line.
-fn settings_of(args: &SampleArgs) -> SampleSettings {
-    SampleSettings {
+/// The run's settings from the command line (defaults: [`SampleSettings::default`]).
+fn settings_of(args: &SampleArgs) -> fne::Result<SampleSettings> {
+    let d = SampleSettings::default();
+    if args.max_samples.is_some() && args.target_ess.is_none() {
+        return Err(FneError::setting(
+            "max-samples",
+            "is the cap of a target-ESS run: give --target-ess too",
+        ));
+    }
+    Ok(SampleSettings {
         samples_per_chain: args.samples.unwrap_or(if args.target_ess.is_some() {
             run::DEFAULT_SAMPLES_WITH_TARGET
         } else {
             run::DEFAULT_SAMPLES
         }),
         target_ess: args.target_ess,
-        max_samples_per_chain: args.max_samples,
-        chains: args.chains,
-        seed: args.seed,
-        burn_in_sweeps: args.burn_in,
-        thin_sweeps: args.thin,
+        max_samples_per_chain: args.max_samples.unwrap_or(d.max_samples_per_chain),
+        chains: args.chains.unwrap_or(d.chains),
+        seed: args.seed.unwrap_or(d.seed),
+        burn_in_sweeps: args.burn_in.unwrap_or(d.burn_in_sweeps),
+        thin_sweeps: args.thin.unwrap_or(d.thin_sweeps),
         moves: args.moves,
-        n_bins: args.bins,
-        n_batches: args.batches,
-        basis: args.basis,
-        coarse_levels: args.coarse_levels,
-        reflect: args.reflect,
-        rounding: args.rounding,
+        n_bins: args.bins.unwrap_or(d.n_bins),
+        n_batches: args.batches.unwrap_or(d.n_batches),
+        basis: args.basis.unwrap_or(d.basis),
+        coarse_levels: args.coarse_levels.unwrap_or(d.coarse_levels),
+        reflect: args.reflect.unwrap_or(d.reflect),
+        rounding: args.rounding.unwrap_or(d.rounding),
         sweep_moves: args.sweep_moves,
-        ..Default::default()
+        ..d
+    })
+}
+
+/// The name clap gives a value of an enum flag.
+fn value_name<T: clap::ValueEnum>(v: &T) -> String {
+    v.to_possible_value()
+        .map_or_else(|| "?".into(), |p| p.get_name().to_string())
+}
+
+/// With --resume: refuse every given flag that changes results and differs from the stored
+/// run (only --samples, --target-ess and --max-samples may extend it; --checkpoint-secs and
+/// --quiet do not change results, nor does the thread count: runs are byte-identical for any
+/// RAYON_NUM_THREADS).
+fn check_resume_flags(args: &SampleArgs, dir: &Path, stored: &run::RunState) -> fne::Result<()> {
+    let s = &stored.settings;
+    let mut given: Vec<(&str, String, String)> = Vec::new();
+    let mut cmp = |flag: &'static str, new: Option<String>, old: String| {
+        if let Some(new) = new {
+            if new != old {
+                given.push((flag, new, old));
+            }
+        }
+    };
+    cmp(
+        "chains",
+        args.chains.map(|x| x.to_string()),
+        s.chains.to_string(),
+    );
+    cmp("seed", args.seed.map(|x| x.to_string()), s.seed.to_string());
+    cmp(
+        "burn-in",
+        args.burn_in.map(|x| x.to_string()),
+        s.burn_in_sweeps.to_string(),
+    );
+    cmp(
+        "thin",
+        args.thin.map(|x| x.to_string()),
+        s.thin_sweeps.to_string(),
+    );
+    cmp(
+        "bins",
+        args.bins.map(|x| x.to_string()),
+        s.n_bins.to_string(),
+    );
+    cmp(
+        "batches",
+        args.batches.map(|x| x.to_string()),
+        s.n_batches.to_string(),
+    );
+    cmp(
+        "moves",
+        args.moves.as_ref().map(value_name),
+        s.moves
+            .as_ref()
+            .map_or("(default, not given)".into(), value_name),
+    );
+    cmp(
+        "basis",
+        args.basis.as_ref().map(value_name),
+        value_name(&s.basis),
+    );
+    cmp(
+        "coarse-levels",
+        args.coarse_levels.map(|x| x.to_string()),
+        s.coarse_levels.to_string(),
+    );
+    cmp(
+        "reflect",
+        args.reflect.map(|x| format!("{:?}", x)),
+        format!("{:?}", s.reflect),
+    );
+    cmp(
+        "rounding",
+        args.rounding.as_ref().map(value_name),
+        value_name(&s.rounding),
+    );
+    cmp(
+        "sweep-moves",
+        args.sweep_moves.map(|x| x.to_string()),
+        s.sweep_moves
+            .map_or("(default, not given)".into(), |x| x.to_string()),
+    );
+    let range = stored.first_chain..stored.first_chain + stored.chains.len();
+    let stored_shard = if range == (0..s.chains) {
+        "(none: all chains)".to_string()
+    } else {
+        format!("covering chains {}..{}", range.start, range.end)
+    };
+    if let Some((i, n)) = args.shard {
+        let same = run::shard_range(s.chains, i, n).is_ok_and(|r| r == range);
+        if !same {
+            given.push(("shard", format!("{i}/{n}"), stored_shard));
+        }
+    }
+    match given.first() {
+        None => Ok(()),
+        Some((flag, new, old)) => Err(FneError::setting(
+            *flag,
+            format!(
+                "the run in {} has --{flag} {old}; --resume continues a run with its stored settings (only --samples, --target-ess and --max-samples can extend it): drop --{flag} {new}, or start a new run with --out{}",
+                dir.display(),
+                if given.len() > 1 {
+                    format!(
+                        " (also different: {})",
+                        given[1..]
+                            .iter()
+                            .map(|(f, _, _)| format!("--{f}"))
+                            .collect::<Vec<_>>()
+                            .join(", ")
+                    )
+                } else {
+                    String::new()
+                }
+            ),
+        )),
     }
 }
 
 /// Run `fne sample`.
 pub(crate) fn run(args: SampleArgs) -> fne::Result<()> {
     let mut driver = match &args.resume {
-        Some(dir) => RunDriver::resume(dir)?,
+        Some(dir) => {
+            let ext = run::Extension {
+                samples_per_chain: args.samples,
+                target_ess: args.target_ess,
+                max_samples_per_chain: args.max_samples,
+            };
+            RunDriver::resume_with(dir, &ext, |stored| check_resume_flags(&args, dir, stored))?
+        }
         None => {
             let geometry = args.geometry.as_deref().ok_or_else(|| {
                 FneError::setting("geometry", "give a packing file (or --resume DIR)")
@@ -158,7 +296,7 @@ pub(crate) fn run(args: SampleArgs) -> fne::Result<()> {
             let out = args.out.as_deref().ok_or_else(|| {
                 FneError::setting("out", "give an output directory with --out DIR")
             })?;
-            RunDriver::start(geometry, out, &settings_of(&args), args.shard)?
+            RunDriver::start(geometry, out, &settings_of(&args)?, args.shard)?
         }
     };
     let mut bar = progress_bar(args.quiet);

@@ -435,10 +435,21 @@ fn open_bytes<'a>(path: &Path, bytes: &'a [u8], verify: bool) -> Result<(Header,
     ))
 }
 
-/// Read and check a checkpoint: magic, checksum, format version, fne version, array table.
+/// Read and check a checkpoint: magic, checksum, format version, fne version, array table,
+/// and the decoded state ([`decode`]).
 pub fn read(path: &Path) -> Result<Checkpoint> {
     let bytes = std::fs::read(path).map_err(|e| bad(path, format!("cannot read it: {e}")))?;
-    let (header, data) = open_bytes(path, &bytes, true)?;
+    decode(path, &bytes)
+}
+
+/// Decode the bytes of a checkpoint (`path` names it in messages): magic, checksum, format
+/// version, fne version, array table, then the decoded state itself
+/// ([`RunState::validate_decoded`]: finite, feasible chain states, non-zero random streams,
+/// consistent counts and checks), so that a hand-edited file with a valid checksum is refused
+/// too, naming the field. Never panics and allocates at most about the size of `bytes` for
+/// the arrays.
+pub fn decode(path: &Path, bytes: &[u8]) -> Result<Checkpoint> {
+    let (header, data) = open_bytes(path, bytes, true)?;
     let this = env!("CARGO_PKG_VERSION");
     if header.fne_version != this {
         return Err(bad(
@@ -491,6 +502,8 @@ pub fn read(path: &Path) -> Result<Checkpoint> {
         }
         at += 8 * n;
     }
+    run.validate_decoded()
+        .map_err(|problem| bad(path, format!("its run state is not valid: {problem}")))?;
     Ok(Checkpoint {
         input: Input {
             geometry: header.geometry,

@@ -147,13 +147,25 @@ impl RunState {
             samples_per_chain: goal,
             ess,
         });
-        let target = self.settings.target_ess.unwrap_or(0.0);
-        if ess.min() >= target {
-            self.control.stopped = Some(StopReason::TargetReached);
-        } else if goal >= self.settings.max_samples_per_chain {
-            self.control.stopped = Some(StopReason::MaxSamples);
-        }
+        self.control.stopped = decision(&self.settings, goal, &ess);
         Ok(())
+    }
+}
+
+/// The stopping rule at a check at `goal` samples per chain with ESS values `ess`: stop
+/// when every ESS reached the target, else at the most samples; None: go on.
+pub(super) fn decision(
+    settings: &SampleSettings,
+    goal: u64,
+    ess: &EssReached,
+) -> Option<StopReason> {
+    let target = settings.target_ess.unwrap_or(0.0);
+    if ess.min() >= target {
+        Some(StopReason::TargetReached)
+    } else if goal >= settings.max_samples_per_chain {
+        Some(StopReason::MaxSamples)
+    } else {
+        None
     }
 }
 

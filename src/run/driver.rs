@@ -16,7 +16,7 @@ use crate::io::outdir::{OutputDir, OutputKind};
 use crate::io::{fnv1a_hex, write_atomic};
 use crate::run::checkpoint::{self, Checkpoint, Input, CHECKPOINT_FILE, LEGACY_CHECKPOINT_FILE};
 use crate::run::report;
-use crate::run::{prepare, shard_range, RunResults, RunState, SampleSettings, Setup};
+use crate::run::{prepare, shard_range, Extension, RunResults, RunState, SampleSettings, Setup};
 use crate::sample::DirectionSource;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -209,9 +209,24 @@ impl RunDriver {
 
     /// Continue the run whose checkpoint is in `dir`, with its stored settings.
     pub fn resume(dir: &Path) -> Result<RunDriver> {
+        Self::resume_with(dir, &Extension::default(), |_| Ok(()))
+    }
+
+    /// Continue the run whose checkpoint is in `dir` with its stored settings, extended by
+    /// `ext` ([`RunState::extend`]: the result equals an uninterrupted run with the new
+    /// values). `check` sees the stored run before anything is computed and may refuse it
+    /// (the CLI refuses flags that differ from the stored settings). The directory is locked
+    /// for the driver's lifetime.
+    pub fn resume_with(
+        dir: &Path,
+        ext: &Extension,
+        check: impl FnOnce(&RunState) -> Result<()>,
+    ) -> Result<RunDriver> {
         let started = Instant::now();
         let lock = OutputDir::resume(dir)?;
-        let ck = read_checkpoint_in(dir)?;
+        let mut ck = read_checkpoint_in(dir)?;
+        check(&ck.run)?;
+        ck.run.extend(ext)?;
         let checkpoint_read_seconds = started.elapsed().as_secs_f64();
         let ck_path = dir.join(CHECKPOINT_FILE);
         let g = GeometryInput::read_checked(&ck.input.geometry, |hash| {

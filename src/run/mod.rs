@@ -8,12 +8,14 @@ pub mod control;
 pub mod driver;
 pub mod report;
 pub mod results;
+pub mod resume;
 pub mod settings;
 pub mod setup;
 pub mod state;
 
 pub use control::{EssCheck, EssReached, RunControl, StopReason, Stopping};
 pub use results::{sample, ChainReport, RunResults};
+pub use resume::Extension;
 pub use settings::*;
 pub use setup::{prepare, BasisRoute, InteriorSummary, NullSpaceSummary, Setup, SvdFacts};
 pub use state::{pilot_rng, shard_range, RunMismatch, RunState};

@@ -116,6 +116,7 @@ impl RunState {
                 s.chains
             )));
         }
+        let (rows, rhs) = (setup.network.rows(), setup.network.rhs());
         for (c, ch) in self.chains.iter().enumerate() {
             if ch.a.len() != k || ch.f.len() != n || ch.slack.len() != m {
                 return Err(RunMismatch(format!(
@@ -123,6 +124,12 @@ impl RunState {
                     ch.a.len(),
                     ch.f.len(),
                     ch.slack.len()
+                )));
+            }
+            let r = rows.relative_residual(&ch.f, &rhs);
+            if !(r <= 1e-6) {
+                return Err(RunMismatch(format!(
+                    "chain {c}: its forces do not satisfy the constraints A f = b of this geometry (relative residual {r:.1e})"
                 )));
             }
             // The coordinates must mean the same directions (e.g. the same rounding).
