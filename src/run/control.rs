@@ -119,7 +119,7 @@ impl RunState {
         let mut next = Some(settings.samples_per_chain.max(1));
         std::iter::from_fn(move || {
             let s = next?;
-            next = (s < max).then(|| (s + s.div_ceil(4)).min(max));
+            next = (s < max).then(|| s.saturating_add(s.div_ceil(4)).min(max));
             Some(s)
         })
     }
