@@ -358,6 +358,40 @@ fn mutate(base: &[u8], r: &mut Rng) -> (Vec<u8>, &'static str) {
     (b, kind)
 }
 
+/// A refusal's kind, for the fuzzer's tally: the check that caught it (and for the state
+/// checks the field, with indices as N).
+fn category(m: &str) -> String {
+    let m = m.split_once("checkpoint.bin: ").map_or(m, |x| x.1);
+    if let Some(rest) = m.strip_prefix("its run state is not valid: ") {
+        let field: String = rest
+            .split([' ', ':'])
+            .next()
+            .unwrap_or("")
+            .chars()
+            .map(|c| if c.is_ascii_digit() { 'N' } else { c })
+            .collect();
+        let field = field.split('[').next().unwrap_or("").replace("NN", "N");
+        return format!("state: {field}");
+    }
+    for (key, name) in [
+        ("checksum", "checksum"),
+        ("header is not valid", "header JSON"),
+        ("not an fne checkpoint", "magic"),
+        ("JSON checkpoint", "magic (JSON)"),
+        ("truncated", "length"),
+        ("array table", "array table"),
+        ("wrong type", "array type"),
+        ("format version", "format version"),
+        ("written by fne", "fne version"),
+        ("format ", "format name"),
+    ] {
+        if m.contains(key) {
+            return name.into();
+        }
+    }
+    m.split_whitespace().take(5).collect::<Vec<_>>().join(" ")
+}
+
 #[test]
 #[ignore = "bounded-time fuzzer of the checkpoint decoder (FNE_FUZZ_SECS, default 60)"]
 fn fuzz_checkpoint_decoder() {
@@ -393,6 +427,15 @@ fn fuzz_checkpoint_decoder() {
         .map(|n| std::fs::read(d.join(n).join(CHECKPOINT_FILE)).unwrap())
         .collect();
     let setup = RunDriver::resume(&d.join("mid")).unwrap().setup;
+    let base_settings: Vec<SampleSettings> = bases
+        .iter()
+        .map(|b| {
+            checkpoint::decode(Path::new("base"), b)
+                .unwrap()
+                .run
+                .settings
+        })
+        .collect();
     let mut r = Rng(seed | 1);
     let t0 = Instant::now();
     let mut tried = 0u64;
@@ -423,23 +466,17 @@ fn fuzz_checkpoint_decoder() {
                 panics.push((kind, bytes.len()));
                 "panic".to_string()
             }
-            Ok(Err(e)) => {
-                let m = e.to_string();
-                let key = m
-                    .split(": ")
-                    .nth(2)
-                    .unwrap_or("")
-                    .split_whitespace()
-                    .take(4)
-                    .collect::<Vec<_>>()
-                    .join(" ");
-                format!("refused: {key}")
-            }
+            Ok(Err(e)) => format!("refused: {}", category(&e.to_string())),
             Ok(Ok(ck)) => {
                 // accepted: it must fit the geometry or be refused by it, and then run
                 let mut run = ck.run;
                 match run.check_against(&setup) {
                     Err(_) => "decoded, refused by check_against".into(),
+                    // settings edited to other valid values (e.g. 10^19 burn-in sweeps) would
+                    // run as long as they ask: run only states with a base's settings
+                    Ok(()) if !base_settings.contains(&run.settings) => {
+                        "decoded with other valid settings (not run)".into()
+                    }
                     Ok(()) => {
                         let s = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
                             if !run.burned_in {

@@ -3,6 +3,7 @@
 
 use super::*;
 use crate::error::FneError;
+use crate::io::outdir::{OutputDir, OutputKind};
 use std::path::Path;
 
 fn valid() -> ScanSettings {
@@ -86,12 +87,19 @@ fn csv_rows_of_a_failed_point_and_of_a_curve() {
     );
     let dir = std::env::temp_dir().join(format!("fne-scan-outputs-{}", std::process::id()));
     let s = valid();
+    let _ = std::fs::remove_dir_all(&dir);
+    let out = OutputDir::create(&dir, OutputKind::Scan).unwrap();
     let names =
-        write_scan_outputs(&dir, Path::new("p.json"), (-1.0, 1.0), &s, &points, None).unwrap();
+        write_scan_outputs(&out, Path::new("p.json"), (-1.0, 1.0), &s, &points, None).unwrap();
     assert_eq!(names, ["scan.csv", "scan.json"]);
     assert!(!dir.join("omega.csv").exists());
+    drop(out);
+    // a directory holding a scan is refused; a new one takes the full set
+    assert!(OutputDir::create(&dir, OutputKind::Scan).is_err());
+    std::fs::remove_dir_all(&dir).unwrap();
+    let out = OutputDir::create(&dir, OutputKind::Scan).unwrap();
     let names = write_scan_outputs(
-        &dir,
+        &out,
         Path::new("p.json"),
         (-1.0, 1.0),
         &s,
@@ -104,5 +112,6 @@ fn csv_rows_of_a_failed_point_and_of_a_curve() {
         serde_json::from_slice(&std::fs::read(dir.join("scan.json")).unwrap()).unwrap();
     assert_eq!(json["geometry"], "p.json");
     assert_eq!(json["omega"]["counts"][0], 7);
+    drop(out);
     std::fs::remove_dir_all(&dir).unwrap();
 }
