@@ -82,10 +82,10 @@ impl OutputKind {
     /// In words, for messages.
     pub fn describe(self) -> &'static str {
         match self {
-            OutputKind::Run => "a sampling run (fne sample or fne merge)",
-            OutputKind::Scan => "a scan (fne scan)",
-            OutputKind::Threshold => "a threshold result (fne threshold)",
-            OutputKind::Random => "a random-matrix study (fne random)",
+            OutputKind::Run => "a run",
+            OutputKind::Scan => "a scan",
+            OutputKind::Threshold => "a threshold result",
+            OutputKind::Random => "a random-matrix study",
         }
     }
 }
@@ -498,7 +498,7 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(
-            e.contains("a scan (fne scan)") && e.contains("scan.json, timing.json"),
+            e.contains("already holds a scan (scan.json, timing.json)"),
             "{e}"
         );
         std::fs::remove_dir_all(&d).unwrap();
