@@ -119,7 +119,7 @@ impl RunState {
         let mut next = Some(settings.samples_per_chain.max(1));
         std::iter::from_fn(move || {
             let s = next?;
-            next = (s < max).then(|| (s + s.div_ceil(4)).min(max));
+            next = (s < max).then(|| s.saturating_add(s.div_ceil(4)).min(max));
             Some(s)
         })
     }
@@ -147,13 +147,25 @@ impl RunState {
             samples_per_chain: goal,
             ess,
         });
-        let target = self.settings.target_ess.unwrap_or(0.0);
-        if ess.min() >= target {
-            self.control.stopped = Some(StopReason::TargetReached);
-        } else if goal >= self.settings.max_samples_per_chain {
-            self.control.stopped = Some(StopReason::MaxSamples);
-        }
+        self.control.stopped = decision(&self.settings, goal, &ess);
         Ok(())
+    }
+}
+
+/// The stopping rule at a check at `goal` samples per chain with ESS values `ess`: stop
+/// when every ESS reached the target, else at the most samples; None: go on.
+pub(super) fn decision(
+    settings: &SampleSettings,
+    goal: u64,
+    ess: &EssReached,
+) -> Option<StopReason> {
+    let target = settings.target_ess.unwrap_or(0.0);
+    if ess.min() >= target {
+        Some(StopReason::TargetReached)
+    } else if goal >= settings.max_samples_per_chain {
+        Some(StopReason::MaxSamples)
+    } else {
+        None
     }
 }
 
