@@ -1,5 +1,6 @@
 //! `fne export`: the repulsive force polytope as JSON for peer samplers.
 
+use super::out::note;
 use clap::Args;
 use fne::constraints::ForceNetwork;
 use fne::error::FneError;
@@ -10,6 +11,7 @@ use std::path::{Path, PathBuf};
 #[derive(Args)]
 pub(crate) struct ExportArgs {
     geometry: PathBuf,
+    /// Output file (`-`: stdout).
     #[arg(long)]
     out: PathBuf,
     /// Also write the local wheel basis of null(A) (triplets, one dependent wheel dropped).
@@ -32,7 +34,7 @@ fn export(path: &Path, out: &Path, basis_out: Option<&Path>) -> fne::Result<()> 
             source: std::io::Error::other(err),
         })?;
         fne::io::write_atomic(bp, &json)?;
-        eprintln!(
+        note!(
             "wrote {} ({} x {} wheel basis, {} non-zeros)",
             bp.display(),
             b.n_forces,
@@ -45,10 +47,10 @@ fn export(path: &Path, out: &Path, basis_out: Option<&Path>) -> fne::Result<()> 
         path: out.to_path_buf(),
         source: std::io::Error::other(err),
     })?;
-    fne::io::write_atomic(out, &json)?;
-    eprintln!(
+    super::write_out(out, &json)?;
+    note!(
         "wrote {} ({} forces, {} equality rows)",
-        out.display(),
+        super::shown(out),
         e.n_forces,
         e.n_eq
     );

@@ -1,6 +1,7 @@
 //! `fne generate`: write a packing file.
 use std::time::Instant;
 
+use super::out::note;
 use clap::{Args, Subcommand};
 use fne::error::FneError;
 use fne::geometry::Packing;
@@ -12,6 +13,7 @@ pub(crate) enum Scene {
     Snooker {
         #[arg(long)]
         rows: usize,
+        /// Output packing file (`-`: stdout).
         #[arg(long)]
         out: PathBuf,
     },
@@ -25,11 +27,13 @@ pub(crate) enum Scene {
         angle: f64,
         #[arg(long, default_value_t = 1.0)]
         pressure: f64,
+        /// Output packing file (`-`: stdout).
         #[arg(long)]
         out: PathBuf,
     },
     /// Four spheres in a tetrahedral frame (3D, boxed).
     Tetrahedron {
+        /// Output packing file (`-`: stdout).
         #[arg(long)]
         out: PathBuf,
     },
@@ -42,6 +46,7 @@ pub(crate) enum Scene {
         /// Fraction of the 3 n^2 bonds removed, in [0, 1/3).
         #[arg(long)]
         dilution: f64,
+        /// Output packing file (`-`: stdout).
         #[arg(long)]
         out: PathBuf,
     },
@@ -70,6 +75,7 @@ pub(crate) enum Scene {
         /// Also write the soft forces (contact,force; scaled to pressure 1) as CSV.
         #[arg(long)]
         forces_out: Option<PathBuf>,
+        /// Output packing file (`-`: stdout).
         #[arg(long)]
         out: PathBuf,
     },
@@ -82,6 +88,7 @@ pub(crate) enum Scene {
         /// Impose all six stress components instead of the pressure alone.
         #[arg(long)]
         six_rows: bool,
+        /// Output packing file (`-`: stdout).
         #[arg(long)]
         out: PathBuf,
     },
@@ -176,7 +183,7 @@ fn generate(scene: Scene, quiet: bool) -> fne::Result<()> {
         }
         fne::io::write_atomic(fpath, csv.as_bytes())?;
     }
-    fne::io::write_atomic(&out, text.as_bytes())?;
+    super::write_out(&out, text.as_bytes())?;
     if quiet {
         return Ok(());
     }
@@ -186,7 +193,7 @@ fn generate(scene: Scene, quiet: bool) -> fne::Result<()> {
             .phi_jamming
             .map(|p| format!(" (phi_J {p:.5})"))
             .unwrap_or_default();
-        eprintln!(
+        note!(
             "jammed: N {}, phi {:.5}{pj}, rattlers {}, contacts {}, z {:.4}, z - 4(1 - 1/N') {:.4}, E/N {:.3e}, p {:.3e}, anisotropy {:.2e}, shear/p {:.2e}, residual {:.1e}, max overlap {:.2e}, {} FIRE steps in {} minimisations, {:.2} s",
             r.n,
             r.phi,
@@ -205,9 +212,9 @@ fn generate(scene: Scene, quiet: bool) -> fne::Result<()> {
             secs
         );
     }
-    eprintln!(
+    note!(
         "wrote {} ({} particles)",
-        out.display(),
+        super::shown(&out),
         file.particles.len()
     );
     Ok(())

@@ -1,5 +1,6 @@
 //! `fne info`: counts, ranks, null-space route and interior margin of a packing.
 
+use super::out::outln;
 use clap::Args;
 use fne::constraints::ForceNetwork;
 use fne::geometry::Packing;
@@ -38,19 +39,24 @@ fn info(path: &Path, json: bool) -> fne::Result<()> {
             "interior": setup.interior,
             "classes": setup.classes.names.iter().zip(&setup.classes.members).map(|(n, m)| serde_json::json!({"name": n, "forces": m.len()})).collect::<Vec<_>>(),
         });
-        println!("{}", serde_json::to_string_pretty(&v).unwrap_or_default());
+        outln!("{}", serde_json::to_string_pretty(&v).unwrap_or_default());
         return Ok(());
     }
     let ns = &setup.nullspace;
-    println!("scene            {}", setup.network.name);
-    println!(
+    outln!("scene            {}", setup.network.name);
+    outln!(
         "particles        {} (d = {})",
-        setup.network.n_particles, setup.network.dimension
+        setup.network.n_particles,
+        setup.network.dimension
     );
-    println!("forces           {}", ns.n_forces);
-    println!(
+    outln!("forces           {}", ns.n_forces);
+    outln!(
         "equations        {} ({} balance, {} scale/stress {:?}, {} pinned)",
-        ns.n_equations, ns.balance_rows, ns.scale_rows, setup.network.scale_names, ns.pinned_rows
+        ns.n_equations,
+        ns.balance_rows,
+        ns.scale_rows,
+        setup.network.scale_names,
+        ns.pinned_rows
     );
     let how = match &ns.route {
         run::BasisRoute::Projected | run::BasisRoute::DenseFromProjector => {
@@ -61,34 +67,38 @@ fn info(path: &Path, json: bool) -> fne::Result<()> {
         }
         _ => "from the wheel-basis span check, no SVD".to_string(),
     };
-    println!(
+    outln!(
         "rank             {} (balance block {}), {how}",
-        ns.rank, ns.balance_rank
+        ns.rank,
+        ns.balance_rank
     );
-    println!("dimension        {} = forces - rank", ns.dimension);
-    println!("basis            {:?} ({})", ns.basis(), ns.basis_note);
+    outln!("dimension        {} = forces - rank", ns.dimension);
+    outln!("basis            {:?} ({})", ns.basis(), ns.basis_note);
     if let fne::sample::DirectionSource::Projected(p) = &setup.polytope.source {
-        println!(
+        outln!(
             "projector        A Aᵀ formed, ordered and factored in {:.3} s",
             p.report.factor_seconds
         );
     }
-    println!(
+    outln!(
         "residuals        |AV| {:.1e}, |Af0-b|/|b| {:.1e}",
-        ns.residual_basis, ns.residual_particular
+        ns.residual_basis,
+        ns.residual_particular
     );
-    println!(
+    outln!(
         "interior margin  t = {:.6e} (t/<f> = {:.4}), LP {}",
-        setup.interior.margin, setup.interior.margin_relative, setup.interior.lp_status
+        setup.interior.margin,
+        setup.interior.margin_relative,
+        setup.interior.lp_status
     );
     if !setup.implicit_zeros.is_empty() {
-        println!(
+        outln!(
             "implicit zeros   {:?} (zero in every solution; the face they leave is sampled)",
             setup.implicit_zeros
         );
     }
     for (n, m) in setup.classes.names.iter().zip(&setup.classes.members) {
-        println!("class            {n}: {} forces", m.len());
+        outln!("class            {n}: {} forces", m.len());
     }
     Ok(())
 }

@@ -4,6 +4,7 @@
 mod export;
 mod generate;
 mod info;
+mod out;
 mod plot;
 mod random;
 mod sample;
@@ -48,8 +49,17 @@ enum Command {
 }
 
 /// Parse the command line, run the subcommand, report an error for people.
+///
+/// Exit codes: 0 on success and when stdout's reader closed the pipe early (`fne info … |
+/// head -1`: the rest of the output is not wanted); 2 for what the user can fix (input,
+/// settings, a full disk or an unwritable output); 1 for failures of fne. Nothing is
+/// printed with `println!`: a full stdout is an error, never a panic.
 pub fn main() -> ExitCode {
-    let result = match Cli::parse().command {
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => return clap_exit(&e),
+    };
+    let result = match cli.command {
         Command::Generate(a) => generate::run(a),
         Command::Info(a) => info::run(a),
         Command::Sample(a) => sample::run(a),
@@ -62,19 +72,72 @@ pub fn main() -> ExitCode {
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
+        Err(e) if out::is_closed_stdout(&e) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("fne: error: {e}");
-            let mut src = std::error::Error::source(&e);
-            while let Some(s) = src {
-                eprintln!("  caused by: {s}");
-                src = s.source();
-            }
+            out::note!("fne: error: {}", message(&e));
             ExitCode::from(exit_code(&e))
         }
     }
 }
 
-/// 2 for what the user can fix (input, settings, infeasible targets), 1 for failures of fne.
+/// `--help`, `--version` and argument errors from clap. clap writes help and version to
+/// stdout: a full stdout is reported (exit 2) and a closed one ends quietly, as for the
+/// subcommands' own output.
+fn clap_exit(e: &clap::Error) -> ExitCode {
+    use std::io::Write;
+    let printed = e.print().and_then(|()| std::io::stdout().flush());
+    match printed {
+        Ok(()) => ExitCode::from(u8::try_from(e.exit_code()).unwrap_or(2)),
+        Err(source) => {
+            let err = FneError::Write {
+                path: out::STDOUT.into(),
+                source,
+            };
+            if out::is_closed_stdout(&err) {
+                return ExitCode::SUCCESS;
+            }
+            out::note!("fne: error: {}", message(&err));
+            ExitCode::from(2)
+        }
+    }
+}
+
+/// The error and its chain of causes, each cause on its own line, leaving out a cause whose
+/// text the message already contains (`FneError::Write` and `FneError::Io` show their
+/// `#[source]` inline, so it is not repeated as "caused by").
+fn message(e: &FneError) -> String {
+    let mut text = e.to_string();
+    let mut src = std::error::Error::source(e);
+    while let Some(s) = src {
+        let cause = s.to_string();
+        if !text.contains(&cause) {
+            text.push_str(&format!("\n  caused by: {cause}"));
+        }
+        src = s.source();
+    }
+    text
+}
+
+/// Write a whole output file atomically, or to stdout if `path` is `-`.
+fn write_out(path: &std::path::Path, bytes: &[u8]) -> fne::Result<()> {
+    if path == std::path::Path::new("-") {
+        out::stdout_bytes(bytes)
+    } else {
+        fne::io::write_atomic(path, bytes)
+    }
+}
+
+/// How an output path is named in notes (`-` is stdout).
+fn shown(path: &std::path::Path) -> String {
+    if path == std::path::Path::new("-") {
+        out::STDOUT.to_string()
+    } else {
+        path.display().to_string()
+    }
+}
+
+/// 2 for what the user can fix (input, settings, infeasible targets, outputs that cannot be
+/// written), 1 for failures of fne.
 fn exit_code(e: &FneError) -> u8 {
     match e {
         FneError::Io { .. }
@@ -84,6 +147,7 @@ fn exit_code(e: &FneError) -> u8 {
         | FneError::Infeasible(_)
         | FneError::Unbounded(_)
         | FneError::Parse { .. }
+        | FneError::Write { .. }
         | FneError::Resume { .. } => 2,
         _ => 1,
     }

@@ -1,5 +1,6 @@
 //! `fne plot`: SVG figures from fne's outputs.
 
+use super::out::note;
 use clap::{Args, Subcommand};
 use fne::error::FneError;
 use fne::geometry::Packing;
@@ -171,7 +172,7 @@ fn plot(figure: PlotFigure, quiet: bool) -> fne::Result<()> {
         }
     };
     if !quiet {
-        eprintln!("wrote {}", out.display());
+        note!("wrote {}", out.display());
     }
     Ok(())
 }

@@ -1,6 +1,7 @@
 //! `fne random`: the packing against random constraint matrices (Sec. 6.6.2).
 use std::time::Instant;
 
+use super::out::{note, outln};
 use clap::Args;
 use fne::error::FneError;
 use fne::geometry::Packing;
@@ -88,7 +89,7 @@ pub(crate) fn run(args: RandomArgs) -> fne::Result<()> {
     let specs = random::ensembles(&args.kind, &args.entries, args.stress_rows);
     let study = random::run_study(&template, &specs, &settings, |spec| {
         if !args.quiet {
-            eprintln!(
+            note!(
                 "{}: {} realizations ...",
                 spec.label(),
                 settings.realizations
@@ -104,8 +105,8 @@ pub(crate) fn run(args: RandomArgs) -> fne::Result<()> {
         t0.elapsed().as_secs_f64(),
     )?;
     if !args.quiet {
-        print_random_table(&study.comparisons);
-        println!(
+        print_random_table(&study.comparisons)?;
+        outln!(
             "results in {}/ (comparison.json, histograms.csv, realizations.csv)",
             args.out.display()
         );
@@ -113,11 +114,11 @@ pub(crate) fn run(args: RandomArgs) -> fne::Result<()> {
     Ok(())
 }
 
-fn print_random_table(cs: &[fne::studies::random::Comparison]) {
+fn print_random_table(cs: &[fne::studies::random::Comparison]) -> fne::Result<()> {
     let pm = |e: Option<fne::studies::random::Estimate>| {
         e.map_or("-".to_string(), |e| format!("{:.3}({:.3})", e.value, e.se))
     };
-    println!(
+    outln!(
         "{:<20} {:>4} {:>5} {:>5} {:>5} {:>5} {:>14} {:>14} {:>14} {:>14} {:>14} {:>14} {:>14}",
         "ensemble",
         "R",
@@ -135,7 +136,7 @@ fn print_random_table(cs: &[fne::studies::random::Comparison]) {
     );
     for c in cs {
         let s = c.shape.as_ref();
-        println!(
+        outln!(
             "{:<20} {:>4} {:>5} {:>5} {:>5} {:>5} {:>14} {:>14} {:>14} {:>14} {:>14} {:>14} {:>14}",
             c.label,
             c.counts.realizations,
@@ -152,4 +153,5 @@ fn print_random_table(cs: &[fne::studies::random::Comparison]) {
             pm(s.map(|s| s.tail_c2)),
         );
     }
+    Ok(())
 }

@@ -1,5 +1,6 @@
 //! `fne sample` and `fne merge`: parse, call the run driver, print the summary.
 
+use super::out::outln;
 use clap::Args;
 use fne::error::FneError;
 use fne::run::driver::{DriverSettings, RunDriver, RunObserver};
@@ -175,7 +176,7 @@ pub(crate) fn run(args: SampleArgs) -> fne::Result<()> {
             &outcome.results,
             &outcome.warnings,
             &driver.dir,
-        );
+        )?;
     }
     Ok(())
 }
@@ -197,14 +198,19 @@ pub(crate) struct MergeArgs {
 pub(crate) fn merge(args: MergeArgs) -> fne::Result<()> {
     let m = fne::run::driver::merge(&args.out, &args.dirs)?;
     if !args.quiet {
-        print_summary(&m.setup, &m.outcome.results, &m.outcome.warnings, &args.out);
+        print_summary(&m.setup, &m.outcome.results, &m.outcome.warnings, &args.out)?;
     }
     Ok(())
 }
 
-fn print_summary(setup: &run::Setup, res: &run::RunResults, warnings: &[String], out: &Path) {
+fn print_summary(
+    setup: &run::Setup,
+    res: &run::RunResults,
+    warnings: &[String],
+    out: &Path,
+) -> fne::Result<()> {
     let ns = &setup.nullspace;
-    println!(
+    outln!(
         "{}: {} forces, {} equations (rank {}), dimension {}, interior margin t/<f> = {:.3}",
         setup.network.name,
         ns.n_forces,
@@ -214,17 +220,25 @@ fn print_summary(setup: &run::Setup, res: &run::RunResults, warnings: &[String],
         setup.interior.margin_relative
     );
     if setup.rounding.mode != fne::sample::rounding::Rounding::Off {
-        println!(
+        outln!(
             "rounding: {} ({:.2} s)",
-            setup.rounding.note, setup.rounding_seconds
+            setup.rounding.note,
+            setup.rounding_seconds
         );
     }
-    println!(
+    outln!(
         "{:<16} {:>6} {:>12} {:>10} {:>12} {:>10} {:>8} {:>8}",
-        "class", "forces", "<f>", "+-", "var", "f_max", "ESS", "R-hat"
+        "class",
+        "forces",
+        "<f>",
+        "+-",
+        "var",
+        "f_max",
+        "ESS",
+        "R-hat"
     );
     for c in &res.classes {
-        println!(
+        outln!(
             "{:<16} {:>6} {:>12.6} {:>10.2e} {:>12.6} {:>10.4} {:>8.0} {:>8.4}",
             c.name,
             c.n_forces,
@@ -237,13 +251,14 @@ fn print_summary(setup: &run::Setup, res: &run::RunResults, warnings: &[String],
         );
     }
     if let Some(s) = &res.slowest_force {
-        println!("slowest force    #{} ESS {:.0}", s.force, s.ess);
+        outln!("slowest force    #{} ESS {:.0}", s.force, s.ess);
     }
     for w in warnings {
-        println!("warning: {w}");
+        outln!("warning: {w}");
     }
-    println!(
+    outln!(
         "results in {}/ (histograms.csv, summary.json)",
         out.display()
     );
+    Ok(())
 }

@@ -1,5 +1,6 @@
 //! `fne scan`: the ensemble versus the anisotropy at fixed pressure, and ln Omega.
 
+use super::out::{out, outln};
 use clap::Args;
 use fne::error::FneError;
 use fne::geometry::Packing;
@@ -119,38 +120,48 @@ pub(crate) fn run(args: ScanArgs) -> fne::Result<()> {
         curve.as_ref(),
     )?;
     if !args.quiet {
-        println!("exact anisotropy range: tau_min = {tmin:.9}, tau_max = {tmax:.9}");
-        println!(
+        outln!("exact anisotropy range: tau_min = {tmin:.9}, tau_max = {tmax:.9}");
+        outln!(
             "{:>10} {:>6} {:>12} {:>12} {:>10}",
-            "tau", "dim", "<f>", "var(f)", "<f cos2>/<f>"
+            "tau",
+            "dim",
+            "<f>",
+            "var(f)",
+            "<f cos2>/<f>"
         );
         for p in &points {
             match p.classes.first() {
-                Some(c) => println!(
+                Some(c) => outln!(
                     "{:>10.5} {:>6} {:>12.6} {:>12.6} {:>10.5}",
-                    p.tau, p.dimension, c.mean, c.variance, p.f_cos2_over_f
+                    p.tau,
+                    p.dimension,
+                    c.mean,
+                    c.variance,
+                    p.f_cos2_over_f
                 ),
-                None => println!("{:>10.5}  {}", p.tau, p.error.clone().unwrap_or_default()),
+                None => outln!("{:>10.5}  {}", p.tau, p.error.clone().unwrap_or_default()),
             }
         }
         if let Some(c) = &curve {
             let narrowed: Vec<&fne::studies::scan::ScanWindow> =
                 c.windows.iter().filter(|x| x.narrowed).collect();
-            print!(
+            out!(
                 "ln Omega: {} umbrella windows ({} nominal), {} narrowed",
                 c.windows.len(),
                 args.windows,
                 narrowed.len()
             );
             match narrowed.iter().min_by_key(|x| x.bins) {
-                Some(x) => println!(
+                Some(x) => outln!(
                     " (narrowest: {} bins, tau in [{:.5}, {:.5}])",
-                    x.bins, x.lo, x.hi
+                    x.bins,
+                    x.lo,
+                    x.hi
                 ),
-                None => println!(),
+                None => outln!(),
             }
         }
-        println!(
+        outln!(
             "results in {}/ ({})",
             args.out.display(),
             written.join(", ")

@@ -1,5 +1,6 @@
 //! `fne threshold`: exact biaxial failure thresholds and extremal networks.
 
+use super::out::outln;
 use clap::Args;
 use fne::geometry::Packing;
 use std::path::PathBuf;
@@ -31,7 +32,7 @@ pub(crate) fn run(args: ThresholdArgs) -> fne::Result<()> {
     macro_rules! say {
         ($($a:tt)*) => {
             if !quiet {
-                println!($($a)*);
+                outln!($($a)*);
             }
         };
     }
