@@ -182,7 +182,9 @@ impl ForceClasses {
         for (i, l) in labels.iter().enumerate() {
             if let Some(l) = l {
                 // A label that repeats the force's own kind adds nothing; any other label never
-                // merges into a built-in class.
+                // merges into a built-in class. Packing files cannot hold the label "all" or
+                // labels starting with "label:" (geometry validation), so the escaped name
+                // below is never a label of its own.
                 let own = match kinds[i] {
                     ForceKind::Wall => "wall",
                     ForceKind::Interparticle => "interparticle",
@@ -191,7 +193,7 @@ impl ForceClasses {
                     continue;
                 }
                 let name = if names[..n_builtin].contains(l) {
-                    format!("label:{l}")
+                    format!("{}{l}", crate::geometry::RESERVED_LABEL_PREFIX)
                 } else {
                     l.clone()
                 };

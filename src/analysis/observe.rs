@@ -78,6 +78,24 @@ impl HistogramSpec {
         }
         Ok(())
     }
+
+    /// The unit in which the accumulators hold forces (sums, squares, traces, batch sums):
+    /// 1 when the largest histogram edge is within [2^-32, 2^32] force units, otherwise the
+    /// power of two at or below that edge (at most 2^±1000). Dividing by a power of two is
+    /// exact, so the results (which are multiplied back) do not depend on it, but f^2 and its
+    /// sums neither underflow nor overflow for forces of any unit (1e-200 or 1e200 alike).
+    pub fn unit(&self) -> f64 {
+        let top = self.upper.iter().cloned().fold(0.0, f64::max);
+        if !(top.is_finite() && top > 0.0) {
+            return 1.0;
+        }
+        let e = top.log2().floor().clamp(-1000.0, 1000.0);
+        if e.abs() <= 32.0 {
+            1.0
+        } else {
+            2f64.powi(e as i32)
+        }
+    }
 }
 
 /// Accumulated observations of one chain.
@@ -102,13 +120,16 @@ pub struct ChainObservations {
     /// Slots in use (`ceil(samples / batch_len)`, at most 2B): `(slot * n_classes + class) *
     /// n_bins + bin`.
     pub batch_counts: Vec<u64>,
-    /// Per class: sum of f over all samples and members, in force units.
+    /// Per class: sum of f over all samples and members, in units of
+    /// [`HistogramSpec::unit`] (force units for forces of order 1).
     #[serde(with = "crate::io::bits::vec")]
     pub sum: Vec<f64>,
-    /// Per class: sum of f^2 over all samples and members, in force units squared.
+    /// Per class: sum of f^2 over all samples and members, in units of
+    /// [`HistogramSpec::unit`] squared.
     #[serde(with = "crate::io::bits::vec")]
     pub sum2: Vec<f64>,
-    /// `slot * n_classes + class`: sums of the class mean per sample.
+    /// `slot * n_classes + class`: sums of the class mean per sample, in units of
+    /// [`HistogramSpec::unit`].
     #[serde(with = "crate::io::bits::vec")]
     pub batch_mean_sum: Vec<f64>,
     /// Per class: largest force seen, in force units (-inf before the first sample).
@@ -117,14 +138,16 @@ pub struct ChainObservations {
     /// Per class: smallest force seen, in force units (+inf before the first sample).
     #[serde(with = "crate::io::bits::vec")]
     pub min_seen: Vec<f64>,
-    /// Per class: class mean of f at the trace points.
+    /// Per class: class mean of f at the trace points, in units of [`HistogramSpec::unit`].
     pub trace_mean: Vec<Trace>,
-    /// Per class: class mean of f^2 at the trace points.
+    /// Per class: class mean of f^2 at the trace points, in units of
+    /// [`HistogramSpec::unit`] squared.
     pub trace_m2: Vec<Trace>,
-    /// `slot * n_forces + i`: sum of f_i over the slot.
+    /// `slot * n_forces + i`: sum of f_i over the slot, in units of [`HistogramSpec::unit`].
     #[serde(with = "crate::io::bits::vec")]
     pub force_batch_sum: Vec<f64>,
-    /// Per force: sum of f_i^2 over all samples, in force units squared.
+    /// Per force: sum of f_i^2 over all samples, in units of [`HistogramSpec::unit`]
+    /// squared.
     #[serde(with = "crate::io::bits::vec")]
     pub force_sum2: Vec<f64>,
 }
@@ -180,7 +203,7 @@ impl ChainObservations {
         self.samples.div_ceil(self.batch_len) as usize
     }
 
-    /// Sum of f_i over all samples, per force.
+    /// Sum of f_i over all samples, per force, in units of [`HistogramSpec::unit`].
     pub fn force_totals(&self, n_forces: usize) -> Vec<f64> {
         let mut t = vec![0.0; n_forces];
         for slot in self.force_batch_sum.chunks_exact(n_forces.max(1)) {
@@ -233,6 +256,8 @@ impl ChainObservations {
         let nc = spec.class_names.len();
         let (batch, keep_trace) = self.prepare_slot(spec);
         self.samples += 1;
+        // exact: a power of two (1 for forces of order 1)
+        let inv_unit = 1.0 / spec.unit();
         for c in 0..nc {
             let scale = nb as f64 / spec.upper[c];
             let (mut s, mut s2) = (0.0, 0.0);
@@ -241,8 +266,9 @@ impl ChainObservations {
             let bcounts = &mut self.batch_counts[(batch * nc + c) * nb..(batch * nc + c + 1) * nb];
             for &i in &spec.members[c] {
                 let x = f[i];
-                s += x;
-                s2 += x * x;
+                let xu = x * inv_unit;
+                s += xu;
+                s2 += xu * xu;
                 mx = mx.max(x);
                 mn = mn.min(x);
                 let b = (x.max(0.0) * scale) as usize;
@@ -266,8 +292,9 @@ impl ChainObservations {
         }
         let fb = &mut self.force_batch_sum[batch * spec.n_forces..(batch + 1) * spec.n_forces];
         for (i, &x) in f.iter().enumerate() {
-            fb[i] += x;
-            self.force_sum2[i] += x * x;
+            let xu = x * inv_unit;
+            fb[i] += xu;
+            self.force_sum2[i] += xu * xu;
         }
     }
 }
@@ -301,6 +328,14 @@ pub struct ClassResult {
     pub mean_diag: diagnostics::Diagnostics,
     /// R-hat / ESS of the class second moment (per-sample class averages).
     pub second_moment_diag: diagnostics::Diagnostics,
+    /// True if the class mean does not fluctuate (constant up to round-off, e.g. fixed by a
+    /// scale row): `mean_diag` is NaN because there is nothing to diagnose, not because the
+    /// diagnosis failed. Not in summary.json.
+    #[serde(skip)]
+    pub mean_fixed: bool,
+    /// The same for the class second moment and `second_moment_diag`.
+    #[serde(skip)]
+    pub second_moment_fixed: bool,
     /// The histogram of f.
     pub bins: Vec<Bin>,
 }
@@ -397,6 +432,8 @@ pub fn summarise(
         .min()
         .unwrap_or(0);
     let bf = blen as f64;
+    // the accumulators hold forces in this unit (exact power of two); results are in force units
+    let unit = spec.unit();
     // standard error of an all-sample mean from the batch means of the same quantity:
     // asymptotic variance per sample b s_b^2 tau_b, over all samples
     let se_of =
@@ -414,9 +451,10 @@ pub fn summarise(
         let overflow: u64 = chains.iter().map(|ch| ch.overflow[c]).sum();
         let sum: f64 = chains.iter().map(|ch| ch.sum[c]).sum();
         let sum2: f64 = chains.iter().map(|ch| ch.sum2[c]).sum();
-        let mean = sum / n_obs;
-        let second = sum2 / n_obs;
-        let norm = 1.0 / (bf * k as f64 * width);
+        // in units of `unit`
+        let mean_u = sum / n_obs;
+        let second_u = sum2 / n_obs;
+        let norm = 1.0 / (bf * k as f64 * (width / unit));
         let bins = (0..nb)
             .map(|b| {
                 let v = batch_variance(&mut buf, chains, m, |ch, j| {
@@ -428,7 +466,7 @@ pub fn summarise(
                     hi: (b + 1) as f64 * width,
                     count: counts[b],
                     density: counts[b] as f64 / (n_obs * width),
-                    density_se: se_of(&v),
+                    density_se: se_of(&v) / unit,
                 }
             })
             .collect();
@@ -444,13 +482,15 @@ pub fn summarise(
             .iter()
             .map(|ch| ch.trace_m2[c].0.as_slice())
             .collect();
+        let (mean_diag, mean_fixed) = diagnose(&tm);
+        let (second_moment_diag, second_moment_fixed) = diagnose(&t2);
         results.push(ClassResult {
             name: spec.class_names[c].clone(),
             n_forces: k,
-            mean,
-            mean_se: se_of(&vm),
-            second_moment: second,
-            variance: second - mean * mean,
+            mean: mean_u * unit,
+            mean_se: se_of(&vm) * unit,
+            second_moment: second_u * unit * unit,
+            variance: (second_u - mean_u * mean_u) * unit * unit,
             f_max_seen: chains
                 .iter()
                 .map(|ch| ch.max_seen[c])
@@ -462,8 +502,10 @@ pub fn summarise(
             f_max_exact: f_max_exact.get(c).cloned().flatten(),
             histogram_upper: spec.upper[c],
             overflow,
-            mean_diag: diagnose(&tm),
-            second_moment_diag: diagnose(&t2),
+            mean_diag,
+            second_moment_diag,
+            mean_fixed,
+            second_moment_fixed,
             bins,
         });
     }
@@ -496,20 +538,41 @@ pub fn summarise(
     (results, slowest, report)
 }
 
-/// R-hat and ESS of traces; a series that is constant up to round-off (e.g. the class mean
-/// when a stress row fixes it) has no fluctuation to diagnose and gets NaN.
-fn diagnose(traces: &[&[f64]]) -> diagnostics::Diagnostics {
+/// R-hat and ESS of traces, and whether the series is constant up to round-off (e.g. the
+/// class mean when a stress row fixes it): such a series has no fluctuation to diagnose and
+/// gets NaN diagnostics, which a stopping rule may pass over (see
+/// [`ClassResult::mean_fixed`]). Any other NaN (too few draws, non-finite values) means the
+/// series could not be diagnosed, and must never satisfy a stopping rule.
+///
+/// Scale-free: the traces are divided by the power of two at or below their largest
+/// magnitude before [`diagnostics::Diagnostics::of`], whose constant-input test is absolute;
+/// R-hat and ESS are rank-based, so an exact rescaling changes no bit of them.
+fn diagnose(traces: &[&[f64]]) -> (diagnostics::Diagnostics, bool) {
     let all: Vec<f64> = traces.iter().flat_map(|t| t.iter().cloned()).collect();
+    let top = all.iter().fold(0.0f64, |a, x| a.max(x.abs()));
+    let scale = if top.is_finite() && top > 0.0 {
+        2f64.powi(top.log2().floor().clamp(-1000.0, 1000.0) as i32)
+    } else {
+        1.0
+    };
+    let all: Vec<f64> = all.iter().map(|x| x / scale).collect();
     let m = all.iter().sum::<f64>() / all.len().max(1) as f64;
     let var = all.iter().map(|x| (x - m).powi(2)).sum::<f64>() / all.len().max(1) as f64;
-    if var.sqrt() <= 1e-12 * m.abs() {
-        return diagnostics::Diagnostics {
+    if all.len() >= 4 && var.sqrt() <= 1e-12 * m.abs() {
+        let nan = diagnostics::Diagnostics {
             rhat: f64::NAN,
             ess_bulk: f64::NAN,
             ess_tail: f64::NAN,
         };
+        return (nan, true);
     }
-    diagnostics::Diagnostics::of(traces)
+    let mut scaled = Vec::with_capacity(traces.len());
+    let mut at = 0;
+    for t in traces {
+        scaled.push(&all[at..at + t.len()]);
+        at += t.len();
+    }
+    (diagnostics::Diagnostics::of(&scaled), false)
 }
 
 /// Batch-means ESS of every force (first `m` completed batches per chain, corrected for the
@@ -526,9 +589,11 @@ fn slowest_force(
         return None;
     }
     let bf = chains[0].batch_len as f64;
+    let unit = spec.unit();
     let totals: Vec<Vec<f64>> = chains.iter().map(|c| c.force_totals(n)).collect();
     let mut best: Option<SlowestForce> = None;
     for i in 0..n {
+        // in units of the spec's unit
         let s: f64 = totals.iter().map(|t| t[i]).sum();
         let mean = s / total;
         let s2: f64 = chains.iter().map(|c| c.force_sum2[i]).sum();
@@ -548,8 +613,8 @@ fn slowest_force(
             best = Some(SlowestForce {
                 force: i,
                 ess,
-                mean,
-                mean_se: (sigma2 / total).sqrt(),
+                mean: mean * unit,
+                mean_se: (sigma2 / total).sqrt() * unit,
             });
         }
     }

@@ -76,6 +76,12 @@ pub(crate) fn run(args: ScanArgs) -> fne::Result<()> {
         ..Default::default()
     };
     sample.validate()?;
+    if args.max_windows == Some(0) {
+        return Err(FneError::setting(
+            "max-windows",
+            "must be at least 1 (leave it out for 4 x --windows)",
+        ));
+    }
     let settings = ScanSettings {
         from,
         to,
@@ -90,6 +96,7 @@ pub(crate) fn run(args: ScanArgs) -> fne::Result<()> {
         adaptive: !args.fixed_windows,
         sample,
     };
+    settings.validate()?;
     let bar = if args.quiet {
         indicatif::ProgressBar::hidden()
     } else {

@@ -172,6 +172,12 @@ fn resolve_pair(
             format!("particles {i} and {j}: the centre distance ({dist:e}) or the radii sum ({contact_distance:e}) overflows; rescale the packing"),
         ));
     }
+    if contact_distance < MIN_LENGTH {
+        return Err(err.at(
+            place,
+            format!("particles {i} and {j}: the radii sum {contact_distance:e} is below {MIN_LENGTH:e}, where squares of lengths (distances, areas, stresses) underflow; rescale the packing (e.g. to radii of order 1)"),
+        ));
+    }
     if (dist - contact_distance).abs() > tolerance * contact_distance {
         let what = if dist < contact_distance {
             "overlap"
@@ -204,6 +210,10 @@ fn resolve_pair(
         label,
     })
 }
+
+/// Smallest radii sum of a contact: below it, squared lengths (about 1e-300 and less) lose
+/// their precision in subnormal numbers or underflow to zero.
+pub const MIN_LENGTH: f64 = 1e-150;
 
 /// The image of `j` in box lengths: the declared shift (d integers; non-zero only in a
 /// periodic box), else the minimum image (zero without a box).

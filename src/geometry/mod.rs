@@ -18,11 +18,12 @@ mod format;
 pub mod generate;
 mod validate;
 
-pub use contacts::{detect_contacts, min_image_shift, Contact, ContactKind};
+pub use contacts::{detect_contacts, min_image_shift, Contact, ContactKind, MIN_LENGTH};
 pub use format::{
     ContactSpec, DetectSpec, PackingFile, ParticleSpec, TargetSpec, WallContactSpec,
     DEFAULT_CONTACT_TOLERANCE, DEFAULT_WALL_NAME, FORMAT_NAME, FORMAT_VERSION, MAX_PARTICLES,
 };
+pub use validate::RESERVED_LABEL_PREFIX;
 
 use crate::error::{FneError, Result};
 use contacts::Particles;
@@ -96,6 +97,7 @@ impl Packing {
     pub fn from_file(file: PackingFile, path: &Path) -> Result<Packing> {
         let err = FileErrors::new(path);
         validate::header(&file, err)?;
+        validate::labels(&file, err)?;
         let tolerance = validate::contact_tolerance(&file, err)?;
         let lbox = validate::periodic_box(&file, err)?;
         let (positions, radii) = validate::particles(&file, err)?;

@@ -62,6 +62,51 @@ pub(super) fn header(file: &PackingFile, err: FileErrors) -> Result<()> {
     Ok(())
 }
 
+/// Contact labels name force classes beside the built-in ones: a label must be non-empty,
+/// without commas (`--classes` lists are comma-separated) or control characters, must not be
+/// `all` (the pooled class of every force) and must not start with `label:` (the prefix fne
+/// gives a label that repeats a built-in class name of the other kind, e.g. `label:wall` for
+/// interparticle contacts labelled `wall`), so that no two labels share a class by accident.
+pub(super) fn labels(file: &PackingFile, err: FileErrors) -> Result<()> {
+    let listed = file
+        .contacts
+        .iter()
+        .enumerate()
+        .map(|(k, c)| (format!("contacts[{k}].label"), &c.label))
+        .chain(
+            file.walls
+                .iter()
+                .enumerate()
+                .map(|(k, w)| (format!("walls[{k}].label"), &w.label)),
+        );
+    for (place, label) in listed {
+        let Some(l) = label else { continue };
+        let problem = if l.is_empty() {
+            Some("a label must not be empty".to_string())
+        } else if l == "all" {
+            Some("\"all\" is reserved for the class of every force; choose another label".into())
+        } else if l.starts_with(RESERVED_LABEL_PREFIX) {
+            Some(format!(
+                "labels must not start with \"{RESERVED_LABEL_PREFIX}\": fne names a label that repeats a built-in class this way (\"{l}\" could merge with one)"
+            ))
+        } else if l.contains(',') || l.chars().any(char::is_control) {
+            Some(format!(
+                "{l:?}: a label must not contain commas or control characters (class lists are comma-separated)"
+            ))
+        } else {
+            None
+        };
+        if let Some(p) = problem {
+            return Err(err.at(place, p));
+        }
+    }
+    Ok(())
+}
+
+/// The prefix of a class named after a label that repeats a built-in class name
+/// (`label:wall`); labels in a packing file must not start with it.
+pub const RESERVED_LABEL_PREFIX: &str = "label:";
+
 /// Whether a relative tolerance is usable: finite and in [0, 1).
 fn is_relative_tolerance(tol: f64) -> bool {
     tol.is_finite() && (0.0..1.0).contains(&tol)
@@ -228,6 +273,20 @@ pub(super) fn target(
                         return Err(
                             err.at("target", "in 3D give pressure alone or the full tensor")
                         );
+                    }
+                    let a = anisotropy.unwrap_or(0.0);
+                    if a.abs() >= 1.0 {
+                        return Err(err.at(
+                            "target.anisotropy",
+                            format!("must lie in (-1, 1): a = (sxx - syy)/(sxx + syy) with both principal stresses compressive, found {a}"),
+                        ));
+                    }
+                    let s = shear.unwrap_or(0.0) / p;
+                    if a * a + s * s >= 1.0 {
+                        return Err(err.at(
+                            "target.shear",
+                            format!("anisotropy {a} and shear/pressure {s} make a principal stress tensile or zero (need anisotropy^2 + (shear/pressure)^2 < 1), which repulsive forces cannot carry"),
+                        ));
                     }
                 }
             }

@@ -8,9 +8,11 @@ use crate::run::SampleSettings;
 use serde::{Deserialize, Serialize};
 
 /// The ESS values a target-ESS run stops on (the ones summary.json reports): the smallest
-/// bulk ESS of a class mean and of a class second moment (classes whose value does not
-/// fluctuate are skipped), and the slowest force's batch-means ESS. Infinite when there is
-/// nothing to measure (e.g. a zero-dimensional polytope).
+/// bulk ESS of a class mean and of a class second moment (a class whose value does not
+/// fluctuate counts as infinite), and the slowest force's batch-means ESS. Infinite when
+/// there is nothing to measure (e.g. a zero-dimensional polytope). NaN when a value could
+/// not be diagnosed (too few draws, non-finite values): NaN propagates through the minimum
+/// and never satisfies the stopping rule.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct EssReached {
     #[serde(with = "crate::io::bits::scalar")]
@@ -27,27 +29,48 @@ pub struct EssReached {
 impl EssReached {
     /// From pooled results.
     pub fn of(classes: &[ClassResult], slowest: Option<&SlowestForce>) -> EssReached {
-        let min = |it: &mut dyn Iterator<Item = f64>| {
-            it.filter(|x| !x.is_nan()).fold(f64::INFINITY, f64::min)
-        };
+        let min = |it: &mut dyn Iterator<Item = f64>| it.fold(f64::INFINITY, nan_min);
         EssReached {
-            class_mean: min(&mut classes.iter().map(|c| c.mean_diag.ess_bulk)),
-            class_second_moment: min(&mut classes.iter().map(|c| c.second_moment_diag.ess_bulk)),
-            slowest_force: slowest.map_or(f64::INFINITY, |s| {
-                if s.ess.is_nan() {
-                    f64::INFINITY
-                } else {
-                    s.ess
-                }
-            }),
+            class_mean: min(&mut classes
+                .iter()
+                .map(|c| fixed_or(c.mean_fixed, c.mean_diag.ess_bulk))),
+            class_second_moment: min(&mut classes
+                .iter()
+                .map(|c| fixed_or(c.second_moment_fixed, c.second_moment_diag.ess_bulk))),
+            slowest_force: slowest.map_or(f64::INFINITY, |s| s.ess),
         }
     }
 
-    /// The smallest of the three.
+    /// The smallest of the three; NaN if any is NaN.
     pub fn min(&self) -> f64 {
-        self.class_mean
-            .min(self.class_second_moment)
-            .min(self.slowest_force)
+        nan_min(
+            nan_min(self.class_mean, self.class_second_moment),
+            self.slowest_force,
+        )
+    }
+
+    /// Whether every value is known and at least `target` (a NaN never satisfies it).
+    pub fn reaches(&self, target: f64) -> bool {
+        let m = self.min();
+        !m.is_nan() && m >= target
+    }
+}
+
+/// The ESS of a series: infinite if it does not fluctuate (nothing to estimate), else `ess`.
+fn fixed_or(fixed: bool, ess: f64) -> f64 {
+    if fixed {
+        f64::INFINITY
+    } else {
+        ess
+    }
+}
+
+/// Minimum that propagates NaN (an unknown value is not a large one).
+fn nan_min(a: f64, b: f64) -> f64 {
+    if a.is_nan() || b.is_nan() {
+        f64::NAN
+    } else {
+        a.min(b)
     }
 }
 
@@ -148,7 +171,7 @@ impl RunState {
             ess,
         });
         let target = self.settings.target_ess.unwrap_or(0.0);
-        if ess.min() >= target {
+        if ess.reaches(target) {
             self.control.stopped = Some(StopReason::TargetReached);
         } else if goal >= self.settings.max_samples_per_chain {
             self.control.stopped = Some(StopReason::MaxSamples);

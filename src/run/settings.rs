@@ -183,6 +183,17 @@ fn default_coarse_levels() -> usize {
 /// Default [`SampleSettings::max_samples_per_chain`].
 pub const DEFAULT_MAX_SAMPLES: u64 = 1_000_000;
 
+/// Most histogram bins per class ([`SampleSettings::n_bins`], `--bins`).
+pub const MAX_BINS: usize = 1_000_000;
+/// Most batches ([`SampleSettings::n_batches`], `--batches`): each chain keeps up to twice as
+/// many batch slots of histogram counts and per-force sums.
+pub const MAX_BATCHES: usize = 10_000;
+/// Most chains ([`SampleSettings::chains`]).
+pub const MAX_CHAINS: usize = 65_536;
+/// Most bytes the state of a run may take ([`SampleSettings::state_bytes`]: the chains and
+/// their observations, held in memory and written to every checkpoint): 4 GiB.
+pub const MAX_RUN_STATE_BYTES: u128 = 4 << 30;
+
 fn default_max_samples() -> u64 {
     DEFAULT_MAX_SAMPLES
 }
@@ -219,8 +230,23 @@ impl SampleSettings {
         if self.chains == 0 {
             return Err(FneError::setting("chains", "needs at least one chain"));
         }
+        if self.chains > MAX_CHAINS {
+            return Err(FneError::setting(
+                "chains",
+                format!("{} is more than the limit of {MAX_CHAINS}", self.chains),
+            ));
+        }
         if self.n_bins == 0 {
             return Err(FneError::setting("bins", "needs at least one bin"));
+        }
+        if self.n_bins > MAX_BINS {
+            return Err(FneError::setting(
+                "bins",
+                format!(
+                    "{} is more than the limit of {MAX_BINS} bins per class (every chain keeps the counts in up to 2 x --batches batch slots)",
+                    self.n_bins
+                ),
+            ));
         }
         if self.n_batches < 2 {
             return Err(FneError::setting(
@@ -228,6 +254,20 @@ impl SampleSettings {
                 "needs at least 2 batches for error bars",
             ));
         }
+        if self.n_batches > MAX_BATCHES {
+            return Err(FneError::setting(
+                "batches",
+                format!("{} is more than the limit of {MAX_BATCHES}", self.n_batches),
+            ));
+        }
+        if self.reflect > 0.0 && self.moves == Some(MoveKind::Isotropic) {
+            return Err(FneError::setting(
+                "reflect",
+                "over-relaxed reflections apply to coordinate moves only: use --moves coordinate (or --reflect 0 with isotropic moves)",
+            ));
+        }
+        // the smallest network (one force, one class) bounds the size from below
+        self.check_size(1, 1)?;
         if self.samples_per_chain < self.n_batches as u64 {
             return Err(FneError::setting(
                 "samples",
@@ -285,6 +325,48 @@ impl SampleSettings {
                     ),
                 ));
             }
+        }
+        Ok(())
+    }
+
+    /// Estimated bytes of the run's state for a network of `n_forces` forces in `n_classes`
+    /// classes: in memory during the run and, within a few per cent, the size of its
+    /// checkpoint.bin. Per chain: the forces and the chain's position (2 n), the histogram
+    /// counts of every class in 1 + 2B copies (the totals and up to 2B batch slots), the
+    /// class sums and batch means, two traces of [`observe::TRACE_CAP`] points per class, and
+    /// the per-force batch sums (2B + 1 per force); 8 bytes each. Saturates instead of
+    /// overflowing.
+    pub fn state_bytes(&self, n_forces: usize, n_classes: usize) -> u128 {
+        let (n, nc) = (n_forces as u128, n_classes as u128);
+        let (nb, b2) = (self.n_bins as u128, 2 * self.n_batches as u128);
+        let per_chain = 2 * n
+            + nc * nb * (1 + b2)
+            + nc * (b2 + 6)
+            + 2 * nc * observe::TRACE_CAP as u128
+            + n * (b2 + 1);
+        8u128
+            .saturating_mul(per_chain)
+            .saturating_mul(self.chains as u128)
+    }
+
+    /// Refuse a run whose state ([`Self::state_bytes`]) exceeds [`MAX_RUN_STATE_BYTES`],
+    /// before anything is sampled or written: the error names the settings that drive the
+    /// size, the estimate and the limit.
+    pub fn check_size(&self, n_forces: usize, n_classes: usize) -> Result<()> {
+        let bytes = self.state_bytes(n_forces, n_classes);
+        if bytes > MAX_RUN_STATE_BYTES {
+            return Err(FneError::setting(
+                "bins/batches/chains",
+                format!(
+                    "the run's state (chains, histograms of {} bins x {n_classes} classes in up to 2 x {} batch slots, per-force sums of {n_forces} forces, for {} chains) would take {:.3e} bytes in memory and in every checkpoint, more than the limit of {:.3e} bytes ({} GiB); use fewer --bins, --batches or --chains",
+                    self.n_bins,
+                    self.n_batches,
+                    self.chains,
+                    bytes as f64,
+                    MAX_RUN_STATE_BYTES as f64,
+                    MAX_RUN_STATE_BYTES >> 30
+                ),
+            ));
         }
         Ok(())
     }

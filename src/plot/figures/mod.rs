@@ -45,10 +45,27 @@ pub fn read_histograms(path: &Path) -> Result<Vec<(String, Vec<HistogramRow>)>> 
     for (k, row) in r.deserialize::<HistogramRow>().enumerate() {
         let row =
             row.map_err(|e| FneError::parse(path, format!("row {}", k + 2), e.to_string()))?;
+        if !(row.f_lo.is_finite() && row.f_hi.is_finite() && row.density.is_finite()) {
+            return Err(FneError::parse(
+                path,
+                format!("row {}", k + 2),
+                format!(
+                    "f_lo, f_hi and density must be finite numbers, found {}, {}, {}",
+                    row.f_lo, row.f_hi, row.density
+                ),
+            ));
+        }
         match out.iter_mut().find(|(c, _)| *c == row.class) {
             Some((_, v)) => v.push(row),
             None => out.push((row.class.clone(), vec![row])),
         }
+    }
+    if out.is_empty() {
+        return Err(FneError::parse(
+            path,
+            "file",
+            "no histogram rows (empty, or only a header): nothing to plot",
+        ));
     }
     Ok(out)
 }
@@ -427,7 +444,26 @@ pub fn read_forces(path: &Path) -> Result<Vec<f64>> {
                 })?,
             None => k,
         };
+        if !f.is_finite() {
+            return Err(FneError::parse(
+                path,
+                format!("row {}, column force", k + 2),
+                format!("{f} is not a finite force"),
+            ));
+        }
         map.insert(c, f);
+    }
+    if map.is_empty() {
+        return Err(FneError::parse(path, "file", "no forces: nothing to draw"));
+    }
+    // repulsive forces: tolerate the sampler's round-off (>= -1e-9 of the largest force)
+    let top = map.values().fold(0.0f64, |a, f| a.max(f.abs()));
+    if let Some((c, f)) = map.iter().find(|(_, &f)| f < -1e-9 * top) {
+        return Err(FneError::parse(
+            path,
+            format!("contact {c}"),
+            format!("negative force {f}: a force network of repulsive contacts has f >= 0"),
+        ));
     }
     Ok(map.values().cloned().collect())
 }
@@ -436,7 +472,8 @@ pub fn read_forces(path: &Path) -> Result<Vec<f64>> {
 pub const NETWORK_PICTURE_SIZE: u32 = 700;
 
 /// The force network on a 2D packing: one segment per contact (centre to centre, or centre to
-/// the wall contact point), width proportional to the force (negative forces drawn as 0);
+/// the wall contact point), width proportional to the force (round-off negative forces drawn
+/// as 0; [`read_forces`] refuses non-finite and clearly negative forces);
 /// [`NETWORK_PICTURE_SIZE`] pixels on the longer side.
 pub fn network_picture(p: &Packing, forces: &[f64], title: &str) -> Result<NetworkPicture> {
     if p.dimension != 2 {
@@ -449,6 +486,12 @@ pub fn network_picture(p: &Packing, forces: &[f64], title: &str) -> Result<Netwo
         return Err(FneError::setting(
             "forces",
             format!("{} forces for {} contacts", forces.len(), p.contacts.len()),
+        ));
+    }
+    if let Some((k, f)) = forces.iter().enumerate().find(|(_, f)| !f.is_finite()) {
+        return Err(FneError::setting(
+            "forces",
+            format!("force {k} is {f}: a network picture needs finite forces"),
         ));
     }
     // In a periodic box, particles are drawn at their positions wrapped into [0, L) and a

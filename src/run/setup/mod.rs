@@ -39,6 +39,7 @@ pub use types::{BasisRoute, InteriorSummary, NullSpaceSummary, Setup, SvdFacts};
 /// interior point, build the polytope.
 pub fn prepare(net: ForceNetwork, settings: &SampleSettings) -> Result<Setup> {
     settings.validate()?;
+    settings.check_size(net.n_forces(), net.classes().len())?;
     let t0 = Instant::now();
     let numerics = &settings.numerics;
     let isettings = numerics.interior;
@@ -131,6 +132,12 @@ fn finish(
         DirectionSource::Columns(_) => MoveKind::Coordinate,
     };
     let moves = settings.moves.unwrap_or(default_moves);
+    if moves == MoveKind::Isotropic && settings.reflect > 0.0 {
+        return Err(FneError::setting(
+            "reflect",
+            "over-relaxed reflections apply to coordinate moves only, and this run uses isotropic moves (the default here): add --moves coordinate, or drop --reflect",
+        ));
+    }
     if moves == MoveKind::Isotropic && !polytope.isotropic_available() {
         return Err(FneError::setting(
             "moves",

@@ -44,6 +44,13 @@ pub const DEFAULT_SHARED_FRACTION: f64 = 0.125;
 pub const DEFAULT_MIN_SHARED: u64 = 50;
 /// Default [`ScanSettings::max_windows`] as a multiple of the nominal `windows`.
 pub const DEFAULT_MAX_WINDOWS_FACTOR: usize = 4;
+/// Most fixed-tau ensembles of a scan ([`ScanSettings::steps`]).
+pub const MAX_STEPS: usize = 100_000;
+/// Most umbrella windows, nominal or placed ([`ScanSettings::windows`],
+/// [`ScanSettings::max_windows`]).
+pub const MAX_WINDOWS: usize = 100_000;
+/// Most tau bins per umbrella window ([`ScanSettings::bins_per_window`]).
+pub const MAX_BINS_PER_WINDOW: usize = 100_000;
 
 /// Settings of a scan. Defaults: [`ScanSettings::default`] and the `DEFAULT_*` constants of
 /// this module.
@@ -117,6 +124,35 @@ impl ScanSettings {
     /// that is not finite with `from < to`, `shared_fraction` outside (0, 1), `min_shared` 0,
     /// or invalid sampling settings ([`SampleSettings::validate`]). The error names the field.
     pub fn validate(&self) -> Result<()> {
+        if self.steps == 0 || self.steps > MAX_STEPS {
+            return Err(FneError::setting(
+                "steps",
+                format!(
+                    "needs 1 to {MAX_STEPS} fixed-tau ensembles, got {}",
+                    self.steps
+                ),
+            ));
+        }
+        if self.windows > MAX_WINDOWS || self.max_windows > MAX_WINDOWS {
+            return Err(FneError::setting(
+                "windows",
+                format!(
+                    "at most {MAX_WINDOWS} umbrella windows, got {} nominal and a budget of {}",
+                    self.windows, self.max_windows
+                ),
+            ));
+        }
+        if self.windows > 0
+            && (self.bins_per_window == 0 || self.bins_per_window > MAX_BINS_PER_WINDOW)
+        {
+            return Err(FneError::setting(
+                "bins_per_window",
+                format!(
+                    "needs 1 to {MAX_BINS_PER_WINDOW} tau bins per umbrella window, got {}",
+                    self.bins_per_window
+                ),
+            ));
+        }
         let nw = self.windows.max(1);
         let max_windows = self.window_budget();
         if max_windows < nw {
