@@ -467,6 +467,12 @@ impl Projector {
                 format!("{} values for {k} directions of {n} forces", g.len()),
             ));
         }
+        if self.dimension() == 0 {
+            // null(A) = {0}: every projection is the zero vector (refining would only
+            // project round-off, whose residual relative to itself is of order 1)
+            g.iter_mut().for_each(|x| *x = 0.0);
+            return Ok(Refinement::default());
+        }
         for c in 0..k {
             for (i, x) in g[c * n..(c + 1) * n].iter_mut().enumerate() {
                 if self.pinned[i] {
