@@ -3,6 +3,7 @@
 
 mod export;
 mod generate;
+mod import;
 mod info;
 mod plot;
 mod random;
@@ -45,6 +46,8 @@ enum Command {
     Export(export::ExportArgs),
     /// SVG figures from fne's outputs.
     Plot(plot::PlotArgs),
+    /// A packing file from a LAMMPS dump, an XYZ or a CSV particle list (contacts detected).
+    Import(import::ImportArgs),
 }
 
 /// Parse the command line, run the subcommand, report an error for people.
@@ -59,6 +62,7 @@ pub fn main() -> ExitCode {
         Command::Plot(a) => plot::run(a),
         Command::Random(a) => random::run(a),
         Command::Export(a) => export::run(a),
+        Command::Import(a) => import::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -16,6 +16,7 @@
 mod contacts;
 mod format;
 pub mod generate;
+pub mod import;
 mod validate;
 
 pub use contacts::{detect_contacts, min_image_shift, Contact, ContactKind};
