@@ -73,6 +73,11 @@ pub(crate) struct SampleArgs {
     /// Run only shard I of N of the chains (e.g. 0/4); combine the shards with `fne merge`.
     #[arg(long, value_parser = parse_shard)]
     shard: Option<(usize, usize)>,
+    /// Write trace.npy (chains x draws x k) and trace.json: every recorded draw of the
+    /// forces chosen by SPEC (all, a count chosen evenly, or a list of indices such as
+    /// 0,5,17) and of the class moments. Not with --resume or --shard.
+    #[arg(long, conflicts_with_all = ["resume", "shard"])]
+    trace: Option<String>,
     /// No progress bar or summary on the terminal.
     #[arg(long)]
     quiet: bool,
@@ -149,6 +154,11 @@ fn settings_of(args: &SampleArgs) -> SampleSettings {
 
 /// Run `fne sample`.
 pub(crate) fn run(args: SampleArgs) -> fne::Result<()> {
+    let trace_spec = args
+        .trace
+        .as_deref()
+        .map(fne::run::trace::TraceSpec::parse)
+        .transpose()?;
     let mut driver = match &args.resume {
         Some(dir) => RunDriver::resume(dir)?,
         None => {
@@ -161,13 +171,26 @@ pub(crate) fn run(args: SampleArgs) -> fne::Result<()> {
             RunDriver::start(geometry, out, &settings_of(&args), args.shard)?
         }
     };
+    let trace = match &trace_spec {
+        Some(spec) => Some(fne::run::trace::TraceRecorder::new(
+            &driver.setup,
+            spec,
+            driver.run.first_chain,
+            driver.run.chains.len(),
+        )?),
+        None => None,
+    };
     let mut bar = progress_bar(args.quiet);
-    let outcome = driver.run_to_completion(
+    let outcome = driver.run_to_completion_traced(
         &DriverSettings {
             checkpoint_secs: args.checkpoint_secs,
         },
         &mut bar,
+        trace.as_ref(),
     )?;
+    if let Some(t) = &trace {
+        t.write(&driver.dir)?;
+    }
     bar.0.finish_and_clear();
     if !args.quiet {
         print_summary(

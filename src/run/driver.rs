@@ -277,6 +277,17 @@ impl RunDriver {
         driver: &DriverSettings,
         observer: &mut dyn RunObserver,
     ) -> Result<RunOutcome> {
+        self.run_to_completion_traced(driver, observer, None)
+    }
+
+    /// [`RunDriver::run_to_completion`], recording every draw of the segments run by this
+    /// process into `trace` ([`crate::run::trace`]); the chains and outputs are the same.
+    pub fn run_to_completion_traced(
+        &mut self,
+        driver: &DriverSettings,
+        observer: &mut dyn RunObserver,
+        trace: Option<&crate::run::trace::TraceRecorder>,
+    ) -> Result<RunOutcome> {
         driver.validate()?;
         let total = match self.settings.target_ess {
             Some(_) => self.settings.max_samples_per_chain,
@@ -296,7 +307,7 @@ impl RunDriver {
             let t = Instant::now();
             let segment =
                 (self.run.samples_done().max(self.settings.samples_per_chain) / 100).max(1);
-            self.run.advance(&self.setup, segment)?;
+            self.run.advance_traced(&self.setup, segment, trace)?;
             self.timing.chain_seconds += t.elapsed().as_secs_f64();
             observer.progress(self.run.samples_done(), total);
             if last_ck.elapsed().as_secs_f64() >= driver.checkpoint_secs {

@@ -11,6 +11,7 @@ pub mod results;
 pub mod settings;
 pub mod setup;
 pub mod state;
+pub mod trace;
 
 pub use control::{EssCheck, EssReached, RunControl, StopReason, Stopping};
 pub use results::{sample, ChainReport, RunResults};

@@ -356,6 +356,17 @@ impl RunState {
     /// nothing. The chains and the decision depend only on the samples, not on how the run is
     /// cut into calls.
     pub fn advance(&mut self, setup: &Setup, max_samples: u64) -> Result<()> {
+        self.advance_traced(setup, max_samples, None)
+    }
+
+    /// [`RunState::advance`], appending every recorded draw of chain `c` to `trace`'s buffer
+    /// `c` when a trace is given ([`crate::run::trace`]); the chains are the same either way.
+    pub fn advance_traced(
+        &mut self,
+        setup: &Setup,
+        max_samples: u64,
+        trace: Option<&crate::run::trace::TraceRecorder>,
+    ) -> Result<()> {
         if self.is_complete() {
             return Ok(());
         }
@@ -363,6 +374,7 @@ impl RunState {
         self.record(
             setup,
             max_samples.min(goal.saturating_sub(self.samples_done())),
+            trace,
         )?;
         if self.settings.target_ess.is_some() && self.samples_done() == goal {
             self.check(goal)?;
@@ -371,7 +383,12 @@ impl RunState {
     }
 
     /// Record `todo` more samples per chain.
-    fn record(&mut self, setup: &Setup, todo: u64) -> Result<()> {
+    fn record(
+        &mut self,
+        setup: &Setup,
+        todo: u64,
+        trace: Option<&crate::run::trace::TraceRecorder>,
+    ) -> Result<()> {
         let spec = self.spec.as_ref().ok_or_else(|| {
             FneError::State("burn in first: call RunState::burn_in before sampling".into())
         })?;
@@ -382,11 +399,16 @@ impl RunState {
         self.chains
             .par_iter_mut()
             .zip(self.observations.par_iter_mut())
-            .try_for_each(|(c, o)| -> Result<()> {
+            .enumerate()
+            .try_for_each(|(ci, (c, o))| -> Result<()> {
                 let mut s = Scratch::default();
+                let mut tr = trace.and_then(|t| t.chain(ci).map(|b| (t, b)));
                 for _ in 0..todo {
                     c.advance(p, &chain, moves, &mut s)?;
                     o.record(spec, &c.f);
+                    if let Some((t, b)) = tr.as_mut() {
+                        t.push(b, &c.f);
+                    }
                 }
                 Ok(())
             })
