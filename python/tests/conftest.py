@@ -1,0 +1,11 @@
+import os
+import pathlib
+
+import pytest
+
+ROOT = pathlib.Path(__file__).resolve().parents[2]
+
+
+@pytest.fixture
+def geometries():
+    return ROOT / "geometries"
