@@ -43,7 +43,10 @@ fn import_ok(args: &[&str]) -> PackingFile {
 
 /// (i, j, shift) of every contact.
 fn pairs(f: &PackingFile) -> Vec<(usize, usize, Option<Vec<i64>>)> {
-    f.contacts.iter().map(|c| (c.i, c.j, c.shift.clone())).collect()
+    f.contacts
+        .iter()
+        .map(|c| (c.i, c.j, c.shift.clone()))
+        .collect()
 }
 
 /// A jammed packing of 64 disks (rattlers keep their place without contacts).
@@ -93,7 +96,14 @@ fn lammps_dump_of_a_jammed_packing_gives_back_its_contacts() {
     write_dump(&f, &dump, 0.0, false);
     let out = dir.join("j.json");
     let g = import_ok(&[
-        "import", "lammps", s(&dump), "--overlapping", "--tolerance", &tol, "--out", s(&out),
+        "import",
+        "lammps",
+        s(&dump),
+        "--overlapping",
+        "--tolerance",
+        &tol,
+        "--out",
+        s(&out),
         "--quiet",
     ]);
     assert_eq!(g.particles, f.particles, "same particles, bit for bit");
@@ -102,24 +112,48 @@ fn lammps_dump_of_a_jammed_packing_gives_back_its_contacts() {
     // The first timestep (disks squeezed in x) overlaps beyond the tolerance.
     let bad = dir.join("bad.json");
     let o = fne(&[
-        "import", "lammps", s(&dump), "--overlapping", "--tolerance", &tol, "--timestep", "5000",
-        "--out", s(&bad),
+        "import",
+        "lammps",
+        s(&dump),
+        "--overlapping",
+        "--tolerance",
+        &tol,
+        "--timestep",
+        "5000",
+        "--out",
+        s(&bad),
     ]);
     assert_eq!(o.status.code(), Some(2));
     let err = String::from_utf8_lossy(&o.stderr);
-    assert!(err.contains("j.dump: line ") && err.contains("overlap by"), "{err}");
+    assert!(
+        err.contains("j.dump: line ") && err.contains("overlap by"),
+        "{err}"
+    );
     assert!(!bad.exists());
     // A shifted box origin and scaled coordinates give the same contact network.
     let dump2 = dir.join("s.dump");
     write_dump(&f, &dump2, -3.25, true);
     let g2 = import_ok(&[
-        "import", "lammps", s(&dump2), "--overlapping", "--tolerance", &tol, "--out",
-        s(&dir.join("s.json")), "--quiet",
+        "import",
+        "lammps",
+        s(&dump2),
+        "--overlapping",
+        "--tolerance",
+        &tol,
+        "--out",
+        s(&dir.join("s.json")),
+        "--quiet",
     ]);
     assert_eq!(pairs(&g2), pairs(&f));
     // Without --overlapping, near contacts (gaps below the tolerance) are contacts too.
     let g3 = import_ok(&[
-        "import", "lammps", s(&dump), "--tolerance", &tol, "--out", s(&dir.join("t.json")),
+        "import",
+        "lammps",
+        s(&dump),
+        "--tolerance",
+        &tol,
+        "--out",
+        s(&dir.join("t.json")),
         "--quiet",
     ]);
     assert!(pairs(&g3).len() >= pairs(&f).len());
@@ -156,15 +190,33 @@ fn xyz_and_csv_give_the_same_contacts() {
     std::fs::write(dir.join("j.xyz"), xyz).expect("xyz");
     std::fs::write(dir.join("j.csv"), csv).expect("csv");
     let gx = import_ok(&[
-        "import", "xyz", s(&dir.join("j.xyz")), "--overlapping", "--tolerance", &tol, "--out",
-        s(&dir.join("x.json")), "--quiet",
+        "import",
+        "xyz",
+        s(&dir.join("j.xyz")),
+        "--overlapping",
+        "--tolerance",
+        &tol,
+        "--out",
+        s(&dir.join("x.json")),
+        "--quiet",
     ]);
     assert_eq!(pairs(&gx), pairs(&f));
     assert_eq!(gx.particles, f.particles);
     let boxarg = format!("{:?},{:?}", l[0], l[1]);
     let gc = import_ok(&[
-        "import", "csv", s(&dir.join("j.csv")), "--diameter-column", "radius", "--box", &boxarg,
-        "--overlapping", "--tolerance", &tol, "--out", s(&dir.join("c.json")), "--quiet",
+        "import",
+        "csv",
+        s(&dir.join("j.csv")),
+        "--diameter-column",
+        "radius",
+        "--box",
+        &boxarg,
+        "--overlapping",
+        "--tolerance",
+        &tol,
+        "--out",
+        s(&dir.join("c.json")),
+        "--quiet",
     ]);
     // the column named "radius" holds diameters here: read as such, halved
     assert_eq!(pairs(&gc), pairs(&f));
@@ -212,7 +264,10 @@ fn hand_made_dump_two_timesteps_shuffled_columns_and_walls() {
     let o = fne(&["import", "lammps", s(&dump), "--out", s(&out)]);
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(o.status.success(), "{err}");
-    assert!(err.contains("timestep 200 (the last"), "says which timestep: {err}");
+    assert!(
+        err.contains("timestep 200 (the last"),
+        "says which timestep: {err}"
+    );
     let g: PackingFile =
         serde_json::from_str(&std::fs::read_to_string(&out).expect("out")).expect("json");
     // particles ordered by id: 1 (0.5,0.5), 2 (1.5,0.5), 3 (0.5,1.5), 4 (1.5,1.5)
@@ -229,9 +284,15 @@ fn hand_made_dump_two_timesteps_shuffled_columns_and_walls() {
     assert!(g.particles.iter().all(|p| p.radius == 0.5));
     assert_eq!(g.periodic_box, None);
     // the square: 0-1, 0-2, 1-3, 2-3 (no diagonals), and two walls per disk
-    assert_eq!(pairs(&g), vec![(0, 1, None), (0, 2, None), (1, 3, None), (2, 3, None)]);
-    let mut walls: Vec<(usize, String)> =
-        g.walls.iter().map(|w| (w.particle, w.wall.clone())).collect();
+    assert_eq!(
+        pairs(&g),
+        vec![(0, 1, None), (0, 2, None), (1, 3, None), (2, 3, None)]
+    );
+    let mut walls: Vec<(usize, String)> = g
+        .walls
+        .iter()
+        .map(|w| (w.particle, w.wall.clone()))
+        .collect();
     walls.sort();
     let expect: Vec<(usize, String)> = [
         (0, "xlo"),
@@ -252,15 +313,27 @@ fn hand_made_dump_two_timesteps_shuffled_columns_and_walls() {
     assert_eq!(w.normal, vec![1.0, 0.0]);
     // the earlier timestep: nothing touches
     let o = fne(&[
-        "import", "lammps", s(&dump), "--timestep", "100", "--out",
+        "import",
+        "lammps",
+        s(&dump),
+        "--timestep",
+        "100",
+        "--out",
         s(&dir.join("t100.json")),
     ]);
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("no contacts"));
     // the packing samples
     let o = fne(&[
-        "sample", s(&out), "--samples", "200", "--chains", "2", "--out",
-        s(&dir.join("run")), "--quiet",
+        "sample",
+        s(&out),
+        "--samples",
+        "200",
+        "--chains",
+        "2",
+        "--out",
+        s(&dir.join("run")),
+        "--quiet",
     ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
 }

@@ -13,7 +13,7 @@ use fne::run::trace::{TraceRecorder, TraceSpec};
 use fne::run::{RunState, SampleSettings};
 use fne::{FneError, ForceNetwork, Packing};
 use numpy::ndarray::Array3;
-use numpy::{PyArray3, PyReadonlyArray1, PyReadonlyArray2, PyArrayMethods};
+use numpy::{PyArray3, PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use std::path::{Path, PathBuf};
@@ -55,7 +55,11 @@ fn packing_canonical(py: Python<'_>, text: &str, name: &str) -> PyResult<String>
     let file: PackingFile = serde_json::from_str(text).map_err(|e| {
         py_err(
             py,
-            FneError::geometry(path, format!("line {}, column {}", e.line(), e.column()), e.to_string()),
+            FneError::geometry(
+                path,
+                format!("line {}, column {}", e.line(), e.column()),
+                e.to_string(),
+            ),
         )
     })?;
     Packing::from_file(file.clone(), path).map_err(|e| py_err(py, e))?;
@@ -101,11 +105,23 @@ fn packing_from_arrays(
     if n == 0 {
         return Err(PyValueError::new_err("no particles"));
     }
-    if let Some((k, _)) = pos.outer_iter().enumerate().find(|(_, x)| x.iter().any(|v| !v.is_finite())) {
-        return Err(PyValueError::new_err(format!("positions[{k}] is not finite (NaN or inf)")));
+    if let Some((k, _)) = pos
+        .outer_iter()
+        .enumerate()
+        .find(|(_, x)| x.iter().any(|v| !v.is_finite()))
+    {
+        return Err(PyValueError::new_err(format!(
+            "positions[{k}] is not finite (NaN or inf)"
+        )));
     }
-    if let Some((k, v)) = r.iter().enumerate().find(|(_, v)| !(v.is_finite() && **v > 0.0)) {
-        return Err(PyValueError::new_err(format!("radii[{k}] = {v} is not positive and finite")));
+    if let Some((k, v)) = r
+        .iter()
+        .enumerate()
+        .find(|(_, v)| !(v.is_finite() && **v > 0.0))
+    {
+        return Err(PyValueError::new_err(format!(
+            "radii[{k}] = {v} is not positive and finite"
+        )));
     }
     if let Some(l) = &lbox {
         if l.len() != d || l.iter().any(|s| !(s.is_finite() && *s > 0.0)) {
@@ -117,11 +133,15 @@ fn packing_from_arrays(
     let positions: Vec<Vec<f64>> = pos.outer_iter().map(|x| x.to_vec()).collect();
     let radii: Vec<f64> = r.to_vec();
     let walls: Vec<WallContactSpec> = match &walls_json {
-        Some(t) => serde_json::from_str(t).map_err(|e| PyValueError::new_err(format!("walls: {e}")))?,
+        Some(t) => {
+            serde_json::from_str(t).map_err(|e| PyValueError::new_err(format!("walls: {e}")))?
+        }
         None => Vec::new(),
     };
     let target: Option<TargetSpec> = match &target_json {
-        Some(t) => Some(serde_json::from_str(t).map_err(|e| PyValueError::new_err(format!("target: {e}")))?),
+        Some(t) => Some(
+            serde_json::from_str(t).map_err(|e| PyValueError::new_err(format!("target: {e}")))?,
+        ),
         None => None,
     };
     let kind = match target_kind.as_deref() {
@@ -135,7 +155,11 @@ fn packing_from_arrays(
             )))
         }
     };
-    let path = PathBuf::from(if name.is_empty() { "arrays" } else { name.as_str() });
+    let path = PathBuf::from(if name.is_empty() {
+        "arrays"
+    } else {
+        name.as_str()
+    });
     let Some(contacts) = contacts else {
         // Detect the contacts as `fne import` does.
         let boundary = match (&lbox, walls_box) {
@@ -257,11 +281,22 @@ fn packing_from_arrays(
 /// "csv"); `options` is a JSON object of the readers' settings. Packing JSON and the import
 /// report (JSON, None for fne files).
 #[pyfunction]
-fn read_packing(py: Python<'_>, path: &str, format: &str, options: &str) -> PyResult<(String, Option<String>)> {
+fn read_packing(
+    py: Python<'_>,
+    path: &str,
+    format: &str,
+    options: &str,
+) -> PyResult<(String, Option<String>)> {
     let p = Path::new(path);
     if format == "fne" {
         let packing_text = std::fs::read_to_string(p).map_err(|source| {
-            py_err(py, FneError::Io { path: p.to_path_buf(), source })
+            py_err(
+                py,
+                FneError::Io {
+                    path: p.to_path_buf(),
+                    source,
+                },
+            )
         })?;
         return Ok((packing_canonical(py, &packing_text, path)?, None));
     }
@@ -278,7 +313,10 @@ fn read_packing(py: Python<'_>, path: &str, format: &str, options: &str) -> PyRe
                 radius_column: st("radius_column"),
                 diameter_column: st("diameter_column"),
                 timestep: o.get("timestep").and_then(|v| v.as_u64()),
-                dimension: o.get("dimension").and_then(|v| v.as_u64()).map(|d| d as usize),
+                dimension: o
+                    .get("dimension")
+                    .and_then(|v| v.as_u64())
+                    .map(|d| d as usize),
                 periodic_box: lbox,
             };
             import::lammps::read(p, &s).map_err(|e| py_err(py, e))?.0
@@ -288,7 +326,10 @@ fn read_packing(py: Python<'_>, path: &str, format: &str, options: &str) -> PyRe
                 radius_column: st("radius_column"),
                 diameter_column: st("diameter_column"),
                 frame: o.get("frame").and_then(|v| v.as_u64()).map(|d| d as usize),
-                dimension: o.get("dimension").and_then(|v| v.as_u64()).map(|d| d as usize),
+                dimension: o
+                    .get("dimension")
+                    .and_then(|v| v.as_u64())
+                    .map(|d| d as usize),
                 periodic_box: lbox,
             };
             import::xyz::read(p, &s).map_err(|e| py_err(py, e))?.0
@@ -309,8 +350,14 @@ fn read_packing(py: Python<'_>, path: &str, format: &str, options: &str) -> PyRe
     };
     let s = ImportSettings {
         tolerance: num("tolerance").unwrap_or(import::DEFAULT_IMPORT_TOLERANCE),
-        overlapping_only: o.get("overlapping").and_then(|v| v.as_bool()).unwrap_or(false),
-        remove_rattlers: o.get("remove_rattlers").and_then(|v| v.as_bool()).unwrap_or(true),
+        overlapping_only: o
+            .get("overlapping")
+            .and_then(|v| v.as_bool())
+            .unwrap_or(false),
+        remove_rattlers: o
+            .get("remove_rattlers")
+            .and_then(|v| v.as_bool())
+            .unwrap_or(true),
         target: match st("target").as_deref() {
             Some("pressure") => ImportTarget::Pressure,
             Some("isotropic") => ImportTarget::Isotropic,
@@ -363,7 +410,12 @@ fn sample<'py>(
     settings_json: &str,
     trace: Option<String>,
     out: Option<String>,
-) -> PyResult<(String, String, Option<Bound<'py, PyArray3<f64>>>, Option<String>)> {
+) -> PyResult<(
+    String,
+    String,
+    Option<Bound<'py, PyArray3<f64>>>,
+    Option<String>,
+)> {
     let settings = settings_from(py, settings_json)?;
     let spec = trace
         .as_deref()
@@ -372,14 +424,19 @@ fn sample<'py>(
         .map_err(|e| py_err(py, e))?;
     let packing = packing_of(py, packing_json, name)?;
     let setup = py
-        .detach(|| ForceNetwork::from_packing(&packing).and_then(|net| fne::prepare(net, &settings)))
+        .detach(|| {
+            ForceNetwork::from_packing(&packing).and_then(|net| fne::prepare(net, &settings))
+        })
         .map_err(|e| py_err(py, e))?;
     let recorder = match &spec {
-        Some(s) => Some(TraceRecorder::new(&setup, s, 0, settings.chains).map_err(|e| py_err(py, e))?),
+        Some(s) => {
+            Some(TraceRecorder::new(&setup, s, 0, settings.chains).map_err(|e| py_err(py, e))?)
+        }
         None => None,
     };
     let mut run = RunState::new(&setup, &settings);
-    py.detach(|| run.burn_in(&setup)).map_err(|e| py_err(py, e))?;
+    py.detach(|| run.burn_in(&setup))
+        .map_err(|e| py_err(py, e))?;
     py.check_signals()?;
     while !run.is_complete() {
         // segments as the run driver cuts them: about 1 % of the run
@@ -391,8 +448,17 @@ fn sample<'py>(
     let results = run.results(&setup).map_err(|e| py_err(py, e))?;
     if let Some(dir) = &out {
         let d = Path::new(dir);
-        std::fs::create_dir_all(d).map_err(|source| py_err(py, FneError::Write { path: d.to_path_buf(), source }))?;
-        fne::run::driver::write_results(&setup, &settings, &run, d, name).map_err(|e| py_err(py, e))?;
+        std::fs::create_dir_all(d).map_err(|source| {
+            py_err(
+                py,
+                FneError::Write {
+                    path: d.to_path_buf(),
+                    source,
+                },
+            )
+        })?;
+        fne::run::driver::write_results(&setup, &settings, &run, d, name)
+            .map_err(|e| py_err(py, e))?;
         if let Some(r) = &recorder {
             r.write(d).map_err(|e| py_err(py, e))?;
         }
@@ -434,7 +500,11 @@ fn threshold(
     let (t, b) = py
         .detach(|| -> fne::Result<_> {
             let t = th::threshold(&packing, angle, &settings)?;
-            let b = if bisect { Some(th::bisect(&packing, angle, &settings)?) } else { None };
+            let b = if bisect {
+                Some(th::bisect(&packing, angle, &settings)?)
+            } else {
+                None
+            };
             Ok((t, b))
         })
         .map_err(|e| py_err(py, e))?;
@@ -449,7 +519,13 @@ fn threshold(
 /// scan` does and returns the points and the curve as JSON.
 #[pyfunction]
 #[pyo3(signature = (packing_json, name, out, options))]
-fn scan(py: Python<'_>, packing_json: &str, name: &str, out: &str, options: &str) -> PyResult<String> {
+fn scan(
+    py: Python<'_>,
+    packing_json: &str,
+    name: &str,
+    out: &str,
+    options: &str,
+) -> PyResult<String> {
     use fne::studies::scan::{fixed_tau_points, omega_curve, Anisotropy, ScanSettings};
     let o: serde_json::Value = serde_json::from_str(options).map_err(json_err)?;
     let f = |k: &str| o.get(k).and_then(|v| v.as_f64());
@@ -460,7 +536,10 @@ fn scan(py: Python<'_>, packing_json: &str, name: &str, out: &str, options: &str
     let from = f("from").unwrap_or(tmin);
     let to = f("to").unwrap_or(tmax);
     if from.is_nan() || to.is_nan() || from >= to {
-        return Err(py_err(py, FneError::setting("from/to", format!("need from < to, got {from} and {to}"))));
+        return Err(py_err(
+            py,
+            FneError::setting("from/to", format!("need from < to, got {from} and {to}")),
+        ));
     }
     let sample = SampleSettings {
         samples_per_chain: u("samples", 5000),
@@ -482,41 +561,73 @@ fn scan(py: Python<'_>, packing_json: &str, name: &str, out: &str, options: &str
             .and_then(|v| v.as_u64())
             .map(|x| x as usize)
             .unwrap_or(fne::studies::scan::DEFAULT_MAX_WINDOWS_FACTOR * windows.max(1)),
-        shared_fraction: f("shared_fraction").unwrap_or(fne::studies::scan::DEFAULT_SHARED_FRACTION),
+        shared_fraction: f("shared_fraction")
+            .unwrap_or(fne::studies::scan::DEFAULT_SHARED_FRACTION),
         min_shared: u("min_shared", fne::studies::scan::DEFAULT_MIN_SHARED),
-        adaptive: !o.get("fixed_windows").and_then(|v| v.as_bool()).unwrap_or(false),
+        adaptive: !o
+            .get("fixed_windows")
+            .and_then(|v| v.as_bool())
+            .unwrap_or(false),
         sample,
     };
     let (points, curve) = py
         .detach(|| -> fne::Result<_> {
             let points = fixed_tau_points(&an, &packing, &settings);
-            let curve = if windows > 0 { Some(omega_curve(&an, &settings)?) } else { None };
+            let curve = if windows > 0 {
+                Some(omega_curve(&an, &settings)?)
+            } else {
+                None
+            };
             Ok((points, curve))
         })
         .map_err(|e| py_err(py, e))?;
-    fne::studies::scan::write_scan_outputs(Path::new(out), Path::new(name), (tmin, tmax), &settings, &points, curve.as_ref())
-        .map_err(|e| py_err(py, e))?;
-    to_json(&serde_json::json!({"tau_min": tmin, "tau_max": tmax, "points": points, "omega": curve}))
+    fne::studies::scan::write_scan_outputs(
+        Path::new(out),
+        Path::new(name),
+        (tmin, tmax),
+        &settings,
+        &points,
+        curve.as_ref(),
+    )
+    .map_err(|e| py_err(py, e))?;
+    to_json(
+        &serde_json::json!({"tau_min": tmin, "tau_max": tmax, "points": points, "omega": curve}),
+    )
 }
 
 /// The packing against random constraint matrices (see `fne.random_matrices`); writes `out`
 /// as `fne random` does and returns the comparisons as JSON.
 #[pyfunction]
 #[pyo3(signature = (packing_json, name, out, options))]
-fn random_matrices(py: Python<'_>, packing_json: &str, name: &str, out: &str, options: &str) -> PyResult<String> {
-    use fne::studies::random::{self, EntryLaw, RandomKind, RandomSettings, StressRowsMode, Template, XBinning};
+fn random_matrices(
+    py: Python<'_>,
+    packing_json: &str,
+    name: &str,
+    out: &str,
+    options: &str,
+) -> PyResult<String> {
+    use fne::studies::random::{
+        self, EntryLaw, RandomKind, RandomSettings, StressRowsMode, Template, XBinning,
+    };
     let t0 = std::time::Instant::now();
     let o: serde_json::Value = serde_json::from_str(options).map_err(json_err)?;
     let u = |k: &str, d: u64| o.get(k).and_then(|v| v.as_u64()).unwrap_or(d);
     let enum_list = |k: &str, d: &str| -> serde_json::Value {
-        o.get(k).cloned().unwrap_or_else(|| serde_json::json!(d.split(',').collect::<Vec<_>>()))
+        o.get(k)
+            .cloned()
+            .unwrap_or_else(|| serde_json::json!(d.split(',').collect::<Vec<_>>()))
     };
-    let kinds: Vec<RandomKind> = serde_json::from_value(enum_list("kind", "directions,sparse,dense,none"))
-        .map_err(|e| py_err(py, FneError::setting("kind", e.to_string())))?;
+    let kinds: Vec<RandomKind> =
+        serde_json::from_value(enum_list("kind", "directions,sparse,dense,none"))
+            .map_err(|e| py_err(py, FneError::setting("kind", e.to_string())))?;
     let laws: Vec<EntryLaw> = serde_json::from_value(enum_list("entries", "uniform"))
         .map_err(|e| py_err(py, FneError::setting("entries", e.to_string())))?;
-    let rows: StressRowsMode = serde_json::from_value(o.get("stress_rows").cloned().unwrap_or(serde_json::json!("keep")))
-        .map_err(|e| py_err(py, FneError::setting("stress_rows", e.to_string())))?;
+    let rows: StressRowsMode = serde_json::from_value(
+        o.get("stress_rows")
+            .cloned()
+            .unwrap_or(serde_json::json!("keep")),
+    )
+    .map_err(|e| py_err(py, FneError::setting("stress_rows", e.to_string())))?;
     let packing = packing_of(py, packing_json, name)?;
     let template = Template::new(packing).map_err(|e| py_err(py, e))?;
     let settings = RandomSettings {
@@ -538,13 +649,28 @@ fn random_matrices(py: Python<'_>, packing_json: &str, name: &str, out: &str, op
     };
     settings.validate().map_err(|e| py_err(py, e))?;
     let dir = Path::new(out);
-    std::fs::create_dir_all(dir).map_err(|source| py_err(py, FneError::Write { path: dir.to_path_buf(), source }))?;
+    std::fs::create_dir_all(dir).map_err(|source| {
+        py_err(
+            py,
+            FneError::Write {
+                path: dir.to_path_buf(),
+                source,
+            },
+        )
+    })?;
     let specs = random::ensembles(&kinds, &laws, rows);
     let study = py
         .detach(|| random::run_study(&template, &specs, &settings, |_| {}))
         .map_err(|e| py_err(py, e))?;
-    random::write_random_outputs(dir, Path::new(name), &template, &settings, &study, t0.elapsed().as_secs_f64())
-        .map_err(|e| py_err(py, e))?;
+    random::write_random_outputs(
+        dir,
+        Path::new(name),
+        &template,
+        &settings,
+        &study,
+        t0.elapsed().as_secs_f64(),
+    )
+    .map_err(|e| py_err(py, e))?;
     to_json(&study.comparisons)
 }
 

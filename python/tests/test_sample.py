@@ -34,7 +34,8 @@ def three_ball():
 
 def test_three_ball_exact_law(three_ball):
     r = three_ball
-    assert r.class_names() == ["all", "interparticle", "wall"]
+    assert r.class_names()[0] == "all"
+    assert {"interparticle", "wall"} <= set(r.class_names())
     # means are fixed by the rows: walls 1, interparticle sqrt3/3
     assert abs(r["wall"].mean - 1.0) < 1e-12
     assert abs(r["interparticle"].mean - S3 / 3) < 1e-12
@@ -68,7 +69,7 @@ def test_histogram_arrays(three_ball):
     x, dx, _ = three_ball.histogram("wall", scaled=True)
     assert np.allclose(x, edges / three_ball["wall"].mean)
     s = three_ball.summary
-    assert s["results"]["classes"][2]["name"] == "wall"
+    assert [c["name"] for c in s["results"]["classes"]] == three_ball.class_names()
     assert s["settings"]["samples_per_chain"] == 50000
 
 

@@ -63,7 +63,10 @@ impl TraceSpec {
                 if let Some(&i) = v.iter().find(|&&i| i >= n) {
                     return Err(FneError::setting(
                         "trace",
-                        format!("force {i} does not exist (the network has {n} forces, 0..{})", n.saturating_sub(1)),
+                        format!(
+                            "force {i} does not exist (the network has {n} forces, 0..{})",
+                            n.saturating_sub(1)
+                        ),
                     ));
                 }
                 Ok(v.clone())
@@ -223,8 +226,14 @@ mod tests {
     #[test]
     fn specs_parse_and_choose_forces() {
         assert_eq!(TraceSpec::parse("all").unwrap(), TraceSpec::All);
-        assert_eq!(TraceSpec::parse("3").unwrap().forces(9).unwrap(), vec![0, 4, 8]);
-        assert_eq!(TraceSpec::parse("5,1").unwrap().forces(9).unwrap(), vec![5, 1]);
+        assert_eq!(
+            TraceSpec::parse("3").unwrap().forces(9).unwrap(),
+            vec![0, 4, 8]
+        );
+        assert_eq!(
+            TraceSpec::parse("5,1").unwrap().forces(9).unwrap(),
+            vec![5, 1]
+        );
         assert_eq!(TraceSpec::parse("7,").unwrap(), TraceSpec::List(vec![7]));
         assert!(TraceSpec::parse("9,").unwrap().forces(9).is_err());
         assert!(TraceSpec::parse("x").is_err());
@@ -236,6 +245,8 @@ mod tests {
         let hl = u16::from_le_bytes([b[8], b[9]]) as usize;
         assert_eq!((10 + hl) % 64, 0);
         assert_eq!(b.len(), 10 + hl + 16);
-        assert!(std::str::from_utf8(&b[10..10 + hl]).unwrap().contains("(1, 1, 2)"));
+        assert!(std::str::from_utf8(&b[10..10 + hl])
+            .unwrap()
+            .contains("(1, 1, 2)"));
     }
 }
