@@ -413,7 +413,7 @@ fn bad_dumps_name_the_line_and_the_problem() {
         "outside-wall",
         &good.replace("0.0 2.0\n0.0 2.0", "0.0 1.8\n0.0 2.0"),
         &[],
-        10,
+        11,
         &["crosses the wall", "wrong box"],
     );
     rejected(

@@ -128,6 +128,17 @@ fn headers(path: &Path, lines: &[&str]) -> Result<Vec<Frame>> {
             k += 2;
             continue;
         }
+        let frame_item = item == "NUMBER OF ATOMS"
+            || item.starts_with("BOX BOUNDS")
+            || item.starts_with("ATOMS");
+        if !frame_item {
+            // Other items (UNITS, TIME, ...), also before the first timestep: skip them.
+            k += 1;
+            while k < lines.len() && !lines[k].trim_start().starts_with("ITEM:") {
+                k += 1;
+            }
+            continue;
+        }
         let Some(f) = frames.last_mut() else {
             return Err(at_line(
                 path,

@@ -1,6 +1,6 @@
 """Overhead of a Python call over the CLI for the same run (docs/benchmarks.md, "Python").
 
-    python python/bench_overhead.py [GEOMETRY] [SAMPLES] [REPEATS]
+    python benches/python_overhead.py [GEOMETRY] [SAMPLES] [REPEATS]
 
 Runs `fne sample GEOMETRY --samples S --out DIR --quiet` and `fne.sample(Packing.load(GEOMETRY),
 samples=S, out=DIR)` alternately, REPEATS times each, and prints the wall seconds of each and
