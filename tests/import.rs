@@ -441,7 +441,7 @@ fn bad_dumps_name_the_line_and_the_problem() {
         "truncated",
         &good[..good.rfind("1.0 3").expect("row")],
         &[],
-        13,
+        12,
         &["4 atoms announced, 3 atom lines found"],
     );
     rejected(
