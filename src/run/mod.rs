@@ -12,6 +12,7 @@ pub mod resume;
 pub mod settings;
 pub mod setup;
 pub mod state;
+pub mod trace;
 
 pub use control::{EssCheck, EssReached, RunControl, StopReason, Stopping};
 pub use results::{sample, ChainReport, RunResults};
