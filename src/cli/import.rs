@@ -1,5 +1,6 @@
 //! `fne import`: a packing file from a LAMMPS dump, an XYZ file or a CSV particle list.
 
+use super::out::note;
 use clap::{Args, Subcommand};
 use fne::error::FneError;
 use fne::geometry::import::{
@@ -176,6 +177,7 @@ pub(crate) fn run(args: ImportArgs) -> fne::Result<()> {
             )
         }
     };
+    fne::io::outdir::check_output_file(&common.out, &[input])?;
     let im = import::build(&raw, &settings(common), input)?;
     let text = serde_json::to_string_pretty(&im.file).map_err(|e| FneError::Write {
         path: common.out.clone(),
@@ -184,7 +186,7 @@ pub(crate) fn run(args: ImportArgs) -> fne::Result<()> {
     fne::io::write_atomic(&common.out, text.as_bytes())?;
     if !common.quiet {
         let r = &im.report;
-        eprintln!(
+        note!(
             "read {}: {note}; {}D, {}",
             input.display(),
             raw.dimension,
@@ -194,11 +196,11 @@ pub(crate) fn run(args: ImportArgs) -> fne::Result<()> {
                 import::Boundary::Free => "no box".to_string(),
             }
         );
-        eprintln!(
+        note!(
             "contacts within tolerance {:e}: {} interparticle, {} wall; rattlers removed {}; z {:.4}; largest overlap {:.3e}",
             r.tolerance, r.contacts, r.wall_contacts, r.rattlers, r.z, r.max_overlap
         );
-        eprintln!("wrote {} ({} particles)", common.out.display(), r.particles);
+        note!("wrote {} ({} particles)", common.out.display(), r.particles);
     }
     Ok(())
 }

@@ -52,6 +52,8 @@ impl OutputKind {
                 "summary.json",
                 "last-sample.csv",
                 "timing.json",
+                "trace.npy",
+                "trace.json",
             ],
             OutputKind::Scan => &["scan.csv", "omega.csv", "windows.csv", "scan.json"],
             OutputKind::Threshold => &["extremal-max.csv", "extremal-min.csv", "threshold.json"],
