@@ -45,7 +45,9 @@ fn main() -> fne::Result<()> {
         outcome.warnings.len(),
         run.timing.checkpoint_bytes
     );
-    // Resuming a complete run only rewrites its results.
+    // Resuming a complete run only rewrites its results (the first driver holds the
+    // directory's lock until it is dropped).
+    drop(run);
     RunDriver::resume(&dir.join("run"))?.run_to_completion(&driver_settings, &mut ())?;
 
     // 3. Shards: two halves of the chains, run anywhere, merged into the unsharded result.

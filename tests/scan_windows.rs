@@ -488,7 +488,13 @@ fn cli_scan_of_the_4x4_lattice_succeeds_with_few_samples_and_lists_its_windows()
     assert_eq!(json["settings"]["max_windows"], 40);
     assert!(json["omega"]["ln_omega"].as_array().unwrap().len() == 62);
     // the fixed layout still fails here, with the typed error's message and exit code 1
-    let mut fixed = args.to_vec();
+    // (into a new directory: the first scan's is refused, it holds a scan)
+    let fixed_dir = scan_dir.with_extension("fixed");
+    let fd = fixed_dir.to_str().unwrap();
+    let mut fixed: Vec<&str> = args
+        .iter()
+        .map(|a| if *a == sd { fd } else { *a })
+        .collect();
     fixed.push("--fixed-windows");
     let out = fne(&fixed);
     let err = String::from_utf8_lossy(&out.stderr);

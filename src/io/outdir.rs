@@ -160,7 +160,12 @@ pub fn inspect(dir: &Path) -> Result<Contents> {
 }
 
 /// The refusal for a directory that holds `files` of `kind`.
-fn holds_error(dir: &Path, kind: Option<OutputKind>, files: &[String]) -> FneError {
+fn holds_error(
+    dir: &Path,
+    new: OutputKind,
+    kind: Option<OutputKind>,
+    files: &[String],
+) -> FneError {
     let what = kind.map_or("output files of fne", OutputKind::describe);
     let resume = if kind == Some(OutputKind::Run) {
         format!(
@@ -173,8 +178,9 @@ fn holds_error(dir: &Path, kind: Option<OutputKind>, files: &[String]) -> FneErr
     FneError::output(
         dir,
         format!(
-            "already holds {what} ({}); fne never writes over a run or result: choose another --out, or delete the directory first{resume}",
-            files.join(", ")
+            "already holds {what} ({}); fne never writes {} over a run or result: choose another --out, or delete the directory first{resume}",
+            files.join(", "),
+            new.describe()
         ),
     )
 }
@@ -194,7 +200,6 @@ impl OutputDir {
     /// and no other fne may be writing it. Refusals are [`FneError::Output`] naming the
     /// directory, what is there and what to do.
     pub fn create(dir: &Path, kind: OutputKind) -> Result<OutputDir> {
-        let _ = kind;
         let created = match inspect(dir)? {
             Contents::Missing => {
                 std::fs::create_dir_all(dir).map_err(|source| FneError::Write {
@@ -204,15 +209,15 @@ impl OutputDir {
                 true
             }
             Contents::Empty => false,
-            Contents::Holds { kind, files } => return Err(holds_error(dir, kind, &files)),
+            Contents::Holds { kind: k, files } => return Err(holds_error(dir, kind, k, &files)),
         };
         let mut guard = Self::lock(dir, created)?;
         // under the lock: another process may have finished a run here meanwhile
         match inspect(dir) {
             Ok(Contents::Empty) => {}
-            Ok(Contents::Holds { kind, files }) => {
+            Ok(Contents::Holds { kind: k, files }) => {
                 guard.created = false;
-                return Err(holds_error(dir, kind, &files));
+                return Err(holds_error(dir, kind, k, &files));
             }
             Ok(Contents::Missing) => {
                 return Err(FneError::output(dir, "was removed while fne opened it"))

@@ -127,7 +127,7 @@ impl RunState {
                 )));
             }
             let r = rows.relative_residual(&ch.f, &rhs);
-            if !(r <= 1e-6) {
+            if r.is_nan() || r > 1e-6 {
                 return Err(RunMismatch(format!(
                     "chain {c}: its forces do not satisfy the constraints A f = b of this geometry (relative residual {r:.1e})"
                 )));
