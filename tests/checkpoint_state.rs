@@ -259,7 +259,7 @@ const SPECIAL_NUMBERS: [&str; 9] = [
 
 /// Rewrite the checksum (the last word) to match the rest.
 fn fix_checksum(b: &mut [u8]) {
-    if b.len() >= 24 && b.len() % 8 == 0 {
+    if b.len() >= 24 && b.len().is_multiple_of(8) {
         let n = b.len() - 8;
         let h = checkpoint::checksum(&b[..n]);
         b[n..].copy_from_slice(&h.to_le_bytes());
@@ -290,7 +290,7 @@ fn edit_header(b: &[u8], r: &mut Rng) -> Vec<u8> {
     while nh.last() == Some(&b' ') {
         nh.pop();
     }
-    while nh.len() % 8 != 0 {
+    while !nh.len().is_multiple_of(8) {
         nh.push(b' ');
     }
     let mut out = b[..8].to_vec();
