@@ -527,7 +527,9 @@ fn two_runs_on_one_directory_one_wins_intact() {
         assert_eq!(loser.status.code(), Some(2), "trial {trial}: {err}");
         assert!(err.contains(s(&out)), "trial {trial}: {err}");
         assert!(
-            err.contains("is in use: fne process") || err.contains("already holds"),
+            err.contains("is in use: fne process")
+                || err.contains("is in use: another fne process")
+                || err.contains("already holds"),
             "trial {trial}: {err}"
         );
         let got = snapshot(&out);
