@@ -75,8 +75,11 @@ fn files(dir: &Path) -> Vec<String> {
     v
 }
 
-/// Subcommand, its positional slots and its flags (name, takes a value).
-fn grammar() -> Vec<(&'static str, usize, Vec<(&'static str, bool)>)> {
+/// A subcommand, its positional slots and its flags (name, takes a value).
+type Grammar = (&'static str, usize, Vec<(&'static str, bool)>);
+
+/// Every subcommand's [`Grammar`].
+fn grammar() -> Vec<Grammar> {
     vec![
         ("info", 1, vec![("--json", false)]),
         (

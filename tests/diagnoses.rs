@@ -457,7 +457,8 @@ fn zero_and_one_dimensional_ensembles_on_every_route() {
                     let all = &s["results"]["classes"][0];
                     let mean = all["mean"].as_f64().unwrap();
                     assert!(
-                        (mean - if d == 0 { 1.0 } else { 1.0 }).abs() < 1e-12,
+                        // D = 0: f = 1 on both walls; D = 1: four forces summing to 4
+                        (mean - 1.0).abs() < 1e-12,
                         "{tag}: mean {mean}"
                     );
                     let (lo, hi) = (
@@ -473,7 +474,7 @@ fn zero_and_one_dimensional_ensembles_on_every_route() {
                     } else {
                         // f_left = 1 + t, f_bottom = 1 - t, t uniform on [-1, 1]
                         assert!(
-                            lo >= -1e-12 && lo < 0.05 && hi > 1.95 && hi <= 2.0 + 1e-12,
+                            (-1e-12..0.05).contains(&lo) && hi > 1.95 && hi <= 2.0 + 1e-12,
                             "{tag}: {lo} {hi}"
                         );
                         let var = all["variance"].as_f64().unwrap();
