@@ -9,6 +9,7 @@ mod random;
 mod sample;
 mod scan;
 mod threshold;
+mod yield_cmd;
 
 use clap::{Parser, Subcommand};
 use fne::error::FneError;
@@ -39,6 +40,8 @@ enum Command {
     Merge(sample::MergeArgs),
     /// Exact biaxial failure thresholds tau_min, tau_max of a 2D packing (two LPs).
     Threshold(threshold::ThresholdArgs),
+    /// Yield surface tau_c(theta) over all loading angles, friction angle phi, ensembles.
+    Yield(yield_cmd::YieldArgs),
     /// Compare a packing's P(f/<f>) with random constraint matrices (Sec. 6.6.2).
     Random(random::RandomArgs),
     /// Write the repulsive force polytope (A_eq triplets, b_eq, f >= 0) as JSON for peer samplers.
@@ -56,6 +59,7 @@ pub fn main() -> ExitCode {
         Command::Merge(a) => sample::merge(a),
         Command::Scan(a) => scan::run(a),
         Command::Threshold(a) => threshold::run(a),
+        Command::Yield(a) => yield_cmd::run(a),
         Command::Plot(a) => plot::run(a),
         Command::Random(a) => random::run(a),
         Command::Export(a) => export::run(a),

@@ -1,0 +1,826 @@
+//! The yield surface of a fixed 2D packing: every deviatoric stress a repulsive force
+//! network can carry at the packing's pressure, the failure threshold τ_c(θ) over all loading
+//! angles, and the Mohr–Coulomb friction angle φ(θ) = arcsin τ_c(θ).
+//!
+//! Convention. With `σ` the packing's stress (its x, y axes) and `p = (σxx + σyy)/2` fixed,
+//! the deviatoric stress is the point
+//!
+//! ```text
+//! X = (σxx − σyy)/(σxx + σyy),   Y = 2σxy/(σxx + σyy)
+//! ```
+//!
+//! of the (σxx − σyy, 2σxy) plane scaled by `1/(2p)`. In axes rotated by θ (counter-clockwise
+//! from x) the anisotropy of `fne threshold` is `τ = X cos 2θ + Y sin 2θ` and the shear is
+//! `σ12/p = −X sin 2θ + Y cos 2θ`. A load with principal axes at θ (σ1 along θ, σ12 = 0) is
+//! the point at polar angle 2θ and radius `τ = (σ1 − σ2)/(σ1 + σ2)`, which Mohr–Coulomb calls
+//! `sin φ`. The set `S` of points (X, Y) carried by some balanced network `f ≥ 0` at pressure
+//! `p` is the shadow of the (anisotropy- and shear-free) force polytope under the linear map
+//! `f ↦ (X, Y)`: a convex polygon. Then, with the shear zero in the loading axes,
+//!
+//! ```text
+//! τ_max(θ) = largest t with t (cos 2θ, sin 2θ) ∈ S,   τ_min(θ) = smallest such t,
+//! φ+(θ) = arcsin τ_max(θ),   φ−(θ) = arcsin(−τ_min(θ)),   τ_min(θ) = −τ_max(θ + 90°).
+//! ```
+//!
+//! These are `fne threshold --angle θ` of the packing with its target's shear set to 0;
+//! [`YieldSurface::section`] also gives the threshold with the shear fixed at another value
+//! (a line of `S` off the origin) or free (the support function of `S`).
+//!
+//! Method. `S` is found from support LPs, `max n·(X, Y)(f)` over balance, pressure, `f ≥ 0`
+//! for unit normals `n`: starting from [`YieldSettings::initial_directions`] normals, every
+//! pair of neighbouring support points `P_a, P_b` gets one LP along the outward normal `m` of
+//! the segment `P_a P_b`; if no point of `S` lies more than [`YieldSettings::edge_tol`]
+//! beyond the segment it is an edge of `S`, else the new support point splits it. The
+//! recursion ends with every segment certified (or its points within `edge_tol`), so the
+//! polygon is `S` to `edge_tol` plus the LP accuracy, with about two LPs per vertex of `S`;
+//! every θ then follows from the polygon without further LPs. The LPs of one round are
+//! independent and run in parallel (results in a fixed order: thread-count independent).
+//! clarabel is an interior-point solver without warm starts, so each LP is a cold solve
+//! sharing only the independent equality rows, selected once.
+//!
+//! Units: X, Y, τ dimensionless; forces in the packing's units (pressure fixed by the file).
+
+#![warn(missing_docs)]
+
+mod ensemble;
+mod output;
+mod polygon;
+
+pub use ensemble::{ensemble_yield, EnsembleMember, EnsembleSpec, EnsembleSummary, YieldEnsemble};
+pub use output::{
+    ensemble_csv, ensemble_mean_csv, network_csv, polygon_csv, write_ensemble_outputs,
+    write_yield_outputs, yield_csv, yield_summary_json,
+};
+
+use crate::constraints::{ForceNetwork, StressComponent, StressRows};
+use crate::error::{FneError, Result};
+use crate::geometry::{ContactKind, Packing, TargetSpec};
+use crate::lp::interior::lp_equalities;
+use crate::lp::{LinearProgram, LpOutcome, LpStatus};
+use rayon::prelude::*;
+use serde::Serialize;
+
+/// Default [`YieldSettings::lp_tolerance`].
+pub const DEFAULT_LP_TOLERANCE: f64 = 1e-12;
+/// Default [`YieldSettings::rank_rtol`].
+pub const DEFAULT_RANK_RTOL: f64 = 1e-10;
+/// Default [`YieldSettings::edge_tol`].
+pub const DEFAULT_EDGE_TOL: f64 = 1e-11;
+/// Default [`YieldSettings::initial_directions`].
+pub const DEFAULT_INITIAL_DIRECTIONS: usize = 8;
+/// Default [`YieldSettings::max_lps`].
+pub const DEFAULT_MAX_LPS: usize = 5000;
+/// Default [`YieldSettings::min_gap_deg`].
+pub const DEFAULT_MIN_GAP_DEG: f64 = 1e-6;
+
+/// Settings of [`yield_surface`].
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct YieldSettings {
+    /// Gap and feasibility tolerance of each support LP (clarabel), in (0, 1e-3]. Default
+    /// [`DEFAULT_LP_TOLERANCE`].
+    pub lp_tolerance: f64,
+    /// Relative rank tolerance for choosing independent equality rows, in (0, 1). Default
+    /// [`DEFAULT_RANK_RTOL`].
+    pub rank_rtol: f64,
+    /// A segment between two support points is an edge of the polygon when the support LP
+    /// along its normal finds no point farther than this beyond it (dimensionless, units of
+    /// X, Y), in (0, 1e-3]. Default [`DEFAULT_EDGE_TOL`].
+    pub edge_tol: f64,
+    /// Number of equally spaced support normals the recursion starts from, in [3, 3600].
+    /// Default [`DEFAULT_INITIAL_DIRECTIONS`].
+    pub initial_directions: usize,
+    /// At most this many support LPs; more is [`FneError::Numerical`] (> 0). Default
+    /// [`DEFAULT_MAX_LPS`].
+    pub max_lps: usize,
+    /// Stop splitting a segment whose two normals are closer than this, in degrees, in
+    /// (0, 1). Default [`DEFAULT_MIN_GAP_DEG`].
+    pub min_gap_deg: f64,
+}
+
+impl Default for YieldSettings {
+    fn default() -> Self {
+        YieldSettings {
+            lp_tolerance: DEFAULT_LP_TOLERANCE,
+            rank_rtol: DEFAULT_RANK_RTOL,
+            edge_tol: DEFAULT_EDGE_TOL,
+            initial_directions: DEFAULT_INITIAL_DIRECTIONS,
+            max_lps: DEFAULT_MAX_LPS,
+            min_gap_deg: DEFAULT_MIN_GAP_DEG,
+        }
+    }
+}
+
+impl YieldSettings {
+    /// [`FneError::Setting`] naming the first field out of its range (see the field docs).
+    pub fn validate(&self) -> Result<()> {
+        let in_range = |x: f64, lo: f64, hi: f64| x.is_finite() && x > lo && x <= hi;
+        if !in_range(self.lp_tolerance, 0.0, 1e-3) {
+            return Err(FneError::setting(
+                "lp_tolerance",
+                format!("must be in (0, 1e-3], found {}", self.lp_tolerance),
+            ));
+        }
+        if !(self.rank_rtol > 0.0 && self.rank_rtol < 1.0) {
+            return Err(FneError::setting(
+                "rank_rtol",
+                format!("must be in (0, 1), found {}", self.rank_rtol),
+            ));
+        }
+        if !in_range(self.edge_tol, 0.0, 1e-3) {
+            return Err(FneError::setting(
+                "edge_tol",
+                format!("must be in (0, 1e-3], found {}", self.edge_tol),
+            ));
+        }
+        if !(3..=3600).contains(&self.initial_directions) {
+            return Err(FneError::setting(
+                "initial_directions",
+                format!("must be in [3, 3600], found {}", self.initial_directions),
+            ));
+        }
+        if self.max_lps == 0 {
+            return Err(FneError::setting("max_lps", "must be > 0"));
+        }
+        if !(self.min_gap_deg > 0.0 && self.min_gap_deg < 1.0) {
+            return Err(FneError::setting(
+                "min_gap_deg",
+                format!("must be in (0, 1), found {}", self.min_gap_deg),
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// Loading angles `from, from + step, …, to` in degrees (`to` included when it is on the
+/// grid, to 1e-9 steps).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct AngleRange {
+    /// First angle, degrees.
+    pub from: f64,
+    /// Last angle (inclusive), degrees, ≥ `from`.
+    pub to: f64,
+    /// Spacing, degrees, > 0.
+    pub step: f64,
+}
+
+impl AngleRange {
+    /// Parse `FROM:TO:STEP` (or `FROM:TO`, step 1, or one angle `A`). Errors name `--angles`.
+    pub fn parse(s: &str) -> Result<AngleRange> {
+        let bad = |why: String| FneError::setting("--angles", format!("{s:?}: {why}"));
+        let parts: Vec<&str> = s.split(':').collect();
+        let num = |t: &str| -> Result<f64> {
+            t.trim()
+                .parse::<f64>()
+                .map_err(|_| bad(format!("{t:?} is not a number")))
+        };
+        let r = match parts.as_slice() {
+            [a] => AngleRange {
+                from: num(a)?,
+                to: num(a)?,
+                step: 1.0,
+            },
+            [a, b] => AngleRange {
+                from: num(a)?,
+                to: num(b)?,
+                step: 1.0,
+            },
+            [a, b, c] => AngleRange {
+                from: num(a)?,
+                to: num(b)?,
+                step: num(c)?,
+            },
+            _ => return Err(bad("expected FROM:TO:STEP".into())),
+        };
+        r.validate()?;
+        Ok(r)
+    }
+
+    /// Refuse non-finite values, `to < from` (an empty range), `step <= 0` and more than
+    /// 10⁶ angles.
+    pub fn validate(&self) -> Result<()> {
+        let s = format!("{}:{}:{}", self.from, self.to, self.step);
+        if !(self.from.is_finite() && self.to.is_finite() && self.step.is_finite()) {
+            return Err(FneError::setting(
+                "--angles",
+                format!("{s}: the angles must be finite"),
+            ));
+        }
+        if self.to < self.from {
+            return Err(FneError::setting(
+                "--angles",
+                format!("{s}: the range is empty (TO < FROM)"),
+            ));
+        }
+        if self.step <= 0.0 {
+            return Err(FneError::setting(
+                "--angles",
+                format!("{s}: the step must be > 0"),
+            ));
+        }
+        if (self.to - self.from) / self.step > 1e6 {
+            return Err(FneError::setting(
+                "--angles",
+                format!("{s}: more than 10^6 angles"),
+            ));
+        }
+        Ok(())
+    }
+
+    /// The angles, in degrees.
+    pub fn angles(&self) -> Vec<f64> {
+        let n = ((self.to - self.from) / self.step + 1e-9).floor() as usize;
+        (0..=n).map(|k| self.from + k as f64 * self.step).collect()
+    }
+}
+
+/// The shear in the loading axes under which a threshold is taken (see the module docs).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub enum SectionShear {
+    /// σ12 = 0 in the loading axes: principal axes at θ (the yield surface, Mohr–Coulomb).
+    Zero,
+    /// σ12 / p fixed to this value in the loading axes (what `fne threshold` does with a
+    /// target that fixes the shear).
+    Fixed(f64),
+    /// The shear free: the support function of the polygon.
+    Free,
+}
+
+/// One support LP: the point of `S` farthest along its normal.
+#[derive(Debug, Clone, Serialize)]
+pub struct SupportPoint {
+    /// Polar angle of the normal n in the (X, Y) plane, degrees in [0, 360).
+    pub normal_deg: f64,
+    /// X = (σxx − σyy)/(σxx + σyy) of the LP's network.
+    pub x: f64,
+    /// Y = 2σxy/(σxx + σyy) of the LP's network.
+    pub y: f64,
+    /// n · (X, Y): the support value of `S` along n (to the LP tolerance).
+    pub value: f64,
+    /// clarabel's status (Solved or AlmostSolved; anything else is an error).
+    pub status: LpStatus,
+    /// Interior-point iterations.
+    pub iterations: u32,
+    /// The LP's force network (a point of the optimal face), in force units.
+    #[serde(skip)]
+    pub forces: Vec<f64>,
+}
+
+/// The failure threshold at one loading angle, from the polygon.
+#[derive(Debug, Clone, Serialize)]
+pub struct AngleRow {
+    /// Loading angle θ, degrees from the packing's x axis.
+    pub theta_deg: f64,
+    /// Upper threshold τ_max(θ), or None if no network carries the load at this angle.
+    pub tau_max: Option<f64>,
+    /// Lower threshold τ_min(θ), or None.
+    pub tau_min: Option<f64>,
+    /// arcsin τ_max, degrees (Mohr–Coulomb for [`SectionShear::Zero`]).
+    pub phi_plus_deg: Option<f64>,
+    /// arcsin(−τ_min), degrees.
+    pub phi_minus_deg: Option<f64>,
+    /// The worst status of the support LPs that define the two ends ("Solved",
+    /// "AlmostSolved"), or "Infeasible" when the line misses the polygon.
+    pub status: String,
+}
+
+/// Min, max and mean of a quantity over the sampled angles.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct Stats {
+    /// Smallest value.
+    pub min: f64,
+    /// Largest value.
+    pub max: f64,
+    /// Arithmetic mean over the angles.
+    pub mean: f64,
+}
+
+impl Stats {
+    fn of(v: impl IntoIterator<Item = f64>) -> Option<Stats> {
+        let (mut n, mut s, mut lo, mut hi) = (0usize, 0.0, f64::INFINITY, f64::NEG_INFINITY);
+        for x in v {
+            n += 1;
+            s += x;
+            lo = lo.min(x);
+            hi = hi.max(x);
+        }
+        (n > 0).then(|| Stats {
+            min: lo,
+            max: hi,
+            mean: s / n as f64,
+        })
+    }
+}
+
+/// The extremes of τ_c(θ) over all θ (zero shear, exact from the polygon), when the
+/// isotropic load is strictly inside `S`.
+#[derive(Debug, Clone, Serialize)]
+pub struct Extremes {
+    /// The weakest loading angle θ_w in [0, 180) degrees: the nearest edge of `S`.
+    pub weakest_deg: f64,
+    /// τ_c(θ_w) = min over θ of τ_max(θ): the distance from the origin to that edge.
+    pub tau_c_min: f64,
+    /// arcsin τ_c_min, degrees.
+    pub phi_min_deg: f64,
+    /// The strongest loading angle θ_s in [0, 180): the farthest vertex of `S`.
+    pub strongest_deg: f64,
+    /// τ_c(θ_s) = max over θ of τ_max(θ).
+    pub tau_c_max: f64,
+    /// arcsin τ_c_max, degrees.
+    pub phi_max_deg: f64,
+    /// (τ_c_max − τ_c_min)/(τ_c_max + τ_c_min): 0 for a circle.
+    pub anisotropy: f64,
+    /// 2 |⟨τ_c(θ) e^{2iθ}⟩| / ⟨τ_c(θ)⟩ over θ (3600 angles): the surface's two-fold
+    /// (fabric-like) harmonic; 0 for the lattice's six-fold surface.
+    pub harmonic2: f64,
+    /// The direction of that harmonic's maximum, degrees in [0, 180).
+    pub harmonic2_deg: f64,
+    /// A network carrying τ_c_min at θ_w with zero shear (a convex combination of the two
+    /// support networks of the edge), force units.
+    #[serde(skip)]
+    pub weakest_forces: Vec<f64>,
+    /// A network carrying τ_c_max at θ_s (the vertex's support network), force units.
+    #[serde(skip)]
+    pub strongest_forces: Vec<f64>,
+}
+
+/// Contact-orientation anisotropy of the packing (interparticle contacts only).
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct Fabric {
+    /// 2 |⟨e^{2iα}⟩| over contact directions α: the deviator of the fabric tensor, 0 for an
+    /// isotropic (or six-fold) network.
+    pub anisotropy: f64,
+    /// The fabric's major direction, degrees in [0, 180).
+    pub angle_deg: f64,
+}
+
+/// Result of [`yield_surface`].
+#[derive(Debug, Clone, Serialize)]
+pub struct YieldSurface {
+    /// Name of the packing.
+    pub scene: String,
+    /// Number of contact forces.
+    pub n_forces: usize,
+    /// Number of particles.
+    pub n_particles: usize,
+    /// The fixed pressure p = (σxx + σyy)/2, stress units.
+    pub pressure: f64,
+    /// The target's fixed shear σ12 (in its axes), if any; the surface itself keeps only p.
+    pub target_shear: Option<f64>,
+    /// Force unit of the network, force units.
+    pub force_unit: f64,
+    /// Equality rows handed to the LPs (independent subset).
+    pub n_equalities_independent: usize,
+    /// Every support LP solved, in order of its normal's angle (in polygon.csv, not in
+    /// summary.json).
+    #[serde(skip)]
+    pub support: Vec<SupportPoint>,
+    /// The polygon `S`: indices into `support`, counter-clockwise, repeats removed.
+    pub hull: Vec<usize>,
+    /// Largest amount by which a support LP along a certified edge's normal went beyond the
+    /// edge (≤ `edge_tol`), units of X, Y.
+    pub max_edge_excess: f64,
+    /// Number of recursion rounds.
+    pub rounds: usize,
+    /// The exact extremes (None if the isotropic load is not strictly inside `S`).
+    pub extremes: Option<Extremes>,
+    /// Contact-orientation anisotropy.
+    pub fabric: Fabric,
+    /// The settings used.
+    pub settings: YieldSettings,
+}
+
+/// The support-LP problem: the network without anisotropy and shear rows and the two linear
+/// functionals X(f), Y(f).
+struct Problem {
+    base: LinearProgram,
+    gx: Vec<(usize, f64)>,
+    gy: Vec<(usize, f64)>,
+}
+
+impl Problem {
+    fn solve(&self, normal_rad: f64) -> Result<SupportPoint> {
+        let (s, c) = normal_rad.sin_cos();
+        let mut lp = self.base.clone();
+        for &(k, g) in &self.gx {
+            lp.objective[k] -= c * g;
+        }
+        for &(k, g) in &self.gy {
+            lp.objective[k] -= s * g;
+        }
+        let sol = lp.solve()?;
+        match sol.outcome() {
+            LpOutcome::Optimal => {}
+            LpOutcome::Infeasible => {
+                return Err(FneError::Infeasible(
+                    "no repulsive force network carries the pressure on this packing".into(),
+                ))
+            }
+            LpOutcome::Unbounded => {
+                return Err(FneError::Unbounded(
+                    "a support LP of the yield surface is unbounded: the pressure row does not fix the force scale".into(),
+                ))
+            }
+            LpOutcome::Failed => {
+                return Err(FneError::Solver {
+                    problem: format!(
+                        "yield surface (support LP at {:.6} deg)",
+                        normal_rad.to_degrees()
+                    ),
+                    status: sol.status.to_string(),
+                })
+            }
+        }
+        let f = sol.x;
+        let x: f64 = self.gx.iter().map(|&(k, g)| g * f[k]).sum();
+        let y: f64 = self.gy.iter().map(|&(k, g)| g * f[k]).sum();
+        Ok(SupportPoint {
+            normal_deg: normal_rad.to_degrees().rem_euclid(360.0),
+            x,
+            y,
+            value: c * x + s * y,
+            status: sol.status,
+            iterations: sol.iterations,
+            forces: f,
+        })
+    }
+}
+
+/// The packing's pressure, its fixed shear and its stress volume; errors for anything but a
+/// 2D stress target with a pressure.
+fn pressure_target(p: &Packing) -> Result<(f64, Option<f64>)> {
+    if p.dimension != 2 {
+        return Err(FneError::setting(
+            "geometry",
+            format!(
+                "the yield surface needs a 2D packing with a stress target (pressure), this one has d = {}",
+                p.dimension
+            ),
+        ));
+    }
+    match &p.target {
+        TargetSpec::Stress {
+            pressure: Some(pr),
+            shear,
+            ..
+        } => Ok((*pr, *shear)),
+        _ => Err(FneError::setting(
+            "target",
+            "the yield surface needs a stress target with a pressure (type \"stress\")",
+        )),
+    }
+}
+
+/// A copy of the packing whose stress target keeps only the pressure (and volume), axes at 0.
+fn pressure_only(p: &Packing) -> Packing {
+    let mut q = p.clone();
+    if let TargetSpec::Stress {
+        anisotropy,
+        shear,
+        angle_deg,
+        ..
+    } = &mut q.target
+    {
+        *anisotropy = None;
+        *shear = None;
+        *angle_deg = Some(0.0);
+    }
+    q
+}
+
+fn fabric(p: &Packing) -> Fabric {
+    let (mut c, mut s, mut n) = (0.0, 0.0, 0usize);
+    for k in &p.contacts {
+        if matches!(k.kind, ContactKind::Interparticle { .. }) && k.direction.len() == 2 {
+            let a = 2.0 * k.direction[1].atan2(k.direction[0]);
+            c += a.cos();
+            s += a.sin();
+            n += 1;
+        }
+    }
+    if n == 0 {
+        return Fabric {
+            anisotropy: 0.0,
+            angle_deg: 0.0,
+        };
+    }
+    let (c, s) = (c / n as f64, s / n as f64);
+    Fabric {
+        anisotropy: 2.0 * c.hypot(s),
+        angle_deg: (0.5 * s.atan2(c).to_degrees()).rem_euclid(180.0),
+    }
+}
+
+/// The yield surface of a 2D packing with a stress target (only its pressure is kept): the
+/// polygon `S` of carried deviatoric stresses by recursive support LPs (module docs).
+///
+/// Errors: invalid settings, not 2D or no pressure ([`FneError::Setting`]), no repulsive
+/// network at this pressure ([`FneError::Infeasible`]), a failed LP or more than
+/// `max_lps` LPs.
+pub fn yield_surface(p: &Packing, settings: &YieldSettings) -> Result<YieldSurface> {
+    settings.validate()?;
+    let (pressure, target_shear) = pressure_target(p)?;
+    let q = pressure_only(p);
+    let net = ForceNetwork::from_packing(&q)?;
+    let volume = match &q.target {
+        TargetSpec::Stress { volume, .. } => volume.or(q.box_volume()),
+        _ => None,
+    }
+    .ok_or_else(|| {
+        FneError::setting(
+            "target.volume",
+            "a stress target needs a volume or a periodic box",
+        )
+    })?;
+    let rows = StressRows::new(2, volume, 0.0);
+    let scaled = |comp| -> Vec<(usize, f64)> {
+        rows.coefficients(comp, &q)
+            .into_iter()
+            .map(|(k, g)| (k, g / pressure))
+            .collect()
+    };
+    let (eq, eq_rhs) = lp_equalities(&net, settings.rank_rtol)?;
+    let n = net.n_forces();
+    let mut base = LinearProgram::new(n);
+    base.tolerance = Some(settings.lp_tolerance);
+    for (row, r) in eq.iter().zip(&eq_rhs) {
+        base.add_eq(row.clone(), *r);
+    }
+    for i in 0..n {
+        base.add_le(vec![(i, -1.0)], 0.0);
+    }
+    for g in &net.inequalities {
+        base.add_le(g.coeffs.clone(), g.upper);
+    }
+    let problem = Problem {
+        base,
+        gx: scaled(StressComponent::Anisotropy),
+        gy: scaled(StressComponent::Shear),
+    };
+    let (support, hull, max_edge_excess, rounds) = refine(&problem, settings)?;
+    let vertices: Vec<[f64; 2]> = hull.iter().map(|&i| [support[i].x, support[i].y]).collect();
+    let extremes = extremes(&support, &hull, &vertices);
+    Ok(YieldSurface {
+        scene: p.name.clone(),
+        n_forces: n,
+        n_particles: net.n_particles,
+        pressure,
+        target_shear,
+        force_unit: net.force_unit,
+        n_equalities_independent: eq.len(),
+        support,
+        hull,
+        max_edge_excess,
+        rounds,
+        extremes,
+        fabric: fabric(p),
+        settings: *settings,
+    })
+}
+
+type Refined = (Vec<SupportPoint>, Vec<usize>, f64, usize);
+
+/// The recursion of the module docs. Returns the support points (sorted by normal), the hull
+/// indices, the largest certified excess and the number of rounds.
+fn refine(problem: &Problem, s: &YieldSettings) -> Result<Refined> {
+    let m = s.initial_directions;
+    let two_pi = std::f64::consts::TAU;
+    let first: Vec<f64> = (0..m).map(|k| two_pi * k as f64 / m as f64).collect();
+    let mut ring: Vec<(f64, SupportPoint)> = first
+        .par_iter()
+        .map(|&a| problem.solve(a).map(|p| (a, p)))
+        .collect::<Result<Vec<_>>>()?;
+    // done[i]: the segment from ring[i] to ring[i + 1] is certified.
+    let mut done = vec![false; ring.len()];
+    let mut n_lps = ring.len();
+    let mut excess_max: f64 = 0.0;
+    let mut rounds = 1;
+    let min_gap = s.min_gap_deg.to_radians();
+    loop {
+        let len = ring.len();
+        let mut queries: Vec<(usize, f64, [f64; 2])> = Vec::new();
+        for i in 0..len {
+            if done[i] {
+                continue;
+            }
+            let j = (i + 1) % len;
+            let (a0, pa) = (&ring[i].0, &ring[i].1);
+            let a1 = if j == 0 { ring[0].0 + two_pi } else { ring[j].0 };
+            let pb = &ring[j].1;
+            let (va, vb) = ([pa.x, pa.y], [pb.x, pb.y]);
+            let close = (va[0] - vb[0]).hypot(va[1] - vb[1]) <= s.edge_tol;
+            let normal = polygon::outward_normal(va, vb);
+            match normal {
+                Some(nm) if !close && a1 - a0 > min_gap => {
+                    let mut ang = nm[1].atan2(nm[0]);
+                    while ang < *a0 {
+                        ang += two_pi;
+                    }
+                    if ang < a1 {
+                        queries.push((i, ang, nm));
+                    } else {
+                        done[i] = true;
+                    }
+                }
+                _ => done[i] = true,
+            }
+        }
+        if queries.is_empty() {
+            break;
+        }
+        n_lps += queries.len();
+        if n_lps > s.max_lps {
+            return Err(FneError::Numerical {
+                stage: "yield surface".into(),
+                detail: format!(
+                    "more than max_lps = {} support LPs; raise edge_tol or max_lps",
+                    s.max_lps
+                ),
+            });
+        }
+        rounds += 1;
+        let solved: Vec<SupportPoint> = queries
+            .par_iter()
+            .map(|&(_, ang, _)| problem.solve(ang))
+            .collect::<Result<Vec<_>>>()?;
+        let mut insert: Vec<Option<(f64, SupportPoint)>> = (0..len).map(|_| None).collect();
+        for ((i, ang, nm), sp) in queries.into_iter().zip(solved) {
+            let pa = &ring[i].1;
+            let excess = nm[0] * (sp.x - pa.x) + nm[1] * (sp.y - pa.y);
+            if excess <= s.edge_tol {
+                done[i] = true;
+                excess_max = excess_max.max(excess);
+            } else {
+                insert[i] = Some((ang.rem_euclid(two_pi), sp));
+            }
+        }
+        let mut next = Vec::with_capacity(len * 2);
+        let mut next_done = Vec::with_capacity(len * 2);
+        for (i, (item, new)) in ring.into_iter().zip(insert).enumerate() {
+            next.push(item);
+            match new {
+                Some(p) => {
+                    next_done.push(false);
+                    next.push(p);
+                    next_done.push(false);
+                }
+                None => next_done.push(done[i]),
+            }
+        }
+        // An insertion after the last point may wrap below the first angle.
+        let mut order: Vec<usize> = (0..next.len()).collect();
+        order.sort_by(|&a, &b| next[a].0.total_cmp(&next[b].0));
+        if order.iter().enumerate().any(|(k, &o)| k != o) {
+            let mut taken: Vec<Option<(f64, SupportPoint)>> = next.into_iter().map(Some).collect();
+            let d2: Vec<bool> = order.iter().map(|&o| next_done[o]).collect();
+            next = order.iter().filter_map(|&o| taken[o].take()).collect();
+            next_done = d2;
+        }
+        ring = next;
+        done = next_done;
+    }
+    let support: Vec<SupportPoint> = ring.into_iter().map(|(_, p)| p).collect();
+    let pts: Vec<[f64; 2]> = support.iter().map(|p| [p.x, p.y]).collect();
+    let hull = polygon::convex_hull(&pts);
+    Ok((support, hull, excess_max, rounds))
+}
+
+fn extremes(support: &[SupportPoint], hull: &[usize], v: &[[f64; 2]]) -> Option<Extremes> {
+    let ((h, edge), (r, far)) = polygon::radial_extremes(v)?;
+    let n = v.len();
+    let (a, b) = (v[edge], v[(edge + 1) % n]);
+    let m = polygon::outward_normal(a, b)?;
+    let foot = [h * m[0], h * m[1]];
+    let w = polygon::segment_weight(a, b, foot);
+    let (fa, fb) = (&support[hull[edge]].forces, &support[hull[(edge + 1) % n]].forces);
+    let weakest_forces: Vec<f64> = fa
+        .iter()
+        .zip(fb)
+        .map(|(x, y)| w * x + (1.0 - w) * y)
+        .collect();
+    let half_deg = |x: f64, y: f64| (0.5 * y.atan2(x).to_degrees()).rem_euclid(180.0);
+    // Two-fold harmonic of tau_c over theta.
+    let k = 3600;
+    let (mut c0, mut c2, mut s2) = (0.0, 0.0, 0.0);
+    for i in 0..k {
+        let th = std::f64::consts::PI * i as f64 / k as f64;
+        let d = [(2.0 * th).cos(), (2.0 * th).sin()];
+        let t = polygon::chord(v, [0.0, 0.0], d).map(|c| c.hi).unwrap_or(0.0);
+        c0 += t;
+        c2 += t * d[0];
+        s2 += t * d[1];
+    }
+    Some(Extremes {
+        weakest_deg: half_deg(m[0], m[1]),
+        tau_c_min: h,
+        phi_min_deg: h.clamp(-1.0, 1.0).asin().to_degrees(),
+        strongest_deg: half_deg(v[far][0], v[far][1]),
+        tau_c_max: r,
+        phi_max_deg: r.clamp(-1.0, 1.0).asin().to_degrees(),
+        anisotropy: (r - h) / (r + h),
+        harmonic2: 2.0 * c2.hypot(s2) / c0,
+        harmonic2_deg: half_deg(c2, s2),
+        weakest_forces,
+        strongest_forces: support[hull[far]].forces.clone(),
+    })
+}
+
+fn worst(a: LpStatus, b: LpStatus) -> LpStatus {
+    if a == LpStatus::Solved {
+        b
+    } else {
+        a
+    }
+}
+
+impl YieldSurface {
+    /// The polygon's vertices `[X, Y]`, counter-clockwise.
+    pub fn vertices(&self) -> Vec<[f64; 2]> {
+        self.hull
+            .iter()
+            .map(|&i| [self.support[i].x, self.support[i].y])
+            .collect()
+    }
+
+    /// The thresholds `(τ_min, τ_max)` at loading angle `theta_deg` with the shear in the
+    /// loading axes as `shear` says, and the worst LP status of the edges that bound them;
+    /// None when no network carries the load at this angle (the line misses `S`).
+    pub fn section(&self, theta_deg: f64, shear: SectionShear) -> Option<(f64, f64, LpStatus)> {
+        let v = self.vertices();
+        let t = (2.0 * theta_deg).to_radians();
+        let d = [t.cos(), t.sin()];
+        let status_of = |edge: usize| {
+            if edge == usize::MAX || self.hull.is_empty() {
+                return self
+                    .support
+                    .iter()
+                    .fold(LpStatus::Solved, |a, p| worst(a, p.status));
+            }
+            let n = self.hull.len();
+            worst(
+                self.support[self.hull[edge]].status,
+                self.support[self.hull[(edge + 1) % n]].status,
+            )
+        };
+        let offset = match shear {
+            SectionShear::Zero => 0.0,
+            SectionShear::Fixed(s) => s,
+            SectionShear::Free => {
+                let (hi, i) = polygon::support(&v, d);
+                let (lo, j) = polygon::support(&v, [-d[0], -d[1]]);
+                let st = worst(
+                    self.support[self.hull[i]].status,
+                    self.support[self.hull[j]].status,
+                );
+                return Some((-lo, hi, st));
+            }
+        };
+        let base = [-d[1] * offset, d[0] * offset];
+        let c = polygon::chord(&v, base, d)?;
+        Some((c.lo, c.hi, worst(status_of(c.lo_edge), status_of(c.hi_edge))))
+    }
+
+    /// One row per angle of `angles` (degrees), with the shear convention `shear`.
+    pub fn rows(&self, angles: &[f64], shear: SectionShear) -> Vec<AngleRow> {
+        let asin = |t: f64| t.clamp(-1.0, 1.0).asin().to_degrees();
+        angles
+            .iter()
+            .map(|&th| match self.section(th, shear) {
+                Some((lo, hi, st)) => AngleRow {
+                    theta_deg: th,
+                    tau_max: Some(hi),
+                    tau_min: Some(lo),
+                    phi_plus_deg: Some(asin(hi)),
+                    phi_minus_deg: Some(asin(-lo)),
+                    status: st.to_string(),
+                },
+                None => AngleRow {
+                    theta_deg: th,
+                    tau_max: None,
+                    tau_min: None,
+                    phi_plus_deg: None,
+                    phi_minus_deg: None,
+                    status: "Infeasible".into(),
+                },
+            })
+            .collect()
+    }
+}
+
+/// φ+ and φ− statistics over the rows (feasible angles only), degrees.
+pub fn phi_stats(rows: &[AngleRow]) -> (Option<Stats>, Option<Stats>) {
+    (
+        Stats::of(rows.iter().filter_map(|r| r.phi_plus_deg)),
+        Stats::of(rows.iter().filter_map(|r| r.phi_minus_deg)),
+    )
+}
+
+/// The lattice's closed form (docs/threshold.md) as a yield surface: τ_c(θ) of a perfect
+/// triangular lattice whose bonds lie at `lattice_deg + 0, 60, 120` degrees, with zero shear
+/// in the loading axes: `(τ_min, τ_max)` = [`crate::studies::threshold::triangular_lattice_thresholds`]
+/// at `θ − lattice_deg`.
+pub fn lattice_closed_form(theta_deg: f64, lattice_deg: f64) -> (f64, f64) {
+    crate::studies::threshold::triangular_lattice_thresholds(theta_deg - lattice_deg)
+}
+
+#[cfg(test)]
+mod tests;
