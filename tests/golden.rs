@@ -395,6 +395,19 @@ fn cases() -> Vec<Case> {
                 "$R/threshold-jammed",
             ],
         ),
+        // Yield surface of the diluted lattice (every 5 degrees).
+        case(
+            "yield-diluted",
+            &[
+                "yield",
+                "geometries/diluted-16x16.json",
+                "--angles",
+                "0:180:5",
+                "--quiet",
+                "--out",
+                "$R/yield-diluted",
+            ],
+        ),
         // Scan on a small lattice (adaptive and fixed windows).
         case(
             "scan",

@@ -49,6 +49,18 @@ pub(crate) enum PlotFigure {
         #[arg(long, default_value = "")]
         title: String,
     },
+    /// The yield surface in the (sxx - syy, 2 sxy)/(sxx + syy) plane (from a `fne yield`
+    /// output directory).
+    Yield {
+        dir: PathBuf,
+        #[arg(long)]
+        out: PathBuf,
+        /// Overlay the perfect triangular lattice's closed form (bonds at 0, 60, 120 deg).
+        #[arg(long)]
+        lattice: bool,
+        #[arg(long, default_value = "")]
+        title: String,
+    },
     /// A force network drawn on its 2D packing (line width proportional to force).
     Network {
         geometry: PathBuf,
@@ -148,6 +160,18 @@ fn plot(figure: PlotFigure, quiet: bool) -> fne::Result<()> {
         PlotFigure::Omega { dir, out, title } => {
             figures::save(
                 &figures::omega_figure(&dir.join("omega.csv"), &title)?,
+                &out,
+            )?;
+            out
+        }
+        PlotFigure::Yield {
+            dir,
+            out,
+            lattice,
+            title,
+        } => {
+            figures::save(
+                &figures::yield_figure(&dir.join("yield.csv"), &title, lattice)?,
                 &out,
             )?;
             out

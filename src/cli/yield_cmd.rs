@@ -36,6 +36,10 @@ pub(crate) struct YieldArgs {
     /// A segment of the polygon is an edge when no support point lies farther beyond it.
     #[arg(long, default_value_t = ys::DEFAULT_EDGE_TOL)]
     edge_tol: f64,
+    /// Resolve the whole polygon (every vertex), not only what the angles and the extremes
+    /// need.
+    #[arg(long)]
+    full: bool,
     /// Write yield.csv, polygon.csv, extremal-*.csv, summary.json (ensemble: ensemble.csv,
     /// yield-mean.csv, summary.json) here.
     #[arg(long)]
@@ -130,27 +134,44 @@ pub(crate) fn run(args: YieldArgs) -> fne::Result<()> {
     }
     let path = &args.geometry[0];
     let packing = Packing::load(path)?;
-    let surface = ys::yield_surface(&packing, &settings)?;
     let shear = match args.shear {
         ShearArg::Zero => ys::SectionShear::Zero,
-        ShearArg::Target => match surface.target_shear {
-            Some(s) => ys::SectionShear::Fixed(s / surface.pressure),
+        ShearArg::Target => match ys::target_shear(&packing)? {
+            Some(s) => ys::SectionShear::Fixed(s),
             None => ys::SectionShear::Free,
         },
     };
+    let need = if args.full {
+        ys::Need::Full
+    } else {
+        ys::Need::Angles {
+            angles: angles.clone(),
+            shear,
+        }
+    };
+    let surface = ys::yield_surface(&packing, &need, &settings)?;
     let rows = surface.rows(&angles, shear);
     let secs = t0.elapsed().as_secs_f64();
     let (pp, pm) = ys::phi_stats(&rows);
     say!(
-        "{}: {} forces, {} particles, pressure {}; {} support LPs in {} rounds, polygon of {} vertices (max edge excess {:.1e}); {} angles",
+        "{}: {} forces, {} particles, pressure {}; {} support LPs in {} rounds ({} segments settled without an LP), polygon of {} vertices (max edge excess {:.1e}{}); {} angles",
         surface.scene,
         surface.n_forces,
         surface.n_particles,
         surface.pressure,
         surface.support.len(),
         surface.rounds,
+        surface.settled_by_depth,
         surface.hull.len(),
         surface.max_edge_excess,
+        if surface.full {
+            String::new()
+        } else {
+            format!(
+                ", resolved where needed; largest unresolved depth {:.1e}",
+                surface.max_unresolved_depth
+            )
+        },
         rows.len()
     );
     if let (Some(pp), Some(pm)) = (pp, pm) {

@@ -2,7 +2,7 @@
 //! 1..20"`, `"diluted --n 16 --dilution 0.1 --seed 1..20"`) or a list of files, each reduced
 //! to its friction-angle summary, and the mean and spread over the ensemble.
 
-use super::{phi_stats, yield_surface, AngleRow, Fabric, SectionShear, Stats, YieldSettings};
+use super::{phi_stats, yield_surface, AngleRow, Fabric, Need, SectionShear, Stats, YieldSettings};
 use crate::error::{FneError, Result};
 use crate::geometry::generate::jammed::{jammed, Density, JammedSettings, RadiusLaw};
 use crate::geometry::{generate, Packing};
@@ -67,7 +67,10 @@ impl EnsembleSpec {
             return Err(spec_error(spec, "empty generator spec"));
         };
         if rest.len() % 2 != 0 {
-            return Err(spec_error(spec, "expected --option VALUE pairs after the generator"));
+            return Err(spec_error(
+                spec,
+                "expected --option VALUE pairs after the generator",
+            ));
         }
         let mut opts: Vec<(&str, &str)> = Vec::new();
         for pair in rest.chunks(2) {
@@ -122,7 +125,8 @@ impl EnsembleSpec {
                 Ok(EnsembleSpec::Jammed { settings: s, seeds })
             }
             _ => {
-                let d = get("--dilution").ok_or_else(|| spec_error(spec, "--dilution is missing"))?;
+                let d =
+                    get("--dilution").ok_or_else(|| spec_error(spec, "--dilution is missing"))?;
                 let dilution = float("--dilution", d)?;
                 if !(0.0..1.0 / 3.0).contains(&dilution) {
                     return Err(spec_error(spec, "--dilution must be in [0, 1/3)"));
@@ -138,9 +142,7 @@ impl EnsembleSpec {
     /// Number of packings.
     pub fn len(&self) -> usize {
         match self {
-            EnsembleSpec::Jammed { seeds, .. } | EnsembleSpec::Diluted { seeds, .. } => {
-                seeds.len()
-            }
+            EnsembleSpec::Jammed { seeds, .. } | EnsembleSpec::Diluted { seeds, .. } => seeds.len(),
             EnsembleSpec::Files(f) => f.len(),
         }
     }
@@ -158,7 +160,10 @@ impl EnsembleSpec {
                 s.seed = seeds[k];
                 let j = jammed(&s)?;
                 let label = format!("seed {}", seeds[k]);
-                Ok((label.clone(), Packing::from_file(j.file, Path::new(&label))?))
+                Ok((
+                    label.clone(),
+                    Packing::from_file(j.file, Path::new(&label))?,
+                ))
             }
             EnsembleSpec::Diluted { n, dilution, seeds } => {
                 let f = generate::diluted::disordered(*n, seeds[k], *dilution)?;
@@ -304,7 +309,11 @@ pub fn ensemble_yield(
     for k in 0..spec.len() {
         let (label, p) = spec.packing(k)?;
         let ctx = |e: FneError| FneError::setting("--ensemble", format!("packing {label}: {e}"));
-        let s = yield_surface(&p, settings).map_err(ctx)?;
+        let need = Need::Angles {
+            angles: angles.to_vec(),
+            shear: SectionShear::Zero,
+        };
+        let s = yield_surface(&p, &need, settings).map_err(ctx)?;
         let rows = s.rows(angles, SectionShear::Zero);
         let (pp, pm) = phi_stats(&rows);
         let (Some(pp), Some(pm), Some(ex)) = (pp, pm, s.extremes.as_ref()) else {

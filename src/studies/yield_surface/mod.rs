@@ -44,7 +44,9 @@
 
 mod ensemble;
 mod output;
+mod polish;
 mod polygon;
+mod refine;
 
 pub use ensemble::{ensemble_yield, EnsembleMember, EnsembleSpec, EnsembleSummary, YieldEnsemble};
 pub use output::{
@@ -57,11 +59,13 @@ use crate::error::{FneError, Result};
 use crate::geometry::{ContactKind, Packing, TargetSpec};
 use crate::lp::interior::lp_equalities;
 use crate::lp::{LinearProgram, LpOutcome, LpStatus};
-use rayon::prelude::*;
 use serde::Serialize;
 
 /// Default [`YieldSettings::lp_tolerance`].
 pub const DEFAULT_LP_TOLERANCE: f64 = 1e-12;
+/// Loosest tolerance a support LP that is not `Solved` at [`YieldSettings::lp_tolerance`]
+/// is repeated at (the threshold LPs' tolerance).
+pub const RETRY_LP_TOLERANCE: f64 = 1e-10;
 /// Default [`YieldSettings::rank_rtol`].
 pub const DEFAULT_RANK_RTOL: f64 = 1e-10;
 /// Default [`YieldSettings::edge_tol`].
@@ -245,6 +249,22 @@ pub enum SectionShear {
     Free,
 }
 
+/// What [`yield_surface`] must resolve exactly.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Need {
+    /// The whole polygon: every vertex of `S` to `edge_tol`.
+    Full,
+    /// The thresholds at these loading angles (degrees) with this shear convention, and
+    /// the extremes of τ_c; elsewhere the polygon may stay a chord inside `S` (a free shear
+    /// resolves everything).
+    Angles {
+        /// Loading angles θ, degrees.
+        angles: Vec<f64>,
+        /// The shear convention of the thresholds.
+        shear: SectionShear,
+    },
+}
+
 /// One support LP: the point of `S` farthest along its normal.
 #[derive(Debug, Clone, Serialize)]
 pub struct SupportPoint {
@@ -256,6 +276,12 @@ pub struct SupportPoint {
     pub y: f64,
     /// n · (X, Y): the support value of `S` along n (to the LP tolerance).
     pub value: f64,
+    /// The support value the polygon's certificates use: `value` for a polished point
+    /// (exact), else the LP's dual bound.
+    pub bound: f64,
+    /// Whether the point was polished onto its optimal face (module `polish`: exact to
+    /// round-off); else it is the LP's point, accurate to the LP tolerance.
+    pub polished: bool,
     /// clarabel's status (Solved or AlmostSolved; anything else is an error).
     pub status: LpStatus,
     /// Interior-point iterations.
@@ -329,8 +355,9 @@ pub struct Extremes {
     pub phi_max_deg: f64,
     /// (τ_c_max − τ_c_min)/(τ_c_max + τ_c_min): 0 for a circle.
     pub anisotropy: f64,
-    /// 2 |⟨τ_c(θ) e^{2iθ}⟩| / ⟨τ_c(θ)⟩ over θ (3600 angles): the surface's two-fold
-    /// (fabric-like) harmonic; 0 for the lattice's six-fold surface.
+    /// 2 |⟨τ_c(θ) e^{2iθ}⟩| / ⟨τ_c(θ)⟩ over θ (the needed angles, or 3600 angles in
+    /// [0, 180) for a full surface): the surface's two-fold (fabric-like) harmonic; 0 for
+    /// the lattice's six-fold surface.
     pub harmonic2: f64,
     /// The direction of that harmonic's maximum, degrees in [0, 180).
     pub harmonic2_deg: f64,
@@ -381,6 +408,14 @@ pub struct YieldSurface {
     pub max_edge_excess: f64,
     /// Number of recursion rounds.
     pub rounds: usize,
+    /// Whether the whole boundary is resolved ([`Need::Full`], or a free shear); else only
+    /// what the needed angles and the extremes use.
+    pub full: bool,
+    /// Largest depth (units of X, Y) of a stretch of boundary left as a chord because no
+    /// needed angle or extreme lies there; 0 when `full`.
+    pub max_unresolved_depth: f64,
+    /// Segments settled by the depth bound of their uncertainty triangle, without an LP.
+    pub settled_by_depth: usize,
     /// The exact extremes (None if the isotropic load is not strictly inside `S`).
     pub extremes: Option<Extremes>,
     /// Contact-orientation anisotropy.
@@ -392,6 +427,7 @@ pub struct YieldSurface {
 /// The support-LP problem: the network without anisotropy and shear rows and the two linear
 /// functionals X(f), Y(f).
 struct Problem {
+    net: ForceNetwork,
     base: LinearProgram,
     gx: Vec<(usize, f64)>,
     gy: Vec<(usize, f64)>,
@@ -407,7 +443,19 @@ impl Problem {
         for &(k, g) in &self.gy {
             lp.objective[k] -= s * g;
         }
-        let sol = lp.solve()?;
+        // clarabel's `AlmostSolved` (its reduced tolerances, 5e-5) was measured off by up to
+        // 3e-7 in the support value, with a dual bound no better: such a solve is repeated
+        // at looser tolerances (10x each, down to RETRY_LP_TOLERANCE) until one is Solved.
+        let mut sol = lp.solve()?;
+        let mut tol = self.base.tolerance.unwrap_or(RETRY_LP_TOLERANCE);
+        while sol.status != LpStatus::Solved && tol < RETRY_LP_TOLERANCE {
+            tol = (tol * 10.0).min(RETRY_LP_TOLERANCE);
+            lp.tolerance = Some(tol);
+            let again = lp.solve()?;
+            if again.status == LpStatus::Solved || sol.outcome() != LpOutcome::Optimal {
+                sol = again;
+            }
+        }
         match sol.outcome() {
             LpOutcome::Optimal => {}
             LpOutcome::Infeasible => {
@@ -430,14 +478,31 @@ impl Problem {
                 })
             }
         }
-        let f = sol.x;
-        let x: f64 = self.gx.iter().map(|&(k, g)| g * f[k]).sum();
-        let y: f64 = self.gy.iter().map(|&(k, g)| g * f[k]).sum();
+        let xy = |f: &[f64]| -> (f64, f64) {
+            (
+                self.gx.iter().map(|&(k, g)| g * f[k]).sum(),
+                self.gy.iter().map(|&(k, g)| g * f[k]).sum(),
+            )
+        };
+        let polished = polish::polish(&self.net, &sol.x, |f| {
+            let (x, y) = xy(f);
+            c * x + s * y
+        });
+        let is_polished = polished.is_some();
+        let f = polished.unwrap_or(sol.x);
+        let (x, y) = xy(&f);
+        let value = c * x + s * y;
         Ok(SupportPoint {
             normal_deg: normal_rad.to_degrees().rem_euclid(360.0),
             x,
             y,
-            value: c * x + s * y,
+            value,
+            bound: if is_polished {
+                value
+            } else {
+                -sol.objective_dual
+            },
+            polished: is_polished,
             status: sol.status,
             iterations: sol.iterations,
             forces: f,
@@ -468,6 +533,13 @@ fn pressure_target(p: &Packing) -> Result<(f64, Option<f64>)> {
             "the yield surface needs a stress target with a pressure (type \"stress\")",
         )),
     }
+}
+
+/// The target's fixed shear over its pressure, σ12/p (the shear `fne threshold` keeps in the
+/// loading axes), or None if the target leaves the shear free. Errors as [`yield_surface`].
+pub fn target_shear(p: &Packing) -> Result<Option<f64>> {
+    let (pr, s) = pressure_target(p)?;
+    Ok(s.map(|s| s / pr))
 }
 
 /// A copy of the packing whose stress target keeps only the pressure (and volume), axes at 0.
@@ -511,12 +583,14 @@ fn fabric(p: &Packing) -> Fabric {
 }
 
 /// The yield surface of a 2D packing with a stress target (only its pressure is kept): the
-/// polygon `S` of carried deviatoric stresses by recursive support LPs (module docs).
+/// polygon `S` of carried deviatoric stresses by recursive support LPs (module docs),
+/// resolved everywhere ([`Need::Full`]) or where the thresholds at the given angles and
+/// shear, and the extremes of τ_c, need it ([`Need::Angles`]).
 ///
 /// Errors: invalid settings, not 2D or no pressure ([`FneError::Setting`]), no repulsive
 /// network at this pressure ([`FneError::Infeasible`]), a failed LP or more than
 /// `max_lps` LPs.
-pub fn yield_surface(p: &Packing, settings: &YieldSettings) -> Result<YieldSurface> {
+pub fn yield_surface(p: &Packing, need: &Need, settings: &YieldSettings) -> Result<YieldSurface> {
     settings.validate()?;
     let (pressure, target_shear) = pressure_target(p)?;
     let q = pressure_only(p);
@@ -552,13 +626,34 @@ pub fn yield_surface(p: &Packing, settings: &YieldSettings) -> Result<YieldSurfa
         base.add_le(g.coeffs.clone(), g.upper);
     }
     let problem = Problem {
+        net: net.clone(),
         base,
         gx: scaled(StressComponent::Anisotropy),
         gy: scaled(StressComponent::Shear),
     };
-    let (support, hull, max_edge_excess, rounds) = refine(&problem, settings)?;
+    let (lines, harmonic_angles) = match need {
+        Need::Full => (refine::Need::Full, None),
+        Need::Angles { angles, shear } => match shear {
+            SectionShear::Free => (refine::Need::Full, None),
+            _ => {
+                let mut l = Vec::with_capacity(2 * angles.len());
+                for &th in angles {
+                    let t = (2.0 * th).to_radians();
+                    let d = [t.cos(), t.sin()];
+                    l.push(([0.0, 0.0], d));
+                    if let SectionShear::Fixed(c) = shear {
+                        l.push(([-d[1] * c, d[0] * c], d));
+                    }
+                }
+                (refine::Need::Lines(l), Some(angles.as_slice()))
+            }
+        },
+    };
+    let r = refine::refine(&problem, settings, &lines)?;
+    let full = matches!(lines, refine::Need::Full);
+    let (support, hull) = (r.support, r.hull);
     let vertices: Vec<[f64; 2]> = hull.iter().map(|&i| [support[i].x, support[i].y]).collect();
-    let extremes = extremes(&support, &hull, &vertices);
+    let extremes = extremes(&support, &hull, &vertices, harmonic_angles);
     Ok(YieldSurface {
         scene: p.name.clone(),
         n_forces: n,
@@ -569,129 +664,33 @@ pub fn yield_surface(p: &Packing, settings: &YieldSettings) -> Result<YieldSurfa
         n_equalities_independent: eq.len(),
         support,
         hull,
-        max_edge_excess,
-        rounds,
+        max_edge_excess: r.max_edge_excess,
+        rounds: r.rounds,
+        full,
+        max_unresolved_depth: r.max_unresolved_depth,
+        settled_by_depth: r.settled_by_depth,
         extremes,
         fabric: fabric(p),
         settings: *settings,
     })
 }
 
-type Refined = (Vec<SupportPoint>, Vec<usize>, f64, usize);
-
-/// The recursion of the module docs. Returns the support points (sorted by normal), the hull
-/// indices, the largest certified excess and the number of rounds.
-fn refine(problem: &Problem, s: &YieldSettings) -> Result<Refined> {
-    let m = s.initial_directions;
-    let two_pi = std::f64::consts::TAU;
-    let first: Vec<f64> = (0..m).map(|k| two_pi * k as f64 / m as f64).collect();
-    let mut ring: Vec<(f64, SupportPoint)> = first
-        .par_iter()
-        .map(|&a| problem.solve(a).map(|p| (a, p)))
-        .collect::<Result<Vec<_>>>()?;
-    // done[i]: the segment from ring[i] to ring[i + 1] is certified.
-    let mut done = vec![false; ring.len()];
-    let mut n_lps = ring.len();
-    let mut excess_max: f64 = 0.0;
-    let mut rounds = 1;
-    let min_gap = s.min_gap_deg.to_radians();
-    loop {
-        let len = ring.len();
-        let mut queries: Vec<(usize, f64, [f64; 2])> = Vec::new();
-        for i in 0..len {
-            if done[i] {
-                continue;
-            }
-            let j = (i + 1) % len;
-            let (a0, pa) = (&ring[i].0, &ring[i].1);
-            let a1 = if j == 0 { ring[0].0 + two_pi } else { ring[j].0 };
-            let pb = &ring[j].1;
-            let (va, vb) = ([pa.x, pa.y], [pb.x, pb.y]);
-            let close = (va[0] - vb[0]).hypot(va[1] - vb[1]) <= s.edge_tol;
-            let normal = polygon::outward_normal(va, vb);
-            match normal {
-                Some(nm) if !close && a1 - a0 > min_gap => {
-                    let mut ang = nm[1].atan2(nm[0]);
-                    while ang < *a0 {
-                        ang += two_pi;
-                    }
-                    if ang < a1 {
-                        queries.push((i, ang, nm));
-                    } else {
-                        done[i] = true;
-                    }
-                }
-                _ => done[i] = true,
-            }
-        }
-        if queries.is_empty() {
-            break;
-        }
-        n_lps += queries.len();
-        if n_lps > s.max_lps {
-            return Err(FneError::Numerical {
-                stage: "yield surface".into(),
-                detail: format!(
-                    "more than max_lps = {} support LPs; raise edge_tol or max_lps",
-                    s.max_lps
-                ),
-            });
-        }
-        rounds += 1;
-        let solved: Vec<SupportPoint> = queries
-            .par_iter()
-            .map(|&(_, ang, _)| problem.solve(ang))
-            .collect::<Result<Vec<_>>>()?;
-        let mut insert: Vec<Option<(f64, SupportPoint)>> = (0..len).map(|_| None).collect();
-        for ((i, ang, nm), sp) in queries.into_iter().zip(solved) {
-            let pa = &ring[i].1;
-            let excess = nm[0] * (sp.x - pa.x) + nm[1] * (sp.y - pa.y);
-            if excess <= s.edge_tol {
-                done[i] = true;
-                excess_max = excess_max.max(excess);
-            } else {
-                insert[i] = Some((ang.rem_euclid(two_pi), sp));
-            }
-        }
-        let mut next = Vec::with_capacity(len * 2);
-        let mut next_done = Vec::with_capacity(len * 2);
-        for (i, (item, new)) in ring.into_iter().zip(insert).enumerate() {
-            next.push(item);
-            match new {
-                Some(p) => {
-                    next_done.push(false);
-                    next.push(p);
-                    next_done.push(false);
-                }
-                None => next_done.push(done[i]),
-            }
-        }
-        // An insertion after the last point may wrap below the first angle.
-        let mut order: Vec<usize> = (0..next.len()).collect();
-        order.sort_by(|&a, &b| next[a].0.total_cmp(&next[b].0));
-        if order.iter().enumerate().any(|(k, &o)| k != o) {
-            let mut taken: Vec<Option<(f64, SupportPoint)>> = next.into_iter().map(Some).collect();
-            let d2: Vec<bool> = order.iter().map(|&o| next_done[o]).collect();
-            next = order.iter().filter_map(|&o| taken[o].take()).collect();
-            next_done = d2;
-        }
-        ring = next;
-        done = next_done;
-    }
-    let support: Vec<SupportPoint> = ring.into_iter().map(|(_, p)| p).collect();
-    let pts: Vec<[f64; 2]> = support.iter().map(|p| [p.x, p.y]).collect();
-    let hull = polygon::convex_hull(&pts);
-    Ok((support, hull, excess_max, rounds))
-}
-
-fn extremes(support: &[SupportPoint], hull: &[usize], v: &[[f64; 2]]) -> Option<Extremes> {
+fn extremes(
+    support: &[SupportPoint],
+    hull: &[usize],
+    v: &[[f64; 2]],
+    angles: Option<&[f64]>,
+) -> Option<Extremes> {
     let ((h, edge), (r, far)) = polygon::radial_extremes(v)?;
     let n = v.len();
     let (a, b) = (v[edge], v[(edge + 1) % n]);
     let m = polygon::outward_normal(a, b)?;
     let foot = [h * m[0], h * m[1]];
     let w = polygon::segment_weight(a, b, foot);
-    let (fa, fb) = (&support[hull[edge]].forces, &support[hull[(edge + 1) % n]].forces);
+    let (fa, fb) = (
+        &support[hull[edge]].forces,
+        &support[hull[(edge + 1) % n]].forces,
+    );
     let weakest_forces: Vec<f64> = fa
         .iter()
         .zip(fb)
@@ -699,12 +698,17 @@ fn extremes(support: &[SupportPoint], hull: &[usize], v: &[[f64; 2]]) -> Option<
         .collect();
     let half_deg = |x: f64, y: f64| (0.5 * y.atan2(x).to_degrees()).rem_euclid(180.0);
     // Two-fold harmonic of tau_c over theta.
-    let k = 3600;
+    let grid: Vec<f64> = match angles {
+        Some(a) => a.to_vec(),
+        None => (0..3600).map(|i| i as f64 / 20.0).collect(),
+    };
     let (mut c0, mut c2, mut s2) = (0.0, 0.0, 0.0);
-    for i in 0..k {
-        let th = std::f64::consts::PI * i as f64 / k as f64;
+    for th in grid {
+        let th = th.to_radians();
         let d = [(2.0 * th).cos(), (2.0 * th).sin()];
-        let t = polygon::chord(v, [0.0, 0.0], d).map(|c| c.hi).unwrap_or(0.0);
+        let t = polygon::chord(v, [0.0, 0.0], d)
+            .map(|c| c.hi)
+            .unwrap_or(0.0);
         c0 += t;
         c2 += t * d[0];
         s2 += t * d[1];
@@ -776,7 +780,11 @@ impl YieldSurface {
         };
         let base = [-d[1] * offset, d[0] * offset];
         let c = polygon::chord(&v, base, d)?;
-        Some((c.lo, c.hi, worst(status_of(c.lo_edge), status_of(c.hi_edge))))
+        Some((
+            c.lo,
+            c.hi,
+            worst(status_of(c.lo_edge), status_of(c.hi_edge)),
+        ))
     }
 
     /// One row per angle of `angles` (degrees), with the shear convention `shear`.

@@ -35,10 +35,11 @@ pub fn yield_csv(rows: &[AngleRow]) -> Vec<u8> {
 }
 
 /// polygon.csv: every support LP in order of its normal, `index, normal_deg, x, y, value,
-/// status, iterations, hull` (`hull` = position in the counter-clockwise polygon, empty for a
+/// bound (the support value certificates use), polished, status, iterations, hull` (`hull` = position in the counter-clockwise polygon, empty for a
 /// point inside an edge). x = (σxx − σyy)/(σxx + σyy), y = 2σxy/(σxx + σyy).
 pub fn polygon_csv(s: &YieldSurface) -> Vec<u8> {
-    let mut out = String::from("index,normal_deg,x,y,value,status,iterations,hull\n");
+    let mut out =
+        String::from("index,normal_deg,x,y,value,bound,polished,status,iterations,hull\n");
     for (i, p) in s.support.iter().enumerate() {
         let h = s
             .hull
@@ -48,8 +49,8 @@ pub fn polygon_csv(s: &YieldSurface) -> Vec<u8> {
             .unwrap_or_default();
         let _ = writeln!(
             out,
-            "{i},{:.12},{:.15e},{:.15e},{:.15e},{},{},{h}",
-            p.normal_deg, p.x, p.y, p.value, p.status, p.iterations
+            "{i},{:.12},{:.15e},{:.15e},{:.15e},{:.15e},{},{},{},{h}",
+            p.normal_deg, p.x, p.y, p.value, p.bound, p.polished, p.status, p.iterations
         );
     }
     out.into_bytes()
@@ -143,9 +144,12 @@ pub fn write_yield_outputs(
     shear: SectionShear,
 ) -> Result<Vec<&'static str>> {
     let json_path = dir.join("summary.json");
-    let json = yield_summary_json(geometry, s, rows, shear).map_err(|e| json_error(&json_path, e))?;
-    let mut files: Vec<(&'static str, Vec<u8>)> =
-        vec![("yield.csv", yield_csv(rows)), ("polygon.csv", polygon_csv(s))];
+    let json =
+        yield_summary_json(geometry, s, rows, shear).map_err(|e| json_error(&json_path, e))?;
+    let mut files: Vec<(&'static str, Vec<u8>)> = vec![
+        ("yield.csv", yield_csv(rows)),
+        ("polygon.csv", polygon_csv(s)),
+    ];
     if let Some(ex) = &s.extremes {
         files.push((
             "extremal-weakest.csv",

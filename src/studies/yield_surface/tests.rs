@@ -62,7 +62,9 @@ fn bad_settings_and_angle_ranges_are_refused_with_the_field_named() {
     assert_eq!(AngleRange::parse("0:180:1").unwrap().angles().len(), 181);
     assert_eq!(AngleRange::parse("0:1:0.1").unwrap().angles().len(), 11);
     assert_eq!(AngleRange::parse("15").unwrap().angles(), vec![15.0]);
-    for bad in ["10:0:1", "0:nan:1", "0:inf:1", "0:10:0", "0:10:-1", "a:b", "1:2:3:4"] {
+    for bad in [
+        "10:0:1", "0:nan:1", "0:inf:1", "0:10:0", "0:10:-1", "a:b", "1:2:3:4",
+    ] {
         let e = AngleRange::parse(bad).unwrap_err().to_string();
         assert!(e.contains("--angles"), "{bad}: {e}");
     }
@@ -103,12 +105,15 @@ fn ensemble_specs_parse_and_bad_ones_name_the_problem() {
 fn a_small_lattice_surface_is_the_closed_form_triangle() {
     let f = crate::geometry::generate::hexagonal(4, 4, 0.0, 1.0).unwrap();
     let p = crate::geometry::Packing::from_file(f, std::path::Path::new("h4")).unwrap();
-    let s = yield_surface(&p, &YieldSettings::default()).unwrap();
+    let s = yield_surface(&p, &Need::Full, &YieldSettings::default()).unwrap();
     assert_eq!(s.hull.len(), 3, "{:?}", s.vertices());
     for th in [0.0, 7.0, 15.0, 30.0, 44.0, 90.0, 135.0] {
         let (lo, hi, st) = s.section(th, SectionShear::Zero).unwrap();
         let (clo, chi) = lattice_closed_form(th, 0.0);
-        assert!((hi - chi).abs() < 1e-8 && (lo - clo).abs() < 1e-8, "{th}: {lo} {hi}");
+        assert!(
+            (hi - chi).abs() < 1e-8 && (lo - clo).abs() < 1e-8,
+            "{th}: {lo} {hi}"
+        );
         assert_eq!(st, LpStatus::Solved);
     }
     let ex = s.extremes.as_ref().unwrap();
