@@ -181,13 +181,23 @@ fn check_against_cold(p: &Packing, angles: &[f64], full: bool) {
     };
     let s = yield_surface(p, &need, &YieldSettings::default()).unwrap();
     let mut worst: f64 = 0.0;
+    let mut worst_centre: f64 = 0.0;
+    let mut with_vertex = 0;
     let mut wrong: f64 = 0.0;
     for &th in angles {
         let cold = threshold(p, Some(th), &ThresholdSettings::default()).unwrap();
         let (lo, hi, _) = s.section(th, shear).unwrap();
-        worst = worst
-            .max((hi - cold.tau_max).abs())
-            .max((lo - cold.tau_min).abs());
+        for (mine, ext) in [(hi, &cold.max), (lo, &cold.min)] {
+            if ext.vertex_error.is_none() {
+                // The crossover's vertex: exact to round-off.
+                worst = worst.max((mine - ext.tau).abs());
+                with_vertex += 1;
+            } else {
+                // No vertex (rank condition): the cold value is the LP's face centre, good
+                // to its tolerance only (docs/threshold.md measured up to 2.1e-8).
+                worst_centre = worst_centre.max((mine - ext.tau).abs());
+            }
+        }
         // A deliberately wrong section: the shear convention dropped (zero instead of the
         // target's) when the target's shear is not zero, else the free shear.
         let other = if fixed.is_some_and(|v| v.abs() > 1e-3) {
@@ -200,9 +210,24 @@ fn check_against_cold(p: &Packing, angles: &[f64], full: bool) {
             .max((whi - cold.tau_max).abs())
             .max((wlo - cold.tau_min).abs());
     }
+    eprintln!(
+        "{}: {with_vertex} of {} cold values from a vertex, worst {worst:.1e}; face centres worst {worst_centre:.1e}",
+        p.name,
+        2 * angles.len()
+    );
+    assert!(
+        with_vertex * 4 >= 3 * 2 * angles.len(),
+        "{}: too few vertices",
+        p.name
+    );
     assert!(
         worst < COLD_TOL,
         "{}: polygon vs cold threshold {worst:e}",
+        p.name
+    );
+    assert!(
+        worst_centre < 3e-8,
+        "{}: polygon vs cold face centre {worst_centre:e}",
         p.name
     );
     assert!(
