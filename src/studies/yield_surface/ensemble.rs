@@ -241,8 +241,11 @@ impl Spread {
 /// The ensemble's summary.
 #[derive(Debug, Clone, Serialize)]
 pub struct EnsembleSummary {
-    /// Number of packings K.
+    /// Number of packings K in the statistics.
     pub k: usize,
+    /// Packings left out because the isotropic load is not strictly inside their yield
+    /// surface (no repulsive network at isotropic stress: no friction angle), by label.
+    pub excluded: Vec<String>,
     /// Mean number of particles.
     pub n_particles_mean: f64,
     /// Mean over θ of φ+ (degrees), over packings.
@@ -292,9 +295,10 @@ fn correlation(a: &[f64], b: &[f64]) -> f64 {
 
 /// The yield surface (zero shear in the loading axes) of each packing of `spec` at the
 /// angles `angles` (degrees), and their mean and spread. `progress(k, member)` is called
-/// after each packing. Errors: an empty ensemble, a packing without an interior isotropic
-/// load (its friction angle is undefined), and every error of [`yield_surface`] naming the
-/// packing.
+/// after each packing that enters the statistics; a packing whose isotropic load is not
+/// strictly inside its surface has no friction angle and is listed in
+/// [`EnsembleSummary::excluded`]. Errors: an empty ensemble (or all excluded), and every
+/// error of [`yield_surface`] naming the packing.
 pub fn ensemble_yield(
     spec: &EnsembleSpec,
     angles: &[f64],
@@ -306,6 +310,7 @@ pub fn ensemble_yield(
         return Err(FneError::setting("--ensemble", "no packings"));
     }
     let mut members = Vec::with_capacity(spec.len());
+    let mut excluded = Vec::new();
     for k in 0..spec.len() {
         let (label, p) = spec.packing(k)?;
         let ctx = |e: FneError| FneError::setting("--ensemble", format!("packing {label}: {e}"));
@@ -317,10 +322,9 @@ pub fn ensemble_yield(
         let rows = s.rows(angles, SectionShear::Zero);
         let (pp, pm) = phi_stats(&rows);
         let (Some(pp), Some(pm), Some(ex)) = (pp, pm, s.extremes.as_ref()) else {
-            return Err(FneError::setting(
-                "--ensemble",
-                format!("packing {label}: the isotropic load is not strictly inside its yield surface, so its friction angle is undefined"),
-            ));
+            // No repulsive network at isotropic stress (small packings): no friction angle.
+            excluded.push(label);
+            continue;
         };
         let m = EnsembleMember {
             label,
@@ -341,6 +345,12 @@ pub fn ensemble_yield(
         progress(k, &m);
         members.push(m);
     }
+    if members.is_empty() {
+        return Err(FneError::setting(
+            "--ensemble",
+            "no packing of the ensemble carries the isotropic load strictly inside its yield surface",
+        ));
+    }
     let col = |f: &dyn Fn(&EnsembleMember) -> f64| members.iter().map(f).collect::<Vec<f64>>();
     let asin = |t: f64| t.clamp(-1.0, 1.0).asin().to_degrees();
     let h2 = col(&|m| m.harmonic2);
@@ -351,6 +361,7 @@ pub fn ensemble_yield(
     });
     let summary = EnsembleSummary {
         k: members.len(),
+        excluded,
         n_particles_mean: Spread::of(&col(&|m| m.n_particles as f64)).mean,
         phi_mean_deg: Spread::of(&col(&|m| m.phi_plus.mean)),
         phi_min_deg: Spread::of(&col(&|m| asin(m.tau_c_min))),

@@ -47,6 +47,11 @@ mod output;
 mod polish;
 mod polygon;
 mod refine;
+mod section;
+mod settings;
+
+pub use section::{distinct_angles, lattice_closed_form, phi_stats};
+pub use settings::*;
 
 pub use ensemble::{ensemble_yield, EnsembleMember, EnsembleSpec, EnsembleSummary, YieldEnsemble};
 pub use output::{
@@ -60,182 +65,6 @@ use crate::geometry::{ContactKind, Packing, TargetSpec};
 use crate::lp::interior::lp_equalities;
 use crate::lp::{LinearProgram, LpOutcome, LpStatus};
 use serde::Serialize;
-
-/// Default [`YieldSettings::lp_tolerance`].
-pub const DEFAULT_LP_TOLERANCE: f64 = 1e-12;
-/// Loosest tolerance a support LP that is not `Solved` at [`YieldSettings::lp_tolerance`]
-/// is repeated at (the threshold LPs' tolerance).
-pub const RETRY_LP_TOLERANCE: f64 = 1e-10;
-/// Default [`YieldSettings::rank_rtol`].
-pub const DEFAULT_RANK_RTOL: f64 = 1e-10;
-/// Default [`YieldSettings::edge_tol`].
-pub const DEFAULT_EDGE_TOL: f64 = 1e-11;
-/// Default [`YieldSettings::initial_directions`].
-pub const DEFAULT_INITIAL_DIRECTIONS: usize = 8;
-/// Default [`YieldSettings::max_lps`].
-pub const DEFAULT_MAX_LPS: usize = 5000;
-/// Default [`YieldSettings::min_gap_deg`].
-pub const DEFAULT_MIN_GAP_DEG: f64 = 1e-6;
-
-/// Settings of [`yield_surface`].
-#[derive(Debug, Clone, Copy, Serialize)]
-pub struct YieldSettings {
-    /// Gap and feasibility tolerance of each support LP (clarabel), in (0, 1e-3]. Default
-    /// [`DEFAULT_LP_TOLERANCE`].
-    pub lp_tolerance: f64,
-    /// Relative rank tolerance for choosing independent equality rows, in (0, 1). Default
-    /// [`DEFAULT_RANK_RTOL`].
-    pub rank_rtol: f64,
-    /// A segment between two support points is an edge of the polygon when the support LP
-    /// along its normal finds no point farther than this beyond it (dimensionless, units of
-    /// X, Y), in (0, 1e-3]. Default [`DEFAULT_EDGE_TOL`].
-    pub edge_tol: f64,
-    /// Number of equally spaced support normals the recursion starts from, in [3, 3600].
-    /// Default [`DEFAULT_INITIAL_DIRECTIONS`].
-    pub initial_directions: usize,
-    /// At most this many support LPs; more is [`FneError::Numerical`] (> 0). Default
-    /// [`DEFAULT_MAX_LPS`].
-    pub max_lps: usize,
-    /// Stop splitting a segment whose two normals are closer than this, in degrees, in
-    /// (0, 1). Default [`DEFAULT_MIN_GAP_DEG`].
-    pub min_gap_deg: f64,
-}
-
-impl Default for YieldSettings {
-    fn default() -> Self {
-        YieldSettings {
-            lp_tolerance: DEFAULT_LP_TOLERANCE,
-            rank_rtol: DEFAULT_RANK_RTOL,
-            edge_tol: DEFAULT_EDGE_TOL,
-            initial_directions: DEFAULT_INITIAL_DIRECTIONS,
-            max_lps: DEFAULT_MAX_LPS,
-            min_gap_deg: DEFAULT_MIN_GAP_DEG,
-        }
-    }
-}
-
-impl YieldSettings {
-    /// [`FneError::Setting`] naming the first field out of its range (see the field docs).
-    pub fn validate(&self) -> Result<()> {
-        let in_range = |x: f64, lo: f64, hi: f64| x.is_finite() && x > lo && x <= hi;
-        if !in_range(self.lp_tolerance, 0.0, 1e-3) {
-            return Err(FneError::setting(
-                "lp_tolerance",
-                format!("must be in (0, 1e-3], found {}", self.lp_tolerance),
-            ));
-        }
-        if !(self.rank_rtol > 0.0 && self.rank_rtol < 1.0) {
-            return Err(FneError::setting(
-                "rank_rtol",
-                format!("must be in (0, 1), found {}", self.rank_rtol),
-            ));
-        }
-        if !in_range(self.edge_tol, 0.0, 1e-3) {
-            return Err(FneError::setting(
-                "edge_tol",
-                format!("must be in (0, 1e-3], found {}", self.edge_tol),
-            ));
-        }
-        if !(3..=3600).contains(&self.initial_directions) {
-            return Err(FneError::setting(
-                "initial_directions",
-                format!("must be in [3, 3600], found {}", self.initial_directions),
-            ));
-        }
-        if self.max_lps == 0 {
-            return Err(FneError::setting("max_lps", "must be > 0"));
-        }
-        if !(self.min_gap_deg > 0.0 && self.min_gap_deg < 1.0) {
-            return Err(FneError::setting(
-                "min_gap_deg",
-                format!("must be in (0, 1), found {}", self.min_gap_deg),
-            ));
-        }
-        Ok(())
-    }
-}
-
-/// Loading angles `from, from + step, …, to` in degrees (`to` included when it is on the
-/// grid, to 1e-9 steps).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
-pub struct AngleRange {
-    /// First angle, degrees.
-    pub from: f64,
-    /// Last angle (inclusive), degrees, ≥ `from`.
-    pub to: f64,
-    /// Spacing, degrees, > 0.
-    pub step: f64,
-}
-
-impl AngleRange {
-    /// Parse `FROM:TO:STEP` (or `FROM:TO`, step 1, or one angle `A`). Errors name `--angles`.
-    pub fn parse(s: &str) -> Result<AngleRange> {
-        let bad = |why: String| FneError::setting("--angles", format!("{s:?}: {why}"));
-        let parts: Vec<&str> = s.split(':').collect();
-        let num = |t: &str| -> Result<f64> {
-            t.trim()
-                .parse::<f64>()
-                .map_err(|_| bad(format!("{t:?} is not a number")))
-        };
-        let r = match parts.as_slice() {
-            [a] => AngleRange {
-                from: num(a)?,
-                to: num(a)?,
-                step: 1.0,
-            },
-            [a, b] => AngleRange {
-                from: num(a)?,
-                to: num(b)?,
-                step: 1.0,
-            },
-            [a, b, c] => AngleRange {
-                from: num(a)?,
-                to: num(b)?,
-                step: num(c)?,
-            },
-            _ => return Err(bad("expected FROM:TO:STEP".into())),
-        };
-        r.validate()?;
-        Ok(r)
-    }
-
-    /// Refuse non-finite values, `to < from` (an empty range), `step <= 0` and more than
-    /// 10⁶ angles.
-    pub fn validate(&self) -> Result<()> {
-        let s = format!("{}:{}:{}", self.from, self.to, self.step);
-        if !(self.from.is_finite() && self.to.is_finite() && self.step.is_finite()) {
-            return Err(FneError::setting(
-                "--angles",
-                format!("{s}: the angles must be finite"),
-            ));
-        }
-        if self.to < self.from {
-            return Err(FneError::setting(
-                "--angles",
-                format!("{s}: the range is empty (TO < FROM)"),
-            ));
-        }
-        if self.step <= 0.0 {
-            return Err(FneError::setting(
-                "--angles",
-                format!("{s}: the step must be > 0"),
-            ));
-        }
-        if (self.to - self.from) / self.step > 1e6 {
-            return Err(FneError::setting(
-                "--angles",
-                format!("{s}: more than 10^6 angles"),
-            ));
-        }
-        Ok(())
-    }
-
-    /// The angles, in degrees.
-    pub fn angles(&self) -> Vec<f64> {
-        let n = ((self.to - self.from) / self.step + 1e-9).floor() as usize;
-        (0..=n).map(|k| self.from + k as f64 * self.step).collect()
-    }
-}
 
 /// The shear in the loading axes under which a threshold is taken (see the module docs).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -312,7 +141,7 @@ pub struct AngleRow {
 /// Min, max and mean of a quantity over the sampled angles.
 #[derive(Debug, Clone, Copy, Serialize)]
 pub struct Stats {
-    /// Smallest value.
+    /// Smallest value (over angles distinct modulo 180°).
     pub min: f64,
     /// Largest value.
     pub max: f64,
@@ -355,7 +184,8 @@ pub struct Extremes {
     pub phi_max_deg: f64,
     /// (τ_c_max − τ_c_min)/(τ_c_max + τ_c_min): 0 for a circle.
     pub anisotropy: f64,
-    /// 2 |⟨τ_c(θ) e^{2iθ}⟩| / ⟨τ_c(θ)⟩ over θ (the needed angles, or 3600 angles in
+    /// 2 |⟨τ_c(θ) e^{2iθ}⟩| / ⟨τ_c(θ)⟩ over θ (the needed angles, distinct modulo 180°, or
+    /// 3600 angles in
     /// [0, 180) for a full surface): the surface's two-fold (fabric-like) harmonic; 0 for
     /// the lattice's six-fold surface.
     pub harmonic2: f64,
@@ -699,7 +529,7 @@ fn extremes(
     let half_deg = |x: f64, y: f64| (0.5 * y.atan2(x).to_degrees()).rem_euclid(180.0);
     // Two-fold harmonic of tau_c over theta.
     let grid: Vec<f64> = match angles {
-        Some(a) => a.to_vec(),
+        Some(a) => distinct_angles(a),
         None => (0..3600).map(|i| i as f64 / 20.0).collect(),
     };
     let (mut c0, mut c2, mut s2) = (0.0, 0.0, 0.0);
@@ -726,108 +556,6 @@ fn extremes(
         weakest_forces,
         strongest_forces: support[hull[far]].forces.clone(),
     })
-}
-
-fn worst(a: LpStatus, b: LpStatus) -> LpStatus {
-    if a == LpStatus::Solved {
-        b
-    } else {
-        a
-    }
-}
-
-impl YieldSurface {
-    /// The polygon's vertices `[X, Y]`, counter-clockwise.
-    pub fn vertices(&self) -> Vec<[f64; 2]> {
-        self.hull
-            .iter()
-            .map(|&i| [self.support[i].x, self.support[i].y])
-            .collect()
-    }
-
-    /// The thresholds `(τ_min, τ_max)` at loading angle `theta_deg` with the shear in the
-    /// loading axes as `shear` says, and the worst LP status of the edges that bound them;
-    /// None when no network carries the load at this angle (the line misses `S`).
-    pub fn section(&self, theta_deg: f64, shear: SectionShear) -> Option<(f64, f64, LpStatus)> {
-        let v = self.vertices();
-        let t = (2.0 * theta_deg).to_radians();
-        let d = [t.cos(), t.sin()];
-        let status_of = |edge: usize| {
-            if edge == usize::MAX || self.hull.is_empty() {
-                return self
-                    .support
-                    .iter()
-                    .fold(LpStatus::Solved, |a, p| worst(a, p.status));
-            }
-            let n = self.hull.len();
-            worst(
-                self.support[self.hull[edge]].status,
-                self.support[self.hull[(edge + 1) % n]].status,
-            )
-        };
-        let offset = match shear {
-            SectionShear::Zero => 0.0,
-            SectionShear::Fixed(s) => s,
-            SectionShear::Free => {
-                let (hi, i) = polygon::support(&v, d);
-                let (lo, j) = polygon::support(&v, [-d[0], -d[1]]);
-                let st = worst(
-                    self.support[self.hull[i]].status,
-                    self.support[self.hull[j]].status,
-                );
-                return Some((-lo, hi, st));
-            }
-        };
-        let base = [-d[1] * offset, d[0] * offset];
-        let c = polygon::chord(&v, base, d)?;
-        Some((
-            c.lo,
-            c.hi,
-            worst(status_of(c.lo_edge), status_of(c.hi_edge)),
-        ))
-    }
-
-    /// One row per angle of `angles` (degrees), with the shear convention `shear`.
-    pub fn rows(&self, angles: &[f64], shear: SectionShear) -> Vec<AngleRow> {
-        let asin = |t: f64| t.clamp(-1.0, 1.0).asin().to_degrees();
-        angles
-            .iter()
-            .map(|&th| match self.section(th, shear) {
-                Some((lo, hi, st)) => AngleRow {
-                    theta_deg: th,
-                    tau_max: Some(hi),
-                    tau_min: Some(lo),
-                    phi_plus_deg: Some(asin(hi)),
-                    phi_minus_deg: Some(asin(-lo)),
-                    status: st.to_string(),
-                },
-                None => AngleRow {
-                    theta_deg: th,
-                    tau_max: None,
-                    tau_min: None,
-                    phi_plus_deg: None,
-                    phi_minus_deg: None,
-                    status: "Infeasible".into(),
-                },
-            })
-            .collect()
-    }
-}
-
-/// φ+ and φ− statistics over the rows (feasible angles only), degrees.
-pub fn phi_stats(rows: &[AngleRow]) -> (Option<Stats>, Option<Stats>) {
-    (
-        Stats::of(rows.iter().filter_map(|r| r.phi_plus_deg)),
-        Stats::of(rows.iter().filter_map(|r| r.phi_minus_deg)),
-    )
-}
-
-/// The lattice's closed form (docs/threshold.md) as a yield surface: τ_c(θ) of a perfect
-/// triangular lattice whose bonds lie at `lattice_deg + 0, 60, 120` degrees, with zero shear
-/// in the loading axes: `(τ_min, τ_max)` = [`crate::studies::threshold::triangular_lattice_thresholds`]
-/// at `θ − lattice_deg`.
-pub fn lattice_closed_form(theta_deg: f64, lattice_deg: f64) -> (f64, f64) {
-    crate::studies::threshold::triangular_lattice_thresholds(theta_deg - lattice_deg)
 }
 
 #[cfg(test)]

@@ -52,8 +52,10 @@ fn bad_settings_and_angle_ranges_are_refused_with_the_field_named() {
     s.validate().unwrap();
     s.edge_tol = 0.0;
     assert!(s.validate().unwrap_err().to_string().contains("edge_tol"));
-    let mut s = YieldSettings::default();
-    s.initial_directions = 2;
+    let s = YieldSettings {
+        initial_directions: 2,
+        ..Default::default()
+    };
     assert!(s
         .validate()
         .unwrap_err()
@@ -119,5 +121,10 @@ fn a_small_lattice_surface_is_the_closed_form_triangle() {
     let ex = s.extremes.as_ref().unwrap();
     assert!((ex.tau_c_min - 0.5).abs() < 1e-8 && (ex.tau_c_max - 1.0).abs() < 1e-8);
     assert!(ex.harmonic2 < 1e-6, "{}", ex.harmonic2);
+    // Angles equal modulo 180 degrees count once.
+    assert_eq!(
+        distinct_angles(&[0.0, 90.0, 180.0, 360.0, 45.0]),
+        vec![0.0, 90.0, 45.0]
+    );
     assert!(s.fabric.anisotropy < 1e-12);
 }
