@@ -243,8 +243,9 @@ impl Spread {
 pub struct EnsembleSummary {
     /// Number of packings K in the statistics.
     pub k: usize,
-    /// Packings left out because the isotropic load is not strictly inside their yield
-    /// surface (no repulsive network at isotropic stress: no friction angle), by label.
+    /// Packings left out, by label: the isotropic load not strictly inside their yield
+    /// surface (no repulsive network at isotropic stress: no friction angle), or a generated
+    /// packing that failed for its seed (with the generator's message).
     pub excluded: Vec<String>,
     /// Mean number of particles.
     pub n_particles_mean: f64,
@@ -312,7 +313,16 @@ pub fn ensemble_yield(
     let mut members = Vec::with_capacity(spec.len());
     let mut excluded = Vec::new();
     for k in 0..spec.len() {
-        let (label, p) = spec.packing(k)?;
+        let (label, p) = match spec.packing(k) {
+            Ok(x) => x,
+            // A generated packing can fail for its seed (e.g. no contacts beyond the
+            // isostatic count): that packing has no ensemble, the others do.
+            Err(e) if !matches!(spec, EnsembleSpec::Files(_)) => {
+                excluded.push(format!("packing {k}: {e}"));
+                continue;
+            }
+            Err(e) => return Err(e),
+        };
         let ctx = |e: FneError| FneError::setting("--ensemble", format!("packing {label}: {e}"));
         let need = Need::Angles {
             angles: angles.to_vec(),
