@@ -4,11 +4,11 @@
 use super::Anisotropy;
 use crate::error::Result;
 use crate::run::{self, SampleSettings};
-use crate::sample::{chain_rng, Scratch};
+use crate::sample::{chain_rng, ChainSettings, Polytope, Scratch};
 use rayon::prelude::*;
 
 /// Per-window tau histograms: counts per global bin and per batch.
-pub(super) struct WindowHistogram {
+pub(crate) struct WindowHistogram {
     /// The window's first bin on the global grid.
     pub first_bin: usize,
     /// Samples of all chains per bin of the window (`counts[b]` is global bin `first_bin + b`).
@@ -53,52 +53,151 @@ pub(super) fn sample_window(
         ..s.clone()
     };
     let setup = run::prepare(net, &settings)?;
-    let p = &setup.polytope;
     let k = settings.moves_per_sweep(&setup);
-    let chains: Vec<(Vec<u64>, Vec<Vec<u64>>)> = (0..s.chains)
+    let chains = sample_values(
+        &setup.polytope,
+        &setup.chain,
+        k,
+        &[&an.coeffs],
+        s,
+        (s.seed ^ SCAN_STREAM_SALT, stream),
+        None,
+        0,
+    )?;
+    let bin_of = |tau: f64| {
+        let g = ((tau - grid_lo) / width).floor();
+        (g >= first_bin as f64 && g < (first_bin + nbins) as f64).then(|| g as usize - first_bin)
+    };
+    Ok(histogram_of(&chains, 0, first_bin, nbins, s, bin_of))
+}
+
+/// Salt of the window streams of a scan: window w's chain c draws from stream
+/// `w * chains + c` of the seed `seed ^ SCAN_STREAM_SALT`.
+pub(crate) const SCAN_STREAM_SALT: u64 = 0x5ca7_0000_0000_0000;
+
+/// What one chain of a window recorded: the values of each observable after every thinning
+/// interval, the state where observable 0 was largest, and states kept along the way.
+pub(crate) struct ChainValues {
+    /// `values[o][t]`: observable `o` (a linear function g.f, in its own units) at sample t.
+    pub values: Vec<Vec<f64>>,
+    /// The largest value of observable 0 seen and the state there (None without samples).
+    pub top: Option<(f64, ChainStart)>,
+    /// States kept every `samples_per_chain / keep_states` samples, with observable 0 there.
+    pub states: Vec<(f64, ChainStart)>,
+}
+
+/// A point of the polytope to start a chain at: coefficients `a` of the stored directions
+/// (empty on the projected route) and the forces `f = f0 + W a`.
+#[derive(Clone)]
+pub(crate) struct ChainStart {
+    /// Coefficients of the directions (as in [`crate::sample::ChainState::a`]).
+    pub a: Vec<f64>,
+    /// Forces, force units.
+    pub f: Vec<f64>,
+}
+
+/// Run the chains of one umbrella window on the polytope `p` (its inequality rows are the
+/// window's walls): chain c draws from stream `stream * chains + c` of `seed`, starts at
+/// `starts[c]` (default: the polytope's offset), burns in `burn_in_sweeps` sweeps of
+/// `moves_per_sweep` moves, then records every observable (`coeffs . f`, sparse (force,
+/// coefficient) pairs) after each of `samples_per_chain` thinning intervals, keeping about
+/// `keep_states` states per chain. The chains run in parallel; the result does not depend on
+/// the number of threads.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn sample_values(
+    p: &Polytope,
+    chain: &ChainSettings,
+    moves_per_sweep: u64,
+    observables: &[&[(usize, f64)]],
+    s: &SampleSettings,
+    (seed, stream): (u64, usize),
+    starts: Option<&[ChainStart]>,
+    keep_states: usize,
+) -> Result<Vec<ChainValues>> {
+    let k = moves_per_sweep;
+    let stride = if keep_states > 0 {
+        (s.samples_per_chain / keep_states as u64).max(1)
+    } else {
+        u64::MAX
+    };
+    (0..s.chains)
         .into_par_iter()
-        .map(|c| -> Result<(Vec<u64>, Vec<Vec<u64>>)> {
-            // window streams: a seed of their own, chain index stream * chains + c
-            let mut st = p.start_chain(chain_rng(
-                s.seed ^ 0x5ca7_0000_0000_0000,
-                stream * s.chains + c,
-            ));
+        .map(|c| -> Result<ChainValues> {
+            let mut st = p.start_chain(chain_rng(seed, stream * s.chains + c));
+            if let Some(x) = starts.and_then(|v| v.get(c)) {
+                st.a = x.a.clone();
+                st.f = x.f.clone();
+                st.slack = p.slacks_of(&st.f);
+            }
             let mut scratch = Scratch::default();
-            st.advance(p, &setup.chain, s.burn_in_sweeps * k, &mut scratch)?;
-            let mut counts = vec![0u64; nbins];
-            let mut batches = vec![vec![0u64; nbins]; s.n_batches];
-            let per_batch = (s.samples_per_chain / s.n_batches as u64).max(1);
+            st.advance(p, chain, s.burn_in_sweeps * k, &mut scratch)?;
+            let n = s.samples_per_chain as usize;
+            let mut values = vec![Vec::with_capacity(n); observables.len()];
+            let mut top: Option<(f64, ChainStart)> = None;
+            let mut states = Vec::new();
             for t in 0..s.samples_per_chain {
-                st.advance(p, &setup.chain, s.thin_sweeps * k, &mut scratch)?;
-                let tau = an.eval(&st.f);
-                let g = ((tau - grid_lo) / width).floor();
-                if g >= first_bin as f64 && g < (first_bin + nbins) as f64 {
-                    let b = g as usize - first_bin;
-                    counts[b] += 1;
-                    batches[((t / per_batch) as usize).min(s.n_batches - 1)][b] += 1;
+                st.advance(p, chain, s.thin_sweeps * k, &mut scratch)?;
+                for (o, coeffs) in observables.iter().enumerate() {
+                    let v: f64 = coeffs.iter().map(|&(i, c)| c * st.f[i]).sum();
+                    if o == 0 {
+                        let here = || ChainStart {
+                            a: st.a.clone(),
+                            f: st.f.clone(),
+                        };
+                        if keep_states > 0 && top.as_ref().is_none_or(|t| v > t.0) {
+                            top = Some((v, here()));
+                        }
+                        if (t + 1) % stride == 0 {
+                            states.push((v, here()));
+                        }
+                    }
+                    values[o].push(v);
                 }
             }
-            Ok((counts, batches))
+            Ok(ChainValues {
+                values,
+                top,
+                states,
+            })
         })
-        .collect::<Result<Vec<_>>>()?;
+        .collect()
+}
+
+/// Histogram observable `o` of a window's chains: `bin_of` maps a value to a local bin (None:
+/// not counted), per chain and per batch (`n_batches` batches of
+/// `samples_per_chain / n_batches` samples, the last one taking the rest), all chains'
+/// batches one after another.
+pub(crate) fn histogram_of(
+    chains: &[ChainValues],
+    o: usize,
+    first_bin: usize,
+    nbins: usize,
+    s: &SampleSettings,
+    bin_of: impl Fn(f64) -> Option<usize>,
+) -> WindowHistogram {
+    let per_batch = (s.samples_per_chain / s.n_batches as u64).max(1);
     let mut counts = vec![0u64; nbins];
     let mut batch_counts = Vec::new();
-    for (c, b) in chains {
-        for i in 0..nbins {
-            counts[i] += c[i];
+    for ch in chains {
+        let mut batches = vec![vec![0u64; nbins]; s.n_batches];
+        for (t, &v) in ch.values[o].iter().enumerate() {
+            if let Some(b) = bin_of(v) {
+                counts[b] += 1;
+                batches[((t as u64 / per_batch) as usize).min(s.n_batches - 1)][b] += 1;
+            }
         }
-        batch_counts.extend(b);
+        batch_counts.extend(batches);
     }
-    Ok(WindowHistogram {
+    WindowHistogram {
         first_bin,
         counts,
         batch_counts,
-    })
+    }
 }
 
 /// ln of the window-normalised density in each bin, with its standard error (batch means),
 /// or None for an empty bin.
-pub(super) fn ln_density(w: &WindowHistogram) -> Vec<Option<(f64, f64)>> {
+pub(crate) fn ln_density(w: &WindowHistogram) -> Vec<Option<(f64, f64)>> {
     (0..w.counts.len())
         .map(|b| ln_fraction(w, b..b + 1))
         .collect()
@@ -109,7 +208,7 @@ pub(super) fn ln_density(w: &WindowHistogram) -> Vec<Option<(f64, f64)>> {
 /// counted once), but at least the error of independent samples, the multinomial
 /// sqrt((1 - p) / c) (not the Poisson 1/sqrt(c), which overstates it for bins holding most of
 /// a narrow window), and never 0. None if no sample fell there.
-pub(super) fn ln_fraction(w: &WindowHistogram, r: std::ops::Range<usize>) -> Option<(f64, f64)> {
+pub(crate) fn ln_fraction(w: &WindowHistogram, r: std::ops::Range<usize>) -> Option<(f64, f64)> {
     let count: u64 = w.counts[r.clone()].iter().sum();
     if count == 0 {
         return None;
@@ -137,7 +236,7 @@ pub(super) fn ln_fraction(w: &WindowHistogram, r: std::ops::Range<usize>) -> Opt
 /// linearised combination `sum_j c_j (f_b(r_j) / P(r_j) - 1)`, f_b the batch's fraction,
 /// but at least the multinomial variance of independent samples,
 /// `sum_jk c_j c_k (P(r_j & r_k) / (P(r_j) P(r_k)) - 1) / N`.
-pub(super) fn combination_variance(
+pub(crate) fn combination_variance(
     w: &WindowHistogram,
     terms: &[(std::ops::Range<usize>, f64)],
 ) -> f64 {
@@ -182,7 +281,7 @@ pub(super) fn combination_variance(
 }
 
 /// Counts of a window in the global bins `[a, b)` (clipped to the window).
-pub(super) fn counts_in(w: &WindowHistogram, a: usize, b: usize) -> u64 {
+pub(crate) fn counts_in(w: &WindowHistogram, a: usize, b: usize) -> u64 {
     let top = w.first_bin + w.counts.len();
     (a.max(w.first_bin)..b.min(top))
         .map(|g| w.counts[g - w.first_bin])

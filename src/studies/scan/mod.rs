@@ -15,7 +15,7 @@
 #![warn(missing_docs)]
 
 mod anisotropy;
-mod histogram;
+pub(crate) mod histogram;
 mod omega;
 mod output;
 mod points;

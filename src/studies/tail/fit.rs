@@ -1,0 +1,109 @@
+//! The fit of a stitched tail to P ~ exp(-c (f/<f>)^alpha): ln(-ln P) = ln c + alpha ln x.
+
+use super::curve::TailCurve;
+use super::MIN_BIN_COUNTS;
+use crate::error::{FneError, Result};
+use nalgebra::{DMatrix, DVector};
+use serde::Serialize;
+
+/// A fit of ln(-ln P(x)) = ln c + alpha ln x, x = f/<f>, over the bins with
+/// `p_min <= P <= p_max` (and at least [`MIN_BIN_COUNTS`] counts), by generalised least
+/// squares with the covariance of the stitched bins.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct TailFit {
+    /// Largest P(x) of the fit range.
+    pub p_max: f64,
+    /// Smallest P(x) of the fit range (the deepest bin used where no lower limit was set).
+    pub p_min: f64,
+    /// Smallest x = f/<f> among the bins used.
+    pub x_min: f64,
+    /// Largest x among the bins used.
+    pub x_max: f64,
+    /// Bins used.
+    pub bins: usize,
+    /// The exponent alpha (dimensionless).
+    pub alpha: f64,
+    /// Its standard error (from the bins' covariance; not scaled by the misfit).
+    pub alpha_se: f64,
+    /// The prefactor c (dimensionless: x is f/<f>).
+    pub c: f64,
+    /// Its standard error.
+    pub c_se: f64,
+    /// chi^2 of the fit per degree of freedom (bins - 2); well above 1 means the exponent
+    /// drifts over the range (or the errors are too small).
+    pub chi2_per_dof: f64,
+}
+
+/// Fit ln(-ln P) = ln c + alpha ln x over the bins of `curve` with `p_min <= P <= p_max`
+/// (`p_min` None: every deeper bin). Needs at least 3 bins ([`FneError::Setting`] naming the
+/// fit range otherwise). The covariance of two bins is their window's shared stitching
+/// variance ([`TailCurve::common_variance`]); where it is not positive definite the fit falls
+/// back to independent bins.
+pub fn fit_tail(curve: &TailCurve, p_max: f64, p_min: Option<f64>) -> Result<TailFit> {
+    let (lmax, lmin) = (p_max.ln(), p_min.map_or(f64::NEG_INFINITY, f64::ln));
+    let used: Vec<usize> = (0..curve.bins.len())
+        .filter(|&i| {
+            let b = &curve.bins[i];
+            b.counts >= MIN_BIN_COUNTS
+                && b.ln_p <= lmax
+                && b.ln_p >= lmin
+                && b.ln_p < 0.0
+                && b.x > 0.0
+                && b.ln_p_se.is_finite()
+        })
+        .collect();
+    let n = used.len();
+    if n < 3 {
+        return Err(FneError::setting(
+            "fit range",
+            format!(
+                "only {n} bins with P(f/<f>) in [{}, {p_max:e}] (3 needed)",
+                p_min.map_or("the deepest".to_string(), |m| format!("{m:e}"))
+            ),
+        ));
+    }
+    let b = |k: usize| &curve.bins[used[k]];
+    let y = DVector::from_fn(n, |k, _| (-b(k).ln_p).ln());
+    let x = DMatrix::from_fn(n, 2, |k, j| if j == 0 { 1.0 } else { b(k).x.ln() });
+    let cov = DMatrix::from_fn(n, n, |g, h| {
+        let (bg, bh) = (b(g), b(h));
+        let c = if g == h {
+            bg.ln_p_se * bg.ln_p_se
+        } else {
+            curve
+                .common_variance
+                .get(bg.window.min(bh.window))
+                .copied()
+                .unwrap_or(0.0)
+        };
+        c / (bg.ln_p * bh.ln_p)
+    });
+    let diag = DMatrix::from_diagonal(&cov.diagonal());
+    let chol = cov
+        .cholesky()
+        .or_else(|| diag.cholesky())
+        .ok_or_else(|| FneError::setting("fit range", "a bin has no finite error"))?;
+    let cx = chol.solve(&x);
+    let cy = chol.solve(&y);
+    let normal = x.transpose() * &cx;
+    let inv = normal
+        .try_inverse()
+        .ok_or_else(|| FneError::setting("fit range", "the bins span no range of f"))?;
+    let beta = &inv * (x.transpose() * &cy);
+    let r = &y - &x * &beta;
+    let chi2 = (r.transpose() * chol.solve(&r))[(0, 0)];
+    let (ln_c, alpha) = (beta[0], beta[1]);
+    let c = ln_c.exp();
+    Ok(TailFit {
+        p_max,
+        p_min: p_min.unwrap_or_else(|| (0..n).map(|k| b(k).ln_p).fold(0.0, f64::min).exp()),
+        x_min: (0..n).map(|k| b(k).x).fold(f64::INFINITY, f64::min),
+        x_max: (0..n).map(|k| b(k).x).fold(0.0, f64::max),
+        bins: n,
+        alpha,
+        alpha_se: inv[(1, 1)].sqrt(),
+        c,
+        c_se: c * inv[(0, 0)].sqrt(),
+        chi2_per_dof: if n > 2 { chi2 / (n - 2) as f64 } else { 0.0 },
+    })
+}

@@ -1,0 +1,389 @@
+//! The ladder of umbrella windows on one force (placement and sampling), and [`tail`], which
+//! runs one ladder per sampled force of the class and stitches each into a [`TailCurve`].
+
+use super::curve::{stitch, TailCurve};
+use super::fit::fit_tail;
+use super::{TailSettings, END_POINT_TOLERANCE};
+use crate::constraints::{ForceNetwork, Inequality};
+use crate::error::{FneError, Result};
+use crate::lp::interior;
+use crate::run::{self, SampleSettings, Setup};
+use crate::sample::{DirectionSource, Polytope};
+use crate::studies::scan::histogram::{sample_values, ChainStart, ChainValues};
+use serde::Serialize;
+use std::time::Instant;
+
+/// Salt of the window streams of a tail run: window w of ladder m draws its chains from
+/// stream w of the seed `seed ^ TAIL_STREAM_SALT ^ m * 0x9e37_79b9_7f4a_7c15`.
+const TAIL_STREAM_SALT: u64 = 0x7a11_0000_0000_0000;
+
+/// One umbrella window on the force as placed and sampled.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct TailWindow {
+    /// Lower wall: lo <= f_i (force units; 0 and no wall for window 0).
+    pub lo: f64,
+    /// Upper wall f_i <= hi (force units), or the exact maximum f_max where there is none.
+    pub hi: f64,
+    /// Whether the window has an upper wall (false: it runs to f_max).
+    pub upper_wall: bool,
+    /// Recorded samples (chains x samples per chain).
+    pub samples: u64,
+    /// Upper end of the stretch [lo, shared_hi] shared with the previous window (0 for
+    /// window 0).
+    pub shared_hi: f64,
+    /// Samples of the previous window in the shared stretch (0 for window 0).
+    pub shared_counts_previous: u64,
+    /// Samples of this window in the shared stretch (0 for window 0).
+    pub shared_counts: u64,
+    /// ln of this window's Z over that of window 0 (the free polytope), from the overlaps.
+    pub ln_offset: f64,
+    /// Largest value of the force seen in the window.
+    pub top: f64,
+    /// Slope -d ln P / df (1 / force units) measured in the previous window's top samples
+    /// that placed this window's upper wall (0 for window 0, or where P did not fall).
+    pub slope: f64,
+}
+
+/// A placed and sampled ladder of windows on one force.
+pub(super) struct Ladder {
+    /// The force index.
+    pub force: usize,
+    /// Its exact maximum (LP), force units.
+    pub f_max: f64,
+    /// The class mean force estimated from window 0 (force units).
+    pub class_mean: f64,
+    /// The windows, lowest first.
+    pub windows: Vec<TailWindow>,
+    /// Their chains' recorded values (observable 0: the force).
+    pub chains: Vec<Vec<ChainValues>>,
+    /// The density fell below `down_to` in the last window.
+    pub reached: bool,
+    /// The ladder ended at the force's end point f_max.
+    pub end_point: bool,
+}
+
+/// The result of [`tail`].
+#[derive(Debug, Clone, Serialize)]
+pub struct TailResult {
+    /// The class sampled.
+    pub class: String,
+    /// Forces in the class.
+    pub class_size: usize,
+    /// Whether one force stands for the class (the class is taken as symmetric: every force
+    /// of it has the same density).
+    pub from_symmetry: bool,
+    /// The class mean force <f> (force units), from the free polytope's samples (window 0
+    /// of the first ladder); x = f/<f> in the curves.
+    pub mean_force: f64,
+    /// One stitched curve per sampled force.
+    pub curves: Vec<TailCurve>,
+    /// Wall-clock seconds of the whole run.
+    pub seconds: f64,
+}
+
+/// The stitched tail of P(f/<f>) of class `s.class` of `net`: one ladder of windows per
+/// sampled force ([`TailSettings::forces`], spread evenly over the class members), each
+/// stitched and fitted (module docs). The setup (null space, interior point) is computed once
+/// for the free network; every window samples the same directions with its walls added and
+/// starts from the previous window's highest sample. Errors: invalid settings, an unknown or
+/// empty class, a class force that is zero in every network, a window whose shared stretch
+/// has no sample ([`FneError::ScanWindows`], naming the force value), and the setup's own.
+pub fn tail(net: ForceNetwork, s: &TailSettings) -> Result<TailResult> {
+    s.validate()?;
+    let t0 = Instant::now();
+    let classes = net.classes();
+    let Some(ci) = classes.names.iter().position(|n| *n == s.class) else {
+        return Err(FneError::setting(
+            "class",
+            format!(
+                "no class '{}' in {} (classes: {})",
+                s.class,
+                net.name,
+                classes.names.join(", ")
+            ),
+        ));
+    };
+    let members = classes.members[ci].clone();
+    if members.is_empty() {
+        return Err(FneError::setting(
+            "class",
+            format!("class '{}' has no forces", s.class),
+        ));
+    }
+    let m = s.forces.min(members.len());
+    let picked: Vec<usize> = (0..m).map(|j| members[j * members.len() / m]).collect();
+    let sample = SampleSettings {
+        exact_fmax_limit: 0,
+        ..s.sample.clone()
+    };
+    let setup = run::prepare(net, &sample)?;
+    let inv = 1.0 / members.len() as f64;
+    let class_obs: Vec<(usize, f64)> = members.iter().map(|&i| (i, inv)).collect();
+    let mut ladders = Vec::with_capacity(m);
+    for (l, &force) in picked.iter().enumerate() {
+        ladders.push(ladder(&setup, force, &class_obs, s, l)?);
+    }
+    let mean_force = ladders[0].class_mean;
+    let curves = ladders
+        .iter()
+        .map(|l| {
+            let mut c = stitch(l, mean_force, s)?;
+            c.fit = fit_tail(&c, s.fit_p_max, s.fit_p_min).ok();
+            Ok(c)
+        })
+        .collect::<Result<Vec<_>>>()?;
+    Ok(TailResult {
+        class: s.class.clone(),
+        class_size: members.len(),
+        from_symmetry: m == 1,
+        mean_force,
+        curves,
+        seconds: t0.elapsed().as_secs_f64(),
+    })
+}
+
+/// Slope s > 0 of a density ~ exp(-s u) on [0, len] whose mean u is `mean` (truncated
+/// exponential: mean = 1/s - len/(e^{s len} - 1)); 0 where the mean is at least len/2 (the
+/// density does not fall).
+fn truncated_exponential_slope(mean: f64, len: f64) -> f64 {
+    let r = mean / len;
+    if !(r.is_finite() && len > 0.0) || r >= 0.5 - 1e-9 {
+        return 0.0;
+    }
+    if r <= 0.0 {
+        return f64::INFINITY;
+    }
+    // g(t) = 1/t - 1/(e^t - 1) falls from 1/2 to 0: bisect in ln t
+    let g = |t: f64| 1.0 / t - 1.0 / t.exp_m1();
+    let (mut lo, mut hi) = (-20.0f64, 20.0f64);
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if g(mid.exp()) > r {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    (0.5 * (lo + hi)).exp() / len
+}
+
+/// The polytope of `setup` with walls `lo <= f_force` and (where `hi` is Some) `f_force <=
+/// hi` (same offset and directions; chains start at points given to them).
+fn window_polytope(setup: &Setup, force: usize, lo: f64, hi: Option<f64>) -> Polytope {
+    let mut rows = vec![Inequality {
+        name: format!("f_{force} >= lo"),
+        coeffs: vec![(force, -1.0)],
+        upper: -lo,
+    }];
+    if let Some(hi) = hi {
+        rows.push(Inequality {
+            name: format!("f_{force} <= hi"),
+            coeffs: vec![(force, 1.0)],
+            upper: hi,
+        });
+    }
+    let p = &setup.polytope;
+    match &p.source {
+        DirectionSource::Columns(d) => {
+            Polytope::new(p.offset.clone(), d.clone(), rows, p.force_unit)
+        }
+        DirectionSource::Projected(pr) => {
+            Polytope::projected(p.offset.clone(), pr.clone(), rows, p.force_unit)
+        }
+    }
+}
+
+/// States kept per chain of a window (starting points of the next window).
+const KEEP_STATES: usize = 32;
+
+/// Starting points of the next window's chains: states of the previous window (`chains`)
+/// whose force lies in the shared stretch (a, s_hi), spread evenly over them. Such a state is
+/// a draw of the next window conditioned on the stretch (both are uniform on the polytope's
+/// slices), so the next window starts near equilibrium. Where no kept state lies there, the
+/// previous window's highest sample.
+fn start_points(
+    chains: &[ChainValues],
+    a: f64,
+    s_hi: f64,
+    s: &TailSettings,
+) -> Result<Vec<ChainStart>> {
+    let inside: Vec<&ChainStart> = chains
+        .iter()
+        .flat_map(|c| c.states.iter())
+        .filter(|(v, _)| *v > a && *v < s_hi)
+        .map(|(_, x)| x)
+        .collect();
+    if !inside.is_empty() {
+        let m = s.sample.chains;
+        return Ok((0..m)
+            .map(|c| inside[c * inside.len() / m].clone())
+            .collect());
+    }
+    let top = chains
+        .iter()
+        .filter_map(|c| c.top.as_ref())
+        .max_by(|x, y| x.0.total_cmp(&y.0))
+        .map(|t| t.1.clone())
+        .ok_or_else(|| FneError::State("a tail window recorded no samples".into()))?;
+    Ok(vec![top; s.sample.chains])
+}
+
+/// Values of observable 0 of all chains, sorted.
+fn sorted_values(chains: &[ChainValues]) -> Vec<f64> {
+    let mut v: Vec<f64> = chains.iter().flat_map(|c| c.values[0].clone()).collect();
+    v.sort_by(f64::total_cmp);
+    v
+}
+
+/// Place and sample the ladder of force `force` (ladder index `l`: its streams).
+fn ladder(
+    setup: &Setup,
+    force: usize,
+    class_obs: &[(usize, f64)],
+    s: &TailSettings,
+    l: usize,
+) -> Result<Ladder> {
+    let f_max = interior::maximise(&setup.network, &[(force, 1.0)], &s.sample.numerics.interior)?
+        .x[force];
+    if !(f_max > 0.0) {
+        return Err(FneError::setting(
+            "class",
+            format!(
+                "force {force} of class '{}' is zero in every repulsive network (f_max = \
+                 {f_max}): it has no tail",
+                s.class
+            ),
+        ));
+    }
+    let seed = s.sample.seed ^ TAIL_STREAM_SALT ^ (l as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15);
+    let k_moves = s.sample.moves_per_sweep(setup);
+    let obs = vec![(force, 1.0)];
+    let ch0 = sample_values(
+        &setup.polytope,
+        &setup.chain,
+        k_moves,
+        &[&obs, class_obs],
+        &s.sample,
+        (seed, 0),
+        None,
+        KEEP_STATES,
+    )?;
+    let n0: usize = ch0.iter().map(|c| c.values[1].len()).sum();
+    let class_mean = ch0.iter().flat_map(|c| c.values[1].iter()).sum::<f64>() / n0 as f64;
+    let v0 = sorted_values(&ch0);
+    let mut windows = vec![TailWindow {
+        lo: 0.0,
+        hi: f_max,
+        upper_wall: false,
+        samples: v0.len() as u64,
+        shared_hi: 0.0,
+        shared_counts_previous: 0,
+        shared_counts: 0,
+        ln_offset: 0.0,
+        top: v0.last().copied().unwrap_or(0.0),
+        slope: 0.0,
+    }];
+    let mut chains = vec![ch0];
+    let mut sorted = v0;
+    let k = s.shared_samples() as usize;
+    let ln_down = s.down_to.ln();
+    let (mut reached, mut end_point) = (false, false);
+    loop {
+        let w = windows.last().expect("window 0 exists");
+        let n = sorted.len();
+        if n <= k {
+            break;
+        }
+        let a = 0.5 * (sorted[n - k] + sorted[n - k - 1]);
+        let top = sorted[n - 1];
+        // the density of the top K samples, in units of f/<f>
+        let ln_top = w.ln_offset + (k as f64 / n as f64).ln() - (top - a).ln() + class_mean.ln();
+        if ln_top <= ln_down {
+            reached = true;
+            break;
+        }
+        if f_max - a <= END_POINT_TOLERANCE * f_max || !(top > a && a > w.lo) {
+            end_point = true;
+            break;
+        }
+        if windows.len() >= s.max_windows {
+            break;
+        }
+        let hi_w = if w.upper_wall { w.hi } else { top };
+        let above: Vec<f64> = sorted[n - k..].iter().map(|v| v - a).collect();
+        let mean_excess = above.iter().sum::<f64>() / k as f64;
+        let len = if w.upper_wall { w.hi - a } else { f_max - a };
+        let slope = truncated_exponential_slope(mean_excess, len);
+        let span = (hi_w - w.lo).max(hi_w - a);
+        let want = if slope > 0.0 && slope.is_finite() {
+            s.drop / slope
+        } else if slope.is_infinite() {
+            0.0
+        } else {
+            2.0 * span
+        };
+        let b = (a + want.min(4.0 * span)).max(hi_w + 0.25 * (hi_w - a));
+        let wall = w.upper_wall || windows.len() == 1;
+        let wall = wall && b < f_max * (1.0 - 1e-9);
+        let hi = if wall { b } else { f_max };
+        let prev_hi = if w.upper_wall { w.hi } else { f_max };
+        let s_hi = prev_hi.min(hi);
+        let starts = start_points(chains.last().map_or(&[][..], |c| c), a, s_hi, s)?;
+        let p = window_polytope(setup, force, a, wall.then_some(hi));
+        let ch = sample_values(
+            &p,
+            &setup.chain,
+            k_moves,
+            &[&obs],
+            &s.sample,
+            (seed, windows.len()),
+            Some(&starts),
+            KEEP_STATES,
+        )?;
+        let v = sorted_values(&ch);
+        // shared stretch [a, s_hi]: both windows' samples there
+        let c_prev = sorted.iter().filter(|&&x| x >= a && x <= s_hi).count();
+        let c_new = v.iter().filter(|&&x| x <= s_hi).count();
+        if c_new == 0 || c_prev == 0 {
+            return Err(FneError::ScanWindows {
+                tau: a,
+                problem: format!(
+                    "tail windows {} and {} of force {force} share no sample in [{a:.6e}, \
+                     {s_hi:.6e}]: use more samples per window (--samples)",
+                    windows.len() - 1,
+                    windows.len()
+                ),
+            });
+        }
+        let ln_offset = w.ln_offset + (c_prev as f64 / n as f64).ln()
+            - (c_new as f64 / v.len() as f64).ln();
+        windows.push(TailWindow {
+            lo: a,
+            hi,
+            upper_wall: wall,
+            samples: v.len() as u64,
+            shared_hi: s_hi,
+            shared_counts_previous: c_prev as u64,
+            shared_counts: c_new as u64,
+            ln_offset,
+            top: v.last().copied().unwrap_or(a),
+            slope: if slope.is_finite() { slope } else { 0.0 },
+        });
+        chains.push(ch);
+        sorted = v;
+    }
+    Ok(Ladder {
+        force,
+        f_max,
+        class_mean,
+        windows,
+        chains,
+        reached,
+        end_point,
+    })
+}
+
+#[cfg(test)]
+pub(super) fn slope_for_tests(mean: f64, len: f64) -> f64 {
+    truncated_exponential_slope(mean, len)
+}

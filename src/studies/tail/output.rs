@@ -1,0 +1,240 @@
+//! The files of `fne tail`: tail.csv (the stitched bins) and summary.json (depth, fits,
+//! windows, settings, seeds), and tail.csv read back (for `fne plot tail`).
+
+use super::{fit_tail, TailBin, TailFit, TailResult, TailSettings};
+use crate::error::{FneError, Result};
+use crate::io::write_atomic;
+use serde::Serialize;
+use std::path::Path;
+
+/// The header of tail.csv.
+const HEADER: &str = "force,window,f_lo,f_hi,f_over_mean,ln_p,ln_p_se,log10_p,counts";
+
+/// tail.csv: one row per bin of every sampled force, increasing in f: `force, window, f_lo,
+/// f_hi` (force units), `f_over_mean` (bin centre / <f>), `ln_p` (ln of the density of
+/// f/<f>), `ln_p_se`, `log10_p`, `counts` (samples of the owning window in the bin).
+pub fn tail_csv(r: &TailResult) -> String {
+    let mut o = String::from(HEADER);
+    o.push('\n');
+    for c in &r.curves {
+        for b in &c.bins {
+            o.push_str(&format!(
+                "{},{},{:.12e},{:.12e},{:.8e},{:.8e},{:.4e},{:.6},{}\n",
+                c.force,
+                b.window,
+                b.f_lo,
+                b.f_hi,
+                b.x,
+                b.ln_p,
+                b.ln_p_se,
+                b.ln_p / std::f64::consts::LN_10,
+                b.counts
+            ));
+        }
+    }
+    o
+}
+
+/// The fits of a curve over successive decades of P: [1e-5, 1e-15], [1e-15, 1e-25], ...
+/// down to its depth (how alpha moves with the range).
+fn local_fits(c: &super::TailCurve) -> Vec<TailFit> {
+    let mut out = Vec::new();
+    let mut hi = 1e-5f64;
+    while hi.ln() > c.depth_ln_p {
+        let lo = hi * 1e-10;
+        if let Ok(f) = fit_tail(c, hi, Some(lo)) {
+            out.push(f);
+        }
+        hi = lo;
+    }
+    out
+}
+
+/// One sampled force in summary.json.
+#[derive(Debug, Serialize)]
+struct ForceSummary<'a> {
+    force: usize,
+    f_max: f64,
+    f_max_over_mean: f64,
+    windows: usize,
+    reached: bool,
+    end_point: bool,
+    depth_ln_p: f64,
+    depth_log10_p: f64,
+    depth_f_over_mean: f64,
+    fit: &'a Option<TailFit>,
+    fits_by_decade: Vec<TailFit>,
+    window_list: &'a [super::TailWindow],
+}
+
+/// summary.json of `fne tail` (pretty-printed).
+#[derive(Debug, Serialize)]
+pub struct TailSummary<'a> {
+    /// The packing's path as given.
+    pub geometry: String,
+    /// What the caller adds about the scene (e.g. the anisotropy), or null.
+    pub scene: serde_json::Value,
+    /// The class, its size, whether one force stands for it, <f>, seconds.
+    pub class: &'a str,
+    /// Forces in the class.
+    pub class_size: usize,
+    /// One force sampled for a class taken as symmetric (else several, each its own curve).
+    pub from_symmetry: bool,
+    /// How the class density follows from the sampled forces, in words.
+    pub note: String,
+    /// The class mean force <f> (force units).
+    pub mean_force: f64,
+    /// Wall-clock seconds.
+    pub seconds: f64,
+    /// Mean alpha over the sampled forces' fits (null without a fit).
+    pub alpha: Option<f64>,
+    /// Standard error of that mean (the fits' errors, or their spread over forces if larger).
+    pub alpha_se: Option<f64>,
+    /// Mean c over the forces' fits.
+    pub c: Option<f64>,
+    /// The settings, seeds included.
+    pub settings: &'a TailSettings,
+    forces: Vec<ForceSummary<'a>>,
+}
+
+/// The summary of `r` run on the packing at `geometry` with settings `s`.
+pub fn summary<'a>(
+    geometry: &Path,
+    scene: serde_json::Value,
+    s: &'a TailSettings,
+    r: &'a TailResult,
+) -> TailSummary<'a> {
+    let fits: Vec<&TailFit> = r.curves.iter().filter_map(|c| c.fit.as_ref()).collect();
+    let m = fits.len() as f64;
+    let (alpha, alpha_se, c) = if fits.is_empty() {
+        (None, None, None)
+    } else {
+        let a = fits.iter().map(|f| f.alpha).sum::<f64>() / m;
+        let stat = (fits.iter().map(|f| f.alpha_se.powi(2)).sum::<f64>()).sqrt() / m;
+        let spread = if fits.len() > 1 {
+            (fits.iter().map(|f| (f.alpha - a).powi(2)).sum::<f64>() / (m - 1.0) / m).sqrt()
+        } else {
+            0.0
+        };
+        let c = fits.iter().map(|f| f.c).sum::<f64>() / m;
+        (Some(a), Some(stat.max(spread)), Some(c))
+    };
+    let note = if r.from_symmetry {
+        format!(
+            "one force (index {}) of the {} forces of class '{}': the class is taken as \
+             symmetric, so its density is that force's",
+            r.curves[0].force, r.class_size, r.class
+        )
+    } else {
+        format!(
+            "{} forces of the {} of class '{}' sampled, each with its own windows and curve \
+             (the class is not taken as symmetric); alpha is their mean",
+            r.curves.len(),
+            r.class_size,
+            r.class
+        )
+    };
+    TailSummary {
+        geometry: geometry.display().to_string(),
+        scene,
+        class: &r.class,
+        class_size: r.class_size,
+        from_symmetry: r.from_symmetry,
+        note,
+        mean_force: r.mean_force,
+        seconds: r.seconds,
+        alpha,
+        alpha_se,
+        c,
+        settings: s,
+        forces: r
+            .curves
+            .iter()
+            .map(|c| ForceSummary {
+                force: c.force,
+                f_max: c.f_max,
+                f_max_over_mean: c.f_max / c.mean_force,
+                windows: c.windows.len(),
+                reached: c.reached,
+                end_point: c.end_point,
+                depth_ln_p: c.depth_ln_p,
+                depth_log10_p: c.depth_ln_p / std::f64::consts::LN_10,
+                depth_f_over_mean: c.depth_x,
+                fit: &c.fit,
+                fits_by_decade: local_fits(c),
+                window_list: &c.windows,
+            })
+            .collect(),
+    }
+}
+
+/// Write tail.csv and summary.json into `dir` (created if missing), each atomically.
+/// Returns the names of the files written.
+pub fn write_tail_outputs(
+    dir: &Path,
+    geometry: &Path,
+    scene: serde_json::Value,
+    s: &TailSettings,
+    r: &TailResult,
+) -> Result<Vec<&'static str>> {
+    std::fs::create_dir_all(dir).map_err(|source| FneError::Write {
+        path: dir.to_path_buf(),
+        source,
+    })?;
+    write_atomic(&dir.join("tail.csv"), tail_csv(r).as_bytes())?;
+    let path = dir.join("summary.json");
+    let json = serde_json::to_string_pretty(&summary(geometry, scene, s, r)).map_err(|e| {
+        FneError::Write {
+            path: path.clone(),
+            source: std::io::Error::other(e),
+        }
+    })?;
+    write_atomic(&path, json.as_bytes())?;
+    Ok(vec!["tail.csv", "summary.json"])
+}
+
+/// Read tail.csv back: (force, bin) per row. Errors name the file and the line.
+pub fn read_tail_csv(path: &Path) -> Result<Vec<(usize, TailBin)>> {
+    let text = std::fs::read_to_string(path).map_err(|source| FneError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let mut lines = text.lines();
+    if lines.next() != Some(HEADER) {
+        return Err(FneError::parse(
+            path,
+            "line 1",
+            format!("not a tail.csv of fne tail (header should be '{HEADER}')"),
+        ));
+    }
+    let mut out = Vec::new();
+    for (k, line) in lines.enumerate() {
+        let place = format!("line {}", k + 2);
+        let f: Vec<&str> = line.split(',').collect();
+        if f.len() != 9 {
+            return Err(FneError::parse(path, place, "expected 9 fields"));
+        }
+        let num = |j: usize| -> Result<f64> {
+            f[j].parse::<f64>()
+                .map_err(|_| FneError::parse(path, place.clone(), format!("bad number '{}'", f[j])))
+        };
+        let int = |j: usize| -> Result<u64> {
+            f[j].parse::<u64>().map_err(|_| {
+                FneError::parse(path, place.clone(), format!("bad integer '{}'", f[j]))
+            })
+        };
+        out.push((
+            int(0)? as usize,
+            TailBin {
+                window: int(1)? as usize,
+                f_lo: num(2)?,
+                f_hi: num(3)?,
+                x: num(4)?,
+                ln_p: num(5)?,
+                ln_p_se: num(6)?,
+                counts: int(8)?,
+            },
+        ));
+    }
+    Ok(out)
+}
