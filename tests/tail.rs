@@ -31,18 +31,21 @@ fn settings(down_to: f64, samples: u64, seed: u64) -> TailSettings {
     }
 }
 
-/// (max |z|, chi^2, bins) of the curve against the exact law for `n_law` forces.
+/// (max |z| of single bins, correlated chi^2, bins) of the curve against the exact law for
+/// `n_law` forces.
 fn compare(c: &TailCurve, n_law: usize, total: f64) -> (f64, f64, usize) {
     let mut worst = 0.0f64;
-    let mut chi2 = 0.0;
-    let mut used = 0;
     for b in c.bins.iter().filter(|b| b.counts >= 20) {
         let z = (b.ln_p - simplex_ln_p(n_law, total, b.f_lo, b.f_hi)) / b.ln_p_se;
         worst = worst.max(z.abs());
-        chi2 += z * z;
-        used += 1;
     }
+    let (chi2, used) = c.chi2_against(|lo, hi| simplex_ln_p(n_law, total, lo, hi), 20);
     (worst, chi2, used)
+}
+
+/// chi^2 of `used` bins is accepted below used + 5 sqrt(2 used).
+fn accepted(chi2: f64, used: usize) -> bool {
+    chi2 < used as f64 + 5.0 * (2.0 * used as f64).sqrt()
 }
 
 fn check_simplex(n: usize, samples: u64) {
@@ -76,12 +79,12 @@ fn check_simplex(n: usize, samples: u64) {
     }
     assert!(c.depth_ln_p <= (1e-40f64).ln(), "depth {}", c.depth_ln_p);
     let (z, chi2, used) = compare(c, n, total);
-    println!("exact law: max |z| = {z:.2}, chi2 = {chi2:.1} over {used} bins");
-    assert!(z < 5.0 && chi2 < used as f64 + 5.0 * (2.0 * used as f64).sqrt());
+    println!("exact law: max |z| = {z:.2}, correlated chi2 = {chi2:.1} over {used} bins");
+    assert!(z < 5.0 && accepted(chi2, used));
     for wrong in [n - 1, n + 1] {
         let (zw, chi2w, _) = compare(c, wrong, total);
         println!("wrong law n = {wrong}: max |z| = {zw:.2}, chi2 = {chi2w:.1}");
-        assert!(zw > 5.0, "the law for {wrong} forces was not rejected");
+        assert!(!accepted(chi2w, used), "the law for {wrong} forces was not rejected");
     }
 }
 

@@ -8,6 +8,7 @@ mod plot;
 mod random;
 mod sample;
 mod scan;
+mod tail;
 mod threshold;
 
 use clap::{Parser, Subcommand};
@@ -35,6 +36,8 @@ enum Command {
     Sample(sample::SampleArgs),
     /// Biaxial scan at fixed pressure: the ensemble versus the anisotropy tau, and ln Omega(tau).
     Scan(scan::ScanArgs),
+    /// The deep tail of P(f) of a force class (to 1e-45 and below) by umbrella sampling on one force.
+    Tail(tail::TailArgs),
     /// Combine the shards of one run (`fne sample --shard i/n`) into the unsharded result.
     Merge(sample::MergeArgs),
     /// Exact biaxial failure thresholds tau_min, tau_max of a 2D packing (two LPs).
@@ -55,6 +58,7 @@ pub fn main() -> ExitCode {
         Command::Sample(a) => sample::run(a),
         Command::Merge(a) => sample::merge(a),
         Command::Scan(a) => scan::run(a),
+        Command::Tail(a) => tail::run(a),
         Command::Threshold(a) => threshold::run(a),
         Command::Plot(a) => plot::run(a),
         Command::Random(a) => random::run(a),

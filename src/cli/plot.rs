@@ -27,7 +27,8 @@ pub(crate) enum PlotFigure {
         #[arg(long, default_value = "")]
         title: String,
     },
-    /// P(f) against f_max - f on log-log axes (Fig. 6.6 inset), f_max the exact LP maximum.
+    /// P(f) against f_max - f on log-log axes (Fig. 6.6 inset), f_max the exact LP maximum;
+    /// for an `fne tail` directory (with tail.csv), the stitched log10 P(f/<f>) and its fit.
     Tail {
         dir: PathBuf,
         #[arg(long)]
@@ -102,6 +103,20 @@ fn plot(figure: PlotFigure, quiet: bool) -> fne::Result<()> {
                 },
             )?;
             figures::save(&fig, &out)?;
+            out
+        }
+        PlotFigure::Tail {
+            dir,
+            out,
+            classes,
+            guides,
+            title,
+        } if dir.join("tail.csv").exists() => {
+            // an `fne tail` directory: the stitched curve with its fit
+            let bins = fne::studies::tail::read_tail_csv(&dir.join("tail.csv"))?;
+            let fits = fne::studies::tail::read_tail_fits(&dir.join("summary.json"))?;
+            let _ = (classes, guides);
+            figures::save(&figures::stitched_tail_figure(&bins, &fits, &title)?, &out)?;
             out
         }
         PlotFigure::Tail {

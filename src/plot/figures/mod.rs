@@ -9,6 +9,9 @@ use crate::plot::{render_network_svg, render_svg, Figure, NetworkPicture, Scale,
 use std::collections::BTreeMap;
 use std::path::Path;
 
+mod tail_stitched;
+pub use tail_stitched::stitched_tail_figure;
+
 /// One histogram row of `histograms.csv` (written by [`crate::run::report::histograms_csv`]).
 #[derive(Debug, Clone, serde::Deserialize)]
 pub struct HistogramRow {

@@ -203,3 +203,43 @@ pub(super) fn stitch(l: &Ladder, mean_force: f64, s: &TailSettings) -> Result<Ta
         common_variance,
     })
 }
+
+impl TailCurve {
+    /// Covariance of ln P of bins `i` and `j`: the squared error on the diagonal, else the
+    /// variance shared by the lower bin's window ([`TailCurve::common_variance`]).
+    pub fn bin_covariance(&self, i: usize, j: usize) -> f64 {
+        if i == j {
+            let s = self.bins[i].ln_p_se;
+            return s * s;
+        }
+        let w = self.bins[i].window.min(self.bins[j].window);
+        self.common_variance.get(w).copied().unwrap_or(0.0)
+    }
+
+    /// chi^2 of the curve against a law, with the bins' covariance
+    /// ([`TailCurve::bin_covariance`]), over the bins with at least `min_counts` counts:
+    /// `law(f_lo, f_hi)` is the exact ln of the density of f/<f> averaged over a bin. Returns
+    /// (chi^2, bins used). With correlated bins a wrong shape is rejected even where a single
+    /// bin's error (which carries every offset below it) is large. Falls back to independent
+    /// bins where the covariance is not positive definite.
+    pub fn chi2_against(&self, law: impl Fn(f64, f64) -> f64, min_counts: u64) -> (f64, usize) {
+        let used: Vec<usize> = (0..self.bins.len())
+            .filter(|&i| self.bins[i].counts >= min_counts && self.bins[i].ln_p_se.is_finite())
+            .collect();
+        let n = used.len();
+        let r = nalgebra::DVector::from_fn(n, |k, _| {
+            let b = &self.bins[used[k]];
+            b.ln_p - law(b.f_lo, b.f_hi)
+        });
+        let cov =
+            nalgebra::DMatrix::from_fn(n, n, |g, h| self.bin_covariance(used[g], used[h]));
+        let chol = cov
+            .clone()
+            .cholesky()
+            .or_else(|| nalgebra::DMatrix::from_diagonal(&cov.diagonal()).cholesky());
+        match chol {
+            Some(c) => ((r.transpose() * c.solve(&r))[(0, 0)], n),
+            None => (f64::NAN, n),
+        }
+    }
+}

@@ -13,7 +13,7 @@
 //! shared stretch S = [a_{k+1}, b_k] gives the offset ln P_k(S) - ln P_{k+1}(S) of window
 //! k + 1 (with hard walls both fractions are Z(S) over the window's Z), so ln P(f) is absolute
 //! (window 0 is normalised). Windows are placed until the density falls below `down_to` (in
-//! units of f / <f>), the force reaches its end point f_max (to 1e-9 relative), or the window
+//! units of f / <f>), the force reaches its end point f_max (to 1e-12 relative), or the window
 //! budget is used.
 //!
 //! Each window owns the stretch [a_k, a_{k+1}) (the last one everything above a_K) and
@@ -40,7 +40,9 @@ mod output;
 pub use curve::{TailBin, TailCurve};
 pub use fit::{fit_tail, TailFit};
 pub use ladder::{tail, TailResult, TailWindow};
-pub use output::{read_tail_csv, summary, tail_csv, write_tail_outputs, TailSummary};
+pub use output::{
+    read_tail_csv, read_tail_fits, summary, tail_csv, write_tail_outputs, TailFitLine, TailSummary,
+};
 
 use crate::error::{FneError, Result};
 use crate::run::SampleSettings;
@@ -68,8 +70,8 @@ pub const DEFAULT_SAMPLES: u64 = 2000;
 pub const DEFAULT_BURN_IN: u64 = 50;
 /// Fewest counts a bin needs to count for the depth reached and the fit.
 pub const MIN_BIN_COUNTS: u64 = 20;
-/// A ladder ends when the next lower wall is within this fraction of f_max of the end point.
-pub const END_POINT_TOLERANCE: f64 = 1e-9;
+/// A ladder ends when the next lower wall is within this fraction of f_max of the end point (a few hundred ulps of f_max).
+pub const END_POINT_TOLERANCE: f64 = 1e-12;
 
 /// Settings of a tail run. Defaults: [`TailSettings::default`] and the `DEFAULT_*` constants
 /// of this module.

@@ -238,3 +238,52 @@ pub fn read_tail_csv(path: &Path) -> Result<Vec<(usize, TailBin)>> {
     }
     Ok(out)
 }
+
+/// A fitted tail as read back from summary.json: P(x) ~ exp(-c x^alpha) on [x_min, x_max].
+#[derive(Debug, Clone, PartialEq)]
+pub struct TailFitLine {
+    /// The force the fit belongs to.
+    pub force: usize,
+    /// The exponent alpha.
+    pub alpha: f64,
+    /// The prefactor c.
+    pub c: f64,
+    /// Smallest x = f/<f> of the fit range.
+    pub x_min: f64,
+    /// Largest x of the fit range.
+    pub x_max: f64,
+}
+
+/// The fits of summary.json of `fne tail` (forces without a fit are left out). Errors name the
+/// file and the field.
+pub fn read_tail_fits(path: &Path) -> Result<Vec<TailFitLine>> {
+    let text = std::fs::read_to_string(path).map_err(|source| FneError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let v: serde_json::Value = serde_json::from_str(&text)
+        .map_err(|e| FneError::parse(path, "file", format!("not JSON: {e}")))?;
+    let forces = v
+        .get("forces")
+        .and_then(|f| f.as_array())
+        .ok_or_else(|| FneError::parse(path, "forces", "missing (not a summary of fne tail)"))?;
+    let mut out = Vec::new();
+    for (k, f) in forces.iter().enumerate() {
+        let Some(fit) = f.get("fit").filter(|x| !x.is_null()) else {
+            continue;
+        };
+        let num = |o: &serde_json::Value, name: &str| -> Result<f64> {
+            o.get(name).and_then(|x| x.as_f64()).ok_or_else(|| {
+                FneError::parse(path, format!("forces[{k}].{name}"), "missing or not a number")
+            })
+        };
+        out.push(TailFitLine {
+            force: num(f, "force")? as usize,
+            alpha: num(fit, "alpha")?,
+            c: num(fit, "c")?,
+            x_min: num(fit, "x_min")?,
+            x_max: num(fit, "x_max")?,
+        });
+    }
+    Ok(out)
+}
