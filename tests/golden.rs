@@ -437,6 +437,27 @@ fn cases() -> Vec<Case> {
                 "$R/scan-fixed",
             ],
         ),
+        // Umbrella windows on one force (fne tail) of the 6-disk triangle.
+        case(
+            "tail",
+            &[
+                "tail",
+                "geometries/snooker-6.json",
+                "--class",
+                "typeI",
+                "--down-to",
+                "1e-6",
+                "--samples",
+                "300",
+                "--chains",
+                "2",
+                "--burn-in",
+                "20",
+                "--quiet",
+                "--out",
+                "$R/tail",
+            ],
+        ),
         // Random matrices.
         printed(
             "random",

@@ -1,5 +1,18 @@
 //! `fne tail` (umbrella sampling on one force, `studies::tail`): the stitched ln P against
 //! exact laws far into the tail.
+//!
+//! - Sec. 6.3 (n forces on a simplex summing to X): the stitched ln P equals
+//!   ln[(n-1)/X (1 - x/X)^(n-2)] (bin-averaged) down to P <= 1e-40 for n = 10 and 100: no
+//!   single bin off by 5 sigma, and the chi^2 with the bins' covariance below n + 5 sqrt(2n);
+//!   the laws for n - 1 and n + 1 forces must fail that chi^2.
+//! - The 3-disk snooker triangle: P(f) of the interparticle forces, (2/3)(sqrt 3 - f), to
+//!   within 1e-12 of its end point sqrt 3; the law (1 - f/sqrt 3)^2 is rejected.
+//! - A direct histogram (no windows, many samples) and the stitched curve agree where the
+//!   direct one has counts; the direct histogram of another ensemble (n + 1) is rejected.
+//! - `#[ignore]` tier: over 10 seeds, the spread of ln P at P = 1e-20 and 1e-40 matches the
+//!   reported standard errors within a factor 1.5.
+//! - The CLI: bad input exits 2 with no output directory; one run writes tail.csv and
+//!   summary.json and `fne plot tail` draws them.
 
 use fne::constraints::ForceNetwork;
 use fne::run::SampleSettings;
@@ -48,6 +61,13 @@ fn accepted(chi2: f64, used: usize) -> bool {
     chi2 < used as f64 + 5.0 * (2.0 * used as f64).sqrt()
 }
 
+/// A wrong law is rejected when its chi^2 fails [`accepted`], or exceeds the exact law's by
+/// more than 25 (a likelihood ratio of e^-12.5: 5 sigma for one parameter, here the number of
+/// forces).
+fn rejected_against(chi2_wrong: f64, chi2_exact: f64, used: usize) -> bool {
+    !accepted(chi2_wrong, used) || chi2_wrong - chi2_exact > 25.0
+}
+
 fn check_simplex(n: usize, samples: u64) {
     let total = 2.5;
     let net = ForceNetwork::stress_only(n, total).unwrap();
@@ -84,7 +104,10 @@ fn check_simplex(n: usize, samples: u64) {
     for wrong in [n - 1, n + 1] {
         let (zw, chi2w, _) = compare(c, wrong, total);
         println!("wrong law n = {wrong}: max |z| = {zw:.2}, chi2 = {chi2w:.1}");
-        assert!(!accepted(chi2w, used), "the law for {wrong} forces was not rejected");
+        assert!(
+            rejected_against(chi2w, chi2, used),
+            "the law for {wrong} forces was not rejected"
+        );
     }
 }
 
@@ -95,5 +118,233 @@ fn simplex_of_ten_forces_down_to_1e_40() {
 
 #[test]
 fn simplex_of_hundred_forces_down_to_1e_40() {
-    check_simplex(100, 2000);
+    check_simplex(100, 6000);
+}
+
+#[test]
+fn three_disk_interparticle_law_to_its_end_point() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("geometries/snooker-3.json");
+    let p = fne::geometry::Packing::load(&path).unwrap();
+    let net = ForceNetwork::from_packing(&p).unwrap();
+    let s = TailSettings {
+        class: "interparticle".into(),
+        ..settings(1e-10, 2000, 5)
+    };
+    let r = tail(net, &s).unwrap();
+    let c = &r.curves[0];
+    let s3 = 3f64.sqrt();
+    // the LP's optimum to its tolerance, raised to the largest sample
+    assert!((c.f_max - s3).abs() < 1e-7, "f_max = {}", c.f_max);
+    let last = c.bins.iter().filter(|b| b.counts >= 20).last().unwrap();
+    println!(
+        "{} windows, reached {}, end point {}, deepest bin f in [{:.3e}, {:.3e}] (sqrt 3 - f = \
+         {:.2e}), ln P = {:.2}",
+        c.windows.len(),
+        c.reached,
+        c.end_point,
+        last.f_lo,
+        last.f_hi,
+        s3 - last.f_hi,
+        last.ln_p
+    );
+    assert!(s3 - last.f_lo < 1e-8, "the windows stopped short of the end point");
+    let ln_mean = r.mean_force.ln();
+    // the exact law averaged over a bin: linear, so its value at the centre
+    let law = |lo: f64, hi: f64| (2.0 / 3.0 * (s3 - 0.5 * (lo + hi))).ln() + ln_mean;
+    // wrong: the Boltzmann law for one more force, 2/sqrt 3 (1 - f/sqrt 3)^2 ... bin-averaged
+    let wrong = |lo: f64, hi: f64| {
+        let (u, v) = (1.0 - lo / s3, 1.0 - hi / s3);
+        ((u.powi(3) - v.powi(3)) / (hi - lo)).ln() + ln_mean
+    };
+    let (chi2, used) = c.chi2_against(law, 20);
+    let (chi2w, _) = c.chi2_against(wrong, 20);
+    println!("exact law: chi2 = {chi2:.1} over {used} bins; (1 - f/X)^2: chi2 = {chi2w:.1}");
+    assert!(accepted(chi2, used));
+    assert!(rejected_against(chi2w, chi2, used));
+}
+
+#[test]
+fn direct_histogram_and_stitched_curve_agree() {
+    let (n, total) = (10, 2.5);
+    let s = settings(1e-12, 2000, 11);
+    let r = tail(ForceNetwork::stress_only(n, total).unwrap(), &s).unwrap();
+    let c = &r.curves[0];
+    let bins: Vec<(f64, f64)> = c.bins.iter().map(|b| (b.f_lo, b.f_hi)).collect();
+    let direct_of = |m: usize| {
+        fne::studies::tail::direct_ln_p(
+            ForceNetwork::stress_only(m, total).unwrap(),
+            c.force.min(m - 1),
+            &bins,
+            &SampleSettings {
+                samples_per_chain: 50_000,
+                chains: 4,
+                seed: 12,
+                ..Default::default()
+            },
+        )
+        .unwrap()
+    };
+    let z_of = |d: &[(f64, f64, u64)]| -> (f64, f64, usize) {
+        let (mut worst, mut chi2, mut used) = (0.0f64, 0.0, 0);
+        for (b, &(l, e, k)) in c.bins.iter().zip(d) {
+            if k < 100 || b.window == 0 || b.counts < 20 {
+                continue;
+            }
+            let z = (b.ln_p - r.mean_force.ln() - l) / (b.ln_p_se.powi(2) + e * e).sqrt();
+            let ex = simplex_ln_p(n, total, b.f_lo, b.f_hi) - (total / n as f64).ln();
+            println!(
+                "  x {:.3} w {} stitched {:.4} ± {:.4}, direct {:.4} ± {:.4} ({k}), exact {:.4}, z {z:.2}",
+                b.x,
+                b.window,
+                b.ln_p - r.mean_force.ln(),
+                b.ln_p_se,
+                l,
+                e,
+                ex
+            );
+            worst = worst.max(z.abs());
+            chi2 += z * z;
+            used += 1;
+        }
+        (worst, chi2, used)
+    };
+    let (z, chi2, used) = z_of(&direct_of(n));
+    println!("direct histogram (n = {n}): {used} tail bins, max |z| = {z:.2}, chi2 = {chi2:.1}");
+    assert!(used >= 10, "only {used} bins to compare");
+    assert!(z < 5.0 && accepted(chi2, used));
+    let (zw, chi2w, usedw) = z_of(&direct_of(n + 1));
+    println!("direct histogram of n = {}: max |z| = {zw:.2}, chi2 = {chi2w:.1}", n + 1);
+    assert!(zw > 5.0 || !accepted(chi2w, usedw), "another ensemble was not rejected");
+}
+
+/// ln P and its reported error at the x where the exact law has ln P = `target`, by linear
+/// interpolation between the bin centres around it.
+fn at_depth(c: &TailCurve, n: usize, total: f64, target: f64) -> Option<(f64, f64, f64)> {
+    let bins: Vec<_> = c.bins.iter().filter(|b| b.counts >= 20).collect();
+    for w in bins.windows(2) {
+        let (a, b) = (w[0], w[1]);
+        let (ea, eb) = (
+            simplex_ln_p(n, total, a.f_lo, a.f_hi),
+            simplex_ln_p(n, total, b.f_lo, b.f_hi),
+        );
+        if ea >= target && eb < target {
+            let t = (ea - target) / (ea - eb);
+            let dev = (a.ln_p - ea) * (1.0 - t) + (b.ln_p - eb) * t;
+            let se = a.ln_p_se * (1.0 - t) + b.ln_p_se * t;
+            return Some((dev, se, a.x));
+        }
+    }
+    None
+}
+
+#[test]
+#[ignore = "slow: 10 seeds x 2 ensembles (about 5 minutes on 2 cores)"]
+fn reported_errors_match_the_spread_over_seeds() {
+    let total = 2.5;
+    for (n, samples) in [(10, 2000), (100, 6000)] {
+        for target in [(1e-20f64).ln(), (1e-40f64).ln()] {
+            let mut devs = Vec::new();
+            let mut ses = Vec::new();
+            for seed in 0..10 {
+                let r = tail(
+                    ForceNetwork::stress_only(n, total).unwrap(),
+                    &settings(1e-42, samples, 100 + seed),
+                )
+                .unwrap();
+                let (d, e, _) = at_depth(&r.curves[0], n, total, target).unwrap();
+                devs.push(d);
+                ses.push(e);
+            }
+            let m = devs.len() as f64;
+            let spread = (devs.iter().map(|d| d * d).sum::<f64>() / m).sqrt();
+            let reported = (ses.iter().map(|e| e * e).sum::<f64>() / m).sqrt();
+            println!(
+                "n = {n}, ln P = {target:.1}: rms deviation from the exact law {spread:.3}, rms \
+                 reported error {reported:.3}, ratio {:.2}",
+                spread / reported
+            );
+            assert!(
+                spread / reported < 1.5 && reported / spread < 1.5,
+                "n = {n}: spread {spread:.3} against reported {reported:.3}"
+            );
+        }
+    }
+}
+
+fn fne_cmd(args: &[&str]) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_fne"))
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .unwrap()
+}
+
+fn scratch(tag: &str) -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!("fne-tail-test-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+#[test]
+fn bad_input_exits_2_without_output() {
+    let gen = scratch("fcc");
+    std::fs::create_dir_all(&gen).unwrap();
+    let fcc = gen.join("fcc.json");
+    let o = fne_cmd(&["generate", "fcc", "--n", "2", "--out", fcc.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let fcc = fcc.to_str().unwrap().to_string();
+    let cases: Vec<(Vec<&str>, &str)> = vec![
+        (vec!["geometries/snooker-6.json", "--down-to", "0"], "down_to"),
+        (vec!["geometries/snooker-6.json", "--down-to", "1"], "down_to"),
+        (vec!["geometries/snooker-6.json", "--down-to", "2e3"], "down_to"),
+        (vec!["geometries/snooker-6.json", "--class", ""], "class"),
+        (vec!["geometries/snooker-6.json", "--class", "nope"], "nope"),
+        (vec![&fcc, "--anisotropy", "0.25"], "anisotropy"),
+    ];
+    for (k, (args, word)) in cases.into_iter().enumerate() {
+        let out = scratch(&format!("bad{k}"));
+        let mut a = vec!["tail"];
+        a.extend(args.iter().copied());
+        a.extend(["--out", out.to_str().unwrap(), "--quiet"]);
+        let o = fne_cmd(&a);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{a:?}: {err}");
+        assert!(err.contains(word), "{a:?}: the message does not name '{word}': {err}");
+        assert!(!out.exists(), "{a:?} left output behind");
+    }
+}
+
+#[test]
+fn cli_writes_the_tail_and_plots_it() {
+    let out = scratch("cli");
+    let o = fne_cmd(&[
+        "tail",
+        "geometries/snooker-6.json",
+        "--class",
+        "typeI",
+        "--down-to",
+        "1e-8",
+        "--samples",
+        "500",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    println!("{}", String::from_utf8_lossy(&o.stdout));
+    let csv = std::fs::read_to_string(out.join("tail.csv")).unwrap();
+    assert!(csv.starts_with("force,window,f_lo,f_hi,f_over_mean,ln_p,ln_p_se"));
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(json["class"], "typeI");
+    assert!(json["forces"][0]["depth_log10_p"].as_f64().unwrap() <= -8.0);
+    let svg = out.join("tail.svg");
+    let o = fne_cmd(&[
+        "plot",
+        "tail",
+        out.to_str().unwrap(),
+        "--out",
+        svg.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(std::fs::read_to_string(&svg).unwrap().contains("<svg"));
 }

@@ -9,7 +9,9 @@ use crate::error::{FneError, Result};
 use crate::lp::interior;
 use crate::run::{self, SampleSettings, Setup};
 use crate::sample::{DirectionSource, Polytope};
-use crate::studies::scan::histogram::{sample_values, ChainStart, ChainValues};
+use crate::studies::scan::histogram::{
+    histogram_of, ln_fraction, sample_values, ChainStart, ChainValues,
+};
 use serde::Serialize;
 use std::time::Instant;
 
@@ -243,8 +245,10 @@ fn ladder(
     s: &TailSettings,
     l: usize,
 ) -> Result<Ladder> {
-    let f_max = interior::maximise(&setup.network, &[(force, 1.0)], &s.sample.numerics.interior)?
-        .x[force];
+    // the LP's optimum (to its tolerance); raised below to the largest value sampled
+    let mut f_max =
+        interior::maximise(&setup.network, &[(force, 1.0)], &s.sample.numerics.interior)?.x
+            [force];
     if !(f_max > 0.0) {
         return Err(FneError::setting(
             "class",
@@ -296,6 +300,7 @@ fn ladder(
         }
         let a = 0.5 * (sorted[n - k] + sorted[n - k - 1]);
         let top = sorted[n - 1];
+        f_max = f_max.max(top);
         // the density of the top K samples, in units of f/<f>
         let ln_top = w.ln_offset + (k as f64 / n as f64).ln() - (top - a).ln() + class_mean.ln();
         if ln_top <= ln_down {
@@ -386,4 +391,50 @@ fn ladder(
 #[cfg(test)]
 pub(super) fn slope_for_tests(mean: f64, len: f64) -> f64 {
     truncated_exponential_slope(mean, len)
+}
+
+/// A direct histogram of force `force` in the free polytope of `net` (no windows; for
+/// cross-checks of a stitched curve): per bin `(lo, hi)` (force units) ln of the fraction of
+/// the samples there over its width (ln P(f)), its standard error (batch means), and the
+/// counts. Chains draw from their own stream of `s.seed`.
+pub fn direct_ln_p(
+    net: ForceNetwork,
+    force: usize,
+    bins: &[(f64, f64)],
+    s: &SampleSettings,
+) -> Result<Vec<(f64, f64, u64)>> {
+    if force >= net.n_forces() {
+        return Err(FneError::setting(
+            "force",
+            format!("{force} is not a force index (the network has {})", net.n_forces()),
+        ));
+    }
+    let settings = SampleSettings {
+        exact_fmax_limit: 0,
+        ..s.clone()
+    };
+    let setup = run::prepare(net, &settings)?;
+    let k = settings.moves_per_sweep(&setup);
+    let obs = vec![(force, 1.0)];
+    let chains = sample_values(
+        &setup.polytope,
+        &setup.chain,
+        k,
+        &[&obs],
+        &settings,
+        (s.seed ^ TAIL_STREAM_SALT ^ 0xd1ec7, 0),
+        None,
+        0,
+    )?;
+    let mut out = Vec::with_capacity(bins.len());
+    for &(lo, hi) in bins {
+        let h = histogram_of(&chains, 0, 0, 2, &settings, |v| {
+            Some(usize::from(v >= lo && v < hi))
+        });
+        match ln_fraction(&h, 1..2) {
+            Some((l, e)) => out.push((l - (hi - lo).ln(), e, h.counts[1])),
+            None => out.push((f64::NEG_INFINITY, f64::NAN, 0)),
+        }
+    }
+    Ok(out)
 }

@@ -39,7 +39,7 @@ mod output;
 
 pub use curve::{TailBin, TailCurve};
 pub use fit::{fit_tail, TailFit};
-pub use ladder::{tail, TailResult, TailWindow};
+pub use ladder::{direct_ln_p, tail, TailResult, TailWindow};
 pub use output::{
     read_tail_csv, read_tail_fits, summary, tail_csv, write_tail_outputs, TailFitLine, TailSummary,
 };

@@ -84,8 +84,6 @@ pub struct TailSummary<'a> {
     pub note: String,
     /// The class mean force <f> (force units).
     pub mean_force: f64,
-    /// Wall-clock seconds.
-    pub seconds: f64,
     /// Mean alpha over the sampled forces' fits (null without a fit).
     pub alpha: Option<f64>,
     /// Standard error of that mean (the fits' errors, or their spread over forces if larger).
@@ -142,7 +140,6 @@ pub fn summary<'a>(
         from_symmetry: r.from_symmetry,
         note,
         mean_force: r.mean_force,
-        seconds: r.seconds,
         alpha,
         alpha_se,
         c,
@@ -168,8 +165,9 @@ pub fn summary<'a>(
     }
 }
 
-/// Write tail.csv and summary.json into `dir` (created if missing), each atomically.
-/// Returns the names of the files written.
+/// Write tail.csv, summary.json and timing.json (the wall-clock seconds, kept apart so that
+/// the other two are a pure function of input, seed and settings) into `dir` (created if
+/// missing), each atomically. Returns the names of the files written.
 pub fn write_tail_outputs(
     dir: &Path,
     geometry: &Path,
@@ -190,7 +188,9 @@ pub fn write_tail_outputs(
         }
     })?;
     write_atomic(&path, json.as_bytes())?;
-    Ok(vec!["tail.csv", "summary.json"])
+    let timing = serde_json::json!({ "seconds": r.seconds }).to_string();
+    write_atomic(&dir.join("timing.json"), timing.as_bytes())?;
+    Ok(vec!["tail.csv", "summary.json", "timing.json"])
 }
 
 /// Read tail.csv back: (force, bin) per row. Errors name the file and the line.
