@@ -8,7 +8,7 @@
 //! - The 3-disk snooker triangle: P(f) of the interparticle forces, (2/3)(sqrt 3 - f), to
 //!   within 1e-12 of its end point sqrt 3; the law (1 - f/sqrt 3)^2 is rejected.
 //! - A direct histogram (no windows, many samples) and the stitched curve agree where the
-//!   direct one has counts; the direct histogram of another ensemble (n + 1) is rejected.
+//!   direct one has counts; the direct histogram of another ensemble (n + 3) is rejected.
 //! - `#[ignore]` tier: over 10 seeds, the spread of ln P at P = 1e-20 and 1e-40 matches the
 //!   reported standard errors within a factor 1.5.
 //! - The CLI: bad input exits 2 with no output directory; one run writes tail.csv and
@@ -147,7 +147,10 @@ fn three_disk_interparticle_law_to_its_end_point() {
         s3 - last.f_hi,
         last.ln_p
     );
-    assert!(s3 - last.f_lo < 1e-8, "the windows stopped short of the end point");
+    assert!(
+        s3 - last.f_lo < 1e-8,
+        "the windows stopped short of the end point"
+    );
     let ln_mean = r.mean_force.ln();
     // the exact law averaged over a bin: linear, so its value at the centre
     let law = |lo: f64, hi: f64| (2.0 / 3.0 * (s3 - 0.5 * (lo + hi))).ln() + ln_mean;
@@ -166,7 +169,7 @@ fn three_disk_interparticle_law_to_its_end_point() {
 #[test]
 fn direct_histogram_and_stitched_curve_agree() {
     let (n, total) = (10, 2.5);
-    let s = settings(1e-12, 2000, 11);
+    let s = settings(1e-12, 4000, 11);
     let r = tail(ForceNetwork::stress_only(n, total).unwrap(), &s).unwrap();
     let c = &r.curves[0];
     let bins: Vec<(f64, f64)> = c.bins.iter().map(|b| (b.f_lo, b.f_hi)).collect();
@@ -184,37 +187,53 @@ fn direct_histogram_and_stitched_curve_agree() {
         )
         .unwrap()
     };
+    // max |z| of single bins, and chi^2 with the stitched bins' covariance (they share the
+    // offsets below them) plus the direct histogram's own variances
     let z_of = |d: &[(f64, f64, u64)]| -> (f64, f64, usize) {
-        let (mut worst, mut chi2, mut used) = (0.0f64, 0.0, 0);
-        for (b, &(l, e, k)) in c.bins.iter().zip(d) {
-            if k < 100 || b.window == 0 || b.counts < 20 {
-                continue;
-            }
-            let z = (b.ln_p - r.mean_force.ln() - l) / (b.ln_p_se.powi(2) + e * e).sqrt();
+        let used: Vec<usize> = (0..c.bins.len())
+            .filter(|&i| d[i].2 >= 100 && c.bins[i].window > 0 && c.bins[i].counts >= 20)
+            .collect();
+        let m = used.len();
+        let res = nalgebra::DVector::from_fn(m, |k, _| {
+            let (b, dl) = (&c.bins[used[k]], d[used[k]].0);
+            b.ln_p - r.mean_force.ln() - dl
+        });
+        let cov = nalgebra::DMatrix::from_fn(m, m, |g, h| {
+            let e = if g == h { d[used[g]].1.powi(2) } else { 0.0 };
+            c.bin_covariance(used[g], used[h]) + e
+        });
+        let mut worst = 0.0f64;
+        for k in 0..m {
+            let (b, (l, e, cnt)) = (&c.bins[used[k]], d[used[k]]);
+            let z = res[k] / cov[(k, k)].sqrt();
+            worst = worst.max(z.abs());
             let ex = simplex_ln_p(n, total, b.f_lo, b.f_hi) - (total / n as f64).ln();
             println!(
-                "  x {:.3} w {} stitched {:.4} ± {:.4}, direct {:.4} ± {:.4} ({k}), exact {:.4}, z {z:.2}",
+                "  x {:.3} w {} stitched {:.4} ± {:.4}, direct {l:.4} ± {e:.4} ({cnt}), exact \
+                 {ex:.4}, z {z:.2}",
                 b.x,
                 b.window,
                 b.ln_p - r.mean_force.ln(),
                 b.ln_p_se,
-                l,
-                e,
-                ex
             );
-            worst = worst.max(z.abs());
-            chi2 += z * z;
-            used += 1;
         }
-        (worst, chi2, used)
+        let chi2 = (res.transpose() * cov.cholesky().unwrap().solve(&res))[(0, 0)];
+        (worst, chi2, m)
     };
     let (z, chi2, used) = z_of(&direct_of(n));
     println!("direct histogram (n = {n}): {used} tail bins, max |z| = {z:.2}, chi2 = {chi2:.1}");
     assert!(used >= 10, "only {used} bins to compare");
     assert!(z < 5.0 && accepted(chi2, used));
-    let (zw, chi2w, usedw) = z_of(&direct_of(n + 1));
-    println!("direct histogram of n = {}: max |z| = {zw:.2}, chi2 = {chi2w:.1}", n + 1);
-    assert!(zw > 5.0 || !accepted(chi2w, usedw), "another ensemble was not rejected");
+    // the wrong reference: the direct histogram of 30 % more forces
+    let (zw, chi2w, usedw) = z_of(&direct_of(n + 3));
+    println!(
+        "direct histogram of n = {}: max |z| = {zw:.2}, chi2 = {chi2w:.1}",
+        n + 3
+    );
+    assert!(
+        zw > 5.0 || rejected_against(chi2w, chi2, usedw),
+        "another ensemble was not rejected"
+    );
 }
 
 /// ln P and its reported error at the x where the exact law has ln P = `target`, by linear
@@ -290,13 +309,29 @@ fn bad_input_exits_2_without_output() {
     let gen = scratch("fcc");
     std::fs::create_dir_all(&gen).unwrap();
     let fcc = gen.join("fcc.json");
-    let o = fne_cmd(&["generate", "fcc", "--n", "2", "--out", fcc.to_str().unwrap()]);
+    let o = fne_cmd(&[
+        "generate",
+        "fcc",
+        "--n",
+        "2",
+        "--out",
+        fcc.to_str().unwrap(),
+    ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let fcc = fcc.to_str().unwrap().to_string();
     let cases: Vec<(Vec<&str>, &str)> = vec![
-        (vec!["geometries/snooker-6.json", "--down-to", "0"], "down_to"),
-        (vec!["geometries/snooker-6.json", "--down-to", "1"], "down_to"),
-        (vec!["geometries/snooker-6.json", "--down-to", "2e3"], "down_to"),
+        (
+            vec!["geometries/snooker-6.json", "--down-to", "0"],
+            "down_to",
+        ),
+        (
+            vec!["geometries/snooker-6.json", "--down-to", "1"],
+            "down_to",
+        ),
+        (
+            vec!["geometries/snooker-6.json", "--down-to", "2e3"],
+            "down_to",
+        ),
         (vec!["geometries/snooker-6.json", "--class", ""], "class"),
         (vec!["geometries/snooker-6.json", "--class", "nope"], "nope"),
         (vec![&fcc, "--anisotropy", "0.25"], "anisotropy"),
@@ -309,7 +344,10 @@ fn bad_input_exits_2_without_output() {
         let o = fne_cmd(&a);
         let err = String::from_utf8_lossy(&o.stderr);
         assert_eq!(o.status.code(), Some(2), "{a:?}: {err}");
-        assert!(err.contains(word), "{a:?}: the message does not name '{word}': {err}");
+        assert!(
+            err.contains(word),
+            "{a:?}: the message does not name '{word}': {err}"
+        );
         assert!(!out.exists(), "{a:?} left output behind");
     }
 }

@@ -101,7 +101,9 @@ pub(crate) fn run(args: TailArgs) -> fne::Result<()> {
             return Err(FneError::setting("threads", "must be at least 1"));
         }
         // a pool that already exists (library use) keeps its size
-        let _ = rayon::ThreadPoolBuilder::new().num_threads(t).build_global();
+        let _ = rayon::ThreadPoolBuilder::new()
+            .num_threads(t)
+            .build_global();
     }
     let settings = TailSettings {
         class: args.class.clone(),

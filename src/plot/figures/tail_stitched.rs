@@ -34,10 +34,7 @@ pub fn stitched_tail_figure(
             .collect();
         let ys: Vec<f64> = xs.iter().map(|&x| -l.c * x.powf(l.alpha) / ln10).collect();
         series.push(Series::dashed(
-            format!(
-                "force {}: exp(-{:.3} x^{:.3}) (fit)",
-                l.force, l.c, l.alpha
-            ),
+            format!("force {}: exp(-{:.3} x^{:.3}) (fit)", l.force, l.c, l.alpha),
             xs,
             ys,
         ));

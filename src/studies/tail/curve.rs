@@ -231,8 +231,7 @@ impl TailCurve {
             let b = &self.bins[used[k]];
             b.ln_p - law(b.f_lo, b.f_hi)
         });
-        let cov =
-            nalgebra::DMatrix::from_fn(n, n, |g, h| self.bin_covariance(used[g], used[h]));
+        let cov = nalgebra::DMatrix::from_fn(n, n, |g, h| self.bin_covariance(used[g], used[h]));
         let chol = cov
             .clone()
             .cholesky()

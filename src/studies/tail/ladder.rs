@@ -247,8 +247,7 @@ fn ladder(
 ) -> Result<Ladder> {
     // the LP's optimum (to its tolerance); raised below to the largest value sampled
     let mut f_max =
-        interior::maximise(&setup.network, &[(force, 1.0)], &s.sample.numerics.interior)?.x
-            [force];
+        interior::maximise(&setup.network, &[(force, 1.0)], &s.sample.numerics.interior)?.x[force];
     if !(f_max > 0.0) {
         return Err(FneError::setting(
             "class",
@@ -360,8 +359,8 @@ fn ladder(
                 ),
             });
         }
-        let ln_offset = w.ln_offset + (c_prev as f64 / n as f64).ln()
-            - (c_new as f64 / v.len() as f64).ln();
+        let ln_offset =
+            w.ln_offset + (c_prev as f64 / n as f64).ln() - (c_new as f64 / v.len() as f64).ln();
         windows.push(TailWindow {
             lo: a,
             hi,
@@ -406,7 +405,10 @@ pub fn direct_ln_p(
     if force >= net.n_forces() {
         return Err(FneError::setting(
             "force",
-            format!("{force} is not a force index (the network has {})", net.n_forces()),
+            format!(
+                "{force} is not a force index (the network has {})",
+                net.n_forces()
+            ),
         ));
     }
     let settings = SampleSettings {

@@ -35,15 +35,18 @@ pub fn tail_csv(r: &TailResult) -> String {
     o
 }
 
-/// The fits of a curve over successive decades of P: [1e-5, 1e-15], [1e-15, 1e-25], ...
-/// down to its depth (how alpha moves with the range).
+/// The fits of a curve over successive stretches of ten decades of P: [1e-15, 1e-5],
+/// [1e-25, 1e-15], ... down to its depth, each with at least 5 bins (how alpha moves with the
+/// range).
 fn local_fits(c: &super::TailCurve) -> Vec<TailFit> {
     let mut out = Vec::new();
     let mut hi = 1e-5f64;
     while hi.ln() > c.depth_ln_p {
         let lo = hi * 1e-10;
         if let Ok(f) = fit_tail(c, hi, Some(lo)) {
-            out.push(f);
+            if f.bins >= 5 {
+                out.push(f);
+            }
         }
         hi = lo;
     }
@@ -274,7 +277,11 @@ pub fn read_tail_fits(path: &Path) -> Result<Vec<TailFitLine>> {
         };
         let num = |o: &serde_json::Value, name: &str| -> Result<f64> {
             o.get(name).and_then(|x| x.as_f64()).ok_or_else(|| {
-                FneError::parse(path, format!("forces[{k}].{name}"), "missing or not a number")
+                FneError::parse(
+                    path,
+                    format!("forces[{k}].{name}"),
+                    "missing or not a number",
+                )
             })
         };
         out.push(TailFitLine {

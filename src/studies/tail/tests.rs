@@ -10,7 +10,11 @@ fn the_truncated_exponential_slope_inverts_its_mean() {
         let got = slope_for_tests(mean, len);
         assert!((got - s).abs() < 1e-6 * s, "s = {s}: got {got}");
     }
-    assert_eq!(slope_for_tests(0.6, 1.0), 0.0, "a rising density has no slope");
+    assert_eq!(
+        slope_for_tests(0.6, 1.0),
+        0.0,
+        "a rising density has no slope"
+    );
 }
 
 #[test]
@@ -18,14 +22,62 @@ fn bad_settings_name_the_field() {
     let ok = TailSettings::default();
     assert!(ok.validate().is_ok());
     for (s, field) in [
-        (TailSettings { down_to: 0.0, ..ok.clone() }, "down_to"),
-        (TailSettings { down_to: 1.5, ..ok.clone() }, "down_to"),
-        (TailSettings { down_to: f64::NAN, ..ok.clone() }, "down_to"),
-        (TailSettings { class: String::new(), ..ok.clone() }, "class"),
-        (TailSettings { forces: 0, ..ok.clone() }, "forces"),
-        (TailSettings { drop: -1.0, ..ok.clone() }, "drop"),
-        (TailSettings { shared_fraction: 1.0, ..ok.clone() }, "shared_fraction"),
-        (TailSettings { fit_p_min: Some(0.5), ..ok.clone() }, "fit_p_min"),
+        (
+            TailSettings {
+                down_to: 0.0,
+                ..ok.clone()
+            },
+            "down_to",
+        ),
+        (
+            TailSettings {
+                down_to: 1.5,
+                ..ok.clone()
+            },
+            "down_to",
+        ),
+        (
+            TailSettings {
+                down_to: f64::NAN,
+                ..ok.clone()
+            },
+            "down_to",
+        ),
+        (
+            TailSettings {
+                class: String::new(),
+                ..ok.clone()
+            },
+            "class",
+        ),
+        (
+            TailSettings {
+                forces: 0,
+                ..ok.clone()
+            },
+            "forces",
+        ),
+        (
+            TailSettings {
+                drop: -1.0,
+                ..ok.clone()
+            },
+            "drop",
+        ),
+        (
+            TailSettings {
+                shared_fraction: 1.0,
+                ..ok.clone()
+            },
+            "shared_fraction",
+        ),
+        (
+            TailSettings {
+                fit_p_min: Some(0.5),
+                ..ok.clone()
+            },
+            "fit_p_min",
+        ),
     ] {
         match s.validate() {
             Err(FneError::Setting { name, .. }) => assert_eq!(name, field),
