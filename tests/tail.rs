@@ -260,23 +260,26 @@ fn at_depth(c: &TailCurve, n: usize, total: f64, target: f64) -> Option<(f64, f6
 #[ignore = "slow: 10 seeds x 2 ensembles (about 5 minutes on 2 cores)"]
 fn reported_errors_match_the_spread_over_seeds() {
     let total = 2.5;
+    let targets = [(1e-20f64).ln(), (1e-40f64).ln()];
     for (n, samples) in [(10, 2000), (100, 6000)] {
-        for target in [(1e-20f64).ln(), (1e-40f64).ln()] {
-            let mut devs = Vec::new();
-            let mut ses = Vec::new();
-            for seed in 0..10 {
-                let r = tail(
-                    ForceNetwork::stress_only(n, total).unwrap(),
-                    &settings(1e-42, samples, 100 + seed),
-                )
-                .unwrap();
+        let mut devs = vec![Vec::new(); targets.len()];
+        let mut ses = vec![Vec::new(); targets.len()];
+        for seed in 0..10 {
+            let r = tail(
+                ForceNetwork::stress_only(n, total).unwrap(),
+                &settings(1e-42, samples, 100 + seed),
+            )
+            .unwrap();
+            for (t, &target) in targets.iter().enumerate() {
                 let (d, e, _) = at_depth(&r.curves[0], n, total, target).unwrap();
-                devs.push(d);
-                ses.push(e);
+                devs[t].push(d);
+                ses[t].push(e);
             }
-            let m = devs.len() as f64;
-            let spread = (devs.iter().map(|d| d * d).sum::<f64>() / m).sqrt();
-            let reported = (ses.iter().map(|e| e * e).sum::<f64>() / m).sqrt();
+        }
+        for (t, &target) in targets.iter().enumerate() {
+            let m = devs[t].len() as f64;
+            let spread = (devs[t].iter().map(|d| d * d).sum::<f64>() / m).sqrt();
+            let reported = (ses[t].iter().map(|e| e * e).sum::<f64>() / m).sqrt();
             println!(
                 "n = {n}, ln P = {target:.1}: rms deviation from the exact law {spread:.3}, rms \
                  reported error {reported:.3}, ratio {:.2}",
