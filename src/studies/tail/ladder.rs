@@ -248,7 +248,7 @@ fn ladder(
     // the LP's optimum (to its tolerance); raised below to the largest value sampled
     let mut f_max =
         interior::maximise(&setup.network, &[(force, 1.0)], &s.sample.numerics.interior)?.x[force];
-    if !(f_max > 0.0) {
+    if f_max.is_nan() || f_max <= 0.0 {
         return Err(FneError::setting(
             "class",
             format!(
