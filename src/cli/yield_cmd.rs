@@ -57,11 +57,18 @@ pub(crate) fn run(args: YieldArgs) -> fne::Result<()> {
         ..Default::default()
     };
     settings.validate()?;
+    let _out = match &args.out {
+        Some(o) => Some(fne::io::outdir::OutputDir::create(
+            o,
+            fne::io::outdir::OutputKind::Yield,
+        )?),
+        None => None,
+    };
     let quiet = args.quiet;
     macro_rules! say {
         ($($a:tt)*) => {
             if !quiet {
-                println!($($a)*);
+                super::out::outln!($($a)*);
             }
         };
     }
@@ -85,8 +92,12 @@ pub(crate) fn run(args: YieldArgs) -> fne::Result<()> {
                 "an ensemble uses --shear zero (the friction angle)",
             ));
         }
+        // progress per packing goes to stderr (best effort: a closed terminal cannot fail it)
         let e = ys::ensemble_yield(&spec, &angles, &settings, |k, m| {
-            say!(
+            if quiet {
+                return;
+            }
+            super::out::note!(
                 "[{}/{}] {}: N {}, {} LPs, {} vertices, phi mean {:.4} deg (min {:.4}, max {:.4}), anisotropy {:.4}, fabric {:.4}",
                 k + 1,
                 spec.len(),

@@ -31,15 +31,21 @@ pub enum OutputKind {
     Threshold,
     /// A random-matrix study (`fne random`).
     Random,
+    /// A stitched tail of P(f) (`fne tail`).
+    Tail,
+    /// A yield surface or an ensemble of them (`fne yield --out`).
+    Yield,
 }
 
 impl OutputKind {
     /// Every kind, in the order [`inspect`] names them.
-    pub const ALL: [OutputKind; 4] = [
+    pub const ALL: [OutputKind; 6] = [
         OutputKind::Run,
         OutputKind::Scan,
         OutputKind::Threshold,
         OutputKind::Random,
+        OutputKind::Tail,
+        OutputKind::Yield,
     ];
 
     /// The files this kind of output writes (docs/formats.md).
@@ -63,6 +69,16 @@ impl OutputKind {
                 "comparison.json",
                 "timing.json",
             ],
+            OutputKind::Tail => &["tail.csv", "summary.json", "timing.json"],
+            OutputKind::Yield => &[
+                "yield.csv",
+                "polygon.csv",
+                "summary.json",
+                "extremal-weakest.csv",
+                "extremal-strongest.csv",
+                "ensemble.csv",
+                "yield-mean.csv",
+            ],
         }
     }
 
@@ -78,6 +94,15 @@ impl OutputKind {
             OutputKind::Scan => &["scan.csv", "omega.csv", "windows.csv", "scan.json"],
             OutputKind::Threshold => &["extremal-max.csv", "extremal-min.csv", "threshold.json"],
             OutputKind::Random => &["realizations.csv", "comparison.json"],
+            OutputKind::Tail => &["tail.csv"],
+            OutputKind::Yield => &[
+                "yield.csv",
+                "polygon.csv",
+                "extremal-weakest.csv",
+                "extremal-strongest.csv",
+                "ensemble.csv",
+                "yield-mean.csv",
+            ],
         }
     }
 
@@ -88,6 +113,8 @@ impl OutputKind {
             OutputKind::Scan => "a scan",
             OutputKind::Threshold => "a threshold result",
             OutputKind::Random => "a random-matrix study",
+            OutputKind::Tail => "a stitched tail (fne tail)",
+            OutputKind::Yield => "a yield surface (fne yield)",
         }
     }
 }

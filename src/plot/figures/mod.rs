@@ -11,6 +11,8 @@ use std::path::Path;
 
 mod yield_figure;
 pub use yield_figure::{read_yield_csv, yield_figure};
+mod tail_stitched;
+pub use tail_stitched::stitched_tail_figure;
 
 /// One histogram row of `histograms.csv` (written by [`crate::run::report::histograms_csv`]).
 #[derive(Debug, Clone, serde::Deserialize)]
