@@ -88,6 +88,8 @@ fn clap_exit(e: &clap::Error) -> ExitCode {
     let printed = e.print().and_then(|()| std::io::stdout().flush());
     match printed {
         Ok(()) => ExitCode::from(u8::try_from(e.exit_code()).unwrap_or(2)),
+        // a usage error whose message could not reach stderr: nothing more can be said
+        Err(_) if e.use_stderr() => ExitCode::from(2),
         Err(source) => {
             let err = FneError::Write {
                 path: out::STDOUT.into(),

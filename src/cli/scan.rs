@@ -76,6 +76,12 @@ pub(crate) fn run(args: ScanArgs) -> fne::Result<()> {
         ..Default::default()
     };
     sample.validate()?;
+    if args.steps == 0 {
+        return Err(FneError::setting(
+            "steps",
+            "needs at least 1 fixed-tau ensemble (the scan samples --steps anisotropies)",
+        ));
+    }
     if args.max_windows == Some(0) {
         return Err(FneError::setting(
             "max-windows",

@@ -124,11 +124,12 @@ impl ScanSettings {
     /// that is not finite with `from < to`, `shared_fraction` outside (0, 1), `min_shared` 0,
     /// or invalid sampling settings ([`SampleSettings::validate`]). The error names the field.
     pub fn validate(&self) -> Result<()> {
-        if self.steps == 0 || self.steps > MAX_STEPS {
+        // 0 steps is valid for [`omega_curve`] alone; `fne scan` always samples the points
+        if self.steps > MAX_STEPS {
             return Err(FneError::setting(
                 "steps",
                 format!(
-                    "needs 1 to {MAX_STEPS} fixed-tau ensembles, got {}",
+                    "at most {MAX_STEPS} fixed-tau ensembles, got {}",
                     self.steps
                 ),
             ));
