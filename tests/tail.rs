@@ -257,7 +257,7 @@ fn at_depth(c: &TailCurve, n: usize, total: f64, target: f64) -> Option<(f64, f6
 }
 
 #[test]
-#[ignore = "slow: 10 seeds x 2 ensembles (about 5 minutes on 2 cores)"]
+#[ignore = "slow: 10 seeds of n = 10 and of n = 100 (6000 samples per chain), several CPU minutes"]
 fn reported_errors_match_the_spread_over_seeds() {
     let total = 2.5;
     let targets = [(1e-20f64).ln(), (1e-40f64).ln()];
