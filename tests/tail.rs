@@ -135,7 +135,7 @@ fn three_disk_interparticle_law_to_its_end_point() {
     let s3 = 3f64.sqrt();
     // the LP's optimum to its tolerance, raised to the largest sample
     assert!((c.f_max - s3).abs() < 1e-7, "f_max = {}", c.f_max);
-    let last = c.bins.iter().filter(|b| b.counts >= 20).last().unwrap();
+    let last = c.bins.iter().rfind(|b| b.counts >= 20).unwrap();
     println!(
         "{} windows, reached {}, end point {}, deepest bin f in [{:.3e}, {:.3e}] (sqrt 3 - f = \
          {:.2e}), ln P = {:.2}",

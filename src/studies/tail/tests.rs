@@ -5,7 +5,7 @@ use crate::error::FneError;
 
 #[test]
 fn the_truncated_exponential_slope_inverts_its_mean() {
-    for &(s, len) in &[(0.5, 1.0), (3.0, 2.0), (40.0, 0.3), (1e-3, 1.0)] {
+    for &(s, len) in &[(0.5f64, 1.0f64), (3.0, 2.0), (40.0, 0.3), (1e-3, 1.0)] {
         let mean = 1.0 / s - len / (s * len).exp_m1();
         let got = slope_for_tests(mean, len);
         assert!((got - s).abs() < 1e-6 * s, "s = {s}: got {got}");
