@@ -135,7 +135,7 @@ fn three_disk_interparticle_law_to_its_end_point() {
     let s3 = 3f64.sqrt();
     // the LP's optimum to its tolerance, raised to the largest sample
     assert!((c.f_max - s3).abs() < 1e-7, "f_max = {}", c.f_max);
-    let last = c.bins.iter().filter(|b| b.counts >= 20).last().unwrap();
+    let last = c.bins.iter().rfind(|b| b.counts >= 20).unwrap();
     println!(
         "{} windows, reached {}, end point {}, deepest bin f in [{:.3e}, {:.3e}] (sqrt 3 - f = \
          {:.2e}), ln P = {:.2}",
@@ -257,7 +257,7 @@ fn at_depth(c: &TailCurve, n: usize, total: f64, target: f64) -> Option<(f64, f6
 }
 
 #[test]
-#[ignore = "slow: 10 seeds x 2 ensembles (about 5 minutes on 2 cores)"]
+#[ignore = "slow: 10 seeds of n = 10 and of n = 100 (6000 samples per chain), several CPU minutes"]
 fn reported_errors_match_the_spread_over_seeds() {
     let total = 2.5;
     let targets = [(1e-20f64).ln(), (1e-40f64).ln()];
