@@ -9,6 +9,7 @@ use fne::geometry::{
     ContactSpec, PackingFile, ParticleSpec, TargetSpec, WallContactSpec, FORMAT_NAME,
     FORMAT_VERSION,
 };
+use fne::io::outdir::{OutputDir, OutputKind};
 use fne::run::trace::{TraceRecorder, TraceSpec};
 use fne::run::{RunState, SampleSettings};
 use fne::{FneError, ForceNetwork, Packing};
@@ -497,6 +498,13 @@ fn threshold(
     use fne::studies::threshold as th;
     let packing = packing_of(py, packing_json, name)?;
     let settings = th::ThresholdSettings::default();
+    // the output dir is claimed (refused if it holds a result, locked) before any LP
+    let guard = match &out {
+        Some(o) => Some(
+            OutputDir::create(Path::new(o), OutputKind::Threshold).map_err(|e| py_err(py, e))?,
+        ),
+        None => None,
+    };
     let (t, b) = py
         .detach(|| -> fne::Result<_> {
             let t = th::threshold(&packing, angle, &settings)?;
@@ -508,8 +516,8 @@ fn threshold(
             Ok((t, b))
         })
         .map_err(|e| py_err(py, e))?;
-    if let Some(o) = &out {
-        th::write_threshold_outputs(Path::new(o), Path::new(name), &packing, &t, b.as_ref())
+    if let Some(o) = &guard {
+        th::write_threshold_outputs(o, Path::new(name), &packing, &t, b.as_ref())
             .map_err(|e| py_err(py, e))?;
     }
     to_json(&serde_json::json!({"threshold": t, "bisection": b}))
@@ -570,6 +578,7 @@ fn scan(
             .unwrap_or(false),
         sample,
     };
+    let guard = OutputDir::create(Path::new(out), OutputKind::Scan).map_err(|e| py_err(py, e))?;
     let (points, curve) = py
         .detach(|| -> fne::Result<_> {
             let points = fixed_tau_points(&an, &packing, &settings);
@@ -582,7 +591,7 @@ fn scan(
         })
         .map_err(|e| py_err(py, e))?;
     fne::studies::scan::write_scan_outputs(
-        Path::new(out),
+        &guard,
         Path::new(name),
         (tmin, tmax),
         &settings,
@@ -648,22 +657,13 @@ fn random_matrices(
         ..Default::default()
     };
     settings.validate().map_err(|e| py_err(py, e))?;
-    let dir = Path::new(out);
-    std::fs::create_dir_all(dir).map_err(|source| {
-        py_err(
-            py,
-            FneError::Write {
-                path: dir.to_path_buf(),
-                source,
-            },
-        )
-    })?;
+    let dir = OutputDir::create(Path::new(out), OutputKind::Random).map_err(|e| py_err(py, e))?;
     let specs = random::ensembles(&kinds, &laws, rows);
     let study = py
         .detach(|| random::run_study(&template, &specs, &settings, |_| {}))
         .map_err(|e| py_err(py, e))?;
     random::write_random_outputs(
-        dir,
+        &dir,
         Path::new(name),
         &template,
         &settings,

@@ -35,13 +35,16 @@ pub struct LammpsFrameInfo {
     pub timesteps: Vec<u64>,
 }
 
+/// A `BOX BOUNDS` header: flags (e.g. `pp`), lower and upper bounds, and its line.
+type BoxBounds = (Vec<String>, Vec<f64>, Vec<f64>, usize);
+
 /// One frame's headers.
 #[derive(Debug, Default)]
 struct Frame {
     timestep: u64,
     natoms: Option<usize>,
     /// Flags (e.g. `pp`), lower and upper bounds, and the line of the `BOX BOUNDS` header.
-    bounds: Option<(Vec<String>, Vec<f64>, Vec<f64>, usize)>,
+    bounds: Option<BoxBounds>,
     columns: Vec<String>,
     /// Line index (0-based) of the `ITEM: ATOMS` header.
     atoms_header: Option<usize>,

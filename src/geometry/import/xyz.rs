@@ -80,7 +80,7 @@ pub fn read(path: &Path, s: &XyzSettings) -> Result<(RawParticles, usize)> {
         )
     })?;
     let comment = lines[f.start + 1];
-    let (names, widths) = properties(path, f.start + 2, comment, &lines[f.start + 2])?;
+    let (names, widths) = properties(path, f.start + 2, comment, lines[f.start + 2])?;
     let col = |name: &str| names.iter().position(|p| p.eq_ignore_ascii_case(name));
     let pos = col("pos").ok_or_else(|| at_line(path, f.start + 2, "Properties has no 'pos'"))?;
     let (rname, diameter) = match (&s.radius_column, &s.diameter_column) {
@@ -181,7 +181,7 @@ fn properties(
 ) -> Result<(Vec<String>, Vec<usize>)> {
     if let Some(p) = value(comment, "Properties") {
         let parts: Vec<&str> = p.split(':').collect();
-        if parts.len() % 3 != 0 {
+        if !parts.len().is_multiple_of(3) {
             return Err(at_line(
                 path,
                 line,
