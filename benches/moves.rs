@@ -31,6 +31,7 @@ fn moves(c: &mut Criterion) {
         (256, BasisKind::Local),
     ] {
         let settings = SampleSettings {
+            burn_in_rule: fne::run::BurnInRule::Fixed,
             basis,
             exact_fmax_limit: 0,
             ..Default::default()
@@ -62,6 +63,7 @@ fn moves(c: &mut Criterion) {
     };
     for (name, net) in [("jammed-256", jammed_256()), ("jammed-1024", jammed_1024())] {
         let settings = SampleSettings {
+            burn_in_rule: fne::run::BurnInRule::Fixed,
             basis: BasisKind::Dense,
             moves: Some(MoveKind::Coordinate),
             exact_fmax_limit: 0,

@@ -141,6 +141,7 @@ fn settings(scene: &Scene, samples: u64, seed: u64) -> SampleSettings {
         chains: CHAINS,
         seed,
         burn_in_sweeps: scene.burn_in,
+        burn_in_rule: fne::run::BurnInRule::Fixed,
         n_bins: BINS,
         basis: scene.basis,
         histogram_upper: Some(scene.upper),
@@ -175,6 +176,7 @@ fn hex(l: usize) -> ForceNetwork {
 /// its own seed), rounded up to 2 significant digits so the bins are printable.
 fn upper_from_pilot(net: &ForceNetwork, basis: BasisKind, k: f64) -> f64 {
     let s = SampleSettings {
+        burn_in_rule: fne::run::BurnInRule::Fixed,
         samples_per_chain: 500,
         chains: CHAINS,
         seed: 999,

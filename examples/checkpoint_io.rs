@@ -38,6 +38,7 @@ fn main() {
         let settings = SampleSettings {
             samples_per_chain: n,
             burn_in_sweeps: 5,
+            burn_in_rule: fne::run::BurnInRule::Fixed,
             ..Default::default()
         };
         let setup = prepare(net.clone(), &settings).expect("prepare");

@@ -91,6 +91,7 @@ fn main() {
         (net, UPPER, vec!["interparticle", "wall"])
     };
     let base = SampleSettings {
+        burn_in_rule: fne::run::BurnInRule::Fixed,
         chains: 4,
         n_bins: BINS,
         histogram_upper: Some(upper),
@@ -101,6 +102,7 @@ fn main() {
     // z uses sqrt(se^2 + se_ref^2)
     let reference = scene.starts_with("hex-").then(|| {
         let settings = SampleSettings {
+            burn_in_rule: fne::run::BurnInRule::Fixed,
             samples_per_chain: 100_000,
             seed: 7,
             ..base.clone()
@@ -118,6 +120,7 @@ fn main() {
         let mut info = (0, 0);
         for seed in 0..r {
             let settings = SampleSettings {
+                burn_in_rule: fne::run::BurnInRule::Fixed,
                 samples_per_chain: s,
                 seed: 1000 + seed,
                 ..base.clone()

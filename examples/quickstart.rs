@@ -14,6 +14,7 @@ fn main() -> fne::Result<()> {
     let snooker = Path::new("geometries/snooker-6.json");
     let packing = Packing::load(snooker)?;
     let settings = SampleSettings {
+        burn_in_rule: fne::run::BurnInRule::Fixed,
         samples_per_chain: 5000,
         ..Default::default()
     };
@@ -86,6 +87,7 @@ fn main() -> fne::Result<()> {
         steps: 3,
         windows: 0,
         sample: SampleSettings {
+            burn_in_rule: fne::run::BurnInRule::Fixed,
             samples_per_chain: 500,
             chains: 2,
             ..Default::default()

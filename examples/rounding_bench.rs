@@ -41,6 +41,7 @@ fn main() {
     let packing = Packing::load(Path::new(path)).expect("scene");
     let net = ForceNetwork::from_packing(&packing).expect("network");
     let settings = SampleSettings {
+        burn_in_rule: fne::run::BurnInRule::Fixed,
         samples_per_chain: samples,
         chains,
         seed,

@@ -89,6 +89,7 @@ fn main() {
     for (name, basis) in [("auto", BasisKind::Auto), ("dense", BasisKind::Dense)] {
         if has(name) {
             let settings = SampleSettings {
+                burn_in_rule: fne::run::BurnInRule::Fixed,
                 basis,
                 exact_fmax_limit: 0,
                 ..Default::default()

@@ -42,6 +42,7 @@ fn run_with(
     sweep_moves: Option<u64>,
 ) -> (Setup, RunResults) {
     let settings = SampleSettings {
+        burn_in_rule: fne::run::BurnInRule::Fixed,
         samples_per_chain: samples,
         seed,
         basis,
@@ -119,6 +120,7 @@ fn auto_chooses_local_for_large_lattices_and_dense_for_boxed_scenes() {
     let p = Packing::from_file(file, Path::new("hex24")).unwrap();
     let net = ForceNetwork::from_packing(&p).unwrap();
     let settings = SampleSettings {
+        burn_in_rule: fne::run::BurnInRule::Fixed,
         samples_per_chain: 100,
         exact_fmax_limit: 0,
         ..Default::default()
@@ -141,6 +143,7 @@ fn auto_chooses_local_for_large_lattices_and_dense_for_boxed_scenes() {
     let e = prepare(
         net,
         &SampleSettings {
+            burn_in_rule: fne::run::BurnInRule::Fixed,
             basis: BasisKind::Local,
             ..settings
         },
@@ -272,6 +275,7 @@ fn projected_route_on_a_diluted_lattice_without_local_basis() {
     let e = prepare(
         net(3),
         &SampleSettings {
+            burn_in_rule: fne::run::BurnInRule::Fixed,
             basis: BasisKind::Local,
             samples_per_chain: 100,
             ..Default::default()
@@ -304,6 +308,7 @@ fn auto_avoids_the_svd_for_large_scenes_without_local_basis() {
     // diluted 40x40 at dilution 0.05: 4560 forces, no wheels -> the projector, and as
     // forces x D fits the budget, the dense orthonormal basis built from it (no SVD).
     let settings = SampleSettings {
+        burn_in_rule: fne::run::BurnInRule::Fixed,
         samples_per_chain: 100,
         exact_fmax_limit: 0,
         ..Default::default()
@@ -328,6 +333,7 @@ fn auto_avoids_the_svd_for_large_scenes_without_local_basis() {
     let e = prepare(
         net(8),
         &SampleSettings {
+            burn_in_rule: fne::run::BurnInRule::Fixed,
             basis: BasisKind::Projected,
             moves: Some(fne::sample::MoveKind::Coordinate),
             ..settings.clone()

@@ -72,6 +72,7 @@ fn geometry() -> PathBuf {
 /// A valid checkpoint of a run past burn-in (200 of 20000 samples per chain), in `dir`.
 fn valid_checkpoint(dir: &Path) -> Checkpoint {
     let settings = SampleSettings {
+        burn_in_rule: fne::run::BurnInRule::Fixed,
         samples_per_chain: 20_000,
         ..Default::default()
     };
@@ -409,6 +410,7 @@ fn fuzz_checkpoint_decoder() {
     // also a checkpoint before burn-in, and one of a finished short run
     let early = d.join("early");
     let settings = SampleSettings {
+        burn_in_rule: fne::run::BurnInRule::Fixed,
         samples_per_chain: 300,
         chains: 2,
         ..Default::default()

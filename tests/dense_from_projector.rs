@@ -95,6 +95,7 @@ fn auto_stores_the_projector_basis_above_the_projected_threshold() {
     let n = net.n_forces();
     assert!(n > fne::run::AUTO_PROJECTED_MIN_FORCES, "{n} forces");
     let settings = SampleSettings {
+        burn_in_rule: fne::run::BurnInRule::Fixed,
         samples_per_chain: 100,
         ..Default::default()
     };
@@ -117,6 +118,7 @@ fn auto_stores_the_projector_basis_above_the_projected_threshold() {
     let projected = prepare(
         net,
         &SampleSettings {
+            burn_in_rule: fne::run::BurnInRule::Fixed,
             basis: BasisKind::Projected,
             ..settings
         },
@@ -129,6 +131,7 @@ fn auto_stores_the_projector_basis_above_the_projected_threshold() {
 #[test]
 fn auto_keeps_the_svd_for_small_scenes_and_the_projector_basis_above() {
     let settings = SampleSettings {
+        burn_in_rule: fne::run::BurnInRule::Fixed,
         samples_per_chain: 100,
         exact_fmax_limit: 0,
         ..Default::default()

@@ -33,6 +33,7 @@ fn shipped(name: &str) -> ForceNetwork {
 
 fn settings(samples: u64) -> SampleSettings {
     SampleSettings {
+        burn_in_rule: fne::run::BurnInRule::Fixed,
         samples_per_chain: samples,
         chains: 2,
         seed: 7,
@@ -208,6 +209,7 @@ fn implicit_zeros_on_the_projected_route() {
     // rows finds the same dead forces, which are removed as columns.
     let net = row_scene([0.5; 3], 0.0, true, 8.0);
     let s = SampleSettings {
+        burn_in_rule: fne::run::BurnInRule::Fixed,
         basis: run::BasisKind::Projected,
         ..settings(20_000)
     };
@@ -347,6 +349,7 @@ fn force_scales_1e_minus_12_and_1e12_are_covariant() {
 fn long_chain(moves: u64) {
     let net = shipped("hexagonal-16x16.json");
     let s = SampleSettings {
+        burn_in_rule: fne::run::BurnInRule::Fixed,
         moves: Some(MoveKind::Coordinate),
         exact_fmax_limit: 0,
         ..settings(100)

@@ -36,6 +36,7 @@ fn jammed_256() -> ForceNetwork {
 
 fn projected(samples: u64, seed: u64) -> SampleSettings {
     SampleSettings {
+        burn_in_rule: fne::run::BurnInRule::Fixed,
         basis: BasisKind::Projected,
         samples_per_chain: samples,
         seed,
@@ -99,6 +100,7 @@ fn the_start_is_a_strictly_interior_analytic_centre_on_diluted_and_jammed_scenes
     // 64 x 64 at dilution 0.1: 11059 forces, the auto route starts as the projected route
     // (and then stores the dense basis built from its projector: 11059 x 2866 fits).
     let auto = SampleSettings {
+        burn_in_rule: fne::run::BurnInRule::Fixed,
         basis: BasisKind::Auto,
         ..projected(100, 1)
     };
@@ -190,6 +192,7 @@ fn implicit_zeros_are_still_found_and_pinned_on_the_projected_route() {
     // centre does not exist; the LP finds the zeros as on the dense route, and the face is
     // started from its own analytic centre.
     let dense = SampleSettings {
+        burn_in_rule: fne::run::BurnInRule::Fixed,
         basis: BasisKind::Dense,
         ..projected(100, 1)
     };
@@ -333,6 +336,7 @@ fn the_analytic_centre_start_samples_the_same_ensemble_as_the_lp_start() {
     let net = diluted(12, 1, 0.1);
     let upper = 5.0 * net.force_unit;
     let settings = SampleSettings {
+        burn_in_rule: fne::run::BurnInRule::Fixed,
         chains: 2,
         ..projected(1500, 21)
     };
@@ -354,6 +358,7 @@ fn the_analytic_centre_start_samples_the_same_ensemble_as_the_lp_start() {
     let b = sample(
         &lp,
         &SampleSettings {
+            burn_in_rule: fne::run::BurnInRule::Fixed,
             seed: 22,
             ..settings.clone()
         },
@@ -374,6 +379,7 @@ fn the_analytic_centre_start_samples_the_same_ensemble_as_the_lp_start() {
     let w = sample(
         &wrong,
         &SampleSettings {
+            burn_in_rule: fne::run::BurnInRule::Fixed,
             seed: 23,
             ..settings.clone()
         },

@@ -113,6 +113,7 @@ fn soft_forces_are_a_balanced_member_and_the_ensemble_has_positive_dimension() {
             chains: 2,
             seed: 5,
             burn_in_sweeps: 20,
+            burn_in_rule: fne::run::BurnInRule::Fixed,
             n_batches: 10,
             ..Default::default()
         };

@@ -42,8 +42,10 @@ fn read(p: &Path) -> Vec<u8> {
 
 #[test]
 fn shards_merge_into_the_unsharded_run_bit_for_bit() {
+    // a shard burns in a fixed 200 sweeps (the automatic rule needs all chains), so the
+    // unsharded run it is compared with does too
     let full = common::scratch_path("full");
-    run(&full, &[], "2");
+    run(&full, &["--burn-in", "200"], "2");
     let (a, b, c) = (
         common::scratch_path("s0"),
         common::scratch_path("s1"),

@@ -31,6 +31,7 @@ fn second_moment(
         chains: 4,
         seed,
         burn_in_sweeps: burn_in,
+        burn_in_rule: fne::run::BurnInRule::Fixed,
         basis: BasisKind::Local,
         coarse_levels,
         exact_fmax_limit: 0,

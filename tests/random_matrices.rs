@@ -43,6 +43,7 @@ fn settings(realizations: usize, samples: u64, seed: u64) -> RandomSettings {
             samples_per_chain: samples,
             chains: 2,
             burn_in_sweeps: 100,
+            burn_in_rule: fne::run::BurnInRule::Fixed,
             ..Default::default()
         },
         realizations,

@@ -350,6 +350,7 @@ fn binary_checkpoint_round_trips_the_run_state_exactly() {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("geometries/snooker-6.json");
     let net = ForceNetwork::from_packing(&Packing::load(&path).unwrap()).unwrap();
     let settings = SampleSettings {
+        burn_in_rule: fne::run::BurnInRule::Fixed,
         samples_per_chain: 300,
         target_ess: Some(5000.0),
         ..Default::default()
@@ -417,6 +418,7 @@ fn projected_chains_do_not_depend_on_segment_boundaries() {
         samples_per_chain: 60,
         chains: 2,
         burn_in_sweeps: 5,
+        burn_in_rule: fne::run::BurnInRule::Fixed,
         basis: BasisKind::Projected,
         sweep_moves: Some(37),
         exact_fmax_limit: 0,

@@ -29,6 +29,7 @@ fn net_of(f: PackingFile) -> ForceNetwork {
 
 fn settings(samples: u64, chains: usize, seed: u64, rounding: Rounding) -> SampleSettings {
     SampleSettings {
+        burn_in_rule: fne::run::BurnInRule::Fixed,
         samples_per_chain: samples,
         chains,
         seed,
@@ -109,6 +110,7 @@ fn rounded_and_unrounded_chains_agree_bin_by_bin() {
     // unrounded chain to mix in a test's time. Common histogram range for a bin-by-bin check.
     let run = |tau: f64, rounding: Rounding| {
         let s = SampleSettings {
+            burn_in_rule: fne::run::BurnInRule::Fixed,
             moves: Some(MoveKind::Coordinate),
             thin_sweeps: 10,
             histogram_upper: Some(8.0),
@@ -211,6 +213,7 @@ fn auto_rounds_slivers_only_and_on_needs_the_dense_route() {
         run::prepare(
             net.clone(),
             &SampleSettings {
+                burn_in_rule: fne::run::BurnInRule::Fixed,
                 basis,
                 ..settings(100, 1, 1, r)
             },

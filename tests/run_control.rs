@@ -28,6 +28,7 @@ fn summary(dir: &Path) -> serde_json::Value {
 fn target_ess_run_stops_at_the_first_check_that_reaches_the_target() {
     let target = 1000.0;
     let settings = SampleSettings {
+        burn_in_rule: fne::run::BurnInRule::Fixed,
         samples_per_chain: 500,
         target_ess: Some(target),
         seed: 3,
@@ -201,6 +202,7 @@ fn short_run_batch_errors_are_calibrated_against_the_exact_stress_only_law() {
     let (mut z_new, mut z_old, mut z_wrong) = (Vec::new(), Vec::new(), Vec::new());
     for r in 0..100u64 {
         let settings = SampleSettings {
+            burn_in_rule: fne::run::BurnInRule::Fixed,
             samples_per_chain: 20,
             chains: 4,
             seed: 1000 + r,

@@ -84,12 +84,14 @@ fn run(file: PackingFile, settings: &SampleSettings) -> RunResults {
 
 fn settings(target: bool, seed: u64) -> SampleSettings {
     SampleSettings {
+        burn_in_rule: fne::run::BurnInRule::Fixed,
         samples_per_chain: if target { 500 } else { 1500 },
         target_ess: target.then_some(1500.0),
         max_samples_per_chain: 20_000,
         chains: 3,
         seed,
         burn_in_sweeps: 50,
+        burn_in_rule: fne::run::BurnInRule::Fixed,
         ..Default::default()
     }
 }
@@ -242,6 +244,7 @@ fn decimal_scales_are_covariant_to_round_off() {
 fn decimal_force_scales_on_the_lattice_agree_statistically() {
     // common bins: [0, 3 <f>) at every scale
     let s = |lambda: f64| SampleSettings {
+        burn_in_rule: fne::run::BurnInRule::Fixed,
         samples_per_chain: 20_000,
         chains: 4,
         seed: 3,

@@ -36,6 +36,7 @@ fn stitched_ln_omega_agrees_with_a_direct_histogram() {
         chains: 4,
         seed: 3,
         burn_in_sweeps: 100,
+        burn_in_rule: fne::run::BurnInRule::Fixed,
         ..Default::default()
     };
     let s = ScanSettings {
@@ -96,6 +97,7 @@ fn fixed_tau_ensemble_of_a_scan_matches_sample_on_that_target() {
     let tau = 0.3;
     let an = Anisotropy::of(&lattice(0.0)).unwrap();
     let settings = SampleSettings {
+        burn_in_rule: fne::run::BurnInRule::Fixed,
         samples_per_chain: 8_000,
         seed: 4,
         histogram_upper: Some(2.5),
@@ -107,6 +109,7 @@ fn fixed_tau_ensemble_of_a_scan_matches_sample_on_that_target() {
     let (_, _, direct) = sample(
         direct_net,
         &SampleSettings {
+            burn_in_rule: fne::run::BurnInRule::Fixed,
             seed: 5,
             ..settings.clone()
         },

@@ -44,6 +44,7 @@ fn settings(from: f64, to: f64, windows: usize, samples: u64, seed: u64) -> Scan
             chains: 4,
             seed,
             burn_in_sweeps: 100,
+            burn_in_rule: fne::run::BurnInRule::Fixed,
             ..Default::default()
         },
         ..Default::default()
@@ -73,6 +74,7 @@ fn reference(
         s.to,
         curve.ln_omega.len(),
         &SampleSettings {
+            burn_in_rule: fne::run::BurnInRule::Fixed,
             samples_per_chain: samples,
             seed,
             ..s.sample.clone()
@@ -287,6 +289,7 @@ fn adaptive_scan_is_reproducible_byte_for_byte_also_with_one_thread() {
             &an,
             &ScanSettings {
                 sample: SampleSettings {
+                    burn_in_rule: fne::run::BurnInRule::Fixed,
                     seed: 6,
                     ..s.sample.clone()
                 },
@@ -327,6 +330,7 @@ fn adaptive_windows_keep_the_fixed_layout_where_the_density_is_flat() {
         &an,
         &ScanSettings {
             sample: SampleSettings {
+                burn_in_rule: fne::run::BurnInRule::Fixed,
                 seed: 12,
                 ..s.sample.clone()
             },

@@ -39,6 +39,7 @@ fn three_ball_has_dimension_two_and_contains_the_uniform_solution() {
 
 fn three_ball_run() -> fne::run::RunResults {
     let settings = SampleSettings {
+        burn_in_rule: fne::run::BurnInRule::Fixed,
         samples_per_chain: 50_000,
         seed: 11,
         ..Default::default()
@@ -93,6 +94,7 @@ fn three_ball_interparticle_density_is_linear_and_wall_density_is_a_tent() {
 #[test]
 fn six_ball_sampled_maxima_approach_the_lp_maxima() {
     let settings = SampleSettings {
+        burn_in_rule: fne::run::BurnInRule::Fixed,
         samples_per_chain: 50_000,
         seed: 5,
         ..Default::default()
@@ -199,6 +201,7 @@ fn hexagonal_mean_force_follows_from_the_stress_and_every_sample_is_balanced_and
         samples_per_chain: 400,
         n_batches: 20,
         burn_in_sweeps: 20,
+        burn_in_rule: fne::run::BurnInRule::Fixed,
         ..Default::default()
     };
     let setup = prepare(net.clone(), &settings).unwrap();

@@ -19,6 +19,7 @@ fn check_with(n: usize, samples: u64, base: SampleSettings) {
     let total = 2.5;
     let net = ForceNetwork::stress_only(n, total).unwrap();
     let settings = SampleSettings {
+        burn_in_rule: fne::run::BurnInRule::Fixed,
         samples_per_chain: samples,
         seed: 7,
         ..base
@@ -68,6 +69,7 @@ fn reflected_coordinate_moves_keep_the_finite_size_boltzmann_law() {
             n,
             5_000,
             SampleSettings {
+                burn_in_rule: fne::run::BurnInRule::Fixed,
                 moves: Some(MoveKind::Coordinate),
                 reflect: 0.9,
                 ..Default::default()

@@ -38,6 +38,7 @@ fn settings(down_to: f64, samples: u64, seed: u64) -> TailSettings {
             chains: 4,
             seed,
             burn_in_sweeps: 50,
+            burn_in_rule: fne::run::BurnInRule::Fixed,
             ..Default::default()
         },
         ..TailSettings::default()
@@ -179,6 +180,7 @@ fn direct_histogram_and_stitched_curve_agree() {
             c.force.min(m - 1),
             &bins,
             &SampleSettings {
+                burn_in_rule: fne::run::BurnInRule::Fixed,
                 samples_per_chain: 50_000,
                 chains: 4,
                 seed: 12,

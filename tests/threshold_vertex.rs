@@ -146,6 +146,7 @@ fn sample_near_threshold(eps: f64) {
         samples_per_chain: 1000,
         chains: 2,
         burn_in_sweeps: 50,
+        burn_in_rule: fne::run::BurnInRule::Fixed,
         ..Default::default()
     };
     let (setup, _run, res) = sample(net, &s).unwrap();

@@ -342,10 +342,26 @@ class Result:
 
 
 def _settings(kw):
-    names = {"samples": "samples_per_chain", "burn_in": "burn_in_sweeps", "thin": "thin_sweeps",
+    names = {"samples": "samples_per_chain", "thin": "thin_sweeps",
              "bins": "n_bins", "batches": "n_batches", "max_samples": "max_samples_per_chain",
              "fmax": "histogram_upper"}
-    return json.dumps({names.get(k, k): v for k, v in kw.items() if v is not None})
+    kw = dict(kw)
+    burn_in = kw.pop("burn_in", None)
+    max_burn_in = kw.pop("max_burn_in", None)
+    out = {names.get(k, k): v for k, v in kw.items() if v is not None}
+    # burn_in: a number of sweeps (fixed) or "auto" (the default: doubling windows until the
+    # stationarity checks pass, at most max_burn_in sweeps), as --burn-in of `fne sample`
+    if burn_in is not None and burn_in != "auto":
+        if max_burn_in is not None:
+            raise ValueError("max_burn_in is the cap of the automatic burn-in: give "
+                             "burn_in='auto' (or no burn_in), not a number of sweeps")
+        if isinstance(burn_in, bool) or not isinstance(burn_in, (int, np.integer)):
+            raise ValueError(f"burn_in must be 'auto' or a number of sweeps, got {burn_in!r}")
+        out["burn_in_sweeps"] = int(burn_in)
+        out["burn_in_rule"] = "fixed"
+    elif max_burn_in is not None:
+        out["burn_in_rule"] = {"auto": {"max_sweeps": int(max_burn_in)}}
+    return json.dumps(out)
 
 
 def sample(packing, samples=None, chains=None, seed=None, trace=None, out=None, **settings):
@@ -356,7 +372,8 @@ def sample(packing, samples=None, chains=None, seed=None, trace=None, out=None, 
     point on the chord. The stationary law is uniform on the polytope, i.e. the ensemble.
 
     samples (per chain, default 10000), chains (4), seed (1) and the settings of ``fne sample``
-    by their flag names with underscores: burn_in, thin, bins, batches, moves ("isotropic" or
+    by their flag names with underscores: burn_in ("auto" or a number of sweeps), max_burn_in,
+    thin, bins, batches, moves ("isotropic" or
     "coordinate"), basis ("auto", "dense", "local", "projected"), reflect, rounding ("off",
     "auto", "on"), target_ess, max_samples, sweep_moves, coarse_levels, fmax. trace: "all",
     a count of forces chosen evenly, or a list of force indices: records every draw of those

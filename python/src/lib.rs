@@ -436,9 +436,13 @@ fn sample<'py>(
         None => None,
     };
     let mut run = RunState::new(&setup, &settings);
-    py.detach(|| run.burn_in(&setup))
-        .map_err(|e| py_err(py, e))?;
-    py.check_signals()?;
+    // burn-in by segments (the automatic rule can take many windows), Ctrl-C between them
+    while !run.burned_in {
+        let segment = run.burn_in_segment();
+        py.detach(|| run.burn_in_step(&setup, segment))
+            .map_err(|e| py_err(py, e))?;
+        py.check_signals()?;
+    }
     while !run.is_complete() {
         // segments as the run driver cuts them: about 1 % of the run
         let segment = (run.samples_done().max(settings.samples_per_chain) / 100).max(1);
@@ -554,6 +558,7 @@ fn scan(
         chains: u("chains", 4) as usize,
         seed: u("seed", 1),
         burn_in_sweeps: u("burn_in", 100),
+        burn_in_rule: fne::run::BurnInRule::Fixed,
         ..Default::default()
     };
     sample.validate().map_err(|e| py_err(py, e))?;
@@ -644,6 +649,7 @@ fn random_matrices(
             samples_per_chain: u("samples", 4000),
             chains: u("chains", 2) as usize,
             burn_in_sweeps: u("burn_in", 200),
+            burn_in_rule: fne::run::BurnInRule::Fixed,
             thin_sweeps: u("thin", 1),
             ..Default::default()
         },

@@ -68,6 +68,7 @@ pub(crate) fn run(args: RandomArgs) -> fne::Result<()> {
             samples_per_chain: args.samples,
             chains: args.chains,
             burn_in_sweeps: args.burn_in,
+            burn_in_rule: fne::run::BurnInRule::Fixed,
             thin_sweeps: args.thin,
             ..Default::default()
         },

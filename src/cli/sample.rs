@@ -4,7 +4,7 @@ use super::out::outln;
 use clap::Args;
 use fne::error::FneError;
 use fne::run::driver::{DriverSettings, RunDriver, RunObserver};
-use fne::run::{self, SampleSettings};
+use fne::run::{self, BurnInRule, SampleSettings};
 use fne::sample::MoveKind;
 use std::path::{Path, PathBuf};
 
@@ -40,9 +40,16 @@ pub(crate) struct SampleArgs {
     /// Seed of the run [default: 1].
     #[arg(long)]
     seed: Option<u64>,
-    /// Burn-in sweeps per chain (a sweep = one move per direction) [default: 200].
+    /// Burn-in per chain (a sweep = one move per direction): `auto` runs doubling windows
+    /// from 200 sweeps until split R-hat < 1.02 and no trend between windows (the rule and
+    /// its checks are in summary.json, `burn_in`); a number N burns in exactly N sweeps
+    /// (a shard burns in a fixed number: without --burn-in it is 200) [default: auto].
+    #[arg(long, value_parser = parse_burn_in)]
+    burn_in: Option<BurnInArg>,
+    /// With --burn-in auto: the most burn-in sweeps per chain (a warning in summary.json if
+    /// the rule has not passed by then) [default: 51200].
     #[arg(long)]
-    burn_in: Option<u64>,
+    max_burn_in: Option<u64>,
     /// Sweeps between recorded samples [default: 1].
     #[arg(long)]
     thin: Option<u64>,
@@ -109,14 +116,36 @@ fn parse_shard(s: &str) -> Result<(usize, usize), String> {
     Ok((i, n))
 }
 
+/// The value of --burn-in.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum BurnInArg {
+    Auto,
+    Sweeps(u64),
+}
+
+fn parse_burn_in(s: &str) -> Result<BurnInArg, String> {
+    if s.trim() == "auto" {
+        return Ok(BurnInArg::Auto);
+    }
+    s.trim()
+        .parse::<u64>()
+        .map(BurnInArg::Sweeps)
+        .map_err(|e| format!("`{s}` is neither `auto` nor a number of sweeps: {e}"))
+}
+
 /// Progress bar of a run on the terminal (hidden with --quiet).
 struct Progress(indicatif::ProgressBar);
 
 impl RunObserver for Progress {
     fn burn_in_started(&mut self) {
-        self.0.set_message("burn-in");
+        self.0.set_message("burn-in (sweeps)");
+    }
+    fn burn_in_progress(&mut self, sweeps: u64, window_end: u64) {
+        self.0.set_length(window_end);
+        self.0.set_position(sweeps);
     }
     fn progress(&mut self, done: u64, total: u64) {
+        self.0.set_message("sampling (samples per chain)");
         self.0.set_length(total);
         self.0.set_position(done);
     }
@@ -129,7 +158,7 @@ fn progress_bar(quiet: bool) -> Progress {
     let b = indicatif::ProgressBar::new(0);
     b.set_style(
         indicatif::ProgressStyle::with_template(
-            "{spinner} sampling [{bar:40}] {pos}/{len} samples per chain, eta {eta}",
+            "{spinner} {msg} [{bar:40}] {pos}/{len}, eta {eta}",
         )
         .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
     );
@@ -155,7 +184,11 @@ fn settings_of(args: &SampleArgs) -> fne::Result<SampleSettings> {
         max_samples_per_chain: args.max_samples.unwrap_or(d.max_samples_per_chain),
         chains: args.chains.unwrap_or(d.chains),
         seed: args.seed.unwrap_or(d.seed),
-        burn_in_sweeps: args.burn_in.unwrap_or(d.burn_in_sweeps),
+        burn_in_sweeps: match args.burn_in {
+            Some(BurnInArg::Sweeps(n)) => n,
+            _ => d.burn_in_sweeps,
+        },
+        burn_in_rule: burn_in_rule_of(args)?,
         thin_sweeps: args.thin.unwrap_or(d.thin_sweeps),
         moves: args.moves,
         n_bins: args.bins.unwrap_or(d.n_bins),
@@ -167,6 +200,23 @@ fn settings_of(args: &SampleArgs) -> fne::Result<SampleSettings> {
         sweep_moves: args.sweep_moves,
         ..d
     })
+}
+
+/// The burn-in rule of --burn-in and --max-burn-in.
+fn burn_in_rule_of(args: &SampleArgs) -> fne::Result<BurnInRule> {
+    match (args.burn_in, args.max_burn_in) {
+        (Some(BurnInArg::Sweeps(_)), Some(_)) => Err(FneError::setting(
+            "max-burn-in",
+            "is the cap of the automatic burn-in: give --burn-in auto (or no --burn-in), not a fixed number",
+        )),
+        (Some(BurnInArg::Sweeps(_)), None) => Ok(BurnInRule::Fixed),
+        // A shard sees only its own chains, so it cannot run the automatic rule, which
+        // decides on all of them: its default is the fixed count.
+        (None, None) if args.shard.is_some() => Ok(BurnInRule::Fixed),
+        (_, max) => Ok(BurnInRule::Auto {
+            max_sweeps: max.unwrap_or(run::DEFAULT_MAX_BURN_IN_SWEEPS),
+        }),
+    }
 }
 
 /// The name clap gives a value of an enum flag.
@@ -195,10 +245,25 @@ fn check_resume_flags(args: &SampleArgs, dir: &Path, stored: &run::RunState) -> 
         s.chains.to_string(),
     );
     cmp("seed", args.seed.map(|x| x.to_string()), s.seed.to_string());
+    let stored_burn_in = match s.burn_in_rule {
+        BurnInRule::Fixed => s.burn_in_sweeps.to_string(),
+        BurnInRule::Auto { .. } => "auto".to_string(),
+    };
     cmp(
         "burn-in",
-        args.burn_in.map(|x| x.to_string()),
-        s.burn_in_sweeps.to_string(),
+        args.burn_in.map(|x| match x {
+            BurnInArg::Auto => "auto".to_string(),
+            BurnInArg::Sweeps(n) => n.to_string(),
+        }),
+        stored_burn_in,
+    );
+    cmp(
+        "max-burn-in",
+        args.max_burn_in.map(|x| x.to_string()),
+        match s.burn_in_rule {
+            BurnInRule::Fixed => "none (fixed burn-in)".to_string(),
+            BurnInRule::Auto { max_sweeps } => max_sweeps.to_string(),
+        },
     );
     cmp(
         "thin",

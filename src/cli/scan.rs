@@ -73,6 +73,7 @@ pub(crate) fn run(args: ScanArgs) -> fne::Result<()> {
         chains: args.chains,
         seed: args.seed,
         burn_in_sweeps: args.burn_in,
+        burn_in_rule: fne::run::BurnInRule::Fixed,
         ..Default::default()
     };
     sample.validate()?;

@@ -120,6 +120,7 @@ pub(crate) fn run(args: TailArgs) -> fne::Result<()> {
             chains: args.chains,
             seed: args.seed,
             burn_in_sweeps: args.burn_in,
+            burn_in_rule: fne::run::BurnInRule::Fixed,
             thin_sweeps: args.thin,
             basis: args.basis,
             ..Default::default()

@@ -17,6 +17,7 @@
 
 use crate::analysis::observe::{ChainObservations, Trace};
 use crate::error::{FneError, Result};
+use crate::run::burn_in::BurnInProgress;
 use crate::run::RunState;
 use crate::sample::ChainState;
 use serde::{Deserialize, Serialize};
@@ -107,24 +108,21 @@ enum ArrMut<'a> {
 /// The run without its large arrays (all other fields as they are). Struct literals without
 /// `..`: a new field must be placed here (header) or in [`arrays`].
 fn skeleton(run: &RunState) -> RunState {
+    let strip = |c: &ChainState| ChainState {
+        a: Vec::new(),
+        f: Vec::new(),
+        slack: Vec::new(),
+        rng: c.rng.clone(),
+        moves: c.moves,
+        zero_chords: c.zero_chords,
+        max_drift: c.max_drift,
+        direction_rng: c.direction_rng.clone(),
+    };
     RunState {
         settings: run.settings.clone(),
         spec: run.spec.clone(),
         first_chain: run.first_chain,
-        chains: run
-            .chains
-            .iter()
-            .map(|c| ChainState {
-                a: Vec::new(),
-                f: Vec::new(),
-                slack: Vec::new(),
-                rng: c.rng.clone(),
-                moves: c.moves,
-                zero_chords: c.zero_chords,
-                max_drift: c.max_drift,
-                direction_rng: c.direction_rng.clone(),
-            })
-            .collect(),
+        chains: run.chains.iter().map(strip).collect(),
         observations: run
             .observations
             .iter()
@@ -148,6 +146,16 @@ fn skeleton(run: &RunState) -> RunState {
             .collect(),
         burned_in: run.burned_in,
         control: run.control.clone(),
+        burn: run.burn.as_ref().map(|b| BurnInProgress {
+            sweeps_done: b.sweeps_done,
+            window: b.window,
+            pilot: strip(&b.pilot),
+            pilot_max: b.pilot_max.clone(),
+            current: b.current.clone(),
+            previous: b.previous.clone(),
+            checks: b.checks.clone(),
+        }),
+        burn_in_record: run.burn_in_record.clone(),
     }
 }
 
@@ -158,6 +166,11 @@ fn arrays(run: &RunState) -> Vec<(String, Arr<'_>)> {
         v.push((format!("chain{c}.a"), Arr::F64(&ch.a)));
         v.push((format!("chain{c}.f"), Arr::F64(&ch.f)));
         v.push((format!("chain{c}.slack"), Arr::F64(&ch.slack)));
+    }
+    if let Some(b) = &run.burn {
+        v.push(("pilot.a".into(), Arr::F64(&b.pilot.a)));
+        v.push(("pilot.f".into(), Arr::F64(&b.pilot.f)));
+        v.push(("pilot.slack".into(), Arr::F64(&b.pilot.slack)));
     }
     for (c, o) in run.observations.iter().enumerate() {
         v.push((format!("obs{c}.counts"), Arr::U64(&o.counts)));
@@ -193,6 +206,11 @@ fn arrays_mut(run: &mut RunState) -> Vec<(String, ArrMut<'_>)> {
         v.push((format!("chain{c}.a"), ArrMut::F64(&mut ch.a)));
         v.push((format!("chain{c}.f"), ArrMut::F64(&mut ch.f)));
         v.push((format!("chain{c}.slack"), ArrMut::F64(&mut ch.slack)));
+    }
+    if let Some(b) = &mut run.burn {
+        v.push(("pilot.a".into(), ArrMut::F64(&mut b.pilot.a)));
+        v.push(("pilot.f".into(), ArrMut::F64(&mut b.pilot.f)));
+        v.push(("pilot.slack".into(), ArrMut::F64(&mut b.pilot.slack)));
     }
     for (c, o) in run.observations.iter_mut().enumerate() {
         v.push((format!("obs{c}.counts"), ArrMut::U64(&mut o.counts)));

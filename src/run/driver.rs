@@ -61,6 +61,9 @@ impl DriverSettings {
 pub trait RunObserver {
     /// Burn-in of all chains is about to start.
     fn burn_in_started(&mut self) {}
+    /// The automatic burn-in has run `sweeps` sweeps; its current window ends at
+    /// `window_end`.
+    fn burn_in_progress(&mut self, _sweeps: u64, _window_end: u64) {}
     /// `samples_done` of `total` samples per chain are recorded (`total` is the cap of a
     /// target-ESS run).
     fn progress(&mut self, _samples_done: u64, _total: u64) {}
@@ -186,7 +189,15 @@ impl RunDriver {
         let g = GeometryInput::read(geometry)?;
         let setup = prepare(ForceNetwork::from_packing(&g.packing)?, settings)?;
         let range = match shard {
-            Some((i, n)) => shard_range(settings.chains, i, n)?,
+            Some((i, n)) => {
+                if let crate::run::BurnInRule::Auto { .. } = settings.burn_in_rule {
+                    return Err(FneError::setting(
+                        "burn-in",
+                        "a sharded run needs a fixed --burn-in N: the automatic rule decides on all chains together, which no shard sees. Give the same --burn-in N to every shard (an unsharded run with --burn-in auto states in its summary.json, burn_in.sweeps, how many sweeps the scene needed)",
+                    ));
+                }
+                shard_range(settings.chains, i, n)?
+            }
             None => 0..settings.chains,
         };
         let run = RunState::new_shard(&setup, settings, range);
@@ -297,9 +308,27 @@ impl RunDriver {
         let mut last_ck = Instant::now();
         if !self.run.burned_in {
             observer.burn_in_started();
-            let t = Instant::now();
-            self.run.burn_in(&self.setup)?;
-            self.timing.chain_seconds += t.elapsed().as_secs_f64();
+            while !self.run.burned_in {
+                let t = Instant::now();
+                self.run
+                    .burn_in_step(&self.setup, self.run.burn_in_segment())?;
+                self.timing.chain_seconds += t.elapsed().as_secs_f64();
+                if let (Some(b), crate::run::BurnInRule::Auto { max_sweeps }) =
+                    (&self.run.burn, self.settings.burn_in_rule)
+                {
+                    let (_, end) = crate::run::burn_in::window_range(
+                        b.window,
+                        self.settings.burn_in_sweeps,
+                        max_sweeps,
+                    );
+                    observer.burn_in_progress(b.sweeps_done, end);
+                }
+                if !self.run.burned_in && last_ck.elapsed().as_secs_f64() >= driver.checkpoint_secs
+                {
+                    self.save(observer)?;
+                    last_ck = Instant::now();
+                }
+            }
             self.save(observer)?;
             last_ck = Instant::now();
         }

@@ -3,6 +3,7 @@
 //! [`results`], [`checkpoint`]s and [`report`]s; the [`driver`] runs a run directory from start
 //! (or resume) to results, and merges shards.
 
+pub mod burn_in;
 pub mod checkpoint;
 pub mod control;
 pub mod driver;
@@ -14,6 +15,7 @@ pub mod setup;
 pub mod state;
 pub mod trace;
 
+pub use burn_in::{BurnInRecord, BurnInReport, BurnInRule, DEFAULT_MAX_BURN_IN_SWEEPS};
 pub use control::{EssCheck, EssReached, RunControl, StopReason, Stopping};
 pub use results::{sample, ChainReport, RunResults};
 pub use resume::Extension;

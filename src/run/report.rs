@@ -103,6 +103,19 @@ pub const MIN_BATCH_TAUS: f64 = 10.0;
 /// [`MIN_BATCH_TAUS`] autocorrelation times, a target ESS not reached.
 pub fn warnings(res: &RunResults) -> Vec<String> {
     let mut w = Vec::new();
+    let bi = &res.burn_in;
+    if bi.reached_cap {
+        let last = bi.checks.last();
+        w.push(format!(
+            "the automatic burn-in did not pass its stationarity test within --max-burn-in {} sweeps (last window: split R-hat {} of {}, trend |z| {} of {} against {}): the start may still bias the results; raise --max-burn-in, or check the mixing of this scene",
+            bi.sweeps,
+            last.and_then(|c| c.max_rhat).map_or("-".into(), |x| format!("{x:.4}")),
+            last.map_or("-", |c| c.worst_rhat.as_str()),
+            last.and_then(|c| c.max_abs_z).map_or("-".into(), |x| format!("{x:.2}")),
+            last.map_or("-", |c| c.worst_z.as_str()),
+            last.and_then(|c| c.z_crit).map_or("-".into(), |x| format!("{x:.2}")),
+        ));
+    }
     let st = &res.stopping;
     if st.stopped_because == Some(crate::run::StopReason::MaxSamples) {
         w.push(format!(

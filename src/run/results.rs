@@ -5,6 +5,7 @@ use crate::analysis::observe::SlowestForce;
 use crate::constraints::ForceNetwork;
 use crate::error::Result;
 use crate::run::prepare;
+use crate::run::BurnInReport;
 use crate::run::RunState;
 use crate::run::SampleSettings;
 use crate::run::Setup;
@@ -27,6 +28,8 @@ pub struct ChainReport {
 pub struct RunResults {
     /// The stopping rule and the ESS reached.
     pub stopping: Stopping,
+    /// The burn-in rule, the sweeps it discarded and its window tests.
+    pub burn_in: BurnInReport,
     /// The batches behind the standard errors.
     pub batches: observe::BatchReport,
     /// P(f), moments and diagnostics per force class (`all` first).

@@ -223,8 +223,65 @@ impl RunState {
                 ));
             }
         }
+        self.validate_burn_in()?;
         self.validate_observations()?;
         self.validate_control()
+    }
+
+    fn validate_burn_in(&self) -> std::result::Result<(), String> {
+        let Some(b) = &self.burn else {
+            return Ok(());
+        };
+        let crate::run::BurnInRule::Auto { max_sweeps } = self.settings.burn_in_rule else {
+            return Err(
+                "burn: an automatic burn-in in progress, but the settings have a fixed burn-in"
+                    .into(),
+            );
+        };
+        if self.burned_in {
+            return Err("burn: an automatic burn-in in progress after burn-in".into());
+        }
+        let c0 = &self.chains[0];
+        for (name, v, v0) in [
+            ("a", &b.pilot.a, &c0.a),
+            ("f", &b.pilot.f, &c0.f),
+            ("slack", &b.pilot.slack, &c0.slack),
+        ] {
+            if v.len() != v0.len() {
+                return Err(format!(
+                    "pilot.{name} has {} values, chain0.{name} has {}",
+                    v.len(),
+                    v0.len()
+                ));
+            }
+            finite(&format!("pilot.{name}"), v)?;
+        }
+        if all_zero_rng(&b.pilot.rng) {
+            return Err(
+                "pilot.rng is all zero, which is not a state of the random generator".into(),
+            );
+        }
+        let nc = b.pilot_max.len();
+        if nc == 0
+            || !b.is_consistent(
+                self.chains.len(),
+                nc,
+                self.settings.burn_in_sweeps,
+                max_sweeps,
+            )
+        {
+            return Err(format!(
+                "burn: the automatic burn-in's window {} at sweep {} is inconsistent (sizes, counters or window)",
+                b.window, b.sweeps_done
+            ));
+        }
+        finite("burn.pilot_max", &b.pilot_max)?;
+        for (c, w) in b.current.iter().enumerate() {
+            finite(&format!("burn.window{c}.shift"), &w.shift)?;
+            finite(&format!("burn.window{c}.batch_sum"), &w.batch_sum)?;
+            finite(&format!("burn.window{c}.half_sum2"), &w.half_sum2)?;
+        }
+        Ok(())
     }
 
     fn validate_observations(&self) -> std::result::Result<(), String> {

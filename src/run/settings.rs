@@ -7,6 +7,7 @@ use crate::lp::interior::InteriorSettings;
 use crate::nullspace::projector::ProjectorSettings;
 use crate::nullspace::wheels::LocalSettings;
 use crate::nullspace::NullSpaceSettings;
+use crate::run::burn_in::BurnInRule;
 use crate::run::Setup;
 use crate::sample::rounding::Rounding;
 use crate::sample::MoveKind;
@@ -91,8 +92,14 @@ pub struct SampleSettings {
     /// Seed of the run. Default [`DEFAULT_SEED`].
     pub seed: u64,
     /// Sweeps discarded at the start of each chain (a sweep is K moves, K the number of
-    /// directions). Default [`DEFAULT_BURN_IN_SWEEPS`].
+    /// directions): the count of the fixed rule, the minimum of the automatic one. Default
+    /// [`DEFAULT_BURN_IN_SWEEPS`].
     pub burn_in_sweeps: u64,
+    /// How the burn-in ends: after exactly `burn_in_sweeps` sweeps, or by the automatic
+    /// rule of [`crate::run::burn_in`] from `burn_in_sweeps` up to its cap. Default
+    /// [`BurnInRule::auto`] (fixed for runs stored before the rule existed).
+    #[serde(default)]
+    pub burn_in_rule: BurnInRule,
     /// Sweeps between recorded samples. Default [`DEFAULT_THIN_SWEEPS`].
     pub thin_sweeps: u64,
     /// Move kind; default isotropic for orthonormal bases of dimension at most
@@ -205,6 +212,7 @@ impl Default for SampleSettings {
             chains: DEFAULT_CHAINS,
             seed: DEFAULT_SEED,
             burn_in_sweeps: DEFAULT_BURN_IN_SWEEPS,
+            burn_in_rule: BurnInRule::auto(),
             thin_sweeps: DEFAULT_THIN_SWEEPS,
             moves: None,
             n_bins: DEFAULT_BINS,
@@ -227,6 +235,7 @@ impl SampleSettings {
     /// Reject settings that cannot work.
     pub fn validate(&self) -> Result<()> {
         self.numerics.validate()?;
+        self.burn_in_rule.validate(self.burn_in_sweeps)?;
         if self.chains == 0 {
             return Err(FneError::setting("chains", "needs at least one chain"));
         }

@@ -9,6 +9,7 @@ use crate::analysis::observe;
 use crate::analysis::observe::ChainObservations;
 use crate::analysis::observe::HistogramSpec;
 use crate::error::{FneError, Result};
+use crate::run::burn_in::{self, BurnInProgress, BurnInRecord, BurnInRule};
 use crate::run::ChainReport;
 use crate::run::RunControl;
 use crate::run::RunResults;
@@ -42,6 +43,13 @@ pub struct RunState {
     /// With a target ESS: the checks so far and the decision.
     #[serde(default)]
     pub control: RunControl,
+    /// An automatic burn-in in progress ([`crate::run::burn_in`]); none before it starts and
+    /// after it ends.
+    #[serde(default)]
+    pub burn: Option<BurnInProgress>,
+    /// What the burn-in did, once it is complete.
+    #[serde(default)]
+    pub burn_in_record: Option<BurnInRecord>,
 }
 
 /// The random stream of the pilot chain that fixes the histogram ranges: the seeded stream
@@ -96,6 +104,8 @@ impl RunState {
             observations: Vec::new(),
             burned_in: false,
             control: RunControl::default(),
+            burn: None,
+            burn_in_record: None,
         }
     }
 
@@ -137,6 +147,27 @@ impl RunState {
                 return Err(RunMismatch(format!(
                     "chain {c}: its forces are not f0 + W a for this setup's directions (a different rounding?)"
                 )));
+            }
+        }
+        if let Some(b) = &self.burn {
+            let max = match s.burn_in_rule {
+                BurnInRule::Auto { max_sweeps } => max_sweeps,
+                BurnInRule::Fixed => 0,
+            };
+            let pilot_ok = b.pilot.a.len() == k && b.pilot.f.len() == n && b.pilot.slack.len() == m;
+            if self.burned_in
+                || !pilot_ok
+                || !b.is_consistent(
+                    self.chains.len(),
+                    setup.classes.len(),
+                    s.burn_in_sweeps,
+                    max,
+                )
+            {
+                return Err(RunMismatch(
+                    "the automatic burn-in in progress does not fit the geometry and settings"
+                        .into(),
+                ));
             }
         }
         if !self.burned_in {
@@ -221,14 +252,48 @@ impl RunState {
             }
     }
 
-    /// Burn in all chains and fix the histogram ranges. The ranges come from a pilot chain of
-    /// its own stream (the same for every shard, so shards merge exactly): the exact class
-    /// maximum when known, capped at 1.5 x the largest force the pilot saw over the second
-    /// half of its burn-in.
+    /// Burn in all chains and fix the histogram ranges ([`RunState::burn_in_step`] until
+    /// the burn-in is complete).
     pub fn burn_in(&mut self, setup: &Setup) -> Result<()> {
+        while !self.burned_in {
+            self.burn_in_step(setup, u64::MAX)?;
+        }
+        Ok(())
+    }
+
+    /// Sweeps a resumable burn-in step should run: an eighth of the current window (at
+    /// least 16), so that the driver can checkpoint between steps.
+    pub fn burn_in_segment(&self) -> u64 {
+        match self.settings.burn_in_rule {
+            BurnInRule::Auto { max_sweeps } => {
+                // window 0 before the burn-in has started
+                let window = self.burn.as_ref().map_or(0, |b| b.window);
+                let (start, end) =
+                    burn_in::window_range(window, self.settings.burn_in_sweeps, max_sweeps);
+                ((end - start) / 8).max(16)
+            }
+            BurnInRule::Fixed => u64::MAX,
+        }
+    }
+
+    /// Burn in by up to `max_sweeps` sweeps per chain. The fixed rule runs its whole
+    /// burn-in in one step; the automatic rule ([`crate::run::burn_in`]) runs its windows in
+    /// steps that may be checkpointed between, with the same chains however the burn-in is
+    /// cut. When the burn-in ends, the histogram ranges are fixed from a pilot chain of its
+    /// own stream (the same for every shard, so shards merge exactly): the exact class
+    /// maximum when known, capped at 1.5 x the largest force the pilot saw over the second
+    /// half of the burn-in.
+    pub fn burn_in_step(&mut self, setup: &Setup, max_sweeps: u64) -> Result<()> {
         if self.burned_in {
             return Ok(());
         }
+        match self.settings.burn_in_rule {
+            BurnInRule::Fixed => self.burn_in_fixed(setup),
+            BurnInRule::Auto { max_sweeps: cap } => self.burn_in_auto(setup, max_sweeps, cap),
+        }
+    }
+
+    fn burn_in_fixed(&mut self, setup: &Setup) -> Result<()> {
         let k = self.settings.moves_per_sweep(setup);
         let sweeps = self.settings.burn_in_sweeps.max(2);
         let chain = setup.chain;
@@ -259,6 +324,85 @@ impl RunState {
             })
             .collect::<Result<Vec<_>>>()?;
         let seen = seen.into_iter().flatten().next().unwrap_or_default();
+        let record = BurnInRecord::fixed(self.settings.burn_in_sweeps);
+        self.finish_burn_in(setup, &seen, record)
+    }
+
+    fn burn_in_auto(&mut self, setup: &Setup, budget: u64, cap: u64) -> Result<()> {
+        let min = self.settings.burn_in_sweeps;
+        let k = self.settings.moves_per_sweep(setup);
+        let chain = setup.chain;
+        let p = &setup.polytope;
+        let classes = &setup.classes;
+        let unit = setup.network.force_unit;
+        let seed = self.settings.seed;
+        let n_chains = self.chains.len();
+        let prog = self.burn.get_or_insert_with(|| {
+            BurnInProgress::new(p.start_chain(pilot_rng(seed)), n_chains, classes)
+        });
+        let names = burn_in::quantity_names(classes);
+        let mut budget = budget;
+        while budget > 0 {
+            let (start, end) = burn_in::window_range(prog.window, min, cap);
+            let len = end - start;
+            let done = prog.sweeps_done;
+            let todo = (end - done).min(budget);
+            let (pilot, pilot_max) = (&mut prog.pilot, &mut prog.pilot_max);
+            let (r_pilot, r_chains) = rayon::join(
+                || -> Result<()> {
+                    let mut s = Scratch::default();
+                    for _ in 0..todo {
+                        pilot.advance(p, &chain, k, &mut s)?;
+                        for (ci, m) in classes.members.iter().enumerate() {
+                            pilot_max[ci] = m.iter().fold(pilot_max[ci], |a, &i| a.max(pilot.f[i]));
+                        }
+                    }
+                    Ok(())
+                },
+                || {
+                    self.chains
+                        .par_iter_mut()
+                        .zip(prog.current.par_iter_mut())
+                        .try_for_each(|(c, w)| -> Result<()> {
+                            let mut s = Scratch::default();
+                            let mut x = Vec::new();
+                            for i in 0..todo {
+                                c.advance(p, &chain, k, &mut s)?;
+                                burn_in::quantities(classes, &c.f, unit, &mut x);
+                                BurnInProgress::push(w, done - start + i, len, &x);
+                            }
+                            Ok(())
+                        })
+                },
+            );
+            r_pilot?;
+            r_chains?;
+            prog.sweeps_done += todo;
+            budget -= todo;
+            if prog.sweeps_done < end {
+                break;
+            }
+            let pass = prog.close_window(len, &names);
+            if pass || end >= cap {
+                let seen = prog.pilot_max.clone();
+                let record = BurnInRecord {
+                    rule: self.settings.burn_in_rule,
+                    sweeps: end,
+                    checks: prog.checks.clone(),
+                    reached_cap: !pass,
+                };
+                self.burn = None;
+                return self.finish_burn_in(setup, &seen, record);
+            }
+            prog.pilot_max.iter_mut().for_each(|x| *x = 0.0);
+        }
+        Ok(())
+    }
+
+    /// Fix the histogram ranges from the pilot's largest forces `seen` and open the
+    /// observations.
+    fn finish_burn_in(&mut self, setup: &Setup, seen: &[f64], record: BurnInRecord) -> Result<()> {
+        let classes = &setup.classes;
         let upper: Vec<f64> = (0..classes.len())
             .map(|ci| {
                 let exact = setup.force_max.as_ref().map(|fm| {
@@ -299,6 +443,7 @@ impl RunState {
             .collect();
         self.spec = Some(spec);
         self.burned_in = true;
+        self.burn_in_record = Some(record);
         Ok(())
     }
 
@@ -449,8 +594,14 @@ impl RunState {
             min_force = min_force.min(c.f.iter().cloned().fold(f64::INFINITY, f64::min));
         }
         let min_seen = classes.first().map_or(f64::NAN, |c| c.f_min_seen);
+        let burn_in = self
+            .burn_in_record
+            .clone()
+            .unwrap_or_else(|| BurnInRecord::fixed(self.settings.burn_in_sweeps))
+            .report(self.settings.burn_in_sweeps);
         Ok(RunResults {
             stopping,
+            burn_in,
             batches,
             classes,
             slowest_force: slowest,

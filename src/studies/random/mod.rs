@@ -62,6 +62,7 @@ pub use output::{
 pub use realization::{run_realization, Outcome, Realization};
 
 use crate::error::{FneError, Result};
+use crate::run::BurnInRule;
 use crate::run::SampleSettings;
 use rand::RngExt;
 use rand_distr::StandardNormal;
@@ -300,6 +301,7 @@ impl Default for RandomSettings {
             sample: SampleSettings {
                 samples_per_chain: DEFAULT_SAMPLES_PER_CHAIN,
                 chains: DEFAULT_CHAINS,
+                burn_in_rule: BurnInRule::Fixed,
                 ..Default::default()
             },
             realizations: DEFAULT_REALIZATIONS,

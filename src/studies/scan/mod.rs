@@ -28,6 +28,7 @@ pub use points::{fixed_tau_points, ClassMoments, ScanPoint};
 pub use windows::ScanWindow;
 
 use crate::error::{FneError, Result};
+use crate::run::BurnInRule;
 use crate::run::SampleSettings;
 use serde::Serialize;
 
@@ -104,7 +105,10 @@ impl Default for ScanSettings {
             shared_fraction: DEFAULT_SHARED_FRACTION,
             min_shared: DEFAULT_MIN_SHARED,
             adaptive: true,
-            sample: SampleSettings::default(),
+            sample: SampleSettings {
+                burn_in_rule: BurnInRule::Fixed,
+                ..SampleSettings::default()
+            },
         }
     }
 }

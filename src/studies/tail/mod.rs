@@ -45,6 +45,7 @@ pub use output::{
 };
 
 use crate::error::{FneError, Result};
+use crate::run::BurnInRule;
 use crate::run::SampleSettings;
 use serde::Serialize;
 
@@ -127,6 +128,7 @@ impl Default for TailSettings {
             sample: SampleSettings {
                 samples_per_chain: DEFAULT_SAMPLES,
                 burn_in_sweeps: DEFAULT_BURN_IN,
+                burn_in_rule: BurnInRule::Fixed,
                 ..Default::default()
             },
         }

@@ -1,0 +1,531 @@
+//! Automatic burn-in: how long the chains run before samples are recorded.
+//!
+//! The fixed rule burns in exactly `burn_in_sweeps` sweeps. The automatic rule
+//! ([`BurnInRule::Auto`], the default of `fne sample`) runs in doubling windows and stops
+//! when the chains look stationary:
+//!
+//! * Windows end at sweeps E_j = 2^j · ⌊m/2⌋ (j = 0, 1, …; m = `burn_in_sweeps`, the
+//!   minimum), so window j ≥ 1 is the second half (E_{j−1}, E_j] of the burn-in so far; the
+//!   last window is cut at the cap `max_sweeps`.
+//! * Monitored: for every force class c, the class mean ⟨f⟩_c and second moment ⟨f²⟩_c of
+//!   each sweep's state, in units of the force unit. A quantity whose within-window standard
+//!   deviation is below 1e-9 of its mean (fixed by the constraints, e.g. the class means of a
+//!   lattice under stress) is not tested.
+//! * A window passes when, for every tested quantity, (a) the split-R̂ of its 2C half-window
+//!   sequences (C chains) is below [`BURN_IN_RHAT_MAX`], and (b) its pooled window mean agrees
+//!   with the previous window's: |z| < z_crit, z the difference over the batch-means standard
+//!   error of both ([`WINDOW_BATCHES`] batches per chain and window), z_crit the two-sided
+//!   normal quantile at the family-wise level [`BURN_IN_FAMILY_ALPHA`] over the tested
+//!   quantities (Bonferroni). Window 0 has no predecessor and never passes, so the earliest
+//!   stop is at m sweeps.
+//! * Burn-in ends at the end of the first passing window; every burn-in sweep is discarded.
+//!   At the cap the run goes on with a warning in summary.json.
+//!
+//! Split-R̂ below 1.02 needs each half-window to be ≳ 50 integrated autocorrelation times of
+//! the slowest monitored quantity, so the burn-in is ≳ 200 τ by construction; the trend test
+//! catches a transient that is still larger than the noise of a window. The thresholds were
+//! chosen on the wheels-only 32x32 lattice, whose long wavelengths relax slowly from the
+//! uniform start (tests/burn_in.rs): R̂ < 1.05 with α = 0.01 or 0.2 stopped at 800–3200 sweeps
+//! with ⟨f²⟩ still 2–5 standard errors low. The decision uses
+//! every chain of the run, so a sharded run needs the fixed rule. The record of the checks
+//! is written to summary.json (`burn_in`).
+use crate::analysis::diagnostics::inv_normal_cdf;
+use crate::constraints::ForceClasses;
+use crate::error::{FneError, Result};
+use crate::sample::ChainState;
+use serde::{Deserialize, Serialize};
+
+/// Default [`BurnInRule::Auto`] cap, sweeps.
+pub const DEFAULT_MAX_BURN_IN_SWEEPS: u64 = 51_200;
+/// Smallest minimum (`burn_in_sweeps`) of the automatic rule: window 1 has at least
+/// [`WINDOW_BATCHES`] sweeps.
+pub const MIN_AUTO_BURN_IN_SWEEPS: u64 = 2 * WINDOW_BATCHES as u64;
+/// A window passes only if every tested quantity's split-R̂ is below this.
+pub const BURN_IN_RHAT_MAX: f64 = 1.02;
+/// Family-wise false-alarm level of the window-to-window trend test.
+pub const BURN_IN_FAMILY_ALPHA: f64 = 0.05;
+/// Batches per chain and window for the standard error of a window mean.
+pub const WINDOW_BATCHES: usize = 16;
+/// A quantity with within-window sd below this fraction of its mean is not tested.
+pub const FIXED_QUANTITY_RELATIVE_SD: f64 = 1e-9;
+
+/// How long the chains burn in.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum BurnInRule {
+    /// Exactly `burn_in_sweeps` sweeps.
+    #[default]
+    Fixed,
+    /// Doubling windows from `burn_in_sweeps` (the minimum) until the stationarity tests of
+    /// the module docs pass, at most `max_sweeps` sweeps.
+    Auto {
+        /// The cap, sweeps (at least the minimum).
+        max_sweeps: u64,
+    },
+}
+
+impl BurnInRule {
+    /// The automatic rule with the default cap.
+    pub fn auto() -> BurnInRule {
+        BurnInRule::Auto {
+            max_sweeps: DEFAULT_MAX_BURN_IN_SWEEPS,
+        }
+    }
+
+    /// Reject a rule that cannot work with the minimum `min_sweeps`.
+    pub fn validate(&self, min_sweeps: u64) -> Result<()> {
+        if let BurnInRule::Auto { max_sweeps } = *self {
+            if min_sweeps < MIN_AUTO_BURN_IN_SWEEPS {
+                return Err(FneError::setting(
+                    "burn-in",
+                    format!("the automatic rule starts from at least {MIN_AUTO_BURN_IN_SWEEPS} sweeps, not {min_sweeps}: give a fixed --burn-in N for shorter burn-ins"),
+                ));
+            }
+            if max_sweeps < min_sweeps {
+                return Err(FneError::setting(
+                    "max-burn-in",
+                    format!("{max_sweeps} sweeps is below the minimum burn-in of {min_sweeps}"),
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// One window's test, as written to summary.json. Equality is bitwise (a NaN equals the same
+/// NaN), so that run states compare equal after a checkpoint round trip.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct BurnInCheck {
+    /// Sweep at which the window ends.
+    pub end_sweep: u64,
+    /// Largest split-R̂ over the tested quantities (NaN: none tested).
+    #[serde(with = "crate::io::bits::scalar")]
+    pub max_rhat: f64,
+    /// The quantity with the largest split-R̂, e.g. `all: <f^2>`.
+    pub worst_rhat: String,
+    /// Largest |z| of the trend test against the previous window (NaN for window 0).
+    #[serde(with = "crate::io::bits::scalar")]
+    pub max_abs_z: f64,
+    /// The quantity with the largest |z|.
+    pub worst_z: String,
+    /// The critical |z| for the number of tested quantities.
+    #[serde(with = "crate::io::bits::scalar")]
+    pub z_crit: f64,
+    /// Quantities tested (the others are fixed by the constraints).
+    pub tested: usize,
+    /// Whether the window passed.
+    pub pass: bool,
+}
+
+impl PartialEq for BurnInCheck {
+    fn eq(&self, o: &BurnInCheck) -> bool {
+        self.end_sweep == o.end_sweep
+            && self.max_rhat.to_bits() == o.max_rhat.to_bits()
+            && self.worst_rhat == o.worst_rhat
+            && self.max_abs_z.to_bits() == o.max_abs_z.to_bits()
+            && self.worst_z == o.worst_z
+            && self.z_crit.to_bits() == o.z_crit.to_bits()
+            && self.tested == o.tested
+            && self.pass == o.pass
+    }
+}
+
+/// What the burn-in did (summary.json `burn_in`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct BurnInRecord {
+    /// The rule.
+    pub rule: BurnInRule,
+    /// Sweeps burnt in (discarded) per chain.
+    pub sweeps: u64,
+    /// The automatic rule's window tests, in order (empty for the fixed rule).
+    pub checks: Vec<BurnInCheck>,
+    /// Whether the automatic rule stopped at its cap without a passing window.
+    pub reached_cap: bool,
+}
+
+/// One window's test in summary.json (undefined values are null).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct BurnInCheckReport {
+    /// Sweep at which the window ends.
+    pub end_sweep: u64,
+    /// Largest split-R̂ over the tested quantities.
+    pub max_rhat: Option<f64>,
+    /// The quantity with the largest split-R̂.
+    pub worst_rhat: String,
+    /// Largest |z| against the previous window (null for the first window).
+    pub max_abs_z: Option<f64>,
+    /// The quantity with the largest |z|.
+    pub worst_z: String,
+    /// The critical |z|.
+    pub z_crit: Option<f64>,
+    /// Quantities tested.
+    pub tested: usize,
+    /// Whether the window passed.
+    pub pass: bool,
+}
+
+/// The burn-in as summary.json states it: the rule, its parameters, the sweeps it used and
+/// its window tests.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct BurnInReport {
+    /// `fixed` or `auto`.
+    pub rule: &'static str,
+    /// The fixed count, or the automatic rule's minimum, sweeps.
+    pub min_sweeps: u64,
+    /// The automatic rule's cap, sweeps (null for the fixed rule).
+    pub max_sweeps: Option<u64>,
+    /// Sweeps burnt in (discarded) per chain.
+    pub sweeps: u64,
+    /// Whether the automatic rule stopped at its cap without a passing window.
+    pub reached_cap: bool,
+    /// The window tests (module docs of `fne::run::burn_in`).
+    pub checks: Vec<BurnInCheckReport>,
+}
+
+impl BurnInRecord {
+    /// The summary.json view, for the minimum (or fixed count) `min_sweeps`.
+    pub fn report(&self, min_sweeps: u64) -> BurnInReport {
+        let finite = |x: f64| x.is_finite().then_some(x);
+        BurnInReport {
+            rule: match self.rule {
+                BurnInRule::Fixed => "fixed",
+                BurnInRule::Auto { .. } => "auto",
+            },
+            min_sweeps,
+            max_sweeps: match self.rule {
+                BurnInRule::Fixed => None,
+                BurnInRule::Auto { max_sweeps } => Some(max_sweeps),
+            },
+            sweeps: self.sweeps,
+            reached_cap: self.reached_cap,
+            checks: self
+                .checks
+                .iter()
+                .map(|c| BurnInCheckReport {
+                    end_sweep: c.end_sweep,
+                    max_rhat: finite(c.max_rhat),
+                    worst_rhat: c.worst_rhat.clone(),
+                    max_abs_z: finite(c.max_abs_z),
+                    worst_z: c.worst_z.clone(),
+                    z_crit: finite(c.z_crit),
+                    tested: c.tested,
+                    pass: c.pass,
+                })
+                .collect(),
+        }
+    }
+
+    /// The record of a fixed burn-in of `sweeps` sweeps.
+    pub fn fixed(sweeps: u64) -> BurnInRecord {
+        BurnInRecord {
+            rule: BurnInRule::Fixed,
+            sweeps,
+            checks: Vec::new(),
+            reached_cap: false,
+        }
+    }
+}
+
+/// The sums one chain accumulates over the current window, per monitored quantity q
+/// (2 per class: mean, second moment), shifted by the chain's first value in the window.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ChainWindow {
+    /// First value of each quantity in the window (the shift).
+    #[serde(with = "crate::io::bits::vec")]
+    pub shift: Vec<f64>,
+    /// Σ (x − shift) per quantity and batch, `q * WINDOW_BATCHES + b`.
+    #[serde(with = "crate::io::bits::vec")]
+    pub batch_sum: Vec<f64>,
+    /// Σ (x − shift)² per quantity and window half, `2 q + h`.
+    #[serde(with = "crate::io::bits::vec")]
+    pub half_sum2: Vec<f64>,
+}
+
+impl ChainWindow {
+    fn new(n_quantities: usize) -> ChainWindow {
+        ChainWindow {
+            shift: Vec::new(),
+            batch_sum: vec![0.0; n_quantities * WINDOW_BATCHES],
+            half_sum2: vec![0.0; 2 * n_quantities],
+        }
+    }
+
+    /// Add sweep `s` (0-based in a window of `len` sweeps) with quantity values `x`.
+    fn push(&mut self, s: u64, len: u64, x: &[f64]) {
+        if self.shift.is_empty() {
+            self.shift = x.to_vec();
+        }
+        let b = batch_of(s, len);
+        let h = b / (WINDOW_BATCHES / 2);
+        for (q, &v) in x.iter().enumerate() {
+            let d = v - self.shift[q];
+            self.batch_sum[q * WINDOW_BATCHES + b] += d;
+            self.half_sum2[2 * q + h] += d * d;
+        }
+    }
+}
+
+/// Batch of sweep `s` in a window of `len` sweeps (sizes differ by at most one).
+fn batch_of(s: u64, len: u64) -> usize {
+    ((s as u128 * WINDOW_BATCHES as u128) / len as u128) as usize
+}
+
+/// Sweeps in batch `b` of a window of `len` sweeps.
+fn batch_size(b: usize, len: u64) -> u64 {
+    let start = |b: usize| (b as u128 * len as u128).div_ceil(WINDOW_BATCHES as u128) as u64;
+    start(b + 1) - start(b)
+}
+
+/// Pooled window mean and the variance of that mean, per quantity.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct WindowMoments {
+    /// Pooled mean per quantity.
+    #[serde(with = "crate::io::bits::vec")]
+    pub mean: Vec<f64>,
+    /// Batch-means variance of the pooled mean per quantity.
+    #[serde(with = "crate::io::bits::vec")]
+    pub var_of_mean: Vec<f64>,
+}
+
+/// An automatic burn-in in progress (stored in checkpoints, so that it resumes exactly).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct BurnInProgress {
+    /// Sweeps done per chain.
+    pub sweeps_done: u64,
+    /// Index j of the current window.
+    pub window: u32,
+    /// The pilot chain that fixes the histogram ranges ([`crate::run::pilot_rng`]).
+    pub pilot: ChainState,
+    /// Largest force per class the pilot saw in the current window.
+    #[serde(with = "crate::io::bits::vec")]
+    pub pilot_max: Vec<f64>,
+    /// The current window's sums, one per chain of the run state.
+    pub current: Vec<ChainWindow>,
+    /// The previous window's moments (none in window 0).
+    pub previous: Option<WindowMoments>,
+    /// The tests of the finished windows.
+    pub checks: Vec<BurnInCheck>,
+}
+
+/// Window `j`'s range of sweeps (start, end] for minimum `min` and cap `max`.
+pub fn window_range(j: u32, min: u64, max: u64) -> (u64, u64) {
+    let e0 = (min / 2).max(1);
+    let end = |j: u32| -> u64 {
+        if j >= 63 {
+            u64::MAX
+        } else {
+            e0.saturating_mul(1u64 << j)
+        }
+    };
+    let start = if j == 0 { 0 } else { end(j - 1).min(max) };
+    (start, end(j).min(max))
+}
+
+/// Names of the monitored quantities of `classes`.
+pub fn quantity_names(classes: &ForceClasses) -> Vec<String> {
+    classes
+        .names
+        .iter()
+        .flat_map(|c| [format!("{c}: <f>"), format!("{c}: <f^2>")])
+        .collect()
+}
+
+/// The monitored quantities of one state `f` into `out` (class means and second moments in
+/// units of `unit`).
+pub fn quantities(classes: &ForceClasses, f: &[f64], unit: f64, out: &mut Vec<f64>) {
+    out.clear();
+    for m in &classes.members {
+        let (mut s1, mut s2) = (0.0, 0.0);
+        for &i in m {
+            let x = f[i] / unit;
+            s1 += x;
+            s2 += x * x;
+        }
+        let n = m.len().max(1) as f64;
+        out.push(s1 / n);
+        out.push(s2 / n);
+    }
+}
+
+impl BurnInProgress {
+    /// A burn-in at sweep 0 for `n_chains` chains and the given pilot.
+    pub fn new(pilot: ChainState, n_chains: usize, classes: &ForceClasses) -> BurnInProgress {
+        let nq = 2 * classes.len();
+        BurnInProgress {
+            sweeps_done: 0,
+            window: 0,
+            pilot,
+            pilot_max: vec![0.0; classes.len()],
+            current: (0..n_chains).map(|_| ChainWindow::new(nq)).collect(),
+            previous: None,
+            checks: Vec::new(),
+        }
+    }
+
+    /// Whether the sums have the sizes of `n_chains` chains and `n_quantities` quantities
+    /// and the counters fit the window (for a checkpoint read back).
+    pub fn is_consistent(&self, n_chains: usize, n_classes: usize, min: u64, max: u64) -> bool {
+        let nq = 2 * n_classes;
+        let (start, end) = window_range(self.window, min, max);
+        self.current.len() == n_chains
+            && self.pilot_max.len() == n_classes
+            && (start..end).contains(&self.sweeps_done)
+            && self.checks.len() == self.window as usize
+            && self.current.iter().all(|w| {
+                w.batch_sum.len() == nq * WINDOW_BATCHES
+                    && w.half_sum2.len() == 2 * nq
+                    && (w.shift.is_empty() == (self.sweeps_done == start))
+                    && (w.shift.is_empty() || w.shift.len() == nq)
+            })
+            && self
+                .previous
+                .as_ref()
+                .is_none_or(|p| p.mean.len() == nq && p.var_of_mean.len() == nq && self.window > 0)
+            && (self.window == 0 || self.previous.is_some())
+    }
+
+    /// Test the window that just ended (`len` sweeps), record the check and return whether
+    /// it passed; then start the next window.
+    pub fn close_window(&mut self, len: u64, names: &[String]) -> bool {
+        let nq = names.len();
+        let c = self.current.len();
+        let mut mean = vec![0.0; nq];
+        let mut var_of_mean = vec![0.0; nq];
+        let mut max_rhat = f64::NAN;
+        let mut worst_rhat = String::new();
+        let mut max_z = f64::NAN;
+        let mut worst_z = String::new();
+        let mut tested = 0;
+        let mut z_of = vec![f64::NAN; nq];
+        let mut rhat_of = vec![f64::NAN; nq];
+        let half_len = |h: usize| -> u64 {
+            (h * WINDOW_BATCHES / 2..(h + 1) * WINDOW_BATCHES / 2)
+                .map(|b| batch_size(b, len))
+                .sum()
+        };
+        for q in 0..nq {
+            // batch means, half means and half variances of every chain
+            let mut bm = Vec::with_capacity(c * WINDOW_BATCHES);
+            let mut hm = Vec::with_capacity(2 * c);
+            let mut hv = Vec::with_capacity(2 * c);
+            for w in &self.current {
+                let shift = w.shift.get(q).copied().unwrap_or(0.0);
+                for b in 0..WINDOW_BATCHES {
+                    let n = batch_size(b, len);
+                    if n > 0 {
+                        bm.push(shift + w.batch_sum[q * WINDOW_BATCHES + b] / n as f64);
+                    }
+                }
+                for h in 0..2 {
+                    let n = half_len(h) as f64;
+                    let bs = &w.batch_sum[q * WINDOW_BATCHES..(q + 1) * WINDOW_BATCHES];
+                    let s1: f64 = bs[h * WINDOW_BATCHES / 2..(h + 1) * WINDOW_BATCHES / 2]
+                        .iter()
+                        .sum();
+                    let d = s1 / n;
+                    hm.push(shift + d);
+                    let var = if n > 1.0 {
+                        ((w.half_sum2[2 * q + h] - n * d * d) / (n - 1.0)).max(0.0)
+                    } else {
+                        0.0
+                    };
+                    hv.push(var);
+                }
+            }
+            let m = hm.iter().sum::<f64>() / hm.len() as f64;
+            mean[q] = m;
+            var_of_mean[q] = sample_var(&bm) / bm.len() as f64;
+            let w_var = hv.iter().sum::<f64>() / hv.len() as f64;
+            if !(w_var.sqrt() > FIXED_QUANTITY_RELATIVE_SD * m.abs()) {
+                continue; // fixed by the constraints (or a constant): not tested
+            }
+            tested += 1;
+            let n = len as f64 / 2.0;
+            let rhat = ((n - 1.0) / n + sample_var(&hm) / w_var).sqrt();
+            rhat_of[q] = rhat;
+            if let Some(p) = &self.previous {
+                let se = (var_of_mean[q] + p.var_of_mean[q]).sqrt();
+                z_of[q] = (m - p.mean[q]) / se;
+            }
+        }
+        let z_crit = if tested > 0 {
+            inv_normal_cdf(1.0 - BURN_IN_FAMILY_ALPHA / (2.0 * tested as f64))
+        } else {
+            f64::NAN
+        };
+        let mut pass = self.previous.is_some();
+        for q in 0..nq {
+            if rhat_of[q].is_nan() {
+                continue;
+            }
+            if !(rhat_of[q] <= max_rhat) {
+                max_rhat = rhat_of[q];
+                worst_rhat = names[q].clone();
+            }
+            // NaN (no previous window, or a zero standard error of a varying quantity)
+            // never passes
+            if !z_of[q].is_nan() && !(z_of[q].abs() <= max_z) {
+                max_z = z_of[q].abs();
+                worst_z = names[q].clone();
+            }
+            pass &= rhat_of[q] < BURN_IN_RHAT_MAX && z_of[q].abs() < z_crit;
+        }
+        self.checks.push(BurnInCheck {
+            end_sweep: self.sweeps_done,
+            max_rhat,
+            worst_rhat,
+            max_abs_z: max_z,
+            worst_z,
+            z_crit,
+            tested,
+            pass,
+        });
+        self.previous = Some(WindowMoments { mean, var_of_mean });
+        self.window += 1;
+        self.current = (0..c).map(|_| ChainWindow::new(nq)).collect();
+        pass
+    }
+
+    /// Add one sweep's quantities of chain `ci` (sweep `s` of the current window of `len`).
+    pub fn push(window: &mut ChainWindow, s: u64, len: u64, x: &[f64]) {
+        window.push(s, len, x);
+    }
+}
+
+fn sample_var(x: &[f64]) -> f64 {
+    if x.len() < 2 {
+        return 0.0;
+    }
+    let m = x.iter().sum::<f64>() / x.len() as f64;
+    x.iter().map(|v| (v - m) * (v - m)).sum::<f64>() / (x.len() - 1) as f64
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn windows_double_from_half_the_minimum_and_stop_at_the_cap() {
+        assert_eq!(window_range(0, 200, 51200), (0, 100));
+        assert_eq!(window_range(1, 200, 51200), (100, 200));
+        assert_eq!(window_range(2, 200, 51200), (200, 400));
+        assert_eq!(window_range(9, 200, 51200), (25600, 51200));
+        assert_eq!(window_range(3, 200, 700), (400, 700));
+    }
+
+    #[test]
+    fn batches_partition_a_window() {
+        for len in [16u64, 17, 100, 1000, 12345] {
+            let total: u64 = (0..WINDOW_BATCHES).map(|b| batch_size(b, len)).sum();
+            assert_eq!(total, len);
+            for s in 0..len {
+                let b = batch_of(s, len);
+                let start = (b as u64 * len).div_ceil(WINDOW_BATCHES as u64);
+                assert!(
+                    s >= start && s < start + batch_size(b, len),
+                    "len {len} s {s}"
+                );
+            }
+        }
+    }
+}
