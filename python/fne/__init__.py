@@ -361,7 +361,11 @@ def sample(packing, samples=None, chains=None, seed=None, trace=None, out=None, 
     "auto", "on"), target_ess, max_samples, sweep_moves, coarse_levels, fmax. trace: "all",
     a count of forces chosen evenly, or a list of force indices: records every draw of those
     forces and of the class moments (:meth:`Result.trace`). out: also write the run's files
-    (histograms.csv, summary.json, last-sample.csv, trace.npy) into this directory.
+    (histograms.csv, summary.json, last-sample.csv, trace.npy) into this directory, which is
+    claimed as ``fne sample --out`` claims it before anything is computed: it must be new,
+    empty or hold no file fne writes, and no other fne (process or call) may be writing it
+    (:class:`FileError` with fne's message otherwise); it is locked until the files are
+    written, and a refused or failed call leaves no directory it created.
 
     The GIL is released while the chains run; Ctrl-C stops the run (KeyboardInterrupt)
     between segments (~1 % of the run each).
@@ -392,10 +396,29 @@ def threshold(packing, angle=None, bisect=False, out=None):
                                      None if out is None else os.fspath(out)))
 
 
+def _options(options, lists=()):
+    """The options of scan / random_matrices as JSON: None values dropped, numpy scalars as
+    Python numbers, the names in ``lists`` given as "a,b" or a single name split into lists."""
+    opts = {}
+    for k, v in options.items():
+        if v is None:
+            continue
+        if isinstance(v, np.generic):
+            v = v.item()
+        if k in lists and isinstance(v, str):
+            v = [x.strip() for x in v.split(",")]
+        elif k in lists and not isinstance(v, (list, tuple)):
+            raise SettingError(f"invalid setting '{k}': must be a name, 'a,b' or a list of "
+                               f"names, got {v!r}")
+        opts[k] = v
+    return json.dumps(opts)
+
+
 def scan(packing, out=None, **options):
     """The ensemble versus the anisotropy at fixed pressure, and ln Omega(tau) by umbrella
     windows (as ``fne scan``; options by flag name: from_, to, steps, windows, bins_per_window,
-    max_windows, shared_fraction, min_shared, fixed_windows, samples, chains, seed, burn_in).
+    max_windows, shared_fraction, min_shared, fixed_windows, samples, chains, seed, burn_in;
+    an unknown name or a value of the wrong type is a :class:`SettingError`).
     Physics: Omega(tau) is the volume of the polytope at anisotropy tau; its logarithm is the
     ensemble's entropy, whose slope is the conjugate "angoricity". Writes the outputs of
     ``fne scan`` into ``out`` (a temporary directory if None) and returns them as a dict."""
@@ -409,7 +432,7 @@ def scan(packing, out=None, **options):
         out = tmp.name
     try:
         return json.loads(_fne.scan(packing.to_json(), packing.name, os.fspath(out),
-                                    json.dumps(options)))
+                                    _options(options)))
     finally:
         if tmp is not None:
             tmp.cleanup()
@@ -417,9 +440,9 @@ def scan(packing, out=None, **options):
 
 def random_matrices(packing, out=None, **options):
     """The packing's P(f/<f>) against random constraint matrices of the same shape (Sec. 6.6.2
-    of the thesis; as ``fne random``; options by flag name: kind (list), entries (list),
-    stress_rows, realizations, seed, samples, chains, burn_in, thin, x_max, x_bins,
-    fine_bins). Physics: if P(f) depended only on the counting of equations and unknowns,
+    of the thesis; as ``fne random``; options by flag name: kind and entries (a list or
+    "a,b"), stress_rows, realizations, seed, samples, chains, burn_in, thin, x_max, x_bins,
+    fine_bins; an unknown name or a value of the wrong type is a :class:`SettingError`). Physics: if P(f) depended only on the counting of equations and unknowns,
     random matrices would reproduce it. Returns the comparisons (KS, L1, shape of P(x))."""
     if not isinstance(packing, Packing):
         packing = Packing.load(packing)
@@ -429,7 +452,7 @@ def random_matrices(packing, out=None, **options):
         out = tmp.name
     try:
         return json.loads(_fne.random_matrices(packing.to_json(), packing.name, os.fspath(out),
-                                               json.dumps(options)))
+                                               _options(options, lists=("kind", "entries"))))
     finally:
         if tmp is not None:
             tmp.cleanup()

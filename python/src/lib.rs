@@ -27,7 +27,7 @@ fn py_err(py: Python<'_>, e: FneError) -> PyErr {
         FneError::Infeasible(_) | FneError::Inconsistent(_) | FneError::Unbounded(_) => {
             "InfeasibleError"
         }
-        FneError::Io { .. } | FneError::Write { .. } => "FileError",
+        FneError::Io { .. } | FneError::Write { .. } | FneError::Output { .. } => "FileError",
         _ => "FneError",
     };
     let msg = e.to_string();
@@ -424,6 +424,13 @@ fn sample<'py>(
         .transpose()
         .map_err(|e| py_err(py, e))?;
     let packing = packing_of(py, packing_json, name)?;
+    // the output dir is claimed as `fne sample` claims it (refused if it holds a run or
+    // result, or if another fne is writing it; locked until the files are written) before
+    // anything is computed; on an error the guard removes a directory it created
+    let guard = match &out {
+        Some(o) => Some(OutputDir::create(Path::new(o), OutputKind::Run).map_err(|e| py_err(py, e))?),
+        None => None,
+    };
     let setup = py
         .detach(|| {
             ForceNetwork::from_packing(&packing).and_then(|net| fne::prepare(net, &settings))
@@ -447,23 +454,15 @@ fn sample<'py>(
         py.check_signals()?;
     }
     let results = run.results(&setup).map_err(|e| py_err(py, e))?;
-    if let Some(dir) = &out {
-        let d = Path::new(dir);
-        std::fs::create_dir_all(d).map_err(|source| {
-            py_err(
-                py,
-                FneError::Write {
-                    path: d.to_path_buf(),
-                    source,
-                },
-            )
-        })?;
+    if let Some(dir) = &guard {
+        let d = dir.path();
         fne::run::driver::write_results(&setup, &settings, &run, d, name)
             .map_err(|e| py_err(py, e))?;
         if let Some(r) = &recorder {
             r.write(d).map_err(|e| py_err(py, e))?;
         }
     }
+    drop(guard);
     let mut summary = fne::run::report::summary(&setup, &settings, &results, name);
     summary.chain_range = (run.first_chain, run.first_chain + run.chains.len());
     let summary_json = to_json(&summary)?;
@@ -523,6 +522,67 @@ fn threshold(
     to_json(&serde_json::json!({"threshold": t, "bisection": b}))
 }
 
+/// What an option of `fne.scan` / `fne.random_matrices` must be.
+#[derive(Clone, Copy)]
+enum Opt {
+    /// a non-negative integer
+    Count,
+    /// a finite number
+    Number,
+    /// True or False
+    Flag,
+    /// a string
+    Name,
+    /// a non-empty list of strings
+    Names,
+}
+
+/// Refuse option names the command does not have and values of the wrong type (as the CLI's
+/// argument parser refuses them): a SettingError naming the option and what it must be.
+fn check_options(
+    py: Python<'_>,
+    o: &serde_json::Value,
+    command: &str,
+    known: &[(&str, Opt)],
+) -> PyResult<()> {
+    let Some(map) = o.as_object() else {
+        return Err(PyValueError::new_err("options are not a dict"));
+    };
+    for (k, v) in map {
+        let Some((_, kind)) = known.iter().find(|(n, _)| n == k) else {
+            let names: Vec<&str> = known.iter().map(|(n, _)| *n).collect();
+            return Err(py_err(
+                py,
+                FneError::setting(
+                    k,
+                    format!("unknown option of {command} (options: {})", names.join(", ")),
+                ),
+            ));
+        };
+        let (ok, want) = match kind {
+            Opt::Count => (v.as_u64().is_some(), "a non-negative integer"),
+            Opt::Number => (
+                v.as_f64().is_some_and(f64::is_finite),
+                "a finite number",
+            ),
+            Opt::Flag => (v.is_boolean(), "True or False"),
+            Opt::Name => (v.is_string(), "a name"),
+            Opt::Names => (
+                v.as_array()
+                    .is_some_and(|a| !a.is_empty() && a.iter().all(|x| x.is_string())),
+                "a non-empty list of names",
+            ),
+        };
+        if !ok {
+            return Err(py_err(
+                py,
+                FneError::setting(k, format!("must be {want}, got {v}")),
+            ));
+        }
+    }
+    Ok(())
+}
+
 /// The ensemble versus the anisotropy and ln Omega (see `fne.scan`); writes `out` as `fne
 /// scan` does and returns the points and the curve as JSON.
 #[pyfunction]
@@ -536,6 +596,25 @@ fn scan(
 ) -> PyResult<String> {
     use fne::studies::scan::{fixed_tau_points, omega_curve, Anisotropy, ScanSettings};
     let o: serde_json::Value = serde_json::from_str(options).map_err(json_err)?;
+    {
+        use Opt::*;
+        let known = [
+            ("from", Number),
+            ("to", Number),
+            ("steps", Count),
+            ("windows", Count),
+            ("bins_per_window", Count),
+            ("max_windows", Count),
+            ("shared_fraction", Number),
+            ("min_shared", Count),
+            ("fixed_windows", Flag),
+            ("samples", Count),
+            ("chains", Count),
+            ("seed", Count),
+            ("burn_in", Count),
+        ];
+        check_options(py, &o, "fne.scan", &known)?;
+    }
     let f = |k: &str| o.get(k).and_then(|v| v.as_f64());
     let u = |k: &str, d: u64| o.get(k).and_then(|v| v.as_u64()).unwrap_or(d);
     let packing = packing_of(py, packing_json, name)?;
@@ -558,6 +637,25 @@ fn scan(
     };
     sample.validate().map_err(|e| py_err(py, e))?;
     let windows = u("windows", 10) as usize;
+    // the checks of `fne scan` (src/cli/scan.rs), before the output dir is claimed
+    if u("steps", 9) == 0 {
+        return Err(py_err(
+            py,
+            FneError::setting(
+                "steps",
+                "needs at least 1 fixed-tau ensemble (the scan samples `steps` anisotropies)",
+            ),
+        ));
+    }
+    if o.get("max_windows").and_then(|v| v.as_u64()) == Some(0) {
+        return Err(py_err(
+            py,
+            FneError::setting(
+                "max_windows",
+                "must be at least 1 (leave it out for 4 x windows)",
+            ),
+        ));
+    }
     let settings = ScanSettings {
         from,
         to,
@@ -578,6 +676,7 @@ fn scan(
             .unwrap_or(false),
         sample,
     };
+    settings.validate().map_err(|e| py_err(py, e))?;
     let guard = OutputDir::create(Path::new(out), OutputKind::Scan).map_err(|e| py_err(py, e))?;
     let (points, curve) = py
         .detach(|| -> fne::Result<_> {
@@ -620,6 +719,24 @@ fn random_matrices(
     };
     let t0 = std::time::Instant::now();
     let o: serde_json::Value = serde_json::from_str(options).map_err(json_err)?;
+    {
+        use Opt::*;
+        let known = [
+            ("kind", Names),
+            ("entries", Names),
+            ("stress_rows", Name),
+            ("realizations", Count),
+            ("seed", Count),
+            ("samples", Count),
+            ("chains", Count),
+            ("burn_in", Count),
+            ("thin", Count),
+            ("x_max", Number),
+            ("x_bins", Count),
+            ("fine_bins", Count),
+        ];
+        check_options(py, &o, "fne.random_matrices", &known)?;
+    }
     let u = |k: &str, d: u64| o.get(k).and_then(|v| v.as_u64()).unwrap_or(d);
     let enum_list = |k: &str, d: &str| -> serde_json::Value {
         o.get(k)

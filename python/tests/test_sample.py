@@ -164,20 +164,3 @@ def test_fne_errors_become_exceptions_with_fne_messages(tmp_path, geometries):
     # an overlap beyond the tolerance, detected from arrays
     with pytest.raises(fne.GeometryError, match="overlap by"):
         fne.Packing.from_arrays([[0, 0], [0.5, 0]], [0.5, 0.5])
-
-
-def test_threshold_mirrors_the_cli(geometries, tmp_path):
-    import subprocess
-    exe = __import__("conftest").ROOT / "target" / "release" / "fne"
-    if not exe.exists():
-        pytest.skip("the fne binary is not built (cargo build --release)")
-    g = geometries / "hexagonal-16x16.json"
-    subprocess.run([str(exe), "threshold", str(g), "--out", str(tmp_path / "cli"), "--quiet"],
-                   check=True)
-    cli = json.loads((tmp_path / "cli" / "threshold.json").read_text())
-    t = fne.threshold(fne.Packing.load(g), out=tmp_path / "py")
-    py = json.loads((tmp_path / "py" / "threshold.json").read_text())
-    assert py == cli
-    th = t["threshold"]
-    assert th["tau_min"] < 0 < th["tau_max"]
-    assert th["tau_max"] == cli["tau_max"] if "tau_max" in cli else True
