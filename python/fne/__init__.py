@@ -405,6 +405,8 @@ def _options(options, lists=()):
             continue
         if isinstance(v, np.generic):
             v = v.item()
+        if isinstance(v, float) and not np.isfinite(v):
+            raise SettingError(f"invalid setting '{k}': must be a finite number, got {v}")
         if k in lists and isinstance(v, str):
             v = [x.strip() for x in v.split(",")]
         elif k in lists and not isinstance(v, (list, tuple)):
