@@ -72,7 +72,11 @@ def test_python_refused_while_the_cli_writes(tmp_path, packing):
     try:
         holder = wait_for_lock(d)
         assert holder.startswith(f"fne process {proc.pid} on "), holder
-        with pytest.raises(fne.FileError, match=rf"{d}: is in use: .*{proc.pid}"):
+        # the CLI writes a checkpoint soon after it starts; from then on the directory holds
+        # a run, and that is the refusal (as for a second `fne sample --out` on it)
+        with pytest.raises(fne.FileError,
+                           match=rf"{d}: (is in use: fne process {proc.pid} on |already holds "
+                                 r"a run \(checkpoint)"):
             fne.sample(packing, samples=100, chains=2, out=d)
     finally:
         proc.kill()
