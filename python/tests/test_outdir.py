@@ -40,7 +40,7 @@ def test_a_second_python_writer_is_refused(tmp_path, packing):
 
     def run():
         try:
-            first["result"] = fne.sample(packing, samples=20000, chains=2, seed=1, out=d)
+            first["result"] = fne.sample(packing, samples=50000, chains=2, seed=1, out=d)
         except BaseException as e:  # noqa: BLE001 - reported by the assertion below
             first["error"] = e
 
@@ -110,7 +110,7 @@ def test_the_cli_refused_while_python_writes(tmp_path, packing):
     if not EXE.exists():
         pytest.skip("the fne binary is not built (cargo build --release)")
     d = tmp_path / "run"
-    th = threading.Thread(target=lambda: fne.sample(packing, samples=20000, chains=2, out=d))
+    th = threading.Thread(target=lambda: fne.sample(packing, samples=50000, chains=2, out=d))
     th.start()
     try:
         wait_for_lock(d)
