@@ -428,7 +428,9 @@ fn sample<'py>(
     // result, or if another fne is writing it; locked until the files are written) before
     // anything is computed; on an error the guard removes a directory it created
     let guard = match &out {
-        Some(o) => Some(OutputDir::create(Path::new(o), OutputKind::Run).map_err(|e| py_err(py, e))?),
+        Some(o) => {
+            Some(OutputDir::create(Path::new(o), OutputKind::Run).map_err(|e| py_err(py, e))?)
+        }
         None => None,
     };
     let setup = py
@@ -555,16 +557,16 @@ fn check_options(
                 py,
                 FneError::setting(
                     k,
-                    format!("unknown option of {command} (options: {})", names.join(", ")),
+                    format!(
+                        "unknown option of {command} (options: {})",
+                        names.join(", ")
+                    ),
                 ),
             ));
         };
         let (ok, want) = match kind {
             Opt::Count => (v.as_u64().is_some(), "a non-negative integer"),
-            Opt::Number => (
-                v.as_f64().is_some_and(f64::is_finite),
-                "a finite number",
-            ),
+            Opt::Number => (v.as_f64().is_some_and(f64::is_finite), "a finite number"),
             Opt::Flag => (v.is_boolean(), "True or False"),
             Opt::Name => (v.is_string(), "a name"),
             Opt::Names => (
