@@ -373,6 +373,11 @@ def sample(packing, samples=None, chains=None, seed=None, trace=None, out=None, 
     if not isinstance(packing, Packing):
         packing = Packing.load(packing)
     kw = dict(settings, samples=samples, chains=chains, seed=seed)
+    for k, v in kw.items():
+        if isinstance(v, np.generic):  # numpy scalars as Python numbers
+            kw[k] = v = v.item()
+        if isinstance(v, float) and not np.isfinite(v):
+            raise SettingError(f"invalid setting '{k}': must be a finite number, got {v}")
     if trace is not None and not isinstance(trace, str):
         if isinstance(trace, (int, np.integer)):
             trace = str(int(trace))

@@ -164,3 +164,14 @@ def test_fne_errors_become_exceptions_with_fne_messages(tmp_path, geometries):
     # an overlap beyond the tolerance, detected from arrays
     with pytest.raises(fne.GeometryError, match="overlap by"):
         fne.Packing.from_arrays([[0, 0], [0.5, 0]], [0.5, 0.5])
+
+
+def test_numpy_scalars_and_non_finite_settings(geometries):
+    p = fne.Packing.load(geometries / "snooker-3.json")
+    a = fne.sample(p, samples=np.int64(200), chains=np.int32(2), seed=np.uint64(5))
+    b = fne.sample(p, samples=200, chains=2, seed=5)
+    assert a.summary["results"] == b.summary["results"]
+    with pytest.raises(fne.SettingError, match="invalid setting 'fmax': must be a finite number"):
+        fne.sample(p, samples=100, fmax=float("nan"))
+    with pytest.raises(fne.SettingError, match="invalid setting 'reflect'"):
+        fne.sample(p, samples=100, reflect=np.float64("inf"))

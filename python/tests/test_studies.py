@@ -5,6 +5,7 @@ the returned values equal to the files; and bad input raising with fne's message
 import json
 import subprocess
 
+import numpy as np
 import pytest
 
 import fne
@@ -124,7 +125,7 @@ def test_scan_seed_changes_the_numbers(tmp_path, lattice):
     o = dict(steps=2, windows=0, samples=300, chains=2)
     a = fne.scan(p, seed=1, **o)
     b = fne.scan(p, seed=2, **o)
-    c = fne.scan(p, seed=1, **o)
+    c = fne.scan(p, seed=np.int64(1), **o)  # numpy scalars are numbers
     assert a == c
     assert a["points"][0]["classes"][0]["variance"] != b["points"][0]["classes"][0]["variance"]
 
