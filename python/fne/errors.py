@@ -21,4 +21,5 @@ class InfeasibleError(FneError):
 
 
 class FileError(FneError, OSError):
-    """A file that cannot be read or written."""
+    """A file that cannot be read or written, or an output directory fne refuses (it holds a
+    run or result, is a file, or another fne is writing it)."""
