@@ -353,10 +353,11 @@ def _settings(kw):
     # stationarity checks pass, at most max_burn_in sweeps), as --burn-in of `fne sample`
     if burn_in is not None and burn_in != "auto":
         if max_burn_in is not None:
-            raise ValueError("max_burn_in is the cap of the automatic burn-in: give "
-                             "burn_in='auto' (or no burn_in), not a number of sweeps")
+            raise SettingError("invalid setting 'max_burn_in': it is the cap of the automatic "
+                               "burn-in: give burn_in='auto' (or no burn_in), not a number")
         if isinstance(burn_in, bool) or not isinstance(burn_in, (int, np.integer)):
-            raise ValueError(f"burn_in must be 'auto' or a number of sweeps, got {burn_in!r}")
+            raise SettingError(f"invalid setting 'burn_in': must be 'auto' or a number of "
+                               f"sweeps, got {burn_in!r}")
         out["burn_in_sweeps"] = int(burn_in)
         out["burn_in_rule"] = "fixed"
     elif max_burn_in is not None:
@@ -378,7 +379,11 @@ def sample(packing, samples=None, chains=None, seed=None, trace=None, out=None, 
     "auto", "on"), target_ess, max_samples, sweep_moves, coarse_levels, fmax. trace: "all",
     a count of forces chosen evenly, or a list of force indices: records every draw of those
     forces and of the class moments (:meth:`Result.trace`). out: also write the run's files
-    (histograms.csv, summary.json, last-sample.csv, trace.npy) into this directory.
+    (histograms.csv, summary.json, last-sample.csv, trace.npy) into this directory, which is
+    claimed as ``fne sample --out`` claims it before anything is computed: it must be new,
+    empty or hold no file fne writes, and no other fne (process or call) may be writing it
+    (:class:`FileError` with fne's message otherwise); it is locked until the files are
+    written, and a refused or failed call leaves no directory it created.
 
     The GIL is released while the chains run; Ctrl-C stops the run (KeyboardInterrupt)
     between segments (~1 % of the run each).
@@ -386,6 +391,11 @@ def sample(packing, samples=None, chains=None, seed=None, trace=None, out=None, 
     if not isinstance(packing, Packing):
         packing = Packing.load(packing)
     kw = dict(settings, samples=samples, chains=chains, seed=seed)
+    for k, v in kw.items():
+        if isinstance(v, np.generic):  # numpy scalars as Python numbers
+            kw[k] = v = v.item()
+        if isinstance(v, float) and not np.isfinite(v):
+            raise SettingError(f"invalid setting '{k}': must be a finite number, got {v}")
     if trace is not None and not isinstance(trace, str):
         if isinstance(trace, (int, np.integer)):
             trace = str(int(trace))
@@ -409,10 +419,31 @@ def threshold(packing, angle=None, bisect=False, out=None):
                                      None if out is None else os.fspath(out)))
 
 
+def _options(options, lists=()):
+    """The options of scan / random_matrices as JSON: None values dropped, numpy scalars as
+    Python numbers, the names in ``lists`` given as "a,b" or a single name split into lists."""
+    opts = {}
+    for k, v in options.items():
+        if v is None:
+            continue
+        if isinstance(v, np.generic):
+            v = v.item()
+        if isinstance(v, float) and not np.isfinite(v):
+            raise SettingError(f"invalid setting '{k}': must be a finite number, got {v}")
+        if k in lists and isinstance(v, str):
+            v = [x.strip() for x in v.split(",")]
+        elif k in lists and not isinstance(v, (list, tuple)):
+            raise SettingError(f"invalid setting '{k}': must be a name, 'a,b' or a list of "
+                               f"names, got {v!r}")
+        opts[k] = v
+    return json.dumps(opts)
+
+
 def scan(packing, out=None, **options):
     """The ensemble versus the anisotropy at fixed pressure, and ln Omega(tau) by umbrella
     windows (as ``fne scan``; options by flag name: from_, to, steps, windows, bins_per_window,
-    max_windows, shared_fraction, min_shared, fixed_windows, samples, chains, seed, burn_in).
+    max_windows, shared_fraction, min_shared, fixed_windows, samples, chains, seed, burn_in;
+    an unknown name or a value of the wrong type is a :class:`SettingError`).
     Physics: Omega(tau) is the volume of the polytope at anisotropy tau; its logarithm is the
     ensemble's entropy, whose slope is the conjugate "angoricity". Writes the outputs of
     ``fne scan`` into ``out`` (a temporary directory if None) and returns them as a dict."""
@@ -426,7 +457,7 @@ def scan(packing, out=None, **options):
         out = tmp.name
     try:
         return json.loads(_fne.scan(packing.to_json(), packing.name, os.fspath(out),
-                                    json.dumps(options)))
+                                    _options(options)))
     finally:
         if tmp is not None:
             tmp.cleanup()
@@ -434,9 +465,9 @@ def scan(packing, out=None, **options):
 
 def random_matrices(packing, out=None, **options):
     """The packing's P(f/<f>) against random constraint matrices of the same shape (Sec. 6.6.2
-    of the thesis; as ``fne random``; options by flag name: kind (list), entries (list),
-    stress_rows, realizations, seed, samples, chains, burn_in, thin, x_max, x_bins,
-    fine_bins). Physics: if P(f) depended only on the counting of equations and unknowns,
+    of the thesis; as ``fne random``; options by flag name: kind and entries (a list or
+    "a,b"), stress_rows, realizations, seed, samples, chains, burn_in, thin, x_max, x_bins,
+    fine_bins; an unknown name or a value of the wrong type is a :class:`SettingError`). Physics: if P(f) depended only on the counting of equations and unknowns,
     random matrices would reproduce it. Returns the comparisons (KS, L1, shape of P(x))."""
     if not isinstance(packing, Packing):
         packing = Packing.load(packing)
@@ -446,7 +477,7 @@ def random_matrices(packing, out=None, **options):
         out = tmp.name
     try:
         return json.loads(_fne.random_matrices(packing.to_json(), packing.name, os.fspath(out),
-                                               json.dumps(options)))
+                                               _options(options, lists=("kind", "entries"))))
     finally:
         if tmp is not None:
             tmp.cleanup()
