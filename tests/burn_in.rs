@@ -210,7 +210,7 @@ fn summary_states_the_burn_in_rule_its_sweeps_and_a_cap_warning() {
         .iter()
         .all(|c| c["pass"] == false));
     assert_eq!(b["reached_cap"], false);
-    assert!(sweeps >= 200 && sweeps <= 51_200);
+    assert!((200..=51_200).contains(&sweeps));
 
     // a cap below what the lattice needs: the run goes on, with a warning
     let capped = d.join("capped");
@@ -284,7 +284,7 @@ fn shards_use_a_fixed_burn_in_and_bad_burn_in_flags_are_refused() {
 
     let cases: [(&[&str], &str); 4] = [
         (&["--shard", "0/2", "--burn-in", "auto"], "burn-in"),
-        (&["--shard", "0/2", "--max-burn-in", "1000"], "burn-in"),
+        (&["--shard", "0/2", "--max-burn-in", "1000"], "max-burn-in"),
         (
             &["--burn-in", "100", "--max-burn-in", "1000"],
             "max-burn-in",
@@ -401,12 +401,13 @@ fn hex_second_moment(
 /// On the hexagonal 32x32 lattice with wheel moves only, long wavelengths relax in ~ℓ⁴ sweeps
 /// from the uniform start (docs/theory.md), where <f²> is lowest: a fixed 200-sweep burn-in
 /// leaves <f²> low, and must be rejected against a reference from the coarse-level route; the
-/// automatic rule must see the transient, run longer, and agree with the reference within 5σ.
+/// automatic rule must see the transient, run longer, and agree with the reference within 5σ
+/// (it reduces the bias; it does not remove it: its runs sit ~2σ low, see below).
 /// Over seeds 23, 33, 43, 53 (reference 21, 31, 41, 51) the fixed burn-in gave z = −7.6, −5.5,
 /// −10.4, −3.6 and the automatic one z = −1.2, −2.9, −2.2, −2.9 after 25600, 6400, 51200 and
 /// 12800 sweeps (docs/formats.md, "Automatic burn-in").
 #[test]
-fn automatic_burn_in_removes_the_start_bias_that_a_fixed_burn_in_leaves() {
+fn automatic_burn_in_reduces_the_start_bias_that_a_fixed_burn_in_leaves_to_within_5_sigma() {
     let z = |a: (f64, f64, f64, f64, u64), b: (f64, f64, f64, f64, u64)| {
         (a.0 - b.0) / (a.1.powi(2) + b.1.powi(2)).sqrt()
     };
@@ -438,5 +439,65 @@ fn automatic_burn_in_removes_the_start_bias_that_a_fixed_burn_in_leaves() {
     assert!(
         za.abs() < 5.0,
         "the automatic burn-in disagrees with the reference: z = {za:.2}"
+    );
+}
+
+/// A checkpoint decoded in the middle of an automatic burn-in is checked as strictly as the
+/// chains: a pilot chain outside the polytope, move counters that do not match the sweeps
+/// done, and a finished automatic burn-in without its record are refused.
+#[test]
+fn a_tampered_burn_in_in_a_checkpoint_is_refused() {
+    let path = common::shipped("hexagonal-16x16.json");
+    let net = ForceNetwork::from_packing(&Packing::load(&path).expect("load")).expect("net");
+    let settings = SampleSettings {
+        samples_per_chain: 20,
+        chains: 2,
+        ..Default::default()
+    };
+    let setup = prepare(net, &settings).expect("prepare");
+    let mut run = RunState::new(&setup, &settings);
+    run.burn_in_step(&setup, 150).expect("burn-in step");
+    assert!(!run.burned_in && run.burn.is_some());
+    run.validate_decoded().expect("an honest state is valid");
+    run.check_against(&setup).expect("an honest state fits");
+
+    let mut bad = run.clone();
+    bad.burn.as_mut().expect("burn").pilot.f[0] = -1.0;
+    let e = bad.validate_decoded().expect_err("a negative pilot force");
+    assert!(e.contains("pilot.f[0]"), "{e}");
+
+    let mut bad = run.clone();
+    bad.burn
+        .as_mut()
+        .expect("burn")
+        .pilot
+        .f
+        .iter_mut()
+        .for_each(|x| *x *= 10.0);
+    let e = bad
+        .check_against(&setup)
+        .expect_err("a pilot off the constraints");
+    assert!(e.0.contains("pilot"), "{}", e.0);
+
+    let mut bad = run.clone();
+    bad.burn.as_mut().expect("burn").sweeps_done += 1;
+    let e = bad
+        .check_against(&setup)
+        .expect_err("counters off by one sweep");
+    assert!(e.0.contains("move counters"), "{}", e.0);
+
+    let mut done = run.clone();
+    done.burn_in(&setup).expect("burn in");
+    done.validate_decoded()
+        .expect("a finished burn-in is valid");
+    let mut bad = done.clone();
+    bad.burn_in_record = None;
+    let e = bad.validate_decoded().expect_err("no record");
+    assert!(e.contains("burn_in_record"), "{e}");
+    let mut bad = done.clone();
+    bad.burn_in_record.as_mut().expect("record").sweeps += 100;
+    assert!(
+        bad.validate_decoded().is_err(),
+        "a record with other sweeps was accepted"
     );
 }

@@ -392,6 +392,8 @@ fn killed_and_resumed_projected_run_equals_uninterrupted_run() {
         &[
             "--samples",
             "4000",
+            "--burn-in",
+            "200",
             "--basis",
             "projected",
             "--sweep-moves",

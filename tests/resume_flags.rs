@@ -190,10 +190,11 @@ fn every_flag_that_changes_results_is_refused_unless_equal() {
     start(&a, &["--samples", "600"]);
     let before = std::fs::read(a.join("checkpoint.bin")).unwrap();
     let summary = std::fs::read(a.join("summary.json")).unwrap();
-    let changed: [(&str, &str); 13] = [
+    let changed: [(&str, &str); 14] = [
         ("seed", "2"),
         ("chains", "8"),
         ("burn-in", "50"),
+        ("max-burn-in", "999"),
         ("thin", "2"),
         ("bins", "10"),
         ("batches", "10"),
@@ -223,7 +224,9 @@ fn every_flag_that_changes_results_is_refused_unless_equal() {
         "--chains",
         "4",
         "--burn-in",
-        "200",
+        "auto",
+        "--max-burn-in",
+        "51200",
         "--thin",
         "1",
         "--bins",

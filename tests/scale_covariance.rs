@@ -84,7 +84,6 @@ fn run(file: PackingFile, settings: &SampleSettings) -> RunResults {
 
 fn settings(target: bool, seed: u64) -> SampleSettings {
     SampleSettings {
-        burn_in_rule: fne::run::BurnInRule::Fixed,
         samples_per_chain: if target { 500 } else { 1500 },
         target_ess: target.then_some(1500.0),
         max_samples_per_chain: 20_000,

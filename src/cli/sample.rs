@@ -41,7 +41,7 @@ pub(crate) struct SampleArgs {
     #[arg(long)]
     seed: Option<u64>,
     /// Burn-in per chain (a sweep = one move per direction): `auto` runs doubling windows
-    /// from 200 sweeps until split R-hat < 1.02 and no trend between windows (the rule and
+    /// (100, 200, 400, ... sweeps; the earliest stop at 200) until split R-hat < 1.02 and no trend between windows (the rule and
     /// its checks are in summary.json, `burn_in`); a number N burns in exactly N sweeps
     /// (a shard burns in a fixed number: without --burn-in it is 200) [default: auto].
     #[arg(long, value_parser = parse_burn_in)]
@@ -213,6 +213,10 @@ fn burn_in_rule_of(args: &SampleArgs) -> fne::Result<BurnInRule> {
         // A shard sees only its own chains, so it cannot run the automatic rule, which
         // decides on all of them: its default is the fixed count.
         (None, None) if args.shard.is_some() => Ok(BurnInRule::Fixed),
+        (None, Some(_)) if args.shard.is_some() => Err(FneError::setting(
+            "max-burn-in",
+            "is the cap of the automatic burn-in, which a shard cannot run (it decides on all chains together): drop --max-burn-in and give every shard the same --burn-in N",
+        )),
         (_, max) => Ok(BurnInRule::Auto {
             max_sweeps: max.unwrap_or(run::DEFAULT_MAX_BURN_IN_SWEEPS),
         }),

@@ -4,7 +4,7 @@
 //! ([`BurnInRule::Auto`], the default of `fne sample`) runs in doubling windows and stops
 //! when the chains look stationary:
 //!
-//! * Windows end at sweeps E_j = 2^j · ⌊m/2⌋ (j = 0, 1, …; m = `burn_in_sweeps`, the
+//! * Windows end at sweeps E_j = 2^j · ⌈m/2⌉ (j = 0, 1, …; m = `burn_in_sweeps`, the
 //!   minimum), so window j ≥ 1 is the second half (E_{j−1}, E_j] of the burn-in so far; the
 //!   last window is cut at the cap `max_sweeps`.
 //! * Monitored: for every force class c, the class mean ⟨f⟩_c and second moment ⟨f²⟩_c of
@@ -46,7 +46,8 @@ pub const BURN_IN_RHAT_MAX: f64 = 1.02;
 pub const BURN_IN_FAMILY_ALPHA: f64 = 0.05;
 /// Batches per chain and window for the standard error of a window mean.
 pub const WINDOW_BATCHES: usize = 16;
-/// A quantity with within-window sd below this fraction of its mean is not tested.
+/// A quantity with within-window sd below this fraction of max(|mean|, 1) (force units) is
+/// not tested.
 pub const FIXED_QUANTITY_RELATIVE_SD: f64 = 1e-9;
 
 /// How long the chains burn in.
@@ -296,7 +297,7 @@ pub struct BurnInProgress {
     pub window: u32,
     /// The pilot chain that fixes the histogram ranges ([`crate::run::pilot_rng`]).
     pub pilot: ChainState,
-    /// Largest force per class the pilot saw in the current window.
+    /// Largest force per class the pilot saw after window 0 (the start's transient).
     #[serde(with = "crate::io::bits::vec")]
     pub pilot_max: Vec<f64>,
     /// The current window's sums, one per chain of the run state.
@@ -309,7 +310,7 @@ pub struct BurnInProgress {
 
 /// Window `j`'s range of sweeps (start, end] for minimum `min` and cap `max`.
 pub fn window_range(j: u32, min: u64, max: u64) -> (u64, u64) {
-    let e0 = (min / 2).max(1);
+    let e0 = min.div_ceil(2).max(1);
     let end = |j: u32| -> u64 {
         if j >= 63 {
             u64::MAX
@@ -436,7 +437,8 @@ impl BurnInProgress {
             mean[q] = m;
             var_of_mean[q] = sample_var(&bm) / bm.len() as f64;
             let w_var = hv.iter().sum::<f64>() / hv.len() as f64;
-            if !(w_var.sqrt() > FIXED_QUANTITY_RELATIVE_SD * m.abs()) {
+            let sd = w_var.sqrt();
+            if sd.is_nan() || sd <= FIXED_QUANTITY_RELATIVE_SD * m.abs().max(1.0) {
                 continue; // fixed by the constraints (or a constant): not tested
             }
             tested += 1;
@@ -453,18 +455,20 @@ impl BurnInProgress {
         } else {
             f64::NAN
         };
-        let mut pass = self.previous.is_some();
+        // A window of fewer than 2 sweeps per batch (the last one, cut at the cap) tests
+        // nothing reliably (a 1-sweep half has no variance): it never passes.
+        let mut pass = self.previous.is_some() && len >= MIN_AUTO_BURN_IN_SWEEPS;
         for q in 0..nq {
             if rhat_of[q].is_nan() {
                 continue;
             }
-            if !(rhat_of[q] <= max_rhat) {
+            if max_rhat.is_nan() || rhat_of[q] > max_rhat {
                 max_rhat = rhat_of[q];
                 worst_rhat = names[q].clone();
             }
             // NaN (no previous window, or a zero standard error of a varying quantity)
             // never passes
-            if !z_of[q].is_nan() && !(z_of[q].abs() <= max_z) {
+            if !z_of[q].is_nan() && (max_z.is_nan() || z_of[q].abs() > max_z) {
                 max_z = z_of[q].abs();
                 worst_z = names[q].clone();
             }

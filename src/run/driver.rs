@@ -184,20 +184,19 @@ impl RunDriver {
         shard: Option<(usize, usize)>,
     ) -> Result<RunDriver> {
         let started = Instant::now();
+        // before any work: a shard cannot run the automatic burn-in
+        if let (Some(_), crate::run::BurnInRule::Auto { .. }) = (shard, settings.burn_in_rule) {
+            return Err(FneError::setting(
+                "burn-in",
+                "a sharded run needs a fixed --burn-in N: the automatic rule decides on all chains together, which no shard sees. Give the same --burn-in N to every shard (an unsharded run with --burn-in auto states in its summary.json, burn_in.sweeps, how many sweeps the scene needed)",
+            ));
+        }
         let lock = OutputDir::create(out, OutputKind::Run)?;
         // (on an error the guard removes the directory it created)
         let g = GeometryInput::read(geometry)?;
         let setup = prepare(ForceNetwork::from_packing(&g.packing)?, settings)?;
         let range = match shard {
-            Some((i, n)) => {
-                if let crate::run::BurnInRule::Auto { .. } = settings.burn_in_rule {
-                    return Err(FneError::setting(
-                        "burn-in",
-                        "a sharded run needs a fixed --burn-in N: the automatic rule decides on all chains together, which no shard sees. Give the same --burn-in N to every shard (an unsharded run with --burn-in auto states in its summary.json, burn_in.sweeps, how many sweeps the scene needed)",
-                    ));
-                }
-                shard_range(settings.chains, i, n)?
-            }
+            Some((i, n)) => shard_range(settings.chains, i, n)?,
             None => 0..settings.chains,
         };
         let run = RunState::new_shard(&setup, settings, range);

@@ -149,6 +149,63 @@ fn finite(name: &str, v: &[f64]) -> std::result::Result<(), String> {
     }
 }
 
+/// The checks of one decoded chain state `ch` (named `label` in messages, e.g. `chain2` or
+/// `pilot`) against the first chain `c0`: array sizes, finite values, forces and slacks not
+/// below zero beyond [`DECODED_NEGATIVE_RTOL`], non-zero random streams, consistent counters.
+fn validate_chain(
+    label: &str,
+    ch: &crate::sample::ChainState,
+    c0: &crate::sample::ChainState,
+) -> std::result::Result<(), String> {
+    for (name, v, v0) in [
+        ("a", &ch.a, &c0.a),
+        ("f", &ch.f, &c0.f),
+        ("slack", &ch.slack, &c0.slack),
+    ] {
+        if v.len() != v0.len() {
+            return Err(format!(
+                "{label}.{name} has {} values, chain0.{name} has {}",
+                v.len(),
+                v0.len()
+            ));
+        }
+        finite(&format!("{label}.{name}"), v)?;
+    }
+    let scale = ch.f.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    let tol = DECODED_NEGATIVE_RTOL * scale;
+    for (name, v) in [("f", &ch.f), ("slack", &ch.slack)] {
+        if let Some(i) = v.iter().position(|&x| x < -tol) {
+            return Err(format!(
+                "{label}.{name}[{i}] is {}: below zero (the largest force is {scale:e}), not a state of a chain in the polytope",
+                v[i]
+            ));
+        }
+    }
+    if all_zero_rng(&ch.rng) {
+        return Err(format!(
+            "{label}.rng is all zero, which is not a state of the random generator"
+        ));
+    }
+    if ch.direction_rng.as_ref().is_some_and(all_zero_rng) {
+        return Err(format!(
+            "{label}.direction_rng is all zero, which is not a state of the random generator"
+        ));
+    }
+    if ch.zero_chords > ch.moves {
+        return Err(format!(
+            "{label}.zero_chords = {} exceeds {label}.moves = {}",
+            ch.zero_chords, ch.moves
+        ));
+    }
+    if !(ch.max_drift.is_finite() && ch.max_drift >= 0.0) {
+        return Err(format!(
+            "{label}.max_drift is {}, not a finite number >= 0",
+            ch.max_drift
+        ));
+    }
+    Ok(())
+}
+
 impl RunState {
     /// Check a run state decoded from a checkpoint beyond its checksum (a hand-edited or
     /// foreign file can have a valid checksum): the stored settings are valid; chain states
@@ -176,52 +233,7 @@ impl RunState {
         }
         let c0 = &self.chains[0];
         for (c, ch) in self.chains.iter().enumerate() {
-            for (name, v, v0) in [
-                ("a", &ch.a, &c0.a),
-                ("f", &ch.f, &c0.f),
-                ("slack", &ch.slack, &c0.slack),
-            ] {
-                if v.len() != v0.len() {
-                    return Err(format!(
-                        "chain{c}.{name} has {} values, chain0.{name} has {}",
-                        v.len(),
-                        v0.len()
-                    ));
-                }
-                finite(&format!("chain{c}.{name}"), v)?;
-            }
-            let scale = ch.f.iter().fold(0.0f64, |m, x| m.max(x.abs()));
-            let tol = DECODED_NEGATIVE_RTOL * scale;
-            for (name, v) in [("f", &ch.f), ("slack", &ch.slack)] {
-                if let Some(i) = v.iter().position(|&x| x < -tol) {
-                    return Err(format!(
-                        "chain{c}.{name}[{i}] is {}: below zero (the largest force is {scale:e}), not a state of a chain in the polytope",
-                        v[i]
-                    ));
-                }
-            }
-            if all_zero_rng(&ch.rng) {
-                return Err(format!(
-                    "chain{c}.rng is all zero, which is not a state of the random generator"
-                ));
-            }
-            if ch.direction_rng.as_ref().is_some_and(all_zero_rng) {
-                return Err(format!(
-                    "chain{c}.direction_rng is all zero, which is not a state of the random generator"
-                ));
-            }
-            if ch.zero_chords > ch.moves {
-                return Err(format!(
-                    "chain{c}.zero_chords = {} exceeds chain{c}.moves = {}",
-                    ch.zero_chords, ch.moves
-                ));
-            }
-            if !(ch.max_drift.is_finite() && ch.max_drift >= 0.0) {
-                return Err(format!(
-                    "chain{c}.max_drift is {}, not a finite number >= 0",
-                    ch.max_drift
-                ));
-            }
+            validate_chain(&format!("chain{c}"), ch, c0)?;
         }
         self.validate_burn_in()?;
         self.validate_observations()?;
@@ -229,6 +241,7 @@ impl RunState {
     }
 
     fn validate_burn_in(&self) -> std::result::Result<(), String> {
+        self.validate_burn_in_record()?;
         let Some(b) = &self.burn else {
             return Ok(());
         };
@@ -241,26 +254,7 @@ impl RunState {
         if self.burned_in {
             return Err("burn: an automatic burn-in in progress after burn-in".into());
         }
-        let c0 = &self.chains[0];
-        for (name, v, v0) in [
-            ("a", &b.pilot.a, &c0.a),
-            ("f", &b.pilot.f, &c0.f),
-            ("slack", &b.pilot.slack, &c0.slack),
-        ] {
-            if v.len() != v0.len() {
-                return Err(format!(
-                    "pilot.{name} has {} values, chain0.{name} has {}",
-                    v.len(),
-                    v0.len()
-                ));
-            }
-            finite(&format!("pilot.{name}"), v)?;
-        }
-        if all_zero_rng(&b.pilot.rng) {
-            return Err(
-                "pilot.rng is all zero, which is not a state of the random generator".into(),
-            );
-        }
+        validate_chain("pilot", &b.pilot, &self.chains[0])?;
         let nc = b.pilot_max.len();
         if nc == 0
             || !b.is_consistent(
@@ -276,10 +270,98 @@ impl RunState {
             ));
         }
         finite("burn.pilot_max", &b.pilot_max)?;
+        if let Some(p) = &b.previous {
+            finite("burn.previous.mean", &p.mean)?;
+            finite("burn.previous.var_of_mean", &p.var_of_mean)?;
+            if p.var_of_mean.iter().any(|&v| v < 0.0) {
+                return Err("burn.previous.var_of_mean has a value below zero".into());
+            }
+        }
+        if b.checks.len() != b.window as usize || b.checks.iter().any(|c| c.pass) {
+            return Err(format!(
+                "burn.checks: {} checks in window {}, or a passed window before the last",
+                b.checks.len(),
+                b.window
+            ));
+        }
+        for (j, c) in b.checks.iter().enumerate() {
+            let (_, end) = crate::run::burn_in::window_range(
+                j as u32,
+                self.settings.burn_in_sweeps,
+                max_sweeps,
+            );
+            if c.end_sweep != end {
+                return Err(format!(
+                    "burn.checks[{j}].end_sweep is {}, but window {j} ends at sweep {end}",
+                    c.end_sweep
+                ));
+            }
+        }
         for (c, w) in b.current.iter().enumerate() {
             finite(&format!("burn.window{c}.shift"), &w.shift)?;
             finite(&format!("burn.window{c}.batch_sum"), &w.batch_sum)?;
             finite(&format!("burn.window{c}.half_sum2"), &w.half_sum2)?;
+        }
+        Ok(())
+    }
+
+    /// The record of a finished burn-in agrees with the settings: the same rule; for the
+    /// automatic rule, sweeps between the minimum and the cap, checks at the window ends,
+    /// only the last may pass, and the cap reached exactly when none did.
+    fn validate_burn_in_record(&self) -> std::result::Result<(), String> {
+        let s = &self.settings;
+        let Some(r) = &self.burn_in_record else {
+            return match (self.burned_in, s.burn_in_rule) {
+                (true, crate::run::BurnInRule::Auto { .. }) => {
+                    Err("burn_in_record: an automatic burn-in has ended without its record".into())
+                }
+                _ => Ok(()),
+            };
+        };
+        if !self.burned_in {
+            return Err("burn_in_record: a record before the burn-in has ended".into());
+        }
+        if r.rule != s.burn_in_rule {
+            return Err(format!(
+                "burn_in_record: rule {:?}, but the settings have {:?}",
+                r.rule, s.burn_in_rule
+            ));
+        }
+        match s.burn_in_rule {
+            crate::run::BurnInRule::Fixed => {
+                if r.sweeps != s.burn_in_sweeps || !r.checks.is_empty() || r.reached_cap {
+                    return Err(format!(
+                        "burn_in_record: {} sweeps with {} checks for a fixed burn-in of {}",
+                        r.sweeps,
+                        r.checks.len(),
+                        s.burn_in_sweeps
+                    ));
+                }
+            }
+            crate::run::BurnInRule::Auto { max_sweeps } => {
+                let ends_ok = r.checks.iter().enumerate().all(|(j, c)| {
+                    crate::run::burn_in::window_range(j as u32, s.burn_in_sweeps, max_sweeps).1
+                        == c.end_sweep
+                });
+                let n = r.checks.len();
+                let passes = r.checks.iter().filter(|c| c.pass).count();
+                let last_pass = r.checks.last().is_some_and(|c| c.pass);
+                if !ends_ok
+                    || n == 0
+                    || r.checks.last().map(|c| c.end_sweep) != Some(r.sweeps)
+                    || r.sweeps < s.burn_in_sweeps.min(max_sweeps)
+                    || r.sweeps > max_sweeps
+                    || passes > 1
+                    || (passes == 1 && !last_pass)
+                    || r.reached_cap == last_pass
+                    || (r.reached_cap && r.sweeps != max_sweeps)
+                {
+                    return Err(format!(
+                        "burn_in_record: {} sweeps with {n} checks do not follow the automatic rule (minimum {}, cap {max_sweeps})",
+                        r.sweeps, s.burn_in_sweeps
+                    ));
+                }
+            }
         }
         Ok(())
     }

@@ -155,6 +155,33 @@ impl RunState {
                 BurnInRule::Fixed => 0,
             };
             let pilot_ok = b.pilot.a.len() == k && b.pilot.f.len() == n && b.pilot.slack.len() == m;
+            // every chain and the pilot have run exactly the burn-in's sweeps
+            let moves = b.sweeps_done.checked_mul(s.moves_per_sweep(setup));
+            let counters_ok = moves
+                .is_some_and(|mv| b.pilot.moves == mv && self.chains.iter().all(|c| c.moves == mv));
+            if pilot_ok {
+                let r = rows.relative_residual(&b.pilot.f, &rhs);
+                if r.is_nan() || r > 1e-6 {
+                    return Err(RunMismatch(format!(
+                        "the burn-in's pilot chain does not satisfy the constraints A f = b of this geometry (relative residual {r:.1e})"
+                    )));
+                }
+                if k > 0
+                    && crate::sample::rounding::coordinate_mismatch(&setup.polytope, &b.pilot)
+                        > 1e-6
+                {
+                    return Err(RunMismatch(
+                        "the burn-in's pilot chain is not f0 + W a for this setup's directions"
+                            .into(),
+                    ));
+                }
+            }
+            if !counters_ok {
+                return Err(RunMismatch(format!(
+                    "the chains' move counters do not match the {} burn-in sweeps done",
+                    b.sweeps_done
+                )));
+            }
             if self.burned_in
                 || !pilot_ok
                 || !b.is_consistent(
@@ -282,7 +309,7 @@ impl RunState {
     /// cut. When the burn-in ends, the histogram ranges are fixed from a pilot chain of its
     /// own stream (the same for every shard, so shards merge exactly): the exact class
     /// maximum when known, capped at 1.5 x the largest force the pilot saw over the second
-    /// half of the burn-in.
+    /// half of a fixed burn-in, or after the first window of the automatic one.
     pub fn burn_in_step(&mut self, setup: &Setup, max_sweeps: u64) -> Result<()> {
         if self.burned_in {
             return Ok(());
@@ -337,6 +364,12 @@ impl RunState {
         let unit = setup.network.force_unit;
         let seed = self.settings.seed;
         let n_chains = self.chains.len();
+        if self.first_chain > 0 || self.chains.len() != self.settings.chains {
+            return Err(FneError::setting(
+                "burn-in",
+                "a shard cannot run the automatic burn-in (it decides on all chains together): give the shards a fixed burn-in",
+            ));
+        }
         let prog = self.burn.get_or_insert_with(|| {
             BurnInProgress::new(p.start_chain(pilot_rng(seed)), n_chains, classes)
         });
@@ -394,7 +427,11 @@ impl RunState {
                 self.burn = None;
                 return self.finish_burn_in(setup, &seen, record);
             }
-            prog.pilot_max.iter_mut().for_each(|x| *x = 0.0);
+            // the pilot's largest forces over every window but the first (the start's
+            // transient): the histogram range does not hang on a short last window
+            if prog.window == 1 {
+                prog.pilot_max.iter_mut().for_each(|x| *x = 0.0);
+            }
         }
         Ok(())
     }
@@ -461,7 +498,15 @@ impl RunState {
                 "target-ESS runs stop on all chains together and cannot be sharded; run the shards with a fixed --samples",
             ));
         }
+        if matches!(first.settings.burn_in_rule, BurnInRule::Auto { .. }) && parts.len() > 1 {
+            return Err(bad(
+                "the automatic burn-in decides on all chains together and cannot be sharded; run the shards with a fixed --burn-in N",
+            ));
+        }
         for p in &parts {
+            if p.burn_in_record != first.burn_in_record {
+                return Err(bad("the runs have different burn-in records"));
+            }
             if p.settings != first.settings {
                 return Err(bad(
                     "the runs have different settings (samples, chains, seed, ...)",
