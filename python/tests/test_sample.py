@@ -175,3 +175,30 @@ def test_numpy_scalars_and_non_finite_settings(geometries):
         fne.sample(p, samples=100, fmax=float("nan"))
     with pytest.raises(fne.SettingError, match="invalid setting 'reflect'"):
         fne.sample(p, samples=100, reflect=np.float64("inf"))
+
+
+def test_burn_in_auto_fixed_and_the_cap_match_the_cli(tmp_path, geometries):
+    """burn_in: the automatic rule by default (as the CLI), a number burns in exactly that,
+    max_burn_in caps the rule (reached_cap, as the CLI), a number with a cap is refused."""
+    import subprocess
+    exe = __import__("conftest").ROOT / "target" / "release" / "fne"
+    if not exe.exists():
+        pytest.skip("the fne binary is not built (cargo build --release)")
+    g = geometries / "hexagonal-16x16.json"
+    p = fne.Packing.load(g)
+    auto = fne.sample(p, samples=100, chains=2).summary["results"]["burn_in"]
+    assert auto["rule"] == "auto" and auto["sweeps"] > 200 and not auto["reached_cap"]
+    fixed = fne.sample(p, samples=100, chains=2, burn_in=50).summary["results"]["burn_in"]
+    assert fixed == {**fixed, "rule": "fixed", "sweeps": 50, "checks": []}
+    capped = fne.sample(p, samples=100, chains=2, burn_in="auto", max_burn_in=300).summary
+    subprocess.run([str(exe), "sample", str(g), "--samples", "100", "--chains", "2",
+                    "--max-burn-in", "300", "--out", str(tmp_path / "cli"), "--quiet"],
+                   check=True)
+    cli = json.loads((tmp_path / "cli" / "summary.json").read_text())
+    assert capped["results"]["burn_in"]["reached_cap"] is True
+    assert json.dumps(capped["results"], sort_keys=True) == json.dumps(cli["results"],
+                                                                       sort_keys=True)
+    with pytest.raises(fne.SettingError, match="max_burn_in"):
+        fne.sample(p, samples=100, burn_in=100, max_burn_in=300)
+    with pytest.raises(fne.SettingError, match="burn_in"):
+        fne.sample(p, samples=100, burn_in=2.5)
