@@ -483,6 +483,22 @@ fn print_summary(
     if let Some(s) = &res.slowest_force {
         outln!("slowest force    #{} ESS {:.0}", s.force, s.ess);
     }
+    let b = &res.burn_in;
+    match (b.rule, b.checks.last()) {
+        ("auto", Some(c)) if !b.reached_cap => outln!(
+            "burn-in          {} sweeps (auto: split R-hat {:.3} < {}, trend |z| {:.2} < {:.2} in the last window)",
+            b.sweeps,
+            c.max_rhat.unwrap_or(f64::NAN),
+            fne::run::burn_in::BURN_IN_RHAT_MAX,
+            c.max_abs_z.unwrap_or(f64::NAN),
+            c.z_crit.unwrap_or(f64::NAN)
+        ),
+        ("auto", _) => outln!(
+            "burn-in          {} sweeps (auto: the cap, without passing; see the warning)",
+            b.sweeps
+        ),
+        _ => outln!("burn-in          {} sweeps (fixed)", b.sweeps),
+    }
     for w in warnings {
         outln!("warning: {w}");
     }
