@@ -33,8 +33,6 @@ fn summary(dir: &Path) -> serde_json::Value {
 /// (as after a kill and `--resume`), ends in the same state as one uninterrupted burn-in.
 #[test]
 fn automatic_burn_in_does_not_depend_on_where_it_is_checkpointed() {
-    let path = common::shipped("hexagonal-16x16.json");
-    let net = ForceNetwork::from_packing(&Packing::load(&path).expect("load")).expect("net");
     let settings = SampleSettings {
         samples_per_chain: 50,
         chains: 3,
@@ -42,12 +40,32 @@ fn automatic_burn_in_does_not_depend_on_where_it_is_checkpointed() {
         ..Default::default()
     };
     assert!(matches!(settings.burn_in_rule, BurnInRule::Auto { .. }));
+    burn_in_cut_into_checkpointed_steps_equals_the_whole(settings);
+}
+
+/// The fixed burn-in, cut the same way, too.
+#[test]
+fn fixed_burn_in_does_not_depend_on_where_it_is_checkpointed() {
+    burn_in_cut_into_checkpointed_steps_equals_the_whole(SampleSettings {
+        samples_per_chain: 50,
+        chains: 3,
+        seed: 11,
+        burn_in_sweeps: 501,
+        burn_in_rule: BurnInRule::Fixed,
+        ..Default::default()
+    });
+}
+
+fn burn_in_cut_into_checkpointed_steps_equals_the_whole(settings: SampleSettings) {
+    let path = common::shipped("hexagonal-16x16.json");
+    let net = ForceNetwork::from_packing(&Packing::load(&path).expect("load")).expect("net");
     let setup = prepare(net, &settings).expect("prepare");
     let mut whole = RunState::new(&setup, &settings);
     whole.burn_in(&setup).expect("burn in");
     let record = whole.burn_in_record.clone().expect("a burn-in record");
+    let auto = matches!(settings.burn_in_rule, BurnInRule::Auto { .. });
     assert!(
-        record.sweeps > settings.burn_in_sweeps,
+        !auto || record.sweeps > settings.burn_in_sweeps,
         "the lattice is expected to need more than the minimum (test premise)"
     );
 
@@ -70,10 +88,11 @@ fn automatic_burn_in_does_not_depend_on_where_it_is_checkpointed() {
         steps += 1;
     }
     assert!(
-        whole
-            .burn_in_record
-            .as_ref()
-            .is_some_and(|r| r.checks.len() >= 3),
+        !auto
+            || whole
+                .burn_in_record
+                .as_ref()
+                .is_some_and(|r| r.checks.len() >= 3),
         "the burn-in closed fewer than 3 windows (test premise)"
     );
     assert!(
@@ -97,16 +116,29 @@ fn automatic_burn_in_does_not_depend_on_where_it_is_checkpointed() {
 /// uninterrupted run.
 #[test]
 fn run_killed_inside_the_automatic_burn_in_resumes_to_the_same_bytes() {
-    let d = common::scratch_dir("burn-in-kill");
+    kill_inside_burn_in_and_compare("burn-in-kill", &["--max-burn-in", "6400"]);
+}
+
+/// The same for a shard's long fixed burn-in (checkpointed every eighth of it).
+#[test]
+fn shard_killed_inside_a_fixed_burn_in_resumes_to_the_same_bytes() {
+    kill_inside_burn_in_and_compare(
+        "burn-in-kill-fixed",
+        &["--burn-in", "3000", "--shard", "1/2"],
+    );
+}
+
+/// SIGKILL `fne sample` on the diluted lattice with `extra` after its checkpoint has been
+/// rewritten 6 times inside the burn-in, resume it, compare with an uninterrupted run.
+fn kill_inside_burn_in_and_compare(tag: &str, extra: &[&str]) {
+    let d = common::scratch_dir(tag);
     let (d1, d2) = (d.join("D1"), d.join("D2"));
     let args = |out: &Path| -> Vec<std::ffi::OsString> {
-        vec![
+        let mut v: Vec<std::ffi::OsString> = vec![
             "sample".into(),
             "geometries/diluted-16x16.json".into(),
             "--samples".into(),
             "300".into(),
-            "--max-burn-in".into(),
-            "6400".into(),
             "--seed".into(),
             "5".into(),
             "--checkpoint-secs".into(),
@@ -114,7 +146,9 @@ fn run_killed_inside_the_automatic_burn_in_resumes_to_the_same_bytes() {
             "--quiet".into(),
             "--out".into(),
             out.into(),
-        ]
+        ];
+        v.extend(extra.iter().map(|a| a.into()));
+        v
     };
     let mut child = fne()
         .args(args(&d1))

@@ -288,7 +288,8 @@ pub struct WindowMoments {
     pub var_of_mean: Vec<f64>,
 }
 
-/// An automatic burn-in in progress (stored in checkpoints, so that it resumes exactly).
+/// A burn-in in progress (stored in checkpoints, so that it resumes exactly). Under the fixed
+/// rule only the counter, the pilot and its maxima are used (no windows).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct BurnInProgress {
     /// Sweeps done per chain.
@@ -383,6 +384,17 @@ impl BurnInProgress {
                 .as_ref()
                 .is_none_or(|p| p.mean.len() == nq && p.var_of_mean.len() == nq && self.window > 0)
             && (self.window == 0 || self.previous.is_some())
+    }
+
+    /// Whether a fixed burn-in of `sweeps` sweeps in progress is consistent: no windows,
+    /// `n_classes` pilot maxima, fewer sweeps done than the pilot runs (max(`sweeps`, 2)).
+    pub fn is_consistent_fixed(&self, n_classes: usize, sweeps: u64) -> bool {
+        self.window == 0
+            && self.current.is_empty()
+            && self.previous.is_none()
+            && self.checks.is_empty()
+            && self.pilot_max.len() == n_classes
+            && self.sweeps_done < sweeps.max(2)
     }
 
     /// Test the window that just ended (`len` sweeps), record the check and return whether

@@ -245,17 +245,22 @@ impl RunState {
         let Some(b) = &self.burn else {
             return Ok(());
         };
-        let crate::run::BurnInRule::Auto { max_sweeps } = self.settings.burn_in_rule else {
-            return Err(
-                "burn: an automatic burn-in in progress, but the settings have a fixed burn-in"
-                    .into(),
-            );
-        };
         if self.burned_in {
-            return Err("burn: an automatic burn-in in progress after burn-in".into());
+            return Err("burn: a burn-in in progress after burn-in".into());
         }
         validate_chain("pilot", &b.pilot, &self.chains[0])?;
         let nc = b.pilot_max.len();
+        finite("burn.pilot_max", &b.pilot_max)?;
+        let crate::run::BurnInRule::Auto { max_sweeps } = self.settings.burn_in_rule else {
+            return if nc > 0 && b.is_consistent_fixed(nc, self.settings.burn_in_sweeps) {
+                Ok(())
+            } else {
+                Err(format!(
+                    "burn: the fixed burn-in at sweep {} of {} is inconsistent (windows, sizes or counter)",
+                    b.sweeps_done, self.settings.burn_in_sweeps
+                ))
+            };
+        };
         if nc == 0
             || !b.is_consistent(
                 self.chains.len(),
@@ -269,7 +274,6 @@ impl RunState {
                 b.window, b.sweeps_done
             ));
         }
-        finite("burn.pilot_max", &b.pilot_max)?;
         if let Some(p) = &b.previous {
             finite("burn.previous.mean", &p.mean)?;
             finite("burn.previous.var_of_mean", &p.var_of_mean)?;

@@ -150,15 +150,26 @@ impl RunState {
             }
         }
         if let Some(b) = &self.burn {
-            let max = match s.burn_in_rule {
-                BurnInRule::Auto { max_sweeps } => max_sweeps,
-                BurnInRule::Fixed => 0,
+            let fits_rule = match s.burn_in_rule {
+                BurnInRule::Auto { max_sweeps } => b.is_consistent(
+                    self.chains.len(),
+                    setup.classes.len(),
+                    s.burn_in_sweeps,
+                    max_sweeps,
+                ),
+                BurnInRule::Fixed => b.is_consistent_fixed(setup.classes.len(), s.burn_in_sweeps),
+            };
+            // the chains stop at burn_in_sweeps under the fixed rule (the pilot runs >= 2)
+            let chain_sweeps = match s.burn_in_rule {
+                BurnInRule::Auto { .. } => b.sweeps_done,
+                BurnInRule::Fixed => b.sweeps_done.min(s.burn_in_sweeps),
             };
             let pilot_ok = b.pilot.a.len() == k && b.pilot.f.len() == n && b.pilot.slack.len() == m;
             // every chain and the pilot have run exactly the burn-in's sweeps
             let moves = b.sweeps_done.checked_mul(s.moves_per_sweep(setup));
-            let counters_ok = moves
-                .is_some_and(|mv| b.pilot.moves == mv && self.chains.iter().all(|c| c.moves == mv));
+            let chain_moves = chain_sweeps.checked_mul(s.moves_per_sweep(setup));
+            let counters_ok = moves.is_some_and(|mv| b.pilot.moves == mv)
+                && chain_moves.is_some_and(|mv| self.chains.iter().all(|c| c.moves == mv));
             if pilot_ok {
                 let r = rows.relative_residual(&b.pilot.f, &rhs);
                 if r.is_nan() || r > 1e-6 {
@@ -182,18 +193,9 @@ impl RunState {
                     b.sweeps_done
                 )));
             }
-            if self.burned_in
-                || !pilot_ok
-                || !b.is_consistent(
-                    self.chains.len(),
-                    setup.classes.len(),
-                    s.burn_in_sweeps,
-                    max,
-                )
-            {
+            if self.burned_in || !pilot_ok || !fits_rule {
                 return Err(RunMismatch(
-                    "the automatic burn-in in progress does not fit the geometry and settings"
-                        .into(),
+                    "the burn-in in progress does not fit the geometry and settings".into(),
                 ));
             }
         }
@@ -288,8 +290,9 @@ impl RunState {
         Ok(())
     }
 
-    /// Sweeps a resumable burn-in step should run: an eighth of the current window (at
-    /// least 16), so that the driver can checkpoint between steps.
+    /// Sweeps a resumable burn-in step should run: an eighth of the current window of the
+    /// automatic rule, or of a fixed burn-in (at least 16), so that the driver can checkpoint
+    /// between steps.
     pub fn burn_in_segment(&self) -> u64 {
         match self.settings.burn_in_rule {
             BurnInRule::Auto { max_sweeps } => {
@@ -299,14 +302,14 @@ impl RunState {
                     burn_in::window_range(window, self.settings.burn_in_sweeps, max_sweeps);
                 ((end - start) / 8).max(16)
             }
-            BurnInRule::Fixed => u64::MAX,
+            // an eighth of the burn-in, so that a long fixed burn-in is checkpointed too
+            BurnInRule::Fixed => (self.settings.burn_in_sweeps / 8).max(16),
         }
     }
 
-    /// Burn in by up to `max_sweeps` sweeps per chain. The fixed rule runs its whole
-    /// burn-in in one step; the automatic rule ([`crate::run::burn_in`]) runs its windows in
-    /// steps that may be checkpointed between, with the same chains however the burn-in is
-    /// cut. When the burn-in ends, the histogram ranges are fixed from a pilot chain of its
+    /// Burn in by up to `max_sweeps` sweeps per chain, in steps that may be checkpointed
+    /// between (the fixed count, or the windows of the automatic rule,
+    /// [`crate::run::burn_in`]), with the same chains however the burn-in is cut. When the burn-in ends, the histogram ranges are fixed from a pilot chain of its
     /// own stream (the same for every shard, so shards merge exactly): the exact class
     /// maximum when known, capped at 1.5 x the largest force the pilot saw over the second
     /// half of a fixed burn-in, or after the first window of the automatic one.
@@ -315,43 +318,59 @@ impl RunState {
             return Ok(());
         }
         match self.settings.burn_in_rule {
-            BurnInRule::Fixed => self.burn_in_fixed(setup),
+            BurnInRule::Fixed => self.burn_in_fixed(setup, max_sweeps),
             BurnInRule::Auto { max_sweeps: cap } => self.burn_in_auto(setup, max_sweeps, cap),
         }
     }
 
-    fn burn_in_fixed(&mut self, setup: &Setup) -> Result<()> {
+    /// The fixed rule: every chain runs `burn_in_sweeps` sweeps, the pilot
+    /// max(`burn_in_sweeps`, 2), by steps of at most `budget` sweeps (the chains do not depend
+    /// on how the burn-in is cut).
+    fn burn_in_fixed(&mut self, setup: &Setup, budget: u64) -> Result<()> {
         let k = self.settings.moves_per_sweep(setup);
-        let sweeps = self.settings.burn_in_sweeps.max(2);
+        let chain_sweeps = self.settings.burn_in_sweeps;
+        let sweeps = chain_sweeps.max(2);
         let chain = setup.chain;
         let p = &setup.polytope;
         let classes = &setup.classes;
-        let mut pilot = p.start_chain(pilot_rng(self.settings.seed));
-        let mut states: Vec<(&mut ChainState, bool)> =
-            self.chains.iter_mut().map(|c| (c, false)).collect();
-        states.push((&mut pilot, true));
-        let seen: Vec<Option<Vec<f64>>> = states
-            .par_iter_mut()
-            .map(|(c, is_pilot)| -> Result<Option<Vec<f64>>> {
+        let seed = self.settings.seed;
+        let prog = self
+            .burn
+            .get_or_insert_with(|| BurnInProgress::new(p.start_chain(pilot_rng(seed)), 0, classes));
+        let done = prog.sweeps_done;
+        let todo = (sweeps - done.min(sweeps)).min(budget);
+        let chain_todo = chain_sweeps.saturating_sub(done).min(todo);
+        let (pilot, pilot_max) = (&mut prog.pilot, &mut prog.pilot_max);
+        let (r_pilot, r_chains) = rayon::join(
+            || -> Result<()> {
                 let mut s = Scratch::default();
-                if !*is_pilot {
-                    c.advance(p, &chain, k * self.settings.burn_in_sweeps, &mut s)?;
-                    return Ok(None);
-                }
-                let mut mx = vec![0.0f64; classes.len()];
-                for sweep in 0..sweeps {
-                    c.advance(p, &chain, k, &mut s)?;
+                for sweep in done..done + todo {
+                    pilot.advance(p, &chain, k, &mut s)?;
+                    // the largest forces over the second half of the burn-in
                     if 2 * sweep >= sweeps {
                         for (ci, m) in classes.members.iter().enumerate() {
-                            mx[ci] = m.iter().fold(mx[ci], |a, &i| a.max(c.f[i]));
+                            pilot_max[ci] = m.iter().fold(pilot_max[ci], |a, &i| a.max(pilot.f[i]));
                         }
                     }
                 }
-                Ok(Some(mx))
-            })
-            .collect::<Result<Vec<_>>>()?;
-        let seen = seen.into_iter().flatten().next().unwrap_or_default();
-        let record = BurnInRecord::fixed(self.settings.burn_in_sweeps);
+                Ok(())
+            },
+            || {
+                self.chains.par_iter_mut().try_for_each(|c| -> Result<()> {
+                    let mut s = Scratch::default();
+                    c.advance(p, &chain, k * chain_todo, &mut s)
+                })
+            },
+        );
+        r_pilot?;
+        r_chains?;
+        prog.sweeps_done += todo;
+        if prog.sweeps_done < sweeps {
+            return Ok(());
+        }
+        let seen = prog.pilot_max.clone();
+        self.burn = None;
+        let record = BurnInRecord::fixed(chain_sweeps);
         self.finish_burn_in(setup, &seen, record)
     }
 
