@@ -64,7 +64,17 @@ enum Command {
 /// settings, a full disk or an unwritable output); 1 for failures of fne. Nothing is
 /// printed with `println!`: a full stdout is an error, never a panic.
 pub fn main() -> ExitCode {
-    let cli = match Cli::try_parse() {
+    main_from(std::env::args_os())
+}
+
+/// [`main`] on the argument vector `args` (the first item is the program name): the whole
+/// command line, in process (the `cli_args` fuzz target of `fuzz/` calls it).
+pub fn main_from<I, T>(args: I) -> ExitCode
+where
+    I: IntoIterator<Item = T>,
+    T: Into<std::ffi::OsString> + Clone,
+{
+    let cli = match Cli::try_parse_from(args) {
         Ok(cli) => cli,
         Err(e) => return clap_exit(&e),
     };
