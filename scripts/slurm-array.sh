@@ -46,22 +46,36 @@ mkdir -p "$outdir/logs"
 printf '%q ' "$@" > "$outdir/sample-options"
 printf '%s\n' "$geometry" > "$outdir/geometry"
 
+# The job scripts are bash files: `sbatch --wrap` runs its command with /bin/sh, which on
+# Debian is dash (no `set -o pipefail`, no arrays), found by scripts/slurm-selftest.sh.
+cat >"$outdir/shard.sbatch" <<'EOF'
+#!/usr/bin/env bash
+set -euo pipefail
+export RAYON_NUM_THREADS="${SLURM_CPUS_PER_TASK:-1}"
+dir="$FNE_OUT/shard-$SLURM_ARRAY_TASK_ID"
+if [ -f "$dir/checkpoint.bin" ]; then
+  echo "continuing $dir from its checkpoint (restart ${SLURM_RESTART_COUNT:-0})"
+  exec "$FNE_BIN" sample --resume "$dir" --quiet
+fi
+eval "set -- $(cat "$FNE_OUT/sample-options")"
+exec "$FNE_BIN" sample "$(cat "$FNE_OUT/geometry")" --out "$dir" \
+  --shard "$SLURM_ARRAY_TASK_ID/$FNE_SHARDS" --quiet "$@"
+EOF
+cat >"$outdir/merge.sbatch" <<'EOF'
+#!/usr/bin/env bash
+set -euo pipefail
+dirs=()
+for ((i = 0; i < FNE_SHARDS; i++)); do dirs+=("$FNE_OUT/shard-$i"); done
+"$FNE_BIN" merge --out "$FNE_OUT/merged" "${dirs[@]}"
+EOF
+
 # shellcheck disable=SC2086
 array_id=$(sbatch --parsable ${SBATCH_ARGS:-} \
   --job-name=fne-shard --array="0-$((shards - 1))" --requeue \
   --cpus-per-task="$cpus" --time="$time_limit" \
   --output="$outdir/logs/shard-%a.out" \
   --export=ALL,FNE_BIN="$fne",FNE_OUT="$outdir",FNE_SHARDS="$shards" \
-  --wrap 'set -euo pipefail
-    export RAYON_NUM_THREADS="${SLURM_CPUS_PER_TASK:-1}"
-    dir="$FNE_OUT/shard-$SLURM_ARRAY_TASK_ID"
-    if [ -f "$dir/checkpoint.bin" ]; then
-      echo "continuing $dir from its checkpoint (restart ${SLURM_RESTART_COUNT:-0})"
-      exec "$FNE_BIN" sample --resume "$dir" --quiet
-    fi
-    eval "set -- $(cat "$FNE_OUT/sample-options")"
-    exec "$FNE_BIN" sample "$(cat "$FNE_OUT/geometry")" --out "$dir" \
-      --shard "$SLURM_ARRAY_TASK_ID/$FNE_SHARDS" --quiet "$@"')
+  "$outdir/shard.sbatch")
 
 # shellcheck disable=SC2086
 merge_id=$(sbatch --parsable ${SBATCH_ARGS:-} \
@@ -69,10 +83,7 @@ merge_id=$(sbatch --parsable ${SBATCH_ARGS:-} \
   --cpus-per-task=1 --time=00:30:00 \
   --output="$outdir/logs/merge.out" \
   --export=ALL,FNE_BIN="$fne",FNE_OUT="$outdir",FNE_SHARDS="$shards" \
-  --wrap 'set -euo pipefail
-    dirs=()
-    for ((i = 0; i < FNE_SHARDS; i++)); do dirs+=("$FNE_OUT/shard-$i"); done
-    "$FNE_BIN" merge --out "$FNE_OUT/merged" "${dirs[@]}"')
+  "$outdir/merge.sbatch")
 
 echo "submitted shards: job array $array_id (${shards} tasks), merge: job $merge_id"
 echo "results will be in $outdir/merged/ (histograms.csv, summary.json); logs in $outdir/logs/"
