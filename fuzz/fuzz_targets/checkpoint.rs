@@ -5,7 +5,7 @@
 //! The checksum (the last word) is rewritten to match the rest before decoding, so that the
 //! fuzzer explores the header and the arrays instead of only the checksum comparison (an
 //! input whose length is not a multiple of 8 is decoded as it is). Seeds: real checkpoints
-//! of small runs of geometries/snooker-6.json (`fuzz/seed-checkpoints.sh`). A decoded state
+//! of small runs of geometries/snooker-6.json (`fuzz/seed-corpus.sh`). A decoded state
 //! is continued (burn-in if not done, 3 samples per chain, results) only when its settings
 //! are cheap (a hand-edited `burn_in_sweeps` of 10^19 would run as long as it asks).
 #![no_main]

@@ -4,8 +4,9 @@
 //! code, never a panic.
 //!
 //! The CLI runs in a scratch directory restored before every input: copies of
-//! geometries/snooker-3.json and snooker-6.json and a finished 2-chain run of snooker-3 in
-//! `run/` (for --resume, merge and plot). So that nothing outside it is touched and each
+//! geometries/snooker-3.json and snooker-6.json, `hex.json` (`fne generate hexagonal --lx 3
+//! --ly 4`: periodic, with a stress target, for threshold, scan and yield) and a finished 2-chain
+//! run of snooker-3 in `run/` (for --resume, merge and plot). Seeds: `fuzz/seed-corpus.sh`. So that nothing outside it is touched and each
 //! input finishes quickly, an input is skipped when an argument starts with `/`, contains
 //! `=/` or `..`, or holds a number above 100 in absolute value (between `=`, `,`, `/` and
 //! `:`): huge sizes and sample counts would run as long as they ask. Those are covered by
@@ -58,6 +59,11 @@ fn dirs() -> &'static Dirs {
             std::fs::copy(geo.join(g), pristine.join(g)).expect("copy geometry");
         }
         std::env::set_current_dir(&pristine).expect("cd fixtures");
+        let made = cli::main_from([
+            "fne", "generate", "hexagonal", "--lx", "3", "--ly", "4", "--out", "hex.json",
+            "--quiet",
+        ]);
+        assert!(pristine.join("hex.json").is_file(), "fixture hex.json: {made:?}");
         let made = cli::main_from([
             "fne", "sample", "snooker-3.json", "--out", "run", "--samples", "50", "--chains",
             "2", "--quiet",
