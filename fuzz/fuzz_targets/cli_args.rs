@@ -60,15 +60,37 @@ fn dirs() -> &'static Dirs {
         }
         std::env::set_current_dir(&pristine).expect("cd fixtures");
         let made = cli::main_from([
-            "fne", "generate", "hexagonal", "--lx", "3", "--ly", "4", "--out", "hex.json",
+            "fne",
+            "generate",
+            "hexagonal",
+            "--lx",
+            "3",
+            "--ly",
+            "4",
+            "--out",
+            "hex.json",
             "--quiet",
         ]);
-        assert!(pristine.join("hex.json").is_file(), "fixture hex.json: {made:?}");
+        assert!(
+            pristine.join("hex.json").is_file(),
+            "fixture hex.json: {made:?}"
+        );
         let made = cli::main_from([
-            "fne", "sample", "snooker-3.json", "--out", "run", "--samples", "50", "--chains",
-            "2", "--quiet",
+            "fne",
+            "sample",
+            "snooker-3.json",
+            "--out",
+            "run",
+            "--samples",
+            "50",
+            "--chains",
+            "2",
+            "--quiet",
         ]);
-        assert!(pristine.join("run/summary.json").is_file(), "fixture run: {made:?}");
+        assert!(
+            pristine.join("run/summary.json").is_file(),
+            "fixture run: {made:?}"
+        );
         copy_tree(&pristine, &scratch);
         std::env::set_current_dir(&scratch).expect("cd scratch");
         Dirs { pristine, scratch }
