@@ -6,11 +6,15 @@
 //! The CLI runs in a scratch directory restored before every input: copies of
 //! geometries/snooker-3.json and snooker-6.json, `hex.json` (`fne generate hexagonal --lx 3
 //! --ly 4`: periodic, with a stress target, for threshold, scan and yield) and a finished 2-chain
-//! run of snooker-3 in `run/` (for --resume, merge and plot). Seeds: `fuzz/seed-corpus.sh`. So that nothing outside it is touched and each
-//! input finishes quickly, an input is skipped when an argument starts with `/`, contains
-//! `=/` or `..`, or holds a number above 100 in absolute value (between `=`, `,`, `/` and
-//! `:`): huge sizes and sample counts would run as long as they ask. Those are covered by
-//! tests/cli_fuzz.rs through the binary, with a per-case time limit. Threads: 1.
+//! run of snooker-3 in `run/` (for --resume, merge and plot). Seeds: `fuzz/seed-corpus.sh`.
+//!
+//! So that nothing outside it is touched and each input finishes quickly, an input is skipped
+//! when an argument starts with `/`, contains `=/` or `..`, or holds a number above 100 in
+//! absolute value (between `=`, `,`, `/` and `:`): huge sizes and sample counts would run as
+//! long as they ask. Those are covered by tests/cli_fuzz.rs through the binary, with a per-case
+//! time limit. Also skipped: `scan` without `--samples` (the default scan of hex.json takes 3 s
+//! in release and 40-90 s in this instrumented build, which held the first runs at ~10
+//! inputs/s; tests/scan.rs and the golden tests run default scans). Threads: 1.
 #![no_main]
 
 #[allow(dead_code)]
@@ -126,6 +130,9 @@ fn unsafe_arg(a: &[u8]) -> bool {
 fuzz_target!(|data: &[u8]| {
     let args: Vec<&[u8]> = data.split(|&b| b == b'\n').collect();
     if args.len() > 64 || args.iter().any(|a| unsafe_arg(a)) {
+        return;
+    }
+    if args.first() == Some(&&b"scan"[..]) && !args.iter().any(|a| a.starts_with(b"--samples")) {
         return;
     }
     let d = dirs();
