@@ -20,11 +20,13 @@
 # Everything that defines the run (seed, chains, samples, bins, ...) must be the same for all
 # tasks: it is, because every task gets the same options. The merged result is then byte for
 # byte the unsharded run's (tests/merge_and_reproducibility.rs,
-# shards_merge_into_the_unsharded_run_bit_for_bit).
+# shards_merge_into_the_unsharded_run_bit_for_bit; on a real Slurm, with a requeued task:
+# scripts/slurm-selftest.sh). Give the burn-in explicitly (e.g. --burn-in 200): every shard
+# must burn in the same number of sweeps.
 set -euo pipefail
 
 if [ $# -lt 2 ]; then
-  sed -n '2,24p' "$0" >&2
+  sed -n '2,25p' "$0" >&2
   exit 2
 fi
 geometry="$(realpath "$1")"
