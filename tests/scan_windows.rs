@@ -502,7 +502,7 @@ fn cli_scan_of_the_4x4_lattice_succeeds_with_few_samples_and_lists_its_windows()
     fixed.push("--fixed-windows");
     let out = fne(&fixed);
     let err = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert_eq!(out.status.code(), Some(2), "{err}");
     assert!(
         err.contains("ln Omega umbrella windows stuck at tau = ")
             && err.contains("share no populated bin"),

@@ -160,7 +160,8 @@ fn shown(path: &std::path::Path) -> String {
     }
 }
 
-/// 2 for what the user can fix (input, settings, infeasible targets, outputs that cannot be
+/// 2 for what the user can fix (input, settings, infeasible targets, umbrella windows that
+/// need more samples, outputs that cannot be
 /// written), 1 for failures of fne.
 fn exit_code(e: &FneError) -> u8 {
     match e {
@@ -173,7 +174,8 @@ fn exit_code(e: &FneError) -> u8 {
         | FneError::Parse { .. }
         | FneError::Write { .. }
         | FneError::Resume { .. }
-        | FneError::Output { .. } => 2,
+        | FneError::Output { .. }
+        | FneError::ScanWindows { .. } => 2,
         _ => 1,
     }
 }
