@@ -22,7 +22,8 @@ pub(super) struct Covariance {
 
 /// Run the pilot `sweeps` sweeps of coordinate moves, recording every `stride` moves: the
 /// mean forces over the records and, if `want_cov`, the ridged sample covariance (D x D)
-/// of `a` with its condition number.
+/// of `a` with its condition number, in units of a power of two near the largest deviation
+/// of `a` (only its shape is used).
 pub(super) fn pilot_run(
     p: &Polytope,
     state: &mut ChainState,
@@ -61,6 +62,20 @@ pub(super) fn pilot_run(
         let mean = (0..m).map(|i| x[(i, j)]).sum::<f64>() / m as f64;
         for i in 0..m {
             x[(i, j)] -= mean;
+        }
+    }
+    // In units of a power of two near the largest deviation (exact, so the rounded basis
+    // W L / 2^k and the coordinates 2^k L^-1 a give the same forces bit for bit): the
+    // covariance of forces in any unit neither underflows nor overflows (issue 14, item 5).
+    let largest = (0..d)
+        .flat_map(|j| (0..m).map(move |i| (i, j)))
+        .fold(0.0f64, |acc, (i, j)| acc.max(x[(i, j)].abs()));
+    if largest > 0.0 && largest.is_finite() {
+        let scale = 2f64.powi(-(largest.log2().round() as i32));
+        for j in 0..d {
+            for i in 0..m {
+                x[(i, j)] *= scale;
+            }
         }
     }
     let mut cov = Mat::<f64>::zeros(d, d);
