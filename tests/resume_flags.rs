@@ -240,7 +240,7 @@ fn every_flag_that_changes_results_is_refused_unless_equal() {
         "--reflect",
         "0",
         "--rounding",
-        "off",
+        "auto",
         "--shard",
         "0/1",
         "--checkpoint-secs",

@@ -77,7 +77,7 @@ pub(crate) struct SampleArgs {
     reflect: Option<f64>,
     /// Dense route: rounding of the directions (affine scaling at the interior point) for thin
     /// polytopes near a failure threshold: off, auto (when the Dikin ellipsoid's condition
-    /// number exceeds 10), on [default: off].
+    /// number exceeds 10: jammed packings, scenes near a threshold), on [default: auto].
     #[arg(long, value_enum)]
     rounding: Option<fne::sample::rounding::Rounding>,
     /// Moves per sweep (default: the number of directions; for the projected route the
@@ -196,7 +196,7 @@ fn settings_of(args: &SampleArgs) -> fne::Result<SampleSettings> {
         basis: args.basis.unwrap_or(d.basis),
         coarse_levels: args.coarse_levels.unwrap_or(d.coarse_levels),
         reflect: args.reflect.unwrap_or(d.reflect),
-        rounding: args.rounding.unwrap_or(d.rounding),
+        rounding: args.rounding.unwrap_or(run::DEFAULT_SAMPLE_ROUNDING),
         sweep_moves: args.sweep_moves,
         ..d
     })
@@ -449,7 +449,7 @@ fn print_summary(
         ns.dimension,
         setup.interior.margin_relative
     );
-    if setup.rounding.mode != fne::sample::rounding::Rounding::Off {
+    if setup.rounding.applied {
         outln!(
             "rounding: {} ({:.2} s)",
             setup.rounding.note,

@@ -60,6 +60,11 @@ pub const AUTO_DENSE_FROM_PROJECTOR_MAX_ENTRIES: usize = 125_000_000;
 /// Moves between resyncs on the projected route (each resync is one solve).
 pub const PROJECTED_RESYNC_EVERY: u64 = 1000;
 
+/// Default `--rounding` of `fne sample` and Python's `fne.sample`: auto (rounds the dense
+/// route when the Dikin condition exceeds 10; measured 5x / 2.4x less work on jammed-256 /
+/// jammed 1024, docs/benchmarks.md, "Mixing options on jammed packings").
+pub const DEFAULT_SAMPLE_ROUNDING: Rounding = Rounding::Auto;
+
 /// Default [`SampleSettings::samples_per_chain`] of a fixed-length run.
 pub const DEFAULT_SAMPLES: u64 = 10_000;
 /// Default [`SampleSettings::samples_per_chain`] with a target ESS (where the first check is).
@@ -127,7 +132,9 @@ pub struct SampleSettings {
     #[serde(default)]
     pub reflect: f64,
     /// Dense route: rounding of the directions for thin polytopes ([`crate::sample::rounding`]).
-    /// Default off (also for checkpoints written before the field existed).
+    /// Default off here and in the studies (scan, tail, random); `fne sample` and Python's
+    /// `fne.sample` default to [`DEFAULT_SAMPLE_ROUNDING`]. Checkpoints written before the
+    /// field existed read as off.
     #[serde(default)]
     pub rounding: Rounding,
     /// Run control: stop when every ESS of [`EssReached`] is at least this, checked at

@@ -80,7 +80,8 @@ use pilot::{cholesky, pilot_run};
 #[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 #[serde(rename_all = "snake_case")]
 pub enum Rounding {
-    /// Never (the default; old checkpoints have no field and mean this).
+    /// Never (the serde default: old checkpoints have no field and mean this; new runs default
+    /// to [`Rounding::Auto`], see `SampleSettings::default`).
     #[default]
     Off,
     /// Round the dense route when the Dikin ellipsoid at f0 is worse conditioned than
@@ -110,6 +111,10 @@ pub const MEAN_SCALINGS: usize = 4;
 pub const CONDITION_THRESHOLD: f64 = 100.0;
 /// Largest dimension D rounded (memory D^2 and n D, time O(n D^2)); `on` refuses above.
 pub const MAX_DIMENSION: usize = 4000;
+/// Largest dimension D that `auto` rounds (the default of `fne sample`): the rounding's setup
+/// is O(n D²) plus pilot runs, measured worth it on jammed packings up to D = 134
+/// (docs/benchmarks.md, "Mixing options on jammed packings"); above this, `--rounding on`.
+pub const AUTO_MAX_DIMENSION: usize = 1024;
 /// Ridge added to a pilot covariance before factorising, relative to its mean eigenvalue
 /// `tr S / D`; raised (up to 1e-4) while the Cholesky fails.
 pub const RIDGE_RTOL: f64 = 1e-12;
@@ -154,7 +159,8 @@ pub struct RoundingReport {
     /// Seconds for the QRs, pilots, factorisations and products (timing.json).
     pub seconds: f64,
     /// Eigenvalues of the ridged covariance of each pilot that estimated one, largest first,
-    /// in the order of [`RoundingSummary::conditions`] (units of the squared coefficients):
+    /// in the order of [`RoundingSummary::conditions`] (units of the squared coefficients over
+    /// a power of two near the largest):
     /// diagnostics, e.g. for examples/rounding_bench.rs.
     pub pilot_spectra: Vec<Vec<f64>>,
 }
@@ -312,6 +318,14 @@ pub fn apply_with(
         return done(
             summary,
             format!("auto: dimension {d} > {MAX_DIMENSION}"),
+            polytope,
+            spectra,
+        );
+    }
+    if !on && d > AUTO_MAX_DIMENSION {
+        return done(
+            summary,
+            format!("auto: dimension {d} > {AUTO_MAX_DIMENSION} (use --rounding on)"),
             polytope,
             spectra,
         );
