@@ -6,8 +6,9 @@ compare two stress states.
 
 The 256-disk triangular lattice (geometries/hexagonal-16x16.json) is sampled at isotropic
 stress and at anisotropy tau = 0.3 (same pressure): the shear load loads the bonds along the
-compression axis and P(f/<f>) of the whole packing widens. 8000 samples per chain: the sheared
-state mixes slower (at 2000 its R-hat of <f^2> is 1.12; at 8000 it is below 1.01).
+compression axis and P(f/<f>) of the whole packing widens. 24000 samples per chain: the
+sheared state mixes slower (after its automatic burn-in of 12800 sweeps, at 8000 samples its
+R-hat of <f^2> is 1.019, at 24000 1.004; ~4 CPU s per state).
 """
 
 import os
@@ -25,7 +26,7 @@ def main():
     sheared = packing.with_target(dict(target, anisotropy=0.3))
     runs = {}
     for label, p in [("isotropic", packing), ("tau = 0.3", sheared)]:
-        r = fne.sample(p, samples=8000, chains=4, seed=1)
+        r = fne.sample(p, samples=24000, chains=4, seed=1)
         c = r["all"]
         print(f"{label:>10}: <f> = {c.mean:.5f} +- {c.se:.1e}, var(f) = {c.variance:.5f}, "
               f"R-hat {c.rhat_m2:.3f}, ESS {c.ess_m2:.0f}")
