@@ -148,13 +148,16 @@ pub fn inspect(dir: &Path) -> Result<Contents> {
     let meta = match std::fs::metadata(dir) {
         Ok(m) => m,
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
-            if std::fs::symlink_metadata(dir).is_ok() {
-                return Err(FneError::output(
+            return match std::fs::symlink_metadata(dir) {
+                Ok(m) if m.file_type().is_symlink() => Err(FneError::output(
                     dir,
                     "is a symbolic link that points nowhere: give a directory",
-                ));
-            }
-            return Ok(Contents::Missing);
+                )),
+                // created by another process since the first look (two runs started
+                // together): look again
+                Ok(_) => inspect(dir),
+                Err(_) => Ok(Contents::Missing),
+            };
         }
         Err(source) => {
             return Err(FneError::Write {
