@@ -24,6 +24,20 @@ fn run(c: &mut Command) -> Output {
     c.output().expect("run fne")
 }
 
+/// `fne sample GEOMETRY --quiet --out OUT EXTRA...`, which must succeed: its summary.json.
+fn sample_ok(geometry: &str, out: &Path, extra: &[&str]) -> serde_json::Value {
+    let o = run(fne()
+        .args(["sample", geometry, "--quiet", "--out"])
+        .arg(out)
+        .args(extra));
+    assert!(
+        o.status.success(),
+        "{extra:?}: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    summary(out)
+}
+
 fn summary(dir: &Path) -> serde_json::Value {
     let text = std::fs::read_to_string(dir.join("summary.json")).expect("summary.json");
     serde_json::from_str(&text).expect("summary is JSON")
@@ -219,18 +233,11 @@ fn kill_inside_burn_in_and_compare(tag: &str, extra: &[&str]) {
 fn summary_states_the_burn_in_rule_its_sweeps_and_a_cap_warning() {
     let d = common::scratch_dir("burn-in-summary");
     let auto = d.join("auto");
-    let o = run(fne()
-        .args([
-            "sample",
-            "geometries/hexagonal-16x16.json",
-            "--samples",
-            "200",
-            "--quiet",
-            "--out",
-        ])
-        .arg(&auto));
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let s = summary(&auto);
+    let s = sample_ok(
+        "geometries/hexagonal-16x16.json",
+        &auto,
+        &["--samples", "200"],
+    );
     let b = &s["results"]["burn_in"];
     assert_eq!(b["rule"], "auto");
     let sweeps = b["sweeps"].as_u64().expect("sweeps");
@@ -248,20 +255,11 @@ fn summary_states_the_burn_in_rule_its_sweeps_and_a_cap_warning() {
 
     // a cap below what the lattice needs: the run goes on, with a warning
     let capped = d.join("capped");
-    let o = run(fne()
-        .args([
-            "sample",
-            "geometries/hexagonal-16x16.json",
-            "--samples",
-            "200",
-            "--max-burn-in",
-            "300",
-            "--quiet",
-            "--out",
-        ])
-        .arg(&capped));
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let s = summary(&capped);
+    let s = sample_ok(
+        "geometries/hexagonal-16x16.json",
+        &capped,
+        &["--samples", "200", "--max-burn-in", "300"],
+    );
     assert_eq!(s["results"]["burn_in"]["reached_cap"], true);
     assert_eq!(s["results"]["burn_in"]["sweeps"], 300);
     let warnings = s["warnings"].to_string();
@@ -271,20 +269,11 @@ fn summary_states_the_burn_in_rule_its_sweeps_and_a_cap_warning() {
     );
 
     let fixed = d.join("fixed");
-    let o = run(fne()
-        .args([
-            "sample",
-            "geometries/hexagonal-16x16.json",
-            "--samples",
-            "200",
-            "--burn-in",
-            "50",
-            "--quiet",
-            "--out",
-        ])
-        .arg(&fixed));
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let s = summary(&fixed);
+    let s = sample_ok(
+        "geometries/hexagonal-16x16.json",
+        &fixed,
+        &["--samples", "200", "--burn-in", "50"],
+    );
     assert_eq!(s["results"]["burn_in"]["rule"], "fixed");
     assert_eq!(s["results"]["burn_in"]["sweeps"], 50);
     assert_eq!(
@@ -299,68 +288,44 @@ fn summary_states_the_burn_in_rule_its_sweeps_and_a_cap_warning() {
 #[test]
 fn shards_use_a_fixed_burn_in_and_bad_burn_in_flags_are_refused() {
     let d = common::scratch_dir("burn-in-flags");
-    let shard = d.join("shard");
-    let o = run(fne()
-        .args([
-            "sample",
-            "geometries/snooker-6.json",
-            "--samples",
-            "100",
-            "--shard",
-            "0/2",
-            "--quiet",
-            "--out",
-        ])
-        .arg(&shard));
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    assert_eq!(summary(&shard)["results"]["burn_in"]["rule"], "fixed");
-    assert_eq!(summary(&shard)["results"]["burn_in"]["sweeps"], 200);
+    let shard = sample_ok(
+        "geometries/snooker-6.json",
+        &d.join("shard"),
+        &["--samples", "100", "--shard", "0/2"],
+    );
+    assert_eq!(shard["results"]["burn_in"]["rule"], "fixed");
+    assert_eq!(shard["results"]["burn_in"]["sweeps"], 200);
+    // a fixed count below the automatic rule's minimum is fine
+    let short = sample_ok(
+        "geometries/snooker-6.json",
+        &d.join("short"),
+        &["--samples", "100", "--burn-in", "10"],
+    );
+    assert_eq!(short["results"]["burn_in"]["sweeps"], 10);
 
-    let cases: [(&[&str], &str); 4] = [
+    let cases: [(&[&str], &str); 3] = [
         (&["--shard", "0/2", "--burn-in", "auto"], "burn-in"),
         (&["--shard", "0/2", "--max-burn-in", "1000"], "max-burn-in"),
         (
             &["--burn-in", "100", "--max-burn-in", "1000"],
             "max-burn-in",
         ),
-        (&["--burn-in", "10"], "burn-in"),
     ];
     for (i, (extra, named)) in cases.iter().enumerate() {
         let out = d.join(format!("bad-{i}"));
         let o = run(fne()
-            .args([
-                "sample",
-                "geometries/snooker-6.json",
-                "--samples",
-                "100",
-                "--quiet",
-            ])
+            .args(["sample", "geometries/snooker-6.json", "--samples", "100"])
             .args(*extra)
             .arg("--out")
             .arg(&out));
         let err = String::from_utf8_lossy(&o.stderr);
-        if *extra == ["--burn-in", "10"] {
-            // a fixed count below the automatic minimum is fine
-            assert!(o.status.success(), "{err}");
-            continue;
-        }
         assert_eq!(o.status.code(), Some(2), "{extra:?}: {err}");
         assert!(err.contains(&format!("'{named}'")), "{extra:?}: {err}");
-        assert!(!out.join("summary.json").exists(), "{extra:?} left output");
+        assert!(!out.exists(), "{extra:?} left output");
     }
 
     let auto = d.join("auto");
-    let o = run(fne()
-        .args([
-            "sample",
-            "geometries/snooker-6.json",
-            "--samples",
-            "100",
-            "--quiet",
-            "--out",
-        ])
-        .arg(&auto));
-    assert!(o.status.success());
+    sample_ok("geometries/snooker-6.json", &auto, &["--samples", "100"]);
     let before = std::fs::read(auto.join("summary.json")).expect("summary");
     for extra in [["--burn-in", "300"], ["--max-burn-in", "999"]] {
         let o = run(fne()
@@ -394,7 +359,6 @@ fn hex_second_moment(
     samples: u64,
     seed: u64,
 ) -> (f64, f64, f64, f64, u64) {
-    use fne::analysis::diagnostics;
     use fne::geometry::generate;
     use fne::run::BasisKind;
     let file = generate::hexagonal_with_anisotropy(l, l, 0.0, 1.0, 0.0).expect("lattice");
@@ -423,13 +387,8 @@ fn hex_second_moment(
         .iter()
         .map(|o| o.trace_m2[0].0.as_slice())
         .collect();
-    let x: Vec<f64> = traces.iter().flat_map(|t| t.iter().cloned()).collect();
-    let n = x.len() as f64;
-    let mean = x.iter().sum::<f64>() / n;
-    let var = x.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1.0);
-    let ess = diagnostics::ess_bulk(&traces);
-    let rhat = diagnostics::rank_normalized_split_rhat(&traces);
-    (mean, (var / ess).sqrt(), ess, rhat, sweeps)
+    let (mean, se, ess, rhat) = common::pooled_trace_stats(&traces);
+    (mean, se, ess, rhat, sweeps)
 }
 
 /// On the hexagonal 32x32 lattice with wheel moves only, long wavelengths relax in ~ℓ⁴ sweeps

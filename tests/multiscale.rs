@@ -7,7 +7,8 @@
 //! drift; with the coarse levels the same burn-in agrees with a 20x longer one. On 32x32, where a wheels-only
 //! chain can be burnt in 100x longer, both routes agree.
 
-use fne::analysis::diagnostics;
+mod common;
+
 use fne::constraints::ForceNetwork;
 use fne::geometry::generate;
 use fne::geometry::Packing;
@@ -54,13 +55,7 @@ fn second_moment(
         .iter()
         .map(|o| o.trace_m2[all].0.as_slice())
         .collect();
-    let x: Vec<f64> = traces.iter().flat_map(|t| t.iter().cloned()).collect();
-    let n = x.len() as f64;
-    let mean = x.iter().sum::<f64>() / n;
-    let var = x.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1.0);
-    let ess = diagnostics::ess_bulk(&traces);
-    let rhat = diagnostics::rank_normalized_split_rhat(&traces);
-    (mean, (var / ess).sqrt(), ess, rhat)
+    common::pooled_trace_stats(&traces)
 }
 
 fn z(a: (f64, f64, f64, f64), b: (f64, f64, f64, f64)) -> f64 {

@@ -374,12 +374,7 @@ fn read_packing(
 /// Settings from a JSON object of overrides (field names of `SampleSettings`) over the
 /// defaults; unknown names are a SettingError.
 fn settings_from(py: Python<'_>, overrides: &str) -> PyResult<SampleSettings> {
-    // the defaults of `fne sample` (its rounding default differs from the library's)
-    let defaults = SampleSettings {
-        rounding: fne::run::DEFAULT_SAMPLE_ROUNDING,
-        ..SampleSettings::default()
-    };
-    let mut v = serde_json::to_value(defaults).map_err(json_err)?;
+    let mut v = serde_json::to_value(SampleSettings::sample_defaults()).map_err(json_err)?;
     let o: serde_json::Map<String, serde_json::Value> =
         serde_json::from_str(overrides).map_err(json_err)?;
     let obj = v

@@ -165,9 +165,9 @@ fn progress_bar(quiet: bool) -> Progress {
     Progress(b)
 }
 
-/// The run's settings from the command line (defaults: [`SampleSettings::default`]).
+/// The run's settings from the command line (defaults: [`SampleSettings::sample_defaults`]).
 fn settings_of(args: &SampleArgs) -> fne::Result<SampleSettings> {
-    let d = SampleSettings::default();
+    let d = SampleSettings::sample_defaults();
     if args.max_samples.is_some() && args.target_ess.is_none() {
         return Err(FneError::setting(
             "max-samples",
@@ -196,7 +196,7 @@ fn settings_of(args: &SampleArgs) -> fne::Result<SampleSettings> {
         basis: args.basis.unwrap_or(d.basis),
         coarse_levels: args.coarse_levels.unwrap_or(d.coarse_levels),
         reflect: args.reflect.unwrap_or(d.reflect),
-        rounding: args.rounding.unwrap_or(run::DEFAULT_SAMPLE_ROUNDING),
+        rounding: args.rounding.unwrap_or(d.rounding),
         sweep_moves: args.sweep_moves,
         ..d
     })

@@ -252,7 +252,7 @@ impl ChainWindow {
     }
 
     /// Add sweep `s` (0-based in a window of `len` sweeps) with quantity values `x`.
-    fn push(&mut self, s: u64, len: u64, x: &[f64]) {
+    pub fn push(&mut self, s: u64, len: u64, x: &[f64]) {
         if self.shift.is_empty() {
             self.shift = x.to_vec();
         }
@@ -500,11 +500,6 @@ impl BurnInProgress {
         self.window += 1;
         self.current = (0..c).map(|_| ChainWindow::new(nq)).collect();
         pass
-    }
-
-    /// Add one sweep's quantities of chain `ci` (sweep `s` of the current window of `len`).
-    pub fn push(window: &mut ChainWindow, s: u64, len: u64, x: &[f64]) {
-        window.push(s, len, x);
     }
 }
 

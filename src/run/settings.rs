@@ -239,6 +239,15 @@ impl Default for SampleSettings {
 }
 
 impl SampleSettings {
+    /// The defaults of `fne sample` and Python's `fne.sample`: [`SampleSettings::default`]
+    /// with [`DEFAULT_SAMPLE_ROUNDING`] (the library and the studies keep rounding off).
+    pub fn sample_defaults() -> SampleSettings {
+        SampleSettings {
+            rounding: DEFAULT_SAMPLE_ROUNDING,
+            ..SampleSettings::default()
+        }
+    }
+
     /// Reject settings that cannot work.
     pub fn validate(&self) -> Result<()> {
         self.numerics.validate()?;

@@ -127,10 +127,11 @@ impl RunState {
             )));
         }
         let (rows, rhs) = (setup.network.rows(), setup.network.rhs());
-        for (c, ch) in self.chains.iter().enumerate() {
+        // one chain state (`who` in messages) is a point of this setup's polytope
+        let fits_setup = |who: &str, ch: &ChainState| -> std::result::Result<(), RunMismatch> {
             if ch.a.len() != k || ch.f.len() != n || ch.slack.len() != m {
                 return Err(RunMismatch(format!(
-                    "chain {c} has {} coordinates, {} forces and {} slacks; the geometry gives {k}, {n} and {m}",
+                    "{who} has {} coordinates, {} forces and {} slacks; the geometry gives {k}, {n} and {m}",
                     ch.a.len(),
                     ch.f.len(),
                     ch.slack.len()
@@ -139,64 +140,57 @@ impl RunState {
             let r = rows.relative_residual(&ch.f, &rhs);
             if r.is_nan() || r > 1e-6 {
                 return Err(RunMismatch(format!(
-                    "chain {c}: its forces do not satisfy the constraints A f = b of this geometry (relative residual {r:.1e})"
+                    "{who}: its forces do not satisfy the constraints A f = b of this geometry (relative residual {r:.1e})"
                 )));
             }
             // The coordinates must mean the same directions (e.g. the same rounding).
             if k > 0 && crate::sample::rounding::coordinate_mismatch(&setup.polytope, ch) > 1e-6 {
                 return Err(RunMismatch(format!(
-                    "chain {c}: its forces are not f0 + W a for this setup's directions (a different rounding?)"
+                    "{who}: its forces are not f0 + W a for this setup's directions (a different rounding?)"
                 )));
             }
+            Ok(())
+        };
+        for (c, ch) in self.chains.iter().enumerate() {
+            fits_setup(&format!("chain {c}"), ch)?;
         }
         if let Some(b) = &self.burn {
-            let fits_rule = match s.burn_in_rule {
-                BurnInRule::Auto { max_sweeps } => b.is_consistent(
-                    self.chains.len(),
-                    setup.classes.len(),
-                    s.burn_in_sweeps,
-                    max_sweeps,
-                ),
-                BurnInRule::Fixed => b.is_consistent_fixed(setup.classes.len(), s.burn_in_sweeps),
-            };
             // the chains stop at burn_in_sweeps under the fixed rule (the pilot runs >= 2)
-            let chain_sweeps = match s.burn_in_rule {
-                BurnInRule::Auto { .. } => b.sweeps_done,
-                BurnInRule::Fixed => b.sweeps_done.min(s.burn_in_sweeps),
+            let (fits_rule, chain_sweeps) = match s.burn_in_rule {
+                BurnInRule::Auto { max_sweeps } => (
+                    b.is_consistent(
+                        self.chains.len(),
+                        setup.classes.len(),
+                        s.burn_in_sweeps,
+                        max_sweeps,
+                    ),
+                    b.sweeps_done,
+                ),
+                BurnInRule::Fixed => (
+                    b.is_consistent_fixed(setup.classes.len(), s.burn_in_sweeps),
+                    b.sweeps_done.min(s.burn_in_sweeps),
+                ),
             };
-            let pilot_ok = b.pilot.a.len() == k && b.pilot.f.len() == n && b.pilot.slack.len() == m;
-            // every chain and the pilot have run exactly the burn-in's sweeps
-            let moves = b.sweeps_done.checked_mul(s.moves_per_sweep(setup));
-            let chain_moves = chain_sweeps.checked_mul(s.moves_per_sweep(setup));
-            let counters_ok = moves.is_some_and(|mv| b.pilot.moves == mv)
-                && chain_moves.is_some_and(|mv| self.chains.iter().all(|c| c.moves == mv));
-            if pilot_ok {
-                let r = rows.relative_residual(&b.pilot.f, &rhs);
-                if r.is_nan() || r > 1e-6 {
-                    return Err(RunMismatch(format!(
-                        "the burn-in's pilot chain does not satisfy the constraints A f = b of this geometry (relative residual {r:.1e})"
-                    )));
-                }
-                if k > 0
-                    && crate::sample::rounding::coordinate_mismatch(&setup.polytope, &b.pilot)
-                        > 1e-6
-                {
-                    return Err(RunMismatch(
-                        "the burn-in's pilot chain is not f0 + W a for this setup's directions"
-                            .into(),
-                    ));
-                }
+            if self.burned_in || !fits_rule {
+                return Err(RunMismatch(
+                    "the burn-in in progress does not fit the geometry and settings".into(),
+                ));
             }
+            fits_setup("the burn-in's pilot chain", &b.pilot)?;
+            // every chain and the pilot have run exactly the burn-in's sweeps
+            let per_sweep = s.moves_per_sweep(setup);
+            let counters_ok = b
+                .sweeps_done
+                .checked_mul(per_sweep)
+                .is_some_and(|mv| b.pilot.moves == mv)
+                && chain_sweeps
+                    .checked_mul(per_sweep)
+                    .is_some_and(|mv| self.chains.iter().all(|c| c.moves == mv));
             if !counters_ok {
                 return Err(RunMismatch(format!(
                     "the chains' move counters do not match the {} burn-in sweeps done",
                     b.sweeps_done
                 )));
-            }
-            if self.burned_in || !pilot_ok || !fits_rule {
-                return Err(RunMismatch(
-                    "the burn-in in progress does not fit the geometry and settings".into(),
-                ));
             }
         }
         if !self.burned_in {
@@ -421,7 +415,7 @@ impl RunState {
                             for i in 0..todo {
                                 c.advance(p, &chain, k, &mut s)?;
                                 burn_in::quantities(classes, &c.f, unit, &mut x);
-                                BurnInProgress::push(w, done - start + i, len, &x);
+                                w.push(done - start + i, len, &x);
                             }
                             Ok(())
                         })

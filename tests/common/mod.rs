@@ -89,3 +89,17 @@ pub fn scratch_path(tag: &str) -> std::path::PathBuf {
     let _ = std::fs::remove_dir_all(&d);
     d
 }
+
+/// Pooled mean of the per-sample values `traces` of several chains, its standard error (sd
+/// over the square root of the bulk ESS across chains), the bulk ESS and the rank-normalised
+/// split R-hat.
+pub fn pooled_trace_stats(traces: &[&[f64]]) -> (f64, f64, f64, f64) {
+    use fne::analysis::diagnostics;
+    let x: Vec<f64> = traces.iter().flat_map(|t| t.iter().cloned()).collect();
+    let n = x.len() as f64;
+    let mean = x.iter().sum::<f64>() / n;
+    let var = x.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1.0);
+    let ess = diagnostics::ess_bulk(traces);
+    let rhat = diagnostics::rank_normalized_split_rhat(traces);
+    (mean, (var / ess).sqrt(), ess, rhat)
+}
