@@ -99,6 +99,10 @@ fn check_simplex(n: usize, samples: u64) {
         );
     }
     assert!(c.depth_ln_p <= (1e-40f64).ln(), "depth {}", c.depth_ln_p);
+    // the simplex's forces are exchangeable: the class is checked symmetric
+    let k = r.symmetry.as_ref().expect("one force stands for the class");
+    println!("symmetry check: {k:?}");
+    assert!(r.from_symmetry && k.passed && k.forces[0] != k.forces[1]);
     let (z, chi2, used) = compare(c, n, total);
     println!("exact law: max |z| = {z:.2}, correlated chi2 = {chi2:.1} over {used} bins");
     assert!(z < 5.0 && accepted(chi2, used));
@@ -120,6 +124,44 @@ fn simplex_of_ten_forces_down_to_1e_40() {
 #[test]
 fn simplex_of_hundred_forces_down_to_1e_40() {
     check_simplex(100, 6000);
+}
+
+/// One force standing for a class is checked against a second member in the free window: the
+/// bonds of one direction of a lattice pass, the contacts of a disordered packing (class
+/// 'all') fail and the summary's note says so.
+#[test]
+fn one_force_stands_for_a_class_only_where_the_class_is_symmetric() {
+    let run = |path: &str, class: &str| {
+        let packing = fne::geometry::Packing::load(std::path::Path::new(path)).unwrap();
+        let net = ForceNetwork::from_packing(&packing).unwrap();
+        let s = TailSettings {
+            class: class.into(),
+            ..settings(1e-2, 1000, 5)
+        };
+        tail(net, &s).unwrap()
+    };
+    let lattice = run("geometries/hexagonal-16x16.json", "bond0");
+    let k = lattice.symmetry.clone().expect("checked");
+    println!("hex 16x16 bond0: {k:?}");
+    assert!(k.passed, "a lattice's bond class must pass: {k:?}");
+    let jammed = run("geometries/jammed-256.json", "all");
+    let k = jammed.symmetry.clone().expect("checked");
+    println!("jammed-256 all: {k:?}");
+    assert!(
+        !k.passed,
+        "a disordered packing's contacts are not equivalent: {k:?}"
+    );
+    let s = TailSettings {
+        class: "all".into(),
+        ..settings(1e-2, 1000, 5)
+    };
+    let summary = fne::studies::tail::summary(
+        std::path::Path::new("j.json"),
+        serde_json::Value::Null,
+        &s,
+        &jammed,
+    );
+    assert!(summary.note.contains("failed"), "{}", summary.note);
 }
 
 #[test]

@@ -161,6 +161,20 @@ pub(crate) fn run(args: TailArgs) -> fne::Result<()> {
                 "several forces sampled (class not taken as symmetric)"
             }
         );
+        if let Some(k) = r.symmetry.as_ref().filter(|k| !k.passed) {
+            super::out::outln!(
+                "warning: class '{}' does not look symmetric: in the free window force {} \
+                 against force {} gives z = {:.1} (<f - class mean>), {:.1} (<f_a - f_b>), {:.1} \
+                 (<f_a^2 - f_b^2>), beyond {}; sample several forces with --forces",
+                r.class,
+                k.forces[0],
+                k.forces[1],
+                k.z_mean_vs_class,
+                k.z_mean,
+                k.z_second_moment,
+                tl::SYMMETRY_Z_LIMIT
+            );
+        }
         for c in &r.curves {
             let depth = c.depth_ln_p / std::f64::consts::LN_10;
             print!(
@@ -179,13 +193,19 @@ pub(crate) fn run(args: TailArgs) -> fne::Result<()> {
             match &c.fit {
                 Some(f) => super::out::outln!(
                     "; fit P ~ exp(-c x^alpha) over P in [{:.1e}, {:.1e}]: alpha = {:.4} ± \
-                     {:.4}, c = {:.4} ± {:.4}",
+                     {:.4}, c = {:.4} ± {:.4}, chi2/dof {:.2}{}",
                     f.p_min,
                     f.p_max,
                     f.alpha,
                     f.alpha_se,
                     f.c,
-                    f.c_se
+                    f.c_se,
+                    f.chi2_per_dof,
+                    if f.chi2_per_dof > 1.0 {
+                        format!(" (errors scaled by it: ± {:.4})", f.alpha_se_scaled)
+                    } else {
+                        String::new()
+                    }
                 ),
                 None => super::out::outln!("; no fit (too few bins in the fit range)"),
             }

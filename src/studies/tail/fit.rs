@@ -25,10 +25,15 @@ pub struct TailFit {
     pub alpha: f64,
     /// Its standard error (from the bins' covariance; not scaled by the misfit).
     pub alpha_se: f64,
+    /// `alpha_se` scaled by sqrt(max(1, chi2_per_dof)) (the usual scale factor where the
+    /// model does not describe the bins within their errors, e.g. a drifting exponent).
+    pub alpha_se_scaled: f64,
     /// The prefactor c (dimensionless: x is f/<f>).
     pub c: f64,
     /// Its standard error.
     pub c_se: f64,
+    /// `c_se` scaled by sqrt(max(1, chi2_per_dof)).
+    pub c_se_scaled: f64,
     /// chi^2 of the fit per degree of freedom (bins - 2); well above 1 means the exponent
     /// drifts over the range (or the errors are too small).
     pub chi2_per_dof: f64,
@@ -94,6 +99,9 @@ pub fn fit_tail(curve: &TailCurve, p_max: f64, p_min: Option<f64>) -> Result<Tai
     let chi2 = (r.transpose() * chol.solve(&r))[(0, 0)];
     let (ln_c, alpha) = (beta[0], beta[1]);
     let c = ln_c.exp();
+    let chi2_per_dof = if n > 2 { chi2 / (n - 2) as f64 } else { 0.0 };
+    let scale = chi2_per_dof.max(1.0).sqrt();
+    let (alpha_se, c_se) = (inv[(1, 1)].sqrt(), c * inv[(0, 0)].sqrt());
     Ok(TailFit {
         p_max,
         p_min: p_min.unwrap_or_else(|| (0..n).map(|k| b(k).ln_p).fold(0.0, f64::min).exp()),
@@ -101,9 +109,11 @@ pub fn fit_tail(curve: &TailCurve, p_max: f64, p_min: Option<f64>) -> Result<Tai
         x_max: (0..n).map(|k| b(k).x).fold(0.0, f64::max),
         bins: n,
         alpha,
-        alpha_se: inv[(1, 1)].sqrt(),
+        alpha_se,
+        alpha_se_scaled: alpha_se * scale,
         c,
-        c_se: c * inv[(0, 0)].sqrt(),
-        chi2_per_dof: if n > 2 { chi2 / (n - 2) as f64 } else { 0.0 },
+        c_se,
+        c_se_scaled: c_se * scale,
+        chi2_per_dof,
     })
 }

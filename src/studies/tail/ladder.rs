@@ -3,6 +3,7 @@
 
 use super::curve::{stitch, TailCurve};
 use super::fit::fit_tail;
+use super::symmetry::{self, SymmetryCheck};
 use super::{TailSettings, END_POINT_TOLERANCE};
 use crate::constraints::{ForceNetwork, Inequality};
 use crate::error::{FneError, Result};
@@ -56,6 +57,8 @@ pub(super) struct Ladder {
     pub class_mean: f64,
     /// The windows, lowest first.
     pub windows: Vec<TailWindow>,
+    /// The symmetry check of the free window (a class sampled through one force only).
+    pub symmetry: Option<SymmetryCheck>,
     /// Their chains' recorded values (observable 0: the force).
     pub chains: Vec<Vec<ChainValues>>,
     /// The density fell below `down_to` in the last window.
@@ -74,6 +77,9 @@ pub struct TailResult {
     /// Whether one force stands for the class (the class is taken as symmetric: every force
     /// of it has the same density).
     pub from_symmetry: bool,
+    /// Where one force stands for a class of several: whether the class looked symmetric in
+    /// the free window ([`SymmetryCheck`]).
+    pub symmetry: Option<SymmetryCheck>,
     /// The class mean force <f> (force units), from the free polytope's samples (window 0
     /// of the first ladder); x = f/<f> in the curves.
     pub mean_force: f64,
@@ -121,10 +127,13 @@ pub fn tail(net: ForceNetwork, s: &TailSettings) -> Result<TailResult> {
     let setup = run::prepare(net, &sample)?;
     let inv = 1.0 / members.len() as f64;
     let class_obs: Vec<(usize, f64)> = members.iter().map(|&i| (i, inv)).collect();
+    // one force for a class of several: a second member, half the class away, is compared
+    let second = (m == 1 && members.len() > 1).then(|| members[members.len() / 2]);
     let mut ladders = Vec::with_capacity(m);
     for (l, &force) in picked.iter().enumerate() {
-        ladders.push(ladder(&setup, force, &class_obs, s, l)?);
+        ladders.push(ladder(&setup, force, &class_obs, second, s, l)?);
     }
+    let symmetry = ladders[0].symmetry.clone();
     let mean_force = ladders[0].class_mean;
     let curves = ladders
         .iter()
@@ -138,6 +147,7 @@ pub fn tail(net: ForceNetwork, s: &TailSettings) -> Result<TailResult> {
         class: s.class.clone(),
         class_size: members.len(),
         from_symmetry: m == 1,
+        symmetry,
         mean_force,
         curves,
         seconds: t0.elapsed().as_secs_f64(),
@@ -242,6 +252,7 @@ fn ladder(
     setup: &Setup,
     force: usize,
     class_obs: &[(usize, f64)],
+    second: Option<usize>,
     s: &TailSettings,
     l: usize,
 ) -> Result<Ladder> {
@@ -261,11 +272,16 @@ fn ladder(
     let seed = s.sample.seed ^ TAIL_STREAM_SALT ^ (l as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15);
     let k_moves = s.sample.moves_per_sweep(setup);
     let obs = vec![(force, 1.0)];
+    let obs_second = second.map(|b| vec![(b, 1.0)]);
+    let mut observables: Vec<&[(usize, f64)]> = vec![&obs, class_obs];
+    if let Some(o) = &obs_second {
+        observables.push(o);
+    }
     let ch0 = sample_values(
         &setup.polytope,
         &setup.chain,
         k_moves,
-        &[&obs, class_obs],
+        &observables,
         &s.sample,
         (seed, 0),
         None,
@@ -273,6 +289,8 @@ fn ladder(
     )?;
     let n0: usize = ch0.iter().map(|c| c.values[1].len()).sum();
     let class_mean = ch0.iter().flat_map(|c| c.values[1].iter()).sum::<f64>() / n0 as f64;
+    let sym_check =
+        second.map(|b| symmetry::check(&ch0, [force, b], class_mean, s.sample.n_batches));
     let v0 = sorted_values(&ch0);
     let mut windows = vec![TailWindow {
         lo: 0.0,
@@ -381,6 +399,7 @@ fn ladder(
         f_max,
         class_mean,
         windows,
+        symmetry: sym_check,
         chains,
         reached,
         end_point,

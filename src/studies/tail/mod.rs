@@ -22,7 +22,9 @@
 //! linear combination with batch-means variance (windows are independent).
 //!
 //! For a class whose forces are equivalent by symmetry (lattices), P of one force is the class
-//! density. For other classes (disordered packings), `forces` > 1 samples several forces of
+//! density. That is checked, not assumed: in the free window the sampled force and a second
+//! member must agree in their first two moments, and the sampled force with the class mean
+//! ([`SymmetryCheck`], |z| <= [`SYMMETRY_Z_LIMIT`]); the summary records the check. For other classes (disordered packings), `forces` > 1 samples several forces of
 //! the class (spread evenly over its members), each with its own ladder of windows; the
 //! summary says which, and reports the fit for each force.
 //!
@@ -36,6 +38,7 @@ mod curve;
 mod fit;
 mod ladder;
 mod output;
+mod symmetry;
 
 pub use curve::{TailBin, TailCurve};
 pub use fit::{fit_tail, TailFit};
@@ -43,6 +46,7 @@ pub use ladder::{direct_ln_p, tail, TailResult, TailWindow};
 pub use output::{
     read_tail_csv, read_tail_fits, summary, tail_csv, write_tail_outputs, TailFitLine, TailSummary,
 };
+pub use symmetry::{SymmetryCheck, SYMMETRY_Z_LIMIT};
 
 use crate::error::{FneError, Result};
 use crate::run::BurnInRule;

@@ -83,6 +83,8 @@ pub struct TailSummary<'a> {
     pub class_size: usize,
     /// One force sampled for a class taken as symmetric (else several, each its own curve).
     pub from_symmetry: bool,
+    /// The check that the class is symmetric where one force stands for it (null otherwise).
+    pub symmetry_check: Option<&'a super::SymmetryCheck>,
     /// How the class density follows from the sampled forces, in words.
     pub note: String,
     /// The class mean force <f> (force units).
@@ -91,6 +93,8 @@ pub struct TailSummary<'a> {
     pub alpha: Option<f64>,
     /// Standard error of that mean (the fits' errors, or their spread over forces if larger).
     pub alpha_se: Option<f64>,
+    /// The same from the fits' scaled errors ([`TailFit::alpha_se_scaled`]).
+    pub alpha_se_scaled: Option<f64>,
     /// Mean c over the forces' fits.
     pub c: Option<f64>,
     /// The settings, seeds included.
@@ -107,23 +111,43 @@ pub fn summary<'a>(
 ) -> TailSummary<'a> {
     let fits: Vec<&TailFit> = r.curves.iter().filter_map(|c| c.fit.as_ref()).collect();
     let m = fits.len() as f64;
-    let (alpha, alpha_se, c) = if fits.is_empty() {
-        (None, None, None)
+    let (alpha, alpha_se, alpha_se_scaled, c) = if fits.is_empty() {
+        (None, None, None, None)
     } else {
         let a = fits.iter().map(|f| f.alpha).sum::<f64>() / m;
         let stat = (fits.iter().map(|f| f.alpha_se.powi(2)).sum::<f64>()).sqrt() / m;
+        let scaled = (fits.iter().map(|f| f.alpha_se_scaled.powi(2)).sum::<f64>()).sqrt() / m;
         let spread = if fits.len() > 1 {
             (fits.iter().map(|f| (f.alpha - a).powi(2)).sum::<f64>() / (m - 1.0) / m).sqrt()
         } else {
             0.0
         };
         let c = fits.iter().map(|f| f.c).sum::<f64>() / m;
-        (Some(a), Some(stat.max(spread)), Some(c))
+        (
+            Some(a),
+            Some(stat.max(spread)),
+            Some(scaled.max(spread)),
+            Some(c),
+        )
     };
     let note = if r.from_symmetry {
+        let check = match &r.symmetry {
+            Some(k) if k.passed => format!(
+                "; checked in the free window against force {} (|z| <= {})",
+                k.forces[1],
+                super::SYMMETRY_Z_LIMIT
+            ),
+            Some(k) => format!(
+                "; BUT the check in the free window failed (force {} against {}: z = {:.1}, \
+                 {:.1}, {:.1} for <f - class mean>, <f_a - f_b>, <f_a^2 - f_b^2>): the class \
+                 is not symmetric, sample several forces (--forces)",
+                k.forces[0], k.forces[1], k.z_mean_vs_class, k.z_mean, k.z_second_moment
+            ),
+            None => String::new(),
+        };
         format!(
             "one force (index {}) of the {} forces of class '{}': the class is taken as \
-             symmetric, so its density is that force's",
+             symmetric, so its density is that force's{check}",
             r.curves[0].force, r.class_size, r.class
         )
     } else {
@@ -141,10 +165,12 @@ pub fn summary<'a>(
         class: &r.class,
         class_size: r.class_size,
         from_symmetry: r.from_symmetry,
+        symmetry_check: r.symmetry.as_ref(),
         note,
         mean_force: r.mean_force,
         alpha,
         alpha_se,
+        alpha_se_scaled,
         c,
         settings: s,
         forces: r
