@@ -295,6 +295,34 @@ fn ensembles_are_reproducible_and_equal_their_members_run_alone() {
     assert!((a.summary.phi_mean_deg.mean - mean).abs() < 1e-12);
 }
 
+/// A diluted lattice past the threshold where repulsive networks carry the pressure has no
+/// yield surface: alone it is an error (no repulsive network), in an ensemble it is listed
+/// as excluded with that reason and the other packings make the statistics.
+#[test]
+fn ensemble_excludes_packings_that_carry_no_pressure() {
+    let angles = AngleRange::parse("0:180:5").unwrap().angles();
+    let spec = EnsembleSpec::parse("diluted --n 16 --dilution 0.2 --seed 3..4").unwrap();
+    let set = YieldSettings::default();
+    let (_, floppy) = spec.packing(1).unwrap();
+    let need = Need::Angles {
+        angles: angles.clone(),
+        shear: SectionShear::Zero,
+    };
+    let alone = yield_surface(&floppy, &need, &set);
+    assert!(
+        matches!(alone, Err(fne::error::FneError::Infeasible(_))),
+        "seed 4 must carry no pressure: {alone:?}"
+    );
+    let e = ensemble_yield(&spec, &angles, &set, |_, _| {}).unwrap();
+    assert_eq!(e.summary.k, 1);
+    assert_eq!(e.summary.excluded.len(), 1, "{:?}", e.summary.excluded);
+    let why = &e.summary.excluded[0];
+    assert!(
+        why.contains("seed 4") && why.contains("no repulsive force network"),
+        "{why}"
+    );
+}
+
 fn tempdir(name: &str) -> std::path::PathBuf {
     let d = std::env::temp_dir().join(format!("fne-yield-{name}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);

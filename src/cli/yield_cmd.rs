@@ -114,7 +114,7 @@ pub(crate) fn run(args: YieldArgs) -> fne::Result<()> {
         })?;
         let s = &e.summary;
         say!(
-            "ensemble of {} ({} excluded: no repulsive network at isotropic stress, or the generator failed): phi mean over theta {:.4} +- {:.4} deg (std {:.4}), min {:.4} +- {:.4}, max {:.4} +- {:.4}; surface anisotropy {:.4} +- {:.4}; {:.2} s",
+            "ensemble of {} ({} excluded: no repulsive network at isotropic stress or at any stress, or the generator failed): phi mean over theta {:.4} +- {:.4} deg (std {:.4}), min {:.4} +- {:.4}, max {:.4} +- {:.4}; surface anisotropy {:.4} +- {:.4}; {:.2} s",
             s.k,
             s.excluded.len(),
             s.phi_mean_deg.mean,

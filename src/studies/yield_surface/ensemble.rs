@@ -297,8 +297,9 @@ fn correlation(a: &[f64], b: &[f64]) -> f64 {
 /// The yield surface (zero shear in the loading axes) of each packing of `spec` at the
 /// angles `angles` (degrees), and their mean and spread. `progress(k, member)` is called
 /// after each packing that enters the statistics; a packing whose isotropic load is not
-/// strictly inside its surface has no friction angle and is listed in
-/// [`EnsembleSummary::excluded`]. Errors: an empty ensemble (or all excluded), and every
+/// strictly inside its surface has no friction angle, and one that carries no pressure at
+/// all ([`FneError::Infeasible`]) has no surface: both are listed in
+/// [`EnsembleSummary::excluded`] (with the reason for the latter). Errors: an empty ensemble (or all excluded), and every
 /// error of [`yield_surface`] naming the packing.
 pub fn ensemble_yield(
     spec: &EnsembleSpec,
@@ -328,7 +329,16 @@ pub fn ensemble_yield(
             angles: angles.to_vec(),
             shear: SectionShear::Zero,
         };
-        let s = yield_surface(&p, &need, settings).map_err(ctx)?;
+        let s = match yield_surface(&p, &need, settings) {
+            Ok(s) => s,
+            // No repulsive network carries even the pressure (e.g. a diluted lattice past
+            // the repulsive rigidity threshold): the packing has no yield surface at all.
+            Err(e @ FneError::Infeasible(_)) => {
+                excluded.push(format!("{label}: {e}"));
+                continue;
+            }
+            Err(e) => return Err(ctx(e)),
+        };
         let rows = s.rows(angles, SectionShear::Zero);
         let (pp, pm) = phi_stats(&rows);
         let (Some(pp), Some(pm), Some(ex)) = (pp, pm, s.extremes.as_ref()) else {
