@@ -50,11 +50,15 @@ pub(crate) enum Scene {
         #[arg(long)]
         out: PathBuf,
     },
-    /// Disordered jammed soft-disk packing in a periodic box (FIRE quench, rattlers removed).
+    /// Disordered jammed soft-disk (--dim 3: soft-sphere) packing in a periodic box (FIRE
+    /// quench, rattlers removed).
     Jammed {
-        /// Number of disks (at least 16).
+        /// Number of disks or spheres (at least 16).
         #[arg(long)]
         n: usize,
+        /// Dimension: 2 (disks, square box) or 3 (spheres, cubic box, six stress rows).
+        #[arg(long, default_value_t = fne::geometry::generate::jammed::DEFAULT_DIM)]
+        dim: usize,
         /// Radius law: bidisperse (50:50, ratio 1.4), bidisperse:RATIO, uniform:P or
         /// lognormal:P (P = std/mean of the radii).
         #[arg(long, default_value = "bidisperse")]
@@ -68,8 +72,9 @@ pub(crate) enum Scene {
         dphi: Option<f64>,
         #[arg(long, default_value_t = 1)]
         seed: u64,
-        /// Stress target (pressure 1): measured (the soft forces' anisotropy and shear),
-        /// pressure (one row), isotropic (anisotropy 0, shear 0; may be infeasible).
+        /// Stress target (pressure 1): measured (the soft forces' anisotropy and shear; 3D
+        /// their full tensor), pressure (one row), isotropic (anisotropy 0, shear 0; 3D the
+        /// tensor [1,1,1,0,0,0]; may be infeasible).
         #[arg(long, value_enum, default_value = "measured")]
         stress: fne::geometry::generate::jammed::StressChoice,
         /// Also write the soft forces (contact,force; scaled to pressure 1) as CSV.
@@ -118,6 +123,7 @@ fn generate(scene: Scene, quiet: bool) -> fne::Result<()> {
     let (file, out) = match scene {
         Scene::Jammed {
             n,
+            dim,
             radii,
             phi,
             dphi,
@@ -128,6 +134,7 @@ fn generate(scene: Scene, quiet: bool) -> fne::Result<()> {
         } => {
             let t0 = Instant::now();
             let mut s = fne::geometry::generate::jammed::JammedSettings::new(n);
+            s.dim = dim;
             s.radii = fne::geometry::generate::jammed::RadiusLaw::parse(&radii)?;
             s.density = match (phi, dphi) {
                 (Some(p), _) => fne::geometry::generate::jammed::Density::Phi(p),
@@ -197,6 +204,26 @@ fn generate(scene: Scene, quiet: bool) -> fne::Result<()> {
             .phi_jamming
             .map(|p| format!(" (phi_J {p:.5})"))
             .unwrap_or_default();
+        if r.dim == 3 {
+            let t: Vec<String> = r.stress_tensor.iter().map(|x| format!("{x:.3e}")).collect();
+            note!(
+                "jammed (3D): N {}, phi {:.5}{pj}, rattlers {}, contacts {}, z {:.4}, z - 6(1 - 1/N') {:.4}, E/N {:.3e}, p {:.3e}, stress/p [xx,yy,zz,xy,xz,yz] [{}], residual {:.1e}, max overlap {:.2e}, {} FIRE steps in {} minimisations, {:.2} s",
+                r.n,
+                r.phi,
+                r.rattlers,
+                r.contacts,
+                r.z,
+                r.excess_z,
+                r.energy_per_disk,
+                r.soft_pressure,
+                t.join(", "),
+                r.residual,
+                r.max_overlap,
+                r.fire_steps,
+                r.minimisations,
+                secs
+            );
+        } else {
         note!(
             "jammed: N {}, phi {:.5}{pj}, rattlers {}, contacts {}, z {:.4}, z - 4(1 - 1/N') {:.4}, E/N {:.3e}, p {:.3e}, anisotropy {:.2e}, shear/p {:.2e}, residual {:.1e}, max overlap {:.2e}, {} FIRE steps in {} minimisations, {:.2} s",
             r.n,
@@ -215,6 +242,7 @@ fn generate(scene: Scene, quiet: bool) -> fne::Result<()> {
             r.minimisations,
             secs
         );
+        }
     }
     note!(
         "wrote {} ({} particles)",

@@ -4,29 +4,37 @@
 
 use super::radii::BASE_RADIUS;
 use super::settings::{JammedSettings, StressChoice};
-use super::soft::SoftDisks;
+use super::soft::{box_volume, norm2, SoftDisks};
 use crate::error::{FneError, Result};
 use crate::geometry::{
     min_image_shift, ContactSpec, PackingFile, ParticleSpec, TargetSpec, FORMAT_NAME,
     FORMAT_VERSION,
 };
 
-/// Disks with fewer contacts than this are rattlers (2D: d + 1).
+/// Disks with fewer contacts than this are rattlers (2D: d + 1; see [`min_contacts`]).
 pub const MIN_CONTACTS: usize = 3;
+
+/// Particles with fewer contacts than this are rattlers in dimension `dim`: d + 1 (3 for
+/// disks, 4 for spheres).
+pub const fn min_contacts(dim: usize) -> usize {
+    dim + 1
+}
 
 /// Statistics of a generated packing (lengths in small diameters, forces in the soft
 /// potential's unit `ε/σ` before rescaling to the target).
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct JammedReport {
-    /// Number of disks N (rattlers included).
+    /// Dimension (2: disks, 3: spheres).
+    pub dim: usize,
+    /// Number of disks (spheres) N (rattlers included).
     pub n: usize,
     /// Final packing fraction.
     pub phi: f64,
     /// Jamming point found by the protocol (None for a fixed φ).
     pub phi_jamming: Option<f64>,
-    /// Side of the square box, in small diameters.
+    /// Side of the square (cubic) box, in small diameters.
     pub box_length: f64,
-    /// Disks removed as rattlers (fewer than 3 contacts, iteratively).
+    /// Particles removed as rattlers (fewer than d + 1 contacts, iteratively).
     pub rattlers: usize,
     /// Contacts between non-rattlers (the forces of the file).
     pub contacts: usize,
@@ -36,12 +44,15 @@ pub struct JammedReport {
     pub excess_z: f64,
     /// Soft-potential energy per disk at the minimum, in units of ε.
     pub energy_per_disk: f64,
-    /// Soft-potential pressure p = Σ f d / (2 V) (the file's forces are the soft forces / p).
+    /// Soft-potential pressure p = Σ f d / (dim V) (the file's forces are the soft forces / p).
     pub soft_pressure: f64,
     /// Anisotropy (σxx − σyy)/(σxx + σyy) of the soft forces, dimensionless.
     pub anisotropy: f64,
     /// Shear σxy / p of the soft forces, dimensionless.
     pub shear: f64,
+    /// Stress tensor of the soft forces / p: 2D `[xx, yy, xy]`, 3D `[xx, yy, zz, xy, xz, yz]`
+    /// (trace d; the 3D `measured` target).
+    pub stress_tensor: Vec<f64>,
     /// Largest net force on a non-rattler (rattler contacts dropped) / mean contact force.
     pub residual: f64,
     /// Largest overlap 1 − d/σ among the contacts.
@@ -87,30 +98,34 @@ pub(super) struct Minimised {
 }
 
 /// An overlapping pair, with the loader's geometry (delta = x_j + shift L − x_i).
-struct Overlap {
+struct Overlap<const D: usize> {
     i: usize,
     j: usize,
     shift: Vec<i64>,
-    delta: [f64; 2],
+    delta: [f64; D],
     dist: f64,
     /// Harmonic force (1/σ)(1 − d/σ).
     force: f64,
 }
 
 /// Contacts, rattlers, soft forces and the packing file of a minimised state.
-pub(super) fn build(
+pub(super) fn build<const D: usize>(
     s: &JammedSettings,
-    mut sys: SoftDisks,
+    mut sys: SoftDisks<D>,
     how: Minimised,
 ) -> Result<JammedPacking> {
     let n = sys.n();
     sys.rebuild(); // wraps the positions into [0, L)
     let l = sys.l;
-    let lbox = [l, l];
-    let pos: Vec<[f64; 2]> = sys.x.chunks_exact(2).map(|v| [v[0], v[1]]).collect();
+    let lbox = [l; D];
+    let pos: Vec<[f64; D]> = sys
+        .x
+        .chunks_exact(D)
+        .map(|v| std::array::from_fn(|a| v[a]))
+        .collect();
     let pairs = overlaps(&sys, &pos);
-    let (alive, n_rattlers) = without_rattlers(n, &pairs);
-    let kept: Vec<&Overlap> = pairs
+    let (alive, n_rattlers) = without_rattlers(n, &pairs, min_contacts(D));
+    let kept: Vec<&Overlap<D>> = pairs
         .iter()
         .zip(&alive)
         .filter(|(_, &a)| a)
@@ -118,7 +133,7 @@ pub(super) fn build(
         .collect();
     let n_live = n - n_rattlers;
     let nc = kept.len();
-    check_freedom(s, n_live, nc)?;
+    check_freedom::<D>(s, n_live, nc)?;
     let soft = SoftStress::of(&kept, &sys.r, l);
     let bidisperse = s.radii.is_bidisperse();
     let contacts = kept
@@ -140,6 +155,7 @@ pub(super) fn build(
         })
         .collect();
     let report = JammedReport {
+        dim: D,
         n,
         phi: sys.phi(),
         phi_jamming: how.phi_jamming,
@@ -147,11 +163,13 @@ pub(super) fn build(
         rattlers: n_rattlers,
         contacts: nc,
         z: 2.0 * nc as f64 / n_live as f64,
-        excess_z: 2.0 * nc as f64 / n_live as f64 - 4.0 * (1.0 - 1.0 / n_live as f64),
+        excess_z: 2.0 * nc as f64 / n_live as f64
+            - (2 * D) as f64 * (1.0 - 1.0 / n_live as f64),
         energy_per_disk: how.energy_per_disk,
         soft_pressure: soft.pressure,
         anisotropy: soft.anisotropy,
         shear: soft.shear,
+        stress_tensor: soft.tensor.clone(),
         residual: soft.residual,
         max_overlap: soft.max_overlap,
         fire_steps: how.fire_steps,
@@ -161,18 +179,19 @@ pub(super) fn build(
         format: FORMAT_NAME.to_string(),
         version: FORMAT_VERSION,
         name: format!(
-            "jammed-{n}-{}-s{}",
+            "jammed{}-{n}-{}-s{}",
+            if D == 2 { "" } else { "3d" },
             s.radii.to_string().replace(':', ""),
             s.seed
         ),
-        dimension: 2,
+        dimension: D,
         periodic_box: Some(lbox.to_vec()),
         contact_tolerance: Some(contact_tolerance(soft.max_overlap)),
         particles,
         contacts,
         detect_contacts: None,
         walls: Vec::new(),
-        target: target(s.stress, soft.anisotropy, soft.shear),
+        target: target(s.stress, &soft),
     };
     Ok(JammedPacking {
         file,
@@ -182,18 +201,16 @@ pub(super) fn build(
 }
 
 /// The overlapping neighbour pairs of `sys` (centres `pos`, wrapped), sorted by `(i, j)`.
-fn overlaps(sys: &SoftDisks, pos: &[[f64; 2]]) -> Vec<Overlap> {
+fn overlaps<const D: usize>(sys: &SoftDisks<D>, pos: &[[f64; D]]) -> Vec<Overlap<D>> {
     let l = sys.l;
-    let lbox = [l, l];
-    let mut pairs: Vec<Overlap> = Vec::new();
+    let lbox = [l; D];
+    let mut pairs: Vec<Overlap<D>> = Vec::new();
     for p in &sys.pairs {
         let (i, j, sigma) = (p.i as usize, p.j as usize, p.sigma);
         let shift = min_image_shift(&pos[i], &pos[j], &lbox);
-        let delta = [
-            pos[j][0] - pos[i][0] + shift[0] as f64 * l,
-            pos[j][1] - pos[i][1] + shift[1] as f64 * l,
-        ];
-        let dist = (delta[0] * delta[0] + delta[1] * delta[1]).sqrt();
+        let delta: [f64; D] =
+            std::array::from_fn(|a| pos[j][a] - pos[i][a] + shift[a] as f64 * l);
+        let dist = norm2::<D>(&delta).sqrt();
         if dist < sigma {
             pairs.push(Overlap {
                 i,
@@ -209,9 +226,13 @@ fn overlaps(sys: &SoftDisks, pos: &[[f64; 2]]) -> Vec<Overlap> {
     pairs
 }
 
-/// Removes rattlers (fewer than [`MIN_CONTACTS`] contacts) until none is left: whether each
-/// pair survives, and the number of rattlers.
-fn without_rattlers(n: usize, pairs: &[Overlap]) -> (Vec<bool>, usize) {
+/// Removes rattlers (fewer than `min` contacts, [`min_contacts`]) until none is left: whether
+/// each pair survives, and the number of rattlers.
+fn without_rattlers<const D: usize>(
+    n: usize,
+    pairs: &[Overlap<D>],
+    min: usize,
+) -> (Vec<bool>, usize) {
     let mut alive = vec![true; pairs.len()];
     let mut count = vec![0usize; n];
     for p in pairs {
@@ -222,7 +243,7 @@ fn without_rattlers(n: usize, pairs: &[Overlap]) -> (Vec<bool>, usize) {
     loop {
         let mut changed = false;
         for k in 0..n {
-            if !rattler[k] && count[k] < MIN_CONTACTS {
+            if !rattler[k] && count[k] < min {
                 rattler[k] = true;
                 changed = true;
             }
@@ -241,15 +262,15 @@ fn without_rattlers(n: usize, pairs: &[Overlap]) -> (Vec<bool>, usize) {
     (alive, rattler.iter().filter(|&&r| r).count())
 }
 
-/// The ensemble must have positive dimension: N_c > 2N' − 2 + stress rows.
-fn check_freedom(s: &JammedSettings, n_live: usize, nc: usize) -> Result<()> {
-    let stress_rows = s.stress.n_rows();
-    if n_live < 3 || nc + 2 <= 2 * n_live + stress_rows {
+/// The ensemble must have positive dimension: N_c > d N' − d + stress rows.
+fn check_freedom<const D: usize>(s: &JammedSettings, n_live: usize, nc: usize) -> Result<()> {
+    let stress_rows = s.stress.n_rows(D);
+    if n_live < D + 1 || nc + D <= D * n_live + stress_rows {
         return Err(FneError::setting(
             s.density.setting_name(),
             format!(
                 "the jammed network has {nc} contacts among {n_live} non-rattlers: no force-network freedom beyond the isostatic count (needs more than {}); raise --phi or --dphi",
-                2 * n_live - 2 + stress_rows
+                (D * n_live).saturating_sub(D) + stress_rows
             ),
         ));
     }
@@ -258,65 +279,89 @@ fn check_freedom(s: &JammedSettings, n_live: usize, nc: usize) -> Result<()> {
 
 /// Stress, balance residual and overlaps of the kept soft forces.
 struct SoftStress {
-    /// p = (σxx + σyy)/2.
+    /// p = trace(σ)/d.
     pressure: f64,
     /// (σxx − σyy)/(σxx + σyy).
     anisotropy: f64,
     /// σxy / p.
     shear: f64,
-    /// Largest net force on a disk / mean contact force.
+    /// σ / p: 2D `[xx, yy, xy]`, 3D `[xx, yy, zz, xy, xz, yz]`.
+    tensor: Vec<f64>,
+    /// Largest net force on a particle / mean contact force.
     residual: f64,
     /// Largest overlap 1 − d/σ.
     max_overlap: f64,
 }
 
+/// The independent stress components (a, b) in the file's order: 2D xx, yy, xy; 3D xx, yy,
+/// zz, xy, xz, yz.
+fn components(dim: usize) -> &'static [(usize, usize)] {
+    if dim == 2 {
+        &[(0, 0), (1, 1), (0, 1)]
+    } else {
+        &[(0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2)]
+    }
+}
+
 impl SoftStress {
-    /// Of the contacts `kept` between disks of radii `r` in a box of side `l`.
-    fn of(kept: &[&Overlap], r: &[f64], l: f64) -> SoftStress {
+    /// Of the contacts `kept` between particles of radii `r` in a box of side `l`.
+    fn of<const D: usize>(kept: &[&Overlap<D>], r: &[f64], l: f64) -> SoftStress {
         let n = r.len();
-        let mut net = vec![[0.0f64; 2]; n];
-        let (mut sxx, mut syy, mut sxy) = (0.0, 0.0, 0.0);
+        let comps = components(D);
+        let mut net = vec![[0.0f64; D]; n];
+        let mut sigma = vec![0.0f64; comps.len()];
         let mut fsum = 0.0;
         let mut max_overlap: f64 = 0.0;
         for p in kept {
-            let u = [p.delta[0] / p.dist, p.delta[1] / p.dist];
-            for a in 0..2 {
+            let u: [f64; D] = std::array::from_fn(|a| p.delta[a] / p.dist);
+            for a in 0..D {
                 net[p.j][a] += p.force * u[a];
                 net[p.i][a] -= p.force * u[a];
             }
-            sxx += p.force * p.dist * u[0] * u[0];
-            syy += p.force * p.dist * u[1] * u[1];
-            sxy += p.force * p.dist * u[0] * u[1];
+            for (s, &(a, b)) in sigma.iter_mut().zip(comps) {
+                *s += p.force * p.dist * u[a] * u[b];
+            }
             fsum += p.force;
             max_overlap = max_overlap.max(1.0 - p.dist / (r[p.i] + r[p.j]));
         }
-        let v = l * l;
-        let (sxx, syy, sxy) = (sxx / v, syy / v, sxy / v);
-        let pressure = 0.5 * (sxx + syy);
+        let v = box_volume::<D>(l);
+        for s in &mut sigma {
+            *s /= v;
+        }
+        let (sxx, syy) = (sigma[0], sigma[1]);
+        let sxy = sigma[D];
+        let pressure = if D == 2 {
+            0.5 * (sxx + syy)
+        } else {
+            (sxx + syy + sigma[2]) / 3.0
+        };
         let fmean = fsum / kept.len() as f64;
         let residual = net
             .iter()
-            .map(|a| (a[0] * a[0] + a[1] * a[1]).sqrt())
+            .map(|a| norm2::<D>(a).sqrt())
             .fold(0.0, f64::max)
             / fmean;
         SoftStress {
             pressure,
             anisotropy: (sxx - syy) / (sxx + syy),
             shear: sxy / pressure,
+            tensor: sigma.iter().map(|s| s / pressure).collect(),
             residual,
             max_overlap,
         }
     }
 }
 
-/// The file's target (pressure 1, see [`StressChoice`]) given the soft forces' anisotropy
-/// and shear.
-fn target(choice: StressChoice, anisotropy: f64, shear: f64) -> TargetSpec {
+/// The file's target (pressure 1, see [`StressChoice`]) given the soft forces' stress; 2D
+/// with pressure, anisotropy and shear, 3D with the tensor.
+fn target(choice: StressChoice, soft: &SoftStress) -> TargetSpec {
+    let three_d = soft.tensor.len() == 6;
     match choice {
+        StressChoice::Measured if three_d => tensor_target(soft.tensor.clone()),
         StressChoice::Measured => TargetSpec::Stress {
             pressure: Some(1.0),
-            anisotropy: Some(anisotropy),
-            shear: Some(shear),
+            anisotropy: Some(soft.anisotropy),
+            shear: Some(soft.shear),
             angle_deg: Some(0.0),
             tensor: None,
             volume: None,
@@ -329,7 +374,20 @@ fn target(choice: StressChoice, anisotropy: f64, shear: f64) -> TargetSpec {
             tensor: None,
             volume: None,
         },
+        StressChoice::Isotropic if three_d => tensor_target(vec![1.0, 1.0, 1.0, 0.0, 0.0, 0.0]),
         StressChoice::Isotropic => TargetSpec::isotropic(1.0),
+    }
+}
+
+/// A 3D six-row target `[xx, yy, zz, xy, xz, yz]` (as `fne generate fcc --six-rows` writes).
+fn tensor_target(t: Vec<f64>) -> TargetSpec {
+    TargetSpec::Stress {
+        pressure: None,
+        anisotropy: None,
+        shear: None,
+        angle_deg: None,
+        tensor: Some(t),
+        volume: None,
     }
 }
 

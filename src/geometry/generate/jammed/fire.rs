@@ -1,5 +1,5 @@
 //! The FIRE quench (Bitzek et al., PRL 97, 170201, 2006) with the semi-implicit Euler
-//! integrator and half-step correction of FIRE 2.0 (Guénolé et al. 2020); mass 1 per disk.
+//! integrator and half-step correction of FIRE 2.0 (Guénolé et al. 2020); mass 1 per particle.
 
 use super::soft::{Eval, SoftDisks};
 use crate::error::{FneError, Result};
@@ -15,7 +15,7 @@ pub(super) struct Stop {
 }
 
 /// FIRE 2.0 (semi-implicit Euler, half-step back on uphill motion); returns (steps, Eval).
-pub(super) fn fire(sys: &mut SoftDisks, stop: &Stop) -> Result<(usize, Eval)> {
+pub(super) fn fire<const D: usize>(sys: &mut SoftDisks<D>, stop: &Stop) -> Result<(usize, Eval)> {
     let n = sys.n();
     let rmin = sys.r.iter().cloned().fold(f64::INFINITY, f64::min);
     let dt0 = 0.1 * rmin;
@@ -23,8 +23,8 @@ pub(super) fn fire(sys: &mut SoftDisks, stop: &Stop) -> Result<(usize, Eval)> {
     let (n_delay, f_inc, f_dec, alpha0, f_alpha) = (20usize, 1.1, 0.5, 0.25, 0.99);
     // Rounding floor of the net force: dx has an error of a few ulp(L), the stiffness is 1/σ².
     let floor = 16.0 * f64::EPSILON * sys.l / (4.0 * rmin * rmin);
-    let mut v = vec![0.0; 2 * n];
-    let mut f = vec![0.0; 2 * n];
+    let mut v = vec![0.0; D * n];
+    let mut f = vec![0.0; D * n];
     let (mut dt, mut alpha, mut n_pos) = (dt0, alpha0, 0usize);
     let mut ev = sys.eval(&mut f);
     for step in 0..stop.max_steps {

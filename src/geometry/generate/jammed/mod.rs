@@ -1,4 +1,5 @@
-//! Disordered jammed packings of frictionless soft disks in a periodic square box.
+//! Disordered jammed packings of frictionless soft disks in a periodic square box, or of
+//! soft spheres in a periodic cubic box ([`JammedSettings::dim`] = 3).
 //!
 //! Method (the standard "point J" protocol, O'Hern et al., PRE 68, 011306, 2003):
 //! - `N` disks with radii from a [`RadiusLaw`] (mean or small radius 0.5, so the small
@@ -16,14 +17,20 @@
 //!   at net forces ≤ 1e-3 × the mean contact force (enough to classify the energy), the final
 //!   one at [`JammedSettings::force_tol`].
 //!
-//! Contacts are the overlapping pairs of the final minimum; rattlers (disks with fewer than 3
-//! contacts) are removed iteratively and keep their place in the file without contacts. The
+//! 3D is the same protocol with spheres: sphere volumes for φ, the search starting at
+//! φ = 0.60 (bidisperse spheres jam near 0.64), rattlers below d + 1 = 4 contacts, the
+//! isostatic count dN' = 3N' contacts; the code is generic over the dimension and the 2D
+//! arithmetic is unchanged.
+//!
+//! Contacts are the overlapping pairs of the final minimum; rattlers (disks with fewer than
+//! d + 1 = 3 contacts, spheres with fewer than 4) are removed iteratively and keep their place in the file without contacts. The
 //! soft forces of the remaining contacts balance every disk up to the FIRE tolerance, so they
 //! are a repulsive member of the force network ensemble ([`JammedPacking::forces`]).
 //!
 //! Reproducibility: the same settings give the same bits. With the bidisperse and uniform
 //! laws only `sqrt` and arithmetic are used (bit-for-bit across platforms, like
-//! [`crate::geometry::generate`]); the log-normal law calls `ln`, `cos` and `exp` of the platform.
+//! [`crate::geometry::generate`]; the 3D box side is a cube root by Newton's method, not the
+//! platform's `cbrt`); the log-normal law calls `ln`, `cos` and `exp` of the platform.
 
 //!
 //! Files: `radii.rs` (the laws), `settings.rs`, `soft.rs` (energy, forces, neighbour list),
@@ -36,11 +43,11 @@ mod radii;
 mod settings;
 mod soft;
 
-pub use contacts::{bidisperse_label, JammedPacking, JammedReport, MIN_CONTACTS};
+pub use contacts::{bidisperse_label, min_contacts, JammedPacking, JammedReport, MIN_CONTACTS};
 pub use radii::{RadiusLaw, BASE_RADIUS, DEFAULT_BIDISPERSE_RATIO};
 pub use settings::{
-    Density, JammedSettings, StressChoice, DEFAULT_DPHI, DEFAULT_FORCE_TOL, DEFAULT_MAX_STEPS,
-    DEFAULT_SEED, MAX_DPHI, MAX_FORCE_TOL, MIN_DISKS,
+    Density, JammedSettings, StressChoice, DEFAULT_DIM, DEFAULT_DPHI, DEFAULT_FORCE_TOL,
+    DEFAULT_MAX_STEPS, DEFAULT_SEED, MAX_DPHI, MAX_FORCE_TOL, MIN_DISKS,
 };
 
 use crate::error::{FneError, Result};
@@ -53,8 +60,21 @@ use soft::{box_length, SoftDisks};
 pub const JAMMING_WINDOW: (f64, f64) = (1e-16, 2e-16);
 /// A minimum with less energy per disk than this is unjammed.
 pub const UNJAMMED_ENERGY: f64 = 1e-16;
-/// Packing fraction of the first quench of the jamming search.
-const SEARCH_START_PHI: f64 = 0.80;
+/// Packing fraction of the first quench of the jamming search, 2D (disks jam near 0.84).
+const SEARCH_START_PHI_2D: f64 = 0.80;
+/// Packing fraction of the first quench of the jamming search, 3D (spheres jam near 0.64).
+const SEARCH_START_PHI_3D: f64 = 0.60;
+
+/// First packing fraction of the jamming search in dimension `D`.
+const fn search_start_phi<const D: usize>() -> f64 {
+    if D == 2 {
+        SEARCH_START_PHI_2D
+    } else {
+        SEARCH_START_PHI_3D
+    }
+}
+
+
 /// First step in φ of the jamming search (halved at every change of direction).
 const SEARCH_FIRST_STEP: f64 = 0.01;
 /// The search gives up on the window below this step in φ ...
@@ -75,7 +95,7 @@ struct Work {
 
 impl Work {
     /// One FIRE minimisation of `sys`, counted.
-    fn minimise(&mut self, sys: &mut SoftDisks, stop: &Stop) -> Result<soft::Eval> {
+    fn minimise<const D: usize>(&mut self, sys: &mut SoftDisks<D>, stop: &Stop) -> Result<soft::Eval> {
         let (k, ev) = fire(sys, stop)?;
         self.steps += k;
         self.minimisations += 1;
@@ -85,22 +105,31 @@ impl Work {
 
 /// Generate a jammed packing (see the module docs).
 ///
-/// File: `periodic_box [L, L]`, `contact_tolerance` just above the largest relative overlap,
+/// File: `periodic_box [L, L]` (3D `[L, L, L]`), `contact_tolerance` just above the largest relative overlap,
 /// particles in generation order (rattlers included, without contacts), contacts between
 /// non-rattlers sorted by `(i, j)`, `i < j`, with their periodic `shift`; labels
 /// `small-small` / `small-large` / `large-large` for the bidisperse law, none otherwise.
 /// Target: see [`StressChoice`]. Name `jammed-{N}-{law}-s{seed}` (law without the colon,
-/// e.g. `jammed-256-bidisperse1.4-s1`).
+/// e.g. `jammed-256-bidisperse1.4-s1`; 3D `jammed3d-{N}-{law}-s{seed}`).
 ///
 /// Errors ([`FneError::Setting`]): settings outside their ranges
-/// ([`JammedSettings::validate`]: `n` below [`MIN_DISKS`] or above
+/// ([`JammedSettings::validate`]: `dim` not 2 or 3, `n` below [`MIN_DISKS`] or above
 /// [`crate::geometry::MAX_PARTICLES`], a bad law, φ or dphi out of range, ...), a box too
 /// small for the largest disks, an unjammed minimum (φ below jamming) or a contact network
 /// without positive-dimensional ensemble; [`FneError::Numerical`] if FIRE does not converge.
 pub fn jammed(s: &JammedSettings) -> Result<JammedPacking> {
     s.validate()?;
+    if s.dim == 3 {
+        jammed_in::<3>(s)
+    } else {
+        jammed_in::<2>(s)
+    }
+}
+
+/// [`jammed`] in dimension `D` (settings validated).
+fn jammed_in<const D: usize>(s: &JammedSettings) -> Result<JammedPacking> {
     let n = s.n;
-    let mut sys = initial_state(s)?;
+    let mut sys = initial_state::<D>(s)?;
     let mut work = Work::default();
     let mut phi_jamming = None;
     if let Density::AboveJamming(dphi) = s.density {
@@ -130,45 +159,54 @@ pub fn jammed(s: &JammedSettings) -> Result<JammedPacking> {
         fire_steps: work.steps,
         minimisations: work.minimisations,
     };
-    contacts::build(s, sys, how)
+    contacts::build::<D>(s, sys, how)
 }
 
 /// Radii from the law and uniform random centres (one stream seeded with `seed`) in the box
 /// of the start packing fraction; refuses a box in which, even at φ = 1, a neighbour pair
 /// could have two images.
-fn initial_state(s: &JammedSettings) -> Result<SoftDisks> {
+fn initial_state<const D: usize>(s: &JammedSettings) -> Result<SoftDisks<D>> {
     let n = s.n;
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(s.seed);
     let r = s.radii.radii(n, &mut rng);
     let phi0 = match s.density {
         Density::Phi(phi) => phi,
-        Density::AboveJamming(_) => SEARCH_START_PHI,
+        Density::AboveJamming(_) => search_start_phi::<D>(),
     };
-    let l0 = box_length(&r, phi0);
-    let x: Vec<f64> = (0..2 * n).map(|_| radii::unit(&mut rng) * l0).collect();
+    let l0 = box_length::<D>(&r, phi0);
+    let x: Vec<f64> = (0..D * n).map(|_| radii::unit(&mut rng) * l0).collect();
     let sys = SoftDisks::new(l0, r, x);
     let rmax = sys.r.iter().cloned().fold(0.0, f64::max);
     // Even at φ = 1 every neighbour pair must have a single image.
-    if box_length(&sys.r, 1.0) <= 2.0 * (2.0 * rmax + sys.skin) {
+    if box_length::<D>(&sys.r, 1.0) <= 2.0 * (2.0 * rmax + sys.skin) {
+        let (many, one) = if D == 2 {
+            ("disks", "disk")
+        } else {
+            ("spheres", "sphere")
+        };
         return Err(FneError::setting(
             "n",
-            format!("{n} disks make a box too small for the largest disk (radius {rmax:.3}); use more disks"),
+            format!("{n} {many} make a box too small for the largest {one} (radius {rmax:.3}); use more {many}"),
         ));
     }
     Ok(sys)
 }
 
-/// Compress or decompress `sys` (from [`SEARCH_START_PHI`], the step halved at every change
+/// Compress or decompress `sys` (from [`search_start_phi`], the step halved at every change
 /// of direction) until the energy per disk of the minimum lies in [`JAMMING_WINDOW`]; if the
 /// window is stepped over (energy jumps between minima), keep the lowest jammed state seen.
-fn find_jamming_point(sys: &mut SoftDisks, max_steps: usize, work: &mut Work) -> Result<()> {
+fn find_jamming_point<const D: usize>(
+    sys: &mut SoftDisks<D>,
+    max_steps: usize,
+    work: &mut Work,
+) -> Result<()> {
     let n = sys.n();
     let coarse = Stop {
         rel: SEARCH_FORCE_TOL,
         energy_floor: 0.1 * JAMMING_WINDOW.0,
         max_steps,
     };
-    let mut phi = SEARCH_START_PHI;
+    let mut phi = search_start_phi::<D>();
     let mut step = SEARCH_FIRST_STEP;
     let mut last_jammed: Option<bool> = None;
     let mut best_jammed: Option<(f64, Vec<f64>)> = None;

@@ -18,11 +18,14 @@ pub const DEFAULT_FORCE_TOL: f64 = 1e-12;
 pub const MAX_FORCE_TOL: f64 = 1e-3;
 /// FIRE steps per minimisation of [`JammedSettings::new`].
 pub const DEFAULT_MAX_STEPS: usize = 2_000_000;
+/// Dimension of [`JammedSettings::new`] (disks).
+pub const DEFAULT_DIM: usize = 2;
 
 /// How the packing fraction is chosen.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Density {
-    /// Quench once at this packing fraction (area of the disks / box area), in (0, 1).
+    /// Quench once at this packing fraction (area of the disks / box area; in 3D volume of
+    /// the spheres / box volume), in (0, 1).
     Phi(f64),
     /// Find this configuration's jamming point φ_J, then compress to φ_J + dphi,
     /// dphi in (0, [`MAX_DPHI`]).
@@ -56,26 +59,30 @@ impl Density {
     }
 }
 
-/// Which stress target the file gets (all with pressure 1, stress axes = box axes).
+/// Which stress target the file gets (all with pressure 1, stress axes = box axes). In 3D
+/// the anisotropic targets are the full tensor `[xx, yy, zz, xy, xz, yz]` (six rows).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 #[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 pub enum StressChoice {
-    /// Pressure 1 with the anisotropy and shear of the soft forces: the soft forces (rescaled)
-    /// satisfy every row, so the ensemble is never empty.
+    /// Pressure 1 with the anisotropy and shear of the soft forces (3D: the soft forces'
+    /// tensor scaled to trace 3): the soft forces (rescaled) satisfy every row, so the
+    /// ensemble is never empty.
     Measured,
     /// Pressure 1 only (one row, anisotropy and shear free).
     Pressure,
-    /// Pressure 1, anisotropy 0, shear 0 (the hexagonal generator's target); the soft forces
+    /// Pressure 1, anisotropy 0, shear 0 (the hexagonal generator's target; 3D: the tensor
+    /// `[1, 1, 1, 0, 0, 0]`, the six-row fcc target); the soft forces
     /// miss it by their O(N^-1/2) anisotropy, so the ensemble may be empty for small N.
     Isotropic,
 }
 
 impl StressChoice {
-    /// Number of stress rows of the target: 1 for `Pressure`, else 3.
-    pub fn n_rows(&self) -> usize {
+    /// Number of stress rows of the target in dimension `dim`: 1 for `Pressure`, else 3
+    /// (2D) or 6 (3D).
+    pub fn n_rows(&self, dim: usize) -> usize {
         match self {
             StressChoice::Pressure => 1,
-            _ => 3,
+            _ => dim * (dim + 1) / 2,
         }
     }
 }
@@ -83,8 +90,11 @@ impl StressChoice {
 /// Settings of [`super::jammed`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct JammedSettings {
-    /// Number of disks N, [`MIN_DISKS`] to [`MAX_PARTICLES`].
+    /// Number of disks (spheres in 3D) N, [`MIN_DISKS`] to [`MAX_PARTICLES`].
     pub n: usize,
+    /// Dimension: 2 (disks in a square box) or 3 (spheres in a cubic box); default
+    /// [`DEFAULT_DIM`].
+    pub dim: usize,
     /// Distribution of the radii (default [`RadiusLaw::DEFAULT`]).
     pub radii: RadiusLaw,
     /// Packing fraction, fixed or relative to jamming (default [`Density::DEFAULT`]).
@@ -102,10 +112,11 @@ pub struct JammedSettings {
 }
 
 impl JammedSettings {
-    /// `n` disks with the defaults: bidisperse 1.4, φ_J + 0.01, measured stress, seed 1.
+    /// `n` disks with the defaults: 2D, bidisperse 1.4, φ_J + 0.01, measured stress, seed 1.
     pub fn new(n: usize) -> Self {
         JammedSettings {
             n,
+            dim: DEFAULT_DIM,
             radii: RadiusLaw::DEFAULT,
             density: Density::DEFAULT,
             seed: DEFAULT_SEED,
@@ -116,8 +127,14 @@ impl JammedSettings {
     }
 
     /// Reject settings outside their documented ranges (`FneError::Setting` naming the
-    /// field: `n`, `radii`, `phi`, `dphi`, `force_tol` or `max_steps`).
+    /// field: `dim`, `n`, `radii`, `phi`, `dphi`, `force_tol` or `max_steps`).
     pub fn validate(&self) -> Result<()> {
+        if !(self.dim == 2 || self.dim == 3) {
+            return Err(FneError::setting(
+                "dim",
+                format!("must be 2 (disks) or 3 (spheres), found {}", self.dim),
+            ));
+        }
         if self.n < MIN_DISKS || self.n > MAX_PARTICLES {
             return Err(FneError::setting(
                 "n",
