@@ -124,7 +124,8 @@ pub(super) fn build<const D: usize>(
         .map(|v| std::array::from_fn(|a| v[a]))
         .collect();
     let pairs = overlaps(&sys, &pos);
-    let (alive, n_rattlers) = without_rattlers(n, &pairs, min_contacts(D));
+    let ends: Vec<(usize, usize)> = pairs.iter().map(|p| (p.i, p.j)).collect();
+    let (alive, n_rattlers) = without_rattlers(n, &ends, min_contacts(D));
     let kept: Vec<&Overlap<D>> = pairs
         .iter()
         .zip(&alive)
@@ -226,18 +227,19 @@ fn overlaps<const D: usize>(sys: &SoftDisks<D>, pos: &[[f64; D]]) -> Vec<Overlap
     pairs
 }
 
-/// Removes rattlers (fewer than `min` contacts, [`min_contacts`]) until none is left: whether
-/// each pair survives, and the number of rattlers.
-fn without_rattlers<const D: usize>(
+/// Removes rattlers (fewer than `min` contacts, [`min_contacts`]) among `n` particles with
+/// contacts `pairs` (i, j) until none is left: whether each pair survives, and the number of
+/// rattlers.
+pub(super) fn without_rattlers(
     n: usize,
-    pairs: &[Overlap<D>],
+    pairs: &[(usize, usize)],
     min: usize,
 ) -> (Vec<bool>, usize) {
     let mut alive = vec![true; pairs.len()];
     let mut count = vec![0usize; n];
-    for p in pairs {
-        count[p.i] += 1;
-        count[p.j] += 1;
+    for &(i, j) in pairs {
+        count[i] += 1;
+        count[j] += 1;
     }
     let mut rattler = vec![false; n];
     loop {
@@ -251,11 +253,11 @@ fn without_rattlers<const D: usize>(
         if !changed {
             break;
         }
-        for (a, p) in alive.iter_mut().zip(pairs) {
-            if *a && (rattler[p.i] || rattler[p.j]) {
+        for (a, &(i, j)) in alive.iter_mut().zip(pairs) {
+            if *a && (rattler[i] || rattler[j]) {
                 *a = false;
-                count[p.i] -= 1;
-                count[p.j] -= 1;
+                count[i] -= 1;
+                count[j] -= 1;
             }
         }
     }
