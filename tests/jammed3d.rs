@@ -82,7 +82,10 @@ fn soft_spheres_balance_meet_six_stress_rows_and_sample() {
         assert_eq!(p.contacts.len(), r.contacts);
         assert!((r.z - 2.0 * r.contacts as f64 / live as f64).abs() < 1e-12);
         assert!((r.excess_z - (r.z - 6.0 * (1.0 - 1.0 / live as f64))).abs() < 1e-12);
-        assert!(r.contacts > 3 * live - 3 + 6, "seed {seed}: not hyperstatic");
+        assert!(
+            r.contacts > 3 * live - 3 + 6,
+            "seed {seed}: not hyperstatic"
+        );
 
         // Six stress rows: the soft forces' tensor / p, trace 3.
         let net = ForceNetwork::from_packing(&p).unwrap();
@@ -182,7 +185,10 @@ fn cli_3d_is_deterministic_and_dim_2_is_the_default() {
     s.dim = 3;
     s.seed = 3;
     let j = jammed::jammed(&s).unwrap();
-    assert_eq!(a, serde_json::to_string_pretty(&j.file).unwrap().into_bytes());
+    assert_eq!(
+        a,
+        serde_json::to_string_pretty(&j.file).unwrap().into_bytes()
+    );
     // --dim 2 is the default and the library's 2D generator.
     let two = run(&["--dim", "2", "--n", "64", "--seed", "3"], "two.json");
     let default = run(&["--n", "64", "--seed", "3"], "default.json");

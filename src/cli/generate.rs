@@ -224,7 +224,7 @@ fn generate(scene: Scene, quiet: bool) -> fne::Result<()> {
                 secs
             );
         } else {
-        note!(
+            note!(
             "jammed: N {}, phi {:.5}{pj}, rattlers {}, contacts {}, z {:.4}, z - 4(1 - 1/N') {:.4}, E/N {:.3e}, p {:.3e}, anisotropy {:.2e}, shear/p {:.2e}, residual {:.1e}, max overlap {:.2e}, {} FIRE steps in {} minimisations, {:.2} s",
             r.n,
             r.phi,

@@ -164,8 +164,7 @@ pub(super) fn build<const D: usize>(
         rattlers: n_rattlers,
         contacts: nc,
         z: 2.0 * nc as f64 / n_live as f64,
-        excess_z: 2.0 * nc as f64 / n_live as f64
-            - (2 * D) as f64 * (1.0 - 1.0 / n_live as f64),
+        excess_z: 2.0 * nc as f64 / n_live as f64 - (2 * D) as f64 * (1.0 - 1.0 / n_live as f64),
         energy_per_disk: how.energy_per_disk,
         soft_pressure: soft.pressure,
         anisotropy: soft.anisotropy,
@@ -209,8 +208,7 @@ fn overlaps<const D: usize>(sys: &SoftDisks<D>, pos: &[[f64; D]]) -> Vec<Overlap
     for p in &sys.pairs {
         let (i, j, sigma) = (p.i as usize, p.j as usize, p.sigma);
         let shift = min_image_shift(&pos[i], &pos[j], &lbox);
-        let delta: [f64; D] =
-            std::array::from_fn(|a| pos[j][a] - pos[i][a] + shift[a] as f64 * l);
+        let delta: [f64; D] = std::array::from_fn(|a| pos[j][a] - pos[i][a] + shift[a] as f64 * l);
         let dist = norm2::<D>(&delta).sqrt();
         if dist < sigma {
             pairs.push(Overlap {
@@ -338,11 +336,7 @@ impl SoftStress {
             (sxx + syy + sigma[2]) / 3.0
         };
         let fmean = fsum / kept.len() as f64;
-        let residual = net
-            .iter()
-            .map(|a| norm2::<D>(a).sqrt())
-            .fold(0.0, f64::max)
-            / fmean;
+        let residual = net.iter().map(|a| norm2::<D>(a).sqrt()).fold(0.0, f64::max) / fmean;
         SoftStress {
             pressure,
             anisotropy: (sxx - syy) / (sxx + syy),

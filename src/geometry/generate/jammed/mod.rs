@@ -74,7 +74,6 @@ const fn search_start_phi<const D: usize>() -> f64 {
     }
 }
 
-
 /// First step in φ of the jamming search (halved at every change of direction).
 const SEARCH_FIRST_STEP: f64 = 0.01;
 /// The search gives up on the window below this step in φ ...
@@ -95,7 +94,11 @@ struct Work {
 
 impl Work {
     /// One FIRE minimisation of `sys`, counted.
-    fn minimise<const D: usize>(&mut self, sys: &mut SoftDisks<D>, stop: &Stop) -> Result<soft::Eval> {
+    fn minimise<const D: usize>(
+        &mut self,
+        sys: &mut SoftDisks<D>,
+        stop: &Stop,
+    ) -> Result<soft::Eval> {
         let (k, ev) = fire(sys, stop)?;
         self.steps += k;
         self.minimisations += 1;

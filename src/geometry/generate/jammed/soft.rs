@@ -201,14 +201,14 @@ impl<const D: usize> SoftDisks<D> {
     fn maybe_rebuild(&mut self) {
         if !self.needs_rebuild {
             let lim = 0.25 * self.skin * self.skin;
-            self.needs_rebuild = self
-                .x
-                .chunks_exact(D)
-                .zip(self.x_ref.chunks_exact(D))
-                .any(|(a, b)| {
-                    let d: [f64; D] = std::array::from_fn(|k| a[k] - b[k]);
-                    norm2::<D>(&d) > lim
-                });
+            self.needs_rebuild =
+                self.x
+                    .chunks_exact(D)
+                    .zip(self.x_ref.chunks_exact(D))
+                    .any(|(a, b)| {
+                        let d: [f64; D] = std::array::from_fn(|k| a[k] - b[k]);
+                        norm2::<D>(&d) > lim
+                    });
         }
         if self.needs_rebuild {
             self.rebuild();

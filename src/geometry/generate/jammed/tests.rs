@@ -141,7 +141,10 @@ fn neighbour_list_3d_matches_brute_force() {
     let mut sys = SoftDisks::<3>::new(l, r.clone(), x.clone());
     sys.rebuild();
     let rmax = 0.7;
-    assert!(l / (2.0 * rmax + sys.skin) >= 3.0, "box {l} has fewer than 3 cells");
+    assert!(
+        l / (2.0 * rmax + sys.skin) >= 3.0,
+        "box {l} has fewer than 3 cells"
+    );
     let mut got: Vec<(u32, u32)> = sys.pairs.iter().map(|p| (p.i, p.j)).collect();
     got.sort_unstable();
     let mut want = Vec::new();
@@ -167,7 +170,10 @@ fn neighbour_list_3d_matches_brute_force() {
     let mut f = vec![0.0; 6];
     let ev = two.eval(&mut f);
     let fm = (1.0 - 0.7) / 1.0;
-    assert!((f[0] - fm).abs() < 1e-12 && (f[3] + fm).abs() < 1e-12, "{f:?}");
+    assert!(
+        (f[0] - fm).abs() < 1e-12 && (f[3] + fm).abs() < 1e-12,
+        "{f:?}"
+    );
     assert!(f[1] == 0.0 && f[2] == 0.0);
     assert!((ev.energy - 0.5 * 0.3 * 0.3).abs() < 1e-12);
 }
