@@ -225,23 +225,23 @@ fn generate(scene: Scene, quiet: bool) -> fne::Result<()> {
             );
         } else {
             note!(
-            "jammed: N {}, phi {:.5}{pj}, rattlers {}, contacts {}, z {:.4}, z - 4(1 - 1/N') {:.4}, E/N {:.3e}, p {:.3e}, anisotropy {:.2e}, shear/p {:.2e}, residual {:.1e}, max overlap {:.2e}, {} FIRE steps in {} minimisations, {:.2} s",
-            r.n,
-            r.phi,
-            r.rattlers,
-            r.contacts,
-            r.z,
-            r.excess_z,
-            r.energy_per_disk,
-            r.soft_pressure,
-            r.anisotropy,
-            r.shear,
-            r.residual,
-            r.max_overlap,
-            r.fire_steps,
-            r.minimisations,
-            secs
-        );
+                "jammed: N {}, phi {:.5}{pj}, rattlers {}, contacts {}, z {:.4}, z - 4(1 - 1/N') {:.4}, E/N {:.3e}, p {:.3e}, anisotropy {:.2e}, shear/p {:.2e}, residual {:.1e}, max overlap {:.2e}, {} FIRE steps in {} minimisations, {:.2} s",
+                r.n,
+                r.phi,
+                r.rattlers,
+                r.contacts,
+                r.z,
+                r.excess_z,
+                r.energy_per_disk,
+                r.soft_pressure,
+                r.anisotropy,
+                r.shear,
+                r.residual,
+                r.max_overlap,
+                r.fire_steps,
+                r.minimisations,
+                secs
+            );
         }
     }
     note!(
