@@ -185,6 +185,7 @@ fn grammar() -> Vec<Grammar> {
             0,
             vec![
                 ("--n", true),
+                ("--dim", true),
                 ("--radii", true),
                 ("--phi", true),
                 ("--dphi", true),
