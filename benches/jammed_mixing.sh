@@ -14,6 +14,7 @@
 #   c  --reflect 0.9                  d  --rounding on
 #   e  --rounding on --reflect 0.9    f  --rounding auto
 #   g  --moves isotropic --rounding on
+#   h  --basis mixed (wheels + dense complement; diluted lattices, issue 13 item 5)
 #
 # Every run: `fne sample SCENE --chains 1 --samples S --seed K --quiet` (burn-in: the default,
 # auto), one at a time, timed by /usr/bin/time (user + sys of the whole process, setup
@@ -27,7 +28,7 @@
 set -euo pipefail
 
 if [ $# -lt 3 ]; then
-  sed -n '2,28p' "$0"; exit 2
+  sed -n '2,29p' "$0"; exit 2
 fi
 scene=$1; samples=$2; seeds_arg=$3; opts_arg=${4:-a,b,c,d,e,f,g}
 here=$(cd "$(dirname "$0")/.." && pwd)
@@ -51,6 +52,7 @@ flags_of() {
     e) echo "--rounding on --reflect 0.9" ;;
     f) echo "--rounding auto" ;;
     g) echo "--moves isotropic --rounding on" ;;
+    h) echo "--basis mixed" ;;
     *) echo "unknown option $1" >&2; exit 2 ;;
   esac
 }
@@ -87,7 +89,7 @@ import json, math, os, sys
 out, opt_list, seeds = sys.argv[1], sys.argv[2].split(), [int(k) for k in sys.argv[3:]]
 flags = {"a": "defaults", "b": "--moves coordinate", "c": "--reflect 0.9",
          "d": "--rounding on", "e": "--rounding on --reflect 0.9", "f": "--rounding auto",
-         "g": "--moves isotropic --rounding on"}
+         "g": "--moves isotropic --rounding on", "h": "--basis mixed"}
 rows = []
 for spec in opt_list:
     o, s = spec.split(":")

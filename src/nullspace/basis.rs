@@ -18,6 +18,10 @@ pub const DENSE_LAYOUT_MIN_FILL: f64 = 0.5;
 ///
 /// A dense column holds the same non-zero values at the same places as the sparse one, so
 /// every computation that skips its zeros gives the same bits in both layouts.
+///
+/// A dense layout may lead with `n_sparse` sparse columns (the mixed basis: local wheels,
+/// then a dense complement): columns `k < n_sparse` are sparse (`rows` holds their
+/// `col_ptr[n_sparse]` indices), the rest dense.
 #[derive(Debug, Clone, Default)]
 pub struct Directions {
     /// Number of forces n (length of a column).
@@ -34,6 +38,8 @@ pub struct Directions {
     pub orthonormal: bool,
     /// Whether the columns are stored dense (see the type's doc).
     pub dense: bool,
+    /// Dense layout only: the leading columns stored sparse (0: every column dense).
+    pub n_sparse: usize,
 }
 
 /// One stored column in its layout.
@@ -76,17 +82,20 @@ impl Directions {
     #[inline]
     pub fn col(&self, k: usize) -> Column<'_> {
         let (a, b) = (self.col_ptr[k], self.col_ptr[k + 1]);
-        if self.dense {
+        if self.dense && k >= self.n_sparse {
             Column::Dense(&self.vals[a..b])
         } else {
             Column::Sparse(&self.rows[a..b], &self.vals[a..b])
         }
     }
 
-    /// Column k of the sparse layout as (rows, values); panics in the dense layout (use
+    /// Column k of the sparse layout as (rows, values); panics on a dense column (use
     /// [`Self::col`]).
     pub fn column(&self, k: usize) -> (&[u32], &[f64]) {
-        assert!(!self.dense, "Directions::column on dense columns");
+        assert!(
+            !self.dense || k < self.n_sparse,
+            "Directions::column on dense columns"
+        );
         let (a, b) = (self.col_ptr[k], self.col_ptr[k + 1]);
         (&self.rows[a..b], &self.vals[a..b])
     }
@@ -119,6 +128,7 @@ impl Directions {
                 vals,
                 orthonormal,
                 dense: true,
+                n_sparse: 0,
             };
         }
         let mut d = Directions {
@@ -128,6 +138,7 @@ impl Directions {
             vals: Vec::with_capacity(kept),
             orthonormal,
             dense: false,
+            n_sparse: 0,
         };
         for c in 0..k {
             for i in 0..n {
@@ -144,7 +155,7 @@ impl Directions {
 
     /// The same columns in the other layout (dense: zeros stored; sparse: only non-zeros).
     pub fn with_layout(&self, dense: bool) -> Directions {
-        if dense == self.dense {
+        if dense == self.dense && self.n_sparse == 0 {
             return self.clone();
         }
         let (n, k) = (self.n_forces, self.len());
@@ -155,6 +166,7 @@ impl Directions {
             vals: Vec::new(),
             orthonormal: self.orthonormal,
             dense,
+            n_sparse: 0,
         };
         for c in 0..k {
             if dense {
@@ -169,6 +181,32 @@ impl Directions {
                     d.vals.push(v);
                 }
             }
+            d.col_ptr.push(d.vals.len());
+        }
+        d
+    }
+
+    /// The sparse columns of `sparse` (sparse layout), then the `k` dense columns of
+    /// `dense_cols` (n x k column-major, stored with their zeros): the mixed layout of the
+    /// type's doc. Not orthonormal (isotropic moves need an orthonormal basis).
+    pub fn sparse_then_dense(sparse: &Directions, dense_cols: &[f64]) -> Directions {
+        assert!(
+            !sparse.dense,
+            "sparse_then_dense: the leading columns must be sparse"
+        );
+        let n = sparse.n_forces;
+        let k = dense_cols.len().checked_div(n).unwrap_or(0);
+        let mut d = Directions {
+            n_forces: n,
+            col_ptr: sparse.col_ptr.clone(),
+            rows: sparse.rows.clone(),
+            vals: sparse.vals.clone(),
+            orthonormal: false,
+            dense: true,
+            n_sparse: sparse.len(),
+        };
+        for c in 0..k {
+            d.vals.extend_from_slice(&dense_cols[c * n..(c + 1) * n]);
             d.col_ptr.push(d.vals.len());
         }
         d

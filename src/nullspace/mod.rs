@@ -9,6 +9,7 @@ mod dense;
 pub use dense::*;
 
 pub mod basis;
+pub mod mixed;
 pub mod multiscale;
 pub mod projector;
 pub mod wheels;

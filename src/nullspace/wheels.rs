@@ -146,43 +146,85 @@ pub fn endpoints(net: &ForceNetwork) -> Result<Vec<[usize; 2]>> {
         .collect()
 }
 
-/// The wheel of every particle as (force, +-1) lists, sorted by force, or the reason none
-/// exists (a particle with two contacts to the same neighbour, no ring, ...).
-fn wheels(net: &ForceNetwork, ends: &[[usize; 2]]) -> Result<Vec<Vec<(usize, f64)>>> {
-    let np = net.n_particles;
+/// The contacts of every particle as (neighbour, force).
+fn adjacency(np: usize, ends: &[[usize; 2]]) -> Vec<Vec<(usize, usize)>> {
     let mut adj: Vec<Vec<(usize, usize)>> = vec![Vec::new(); np];
     for (c, &[i, j]) in ends.iter().enumerate() {
         adj[i].push((j, c));
         adj[j].push((i, c));
     }
-    let mut out = Vec::with_capacity(np);
-    for p in 0..np {
-        let q: Vec<usize> = adj[p].iter().map(|e| e.0).collect();
-        for (k, a) in q.iter().enumerate() {
-            if q[..k].contains(a) {
-                return Err(unavailable(format!(
-                    "particle {p} has two contacts with particle {a}"
-                )));
-            }
+    adj
+}
+
+/// The wheel of particle `p` as a (force, +-1) list sorted by force, or why it has none.
+fn wheel_of(
+    p: usize,
+    adj: &[Vec<(usize, usize)>],
+) -> std::result::Result<Vec<(usize, f64)>, String> {
+    let q: Vec<usize> = adj[p].iter().map(|e| e.0).collect();
+    for (k, a) in q.iter().enumerate() {
+        if q[..k].contains(a) {
+            return Err(format!("particle {p} has two contacts with particle {a}"));
         }
-        let mut w: Vec<(usize, f64)> = adj[p].iter().map(|&(_, c)| (c, 1.0)).collect();
-        let n_spokes = w.len();
-        for &a in &q {
-            for &(b, c) in &adj[a] {
-                if a < b && b != p && q.contains(&b) {
-                    w.push((c, -1.0));
-                }
-            }
-        }
-        if w.len() == n_spokes {
-            return Err(unavailable(format!(
-                "particle {p} has no ring of contacts around it"
-            )));
-        }
-        w.sort_unstable_by_key(|e| e.0);
-        out.push(w);
     }
-    Ok(out)
+    let mut w: Vec<(usize, f64)> = adj[p].iter().map(|&(_, c)| (c, 1.0)).collect();
+    let n_spokes = w.len();
+    for &a in &q {
+        for &(b, c) in &adj[a] {
+            if a < b && b != p && q.contains(&b) {
+                w.push((c, -1.0));
+            }
+        }
+    }
+    if w.len() == n_spokes {
+        return Err(format!("particle {p} has no ring of contacts around it"));
+    }
+    w.sort_unstable_by_key(|e| e.0);
+    Ok(w)
+}
+
+/// The wheel of every particle as (force, +-1) lists, sorted by force, or the reason none
+/// exists (a particle with two contacts to the same neighbour, no ring, ...).
+fn wheels(net: &ForceNetwork, ends: &[[usize; 2]]) -> Result<Vec<Vec<(usize, f64)>>> {
+    let adj = adjacency(net.n_particles, ends);
+    (0..net.n_particles)
+        .map(|p| wheel_of(p, &adj).map_err(unavailable))
+        .collect()
+}
+
+/// The wheels that exist where the packing is locally a triangulation: for every particle
+/// (in order) whose wheel can be formed, touches no pinned force and lies in null(A) of the
+/// balance and scale/stress rows to `settings.residual_tol` (as [`wheel_basis`] checks
+/// every wheel), the particle, the wheel as (force, +-1) sorted by force. The rest are
+/// dropped. Also returns the largest relative residuals kept (balance, scale).
+pub fn verified_wheels(
+    net: &ForceNetwork,
+    settings: &LocalSettings,
+) -> Result<(Vec<(usize, Vec<(usize, f64)>)>, f64, f64)> {
+    settings.validate()?;
+    let ends = endpoints(net)?;
+    let adj = adjacency(net.n_particles, &ends);
+    let mut pinned = vec![false; net.n_forces()];
+    for &p in &net.pins {
+        pinned[p] = true;
+    }
+    let cands: Vec<(usize, Vec<(usize, f64)>)> = (0..net.n_particles)
+        .filter_map(|p| wheel_of(p, &adj).ok().map(|w| (p, w)))
+        .filter(|(_, w)| w.iter().all(|&(c, _)| !pinned[c]))
+        .collect();
+    let ws: Vec<Vec<(usize, f64)>> = cands.iter().map(|(_, w)| w.clone()).collect();
+    let res = residuals_each(net, &ws);
+    let tol = settings.residual_tol;
+    let (mut rb, mut rs) = (0.0f64, 0.0f64);
+    let mut out = Vec::new();
+    for ((p, w), (b, s)) in cands.into_iter().zip(res) {
+        if b <= tol && s <= tol {
+            rb = rb.max(b);
+            rs = rs.max(s);
+            out.push((p, w));
+        }
+    }
+    Ok((out, rb, rs))
 }
 
 /// Build and verify the wheel basis of `net`. [`FneError::Unavailable`] says why it does
@@ -217,6 +259,23 @@ pub fn wheel_basis(net: &ForceNetwork, settings: &LocalSettings) -> Result<Local
 /// The largest relative residuals of the wheels on the balance rows and on the scale/stress
 /// rows (each relative to the row's largest entry); unavailable if a wheel exceeds `tol`.
 fn wheel_residuals(net: &ForceNetwork, ws: &[Vec<(usize, f64)>], tol: f64) -> Result<(f64, f64)> {
+    let (mut res_b, mut res_s) = (0.0f64, 0.0f64);
+    for (p, (worst, worst_s)) in residuals_each(net, ws).into_iter().enumerate() {
+        if worst > tol {
+            return Err(unavailable(format!("the wheel of particle {p} does not balance its particles (relative residual {worst:.2e})")));
+        }
+        if worst_s > tol {
+            return Err(unavailable(format!("the wheel of particle {p} changes a stress/scale row (relative residual {worst_s:.2e})")));
+        }
+        res_b = res_b.max(worst);
+        res_s = res_s.max(worst_s);
+    }
+    Ok((res_b, res_s))
+}
+
+/// The relative residuals of each wheel: (largest on a balance row, largest on a
+/// scale/stress row), each relative to the row's largest entry.
+fn residuals_each(net: &ForceNetwork, ws: &[Vec<(usize, f64)>]) -> Vec<(f64, f64)> {
     let n = net.n_forces();
     // Column access to the balance rows.
     let mb = net.balance.n_rows();
@@ -241,8 +300,8 @@ fn wheel_residuals(net: &ForceNetwork, ws: &[Vec<(usize, f64)>], tol: f64) -> Re
     }
     let mut acc = vec![0.0; mb];
     let mut touched: Vec<usize> = Vec::new();
-    let (mut res_b, mut res_s) = (0.0f64, 0.0f64);
-    for (p, w) in ws.iter().enumerate() {
+    let mut out = Vec::with_capacity(ws.len());
+    for w in ws {
         for &(c, x) in w {
             for &(r, v) in &col_rows[c] {
                 if acc[r] == 0.0 {
@@ -262,16 +321,9 @@ fn wheel_residuals(net: &ForceNetwork, ws: &[Vec<(usize, f64)>], tol: f64) -> Re
             let s: f64 = w.iter().map(|&(c, x)| x * scale_dense[r * n + c]).sum();
             worst_s = worst_s.max(s.abs() / scale_max[r].max(f64::MIN_POSITIVE));
         }
-        if worst > tol {
-            return Err(unavailable(format!("the wheel of particle {p} does not balance its particles (relative residual {worst:.2e})")));
-        }
-        if worst_s > tol {
-            return Err(unavailable(format!("the wheel of particle {p} changes a stress/scale row (relative residual {worst_s:.2e})")));
-        }
-        res_b = res_b.max(worst);
-        res_s = res_s.max(worst_s);
+        out.push((worst, worst_s));
     }
-    Ok((res_b, res_s))
+    out
 }
 
 /// Span of the wheels by dense SVD: (dimension of null(A), balance rank, the check), or
@@ -346,7 +398,7 @@ fn count_span_check(
 }
 
 /// The wheels as sparse columns (one per particle, not orthonormal).
-fn wheel_directions(n: usize, ws: &[Vec<(usize, f64)>]) -> Directions {
+pub(crate) fn wheel_directions(n: usize, ws: &[Vec<(usize, f64)>]) -> Directions {
     let np = ws.len();
     let mut dirs = Directions {
         n_forces: n,
@@ -355,6 +407,7 @@ fn wheel_directions(n: usize, ws: &[Vec<(usize, f64)>]) -> Directions {
         vals: Vec::with_capacity(12 * np),
         orthonormal: false,
         dense: false,
+        n_sparse: 0,
     };
     dirs.col_ptr.push(0);
     for w in ws {

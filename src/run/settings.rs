@@ -26,6 +26,11 @@ pub enum BasisKind {
     /// No stored basis: isotropic directions projected onto null(A) with a sparse Cholesky
     /// factor of A Aᵀ ([`crate::nullspace::projector`]); any packing, O(n + nnz L) per move.
     Projected,
+    /// The verified wheels (particles whose spokes and ring are all present) plus a dense
+    /// orthonormal complement in null(A) ([`crate::nullspace::mixed`]), built from the dense
+    /// basis (SVD up to [`AUTO_DENSE_MAX_FORCES`] forces, else the projector's); coordinate
+    /// moves.
+    Mixed,
     /// Dense (SVD) up to [`AUTO_DENSE_MAX_FORCES`] forces, else local where the wheels are
     /// verified, else the projector above [`AUTO_PROJECTED_MIN_FORCES`] forces (with the
     /// dense basis built from it where it fits [`AUTO_DENSE_FROM_PROJECTOR_MAX_ENTRIES`]),

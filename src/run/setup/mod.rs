@@ -1,7 +1,7 @@
 //! The setup of a run: everything computed before the chains start. [`prepare`] chooses the
 //! null-space route ([`BasisKind`]), finds a strictly interior start (implicit zeros pinned),
 //! builds the polytope and the chain settings. One file per route: [`dense`] (SVD),
-//! [`local`] (wheels), [`projected`] (sparse projector, or the dense basis built from it);
+//! [`local`] (wheels), [`mixed`] (wheels + a dense complement), [`projected`] (sparse projector, or the dense basis built from it);
 //! [`start`] holds the interior-point steps they share.
 use crate::constraints::ForceNetwork;
 use crate::error::{FneError, Result};
@@ -12,6 +12,7 @@ use crate::nullspace::wheels;
 use crate::nullspace::wheels::LocalBasis;
 use crate::run::setup::dense::prepare_dense;
 use crate::run::setup::local::prepare_local;
+use crate::run::setup::mixed::prepare_mixed;
 use crate::run::setup::projected::prepare_projected;
 use crate::run::BasisKind;
 use crate::run::SampleSettings;
@@ -28,6 +29,7 @@ use std::time::Instant;
 
 mod dense;
 mod local;
+mod mixed;
 mod projected;
 mod start;
 mod types;
@@ -57,6 +59,7 @@ pub fn prepare(net: ForceNetwork, settings: &SampleSettings) -> Result<Setup> {
                 ))
             }
         },
+        BasisKind::Mixed => Route::Mixed(n <= AUTO_DENSE_MAX_FORCES, "mixed: requested".to_string()),
         BasisKind::Auto if n <= AUTO_DENSE_MAX_FORCES => {
             Route::Dense(format!("dense: auto, {n} <= {AUTO_DENSE_MAX_FORCES} forces"))
         }
@@ -75,19 +78,32 @@ pub fn prepare(net: ForceNetwork, settings: &SampleSettings) -> Result<Setup> {
             )),
         },
     };
+    let requested = settings.basis != BasisKind::Auto;
     let parts = match route {
+        Route::Mixed(via_svd, note) => {
+            let base = if via_svd {
+                dense_parts(net, "dense basis by SVD".into(), settings)?
+            } else {
+                prepare_projected(
+                    net,
+                    "dense basis from the projector".into(),
+                    numerics,
+                    Some(AUTO_DENSE_FROM_PROJECTOR_MAX_ENTRIES),
+                )?
+            };
+            prepare_mixed(base, note, &lsettings).map_err(|e| match e {
+                FneError::Unavailable { reason, .. } if requested => FneError::setting(
+                    "basis",
+                    format!("the mixed basis (wheels + complement) is not available: {reason}"),
+                ),
+                e => e,
+            })?
+        }
         Route::Local(b, note) => {
             interior::check_bounded(&net, &isettings)?;
             prepare_local(net, b, note, &isettings, settings.coarse_levels)?
         }
-        Route::Dense(note) => {
-            // The null space first: it reports an inconsistent A f = b (e.g. a load on a
-            // cluster that no wall holds) as such. The LPs see only independent rows and
-            // would misreport it.
-            let ns = nullspace::dense(&net, &numerics.nullspace)?;
-            interior::check_bounded(&net, &isettings)?;
-            prepare_dense(net, note, &isettings, &numerics.nullspace, ns)?
-        }
+        Route::Dense(note) => dense_parts(net, note, settings)?,
         Route::Projected(note) => {
             let budget = (settings.basis == BasisKind::Auto)
                 .then_some(AUTO_DENSE_FROM_PROJECTOR_MAX_ENTRIES);
@@ -97,9 +113,21 @@ pub fn prepare(net: ForceNetwork, settings: &SampleSettings) -> Result<Setup> {
     finish(parts, settings, &isettings, t0)
 }
 
+/// The dense route's parts (SVD basis).
+fn dense_parts(net: ForceNetwork, note: String, settings: &SampleSettings) -> Result<Parts> {
+    let numerics = &settings.numerics;
+    // The null space first: it reports an inconsistent A f = b (e.g. a load on a cluster
+    // that no wall holds) as such. The LPs see only independent rows and would misreport it.
+    let ns = nullspace::dense(&net, &numerics.nullspace)?;
+    interior::check_bounded(&net, &numerics.interior)?;
+    prepare_dense(net, note, &numerics.interior, &numerics.nullspace, ns)
+}
+
 /// The null-space route chosen, with the reason.
 enum Route {
     Dense(String),
+    /// Wheels + complement, on the SVD's basis (true) or the projector's.
+    Mixed(bool, String),
     Local(LocalBasis, String),
     Projected(String),
 }

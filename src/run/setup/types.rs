@@ -1,6 +1,7 @@
 //! The types of a setup: [`Setup`] and the summaries of its null space and interior point.
 use crate::constraints::ForceClasses;
 use crate::constraints::ForceNetwork;
+use crate::nullspace::mixed::MixedSpanCheck;
 use crate::nullspace::multiscale::LevelSummary;
 use crate::run::BasisKind;
 use crate::sample::rounding::RoundingSummary;
@@ -52,6 +53,20 @@ pub enum BasisRoute {
     },
     /// No stored basis: directions projected onto null(A) with a sparse Cholesky factor.
     Projected,
+    /// The verified wheels plus a dense orthonormal complement in null(A)
+    /// ([`crate::nullspace::mixed`]), built from the dense basis of `from`.
+    Mixed {
+        /// Wheel columns.
+        wheels: usize,
+        /// Their rank.
+        wheel_rank: usize,
+        /// Complement columns.
+        complement: usize,
+        /// The span check.
+        span: MixedSpanCheck,
+        /// The dense basis the complement was built from (SVD facts, or none: projector).
+        from: Option<SvdFacts>,
+    },
 }
 
 impl BasisRoute {
@@ -62,6 +77,7 @@ impl BasisRoute {
             BasisRoute::DenseSvd(_) | BasisRoute::DenseFromProjector => BasisKind::Dense,
             BasisRoute::Local { .. } => BasisKind::Local,
             BasisRoute::Projected => BasisKind::Projected,
+            BasisRoute::Mixed { .. } => BasisKind::Mixed,
         }
     }
 }
@@ -173,7 +189,7 @@ impl Serialize for NullSpaceSummary {
             levels: &'a [LevelSummary],
         }
         let svd = match &self.route {
-            BasisRoute::DenseSvd(f) => *f,
+            BasisRoute::DenseSvd(f) | BasisRoute::Mixed { from: Some(f), .. } => *f,
             _ => SvdFacts {
                 sigma_max: 0.0,
                 rank_tol: 0.0,
