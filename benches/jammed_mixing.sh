@@ -24,11 +24,12 @@
 # seeds; TABLE_ONLY=1 only prints the table of what is there.
 #
 # Environment: FNE (binary; default target/release/fne of this repository), OUT (scratch
-# directory; default /tmp/jammed_mixing/<scene name>).
+# directory; default /tmp/jammed_mixing/<scene name>), EXTRA (flags added to every run, e.g.
+# `--max-burn-in 12800`).
 set -euo pipefail
 
 if [ $# -lt 3 ]; then
-  sed -n '2,29p' "$0"; exit 2
+  sed -n '2,30p' "$0"; exit 2
 fi
 scene=$1; samples=$2; seeds_arg=$3; opts_arg=${4:-a,b,c,d,e,f,g}
 here=$(cd "$(dirname "$0")/.." && pwd)
@@ -77,7 +78,7 @@ for k in $seeds; do
     # shellcheck disable=SC2046
     if ! /usr/bin/time -f "%U %S %e" -o "$d.time" \
         "$FNE" sample "$scene" --chains 1 --samples "$s" --seed "$k" --quiet \
-        $(flags_of "$o") --out "$d" > "$d.log" 2>&1; then
+        $(flags_of "$o") ${EXTRA:-} --out "$d" > "$d.log" 2>&1; then
       echo "# option $o seed $k failed: $(tail -n 3 "$d.log" | tr '\n' ' ')"
     fi
   done

@@ -62,6 +62,12 @@ pub const AUTO_PROJECTED_MIN_FORCES: usize = AUTO_DENSE_MAX_FORCES;
 /// instead of 1 s. The dense route's rounding applies.
 pub const AUTO_DENSE_FROM_PROJECTOR_MAX_ENTRIES: usize = 125_000_000;
 
+/// `BasisKind::Auto`, on the dense basis from the projector (above
+/// [`AUTO_PROJECTED_MIN_FORCES`] forces, wheels that do not span), switches to the mixed
+/// basis ([`BasisKind::Mixed`]) when the verified wheels number at least this fraction of the
+/// dimension. Measured (docs/benchmarks.md, "Mixed basis on diluted lattices"): PLACEHOLDER
+pub const AUTO_MIXED_MIN_WHEEL_FRACTION: f64 = 0.5;
+
 /// Moves between resyncs on the projected route (each resync is one solve).
 pub const PROJECTED_RESYNC_EVERY: u64 = 1000;
 

@@ -4,9 +4,10 @@
 use crate::error::{FneError, Result};
 use crate::nullspace::basis::dense_columns;
 use crate::nullspace::mixed;
-use crate::nullspace::wheels::LocalSettings;
+use crate::nullspace::wheels::{self, LocalSettings};
 use crate::run::setup::types::Parts;
 use crate::run::BasisRoute;
+use crate::run::AUTO_MIXED_MIN_WHEEL_FRACTION;
 use crate::sample::Polytope;
 
 /// Replace the dense orthonormal directions of `parts` by the mixed basis built from them;
@@ -17,6 +18,63 @@ pub(super) fn prepare_mixed(
     note: String,
     lsettings: &LocalSettings,
 ) -> Result<Parts> {
+    let m = build(&parts, lsettings)?;
+    Ok(install(parts, m, note))
+}
+
+/// `--basis auto` on the dense basis from the projector: the mixed basis where the verified
+/// wheels number at least [`AUTO_MIXED_MIN_WHEEL_FRACTION`] of the dimension (and it passes
+/// its span check), else `parts` unchanged.
+pub(super) fn auto_mixed(parts: Parts, lsettings: &LocalSettings) -> Result<Parts> {
+    let d = parts.nullspace.dimension;
+    let k = match wheels::verified_wheels(&parts.net, lsettings) {
+        Ok((w, _, _)) => w.len(),
+        Err(FneError::Unavailable { .. }) => 0,
+        Err(e) => return Err(e),
+    };
+    if d == 0 || (k as f64) < AUTO_MIXED_MIN_WHEEL_FRACTION * d as f64 {
+        return Ok(parts);
+    }
+    match build(&parts, lsettings) {
+        Ok(m) => {
+            let note = format!(
+                "mixed: auto, {k} verified wheels >= {AUTO_MIXED_MIN_WHEEL_FRACTION} x dimension {d}"
+            );
+            Ok(install(parts, m, note))
+        }
+        Err(FneError::Unavailable { .. }) => Ok(parts),
+        Err(e) => Err(e),
+    }
+}
+
+/// The mixed basis on the dense orthonormal basis of `parts`.
+fn build(parts: &Parts, lsettings: &LocalSettings) -> Result<mixed::MixedBasis> {
+    let nullspace = &parts.nullspace;
+    if !matches!(
+        nullspace.route,
+        BasisRoute::DenseSvd(_) | BasisRoute::DenseFromProjector
+    ) {
+        return Err(FneError::Unavailable {
+            method: "mixed basis (wheels + complement)".into(),
+            reason: format!(
+                "it needs a dense orthonormal basis of null(A), and this scene got none ({})",
+                nullspace.basis_note
+            ),
+        });
+    }
+    let dirs = parts
+        .polytope
+        .columns()
+        .filter(|d| d.orthonormal)
+        .ok_or_else(|| {
+            FneError::State("mixed route: the dense route stored no orthonormal basis".into())
+        })?;
+    let v = dense_columns(dirs);
+    mixed::mixed_basis(&parts.net, v.as_ref(), lsettings)
+}
+
+/// `parts` with the mixed basis `m` as its directions.
+fn install(parts: Parts, m: mixed::MixedBasis, note: String) -> Parts {
     let Parts {
         net,
         mut nullspace,
@@ -26,25 +84,8 @@ pub(super) fn prepare_mixed(
     } = parts;
     let from = match &nullspace.route {
         BasisRoute::DenseSvd(f) => Some(*f),
-        BasisRoute::DenseFromProjector => None,
-        _ => {
-            return Err(FneError::Unavailable {
-                method: "mixed basis (wheels + complement)".into(),
-                reason: format!(
-                    "it needs a dense orthonormal basis of null(A), and this scene got none ({})",
-                    nullspace.basis_note
-                ),
-            })
-        }
+        _ => None,
     };
-    let dirs = polytope
-        .columns()
-        .filter(|d| d.orthonormal)
-        .ok_or_else(|| {
-            FneError::State("mixed route: the dense route stored no orthonormal basis".into())
-        })?;
-    let v = dense_columns(dirs);
-    let m = mixed::mixed_basis(&net, v.as_ref(), lsettings)?;
     let k = m.wheel_particles.len();
     nullspace.basis_note = format!(
         "{note}: {k} verified wheels (rank {}) + {} dense complement columns (orthonormal, ⟂ the wheels); span check: rank {} = dimension {}, |wᵀc|/|w| {:.1e}, distance from null(A) {:.1e}, wheel residual {:.1e}; built from: {}",
@@ -71,11 +112,11 @@ pub(super) fn prepare_mixed(
         net.inequalities.clone(),
         net.force_unit,
     );
-    Ok(Parts {
+    Parts {
         net,
         nullspace,
         interior,
         implicit_zeros,
         polytope,
-    })
+    }
 }

@@ -12,7 +12,7 @@ use crate::nullspace::wheels;
 use crate::nullspace::wheels::LocalBasis;
 use crate::run::setup::dense::prepare_dense;
 use crate::run::setup::local::prepare_local;
-use crate::run::setup::mixed::prepare_mixed;
+use crate::run::setup::mixed::{auto_mixed, prepare_mixed};
 use crate::run::setup::projected::prepare_projected;
 use crate::run::BasisKind;
 use crate::run::SampleSettings;
@@ -105,9 +105,14 @@ pub fn prepare(net: ForceNetwork, settings: &SampleSettings) -> Result<Setup> {
         }
         Route::Dense(note) => dense_parts(net, note, settings)?,
         Route::Projected(note) => {
-            let budget = (settings.basis == BasisKind::Auto)
-                .then_some(AUTO_DENSE_FROM_PROJECTOR_MAX_ENTRIES);
-            prepare_projected(net, note, numerics, budget)?
+            let auto = settings.basis == BasisKind::Auto;
+            let budget = auto.then_some(AUTO_DENSE_FROM_PROJECTOR_MAX_ENTRIES);
+            let parts = prepare_projected(net, note, numerics, budget)?;
+            if auto && parts.nullspace.route == BasisRoute::DenseFromProjector {
+                auto_mixed(parts, &lsettings)?
+            } else {
+                parts
+            }
         }
     };
     finish(parts, settings, &isettings, t0)
