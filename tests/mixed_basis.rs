@@ -193,3 +193,51 @@ fn mixed_and_dense_routes_give_the_same_force_distribution() {
         "a different lattice was not rejected (max z {zw:.2})"
     );
 }
+
+#[test]
+fn auto_chooses_the_mixed_basis_only_where_wheels_are_at_least_half_the_dimension() {
+    let auto = SampleSettings::default();
+    // 3 % of the bonds removed: most particles keep their wheel
+    let s = prepare(diluted(16, 1, 0.03), &auto).unwrap();
+    assert_eq!(
+        s.nullspace.basis(),
+        BasisKind::Mixed,
+        "{}",
+        s.nullspace.basis_note
+    );
+    assert!(
+        s.nullspace.basis_note.starts_with("mixed: auto"),
+        "{}",
+        s.nullspace.basis_note
+    );
+    match &s.nullspace.route {
+        BasisRoute::Mixed { wheels, from, .. } => {
+            assert!(*wheels as f64 >= 0.5 * s.nullspace.dimension as f64);
+            assert!(from.is_none(), "above 500 forces: the projector's basis");
+        }
+        other => panic!("{other:?}"),
+    }
+    // the shipped diluted lattice (10 %): 53 wheels for D = 178, the dense basis stays
+    let s = prepare(common::shipped_network("diluted-16x16.json"), &auto).unwrap();
+    assert_eq!(
+        s.nullspace.basis(),
+        BasisKind::Dense,
+        "{}",
+        s.nullspace.basis_note
+    );
+    // asked for, the mixed basis is built there too, from the projector's dense basis
+    let mixed = SampleSettings {
+        basis: BasisKind::Mixed,
+        ..Default::default()
+    };
+    let s = prepare(common::shipped_network("diluted-16x16.json"), &mixed).unwrap();
+    match &s.nullspace.route {
+        BasisRoute::Mixed {
+            wheels,
+            complement,
+            span,
+            ..
+        } => assert_eq!((*wheels, *complement, span.rank), (53, 125, 178)),
+        other => panic!("{other:?}"),
+    }
+}
