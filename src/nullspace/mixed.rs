@@ -94,14 +94,9 @@ pub fn mixed_basis(
     let (u_perp, wheel_rank) = if d == 0 {
         (Mat::<f64>::zeros(0, 0), 0)
     } else {
-        let svd = c
-            .svd()
-            .map_err(|e| unavailable(format!("SVD of the wheels' coordinates failed: {e:?}")))?;
-        let s = svd.S().column_vector();
-        let k = d.min(ws.len());
-        let smax = (0..k).map(|i| s[i]).fold(0.0, f64::max);
-        let r = (0..k).filter(|&i| s[i] > DEFAULT_RANK_RTOL * smax).count();
-        let u = svd.U();
+        let (s, u) = svd_seq(c.as_ref(), true, "the wheels' coordinates")?;
+        let smax = s.iter().cloned().fold(0.0, f64::max);
+        let r = s.iter().filter(|&&x| x > DEFAULT_RANK_RTOL * smax).count();
         (Mat::from_fn(d, d - r, |i, j| u[(i, r + j)]), r)
     };
     let dc = d - wheel_rank;
@@ -139,6 +134,43 @@ pub fn mixed_basis(
         residual_wheels: rb.max(rs),
         span,
     })
+}
+
+/// Singular values of `a` (non-increasing) and, with `with_u`, its full m x m left singular
+/// vectors; sequential (`Par::Seq`), so the same bits on any number of threads.
+fn svd_seq(a: MatRef<'_, f64>, with_u: bool, what: &str) -> Result<(Vec<f64>, Mat<f64>)> {
+    use faer::dyn_stack::{MemBuffer, MemStack};
+    use faer::linalg::svd::{svd, svd_scratch, ComputeSvdVectors};
+    let (m, n) = a.shape();
+    let k = m.min(n);
+    let mut s = faer::diag::Diag::<f64>::zeros(k);
+    let um = if with_u { m } else { 0 };
+    let mut u = Mat::<f64>::zeros(um, um);
+    let cu = if with_u {
+        ComputeSvdVectors::Full
+    } else {
+        ComputeSvdVectors::No
+    };
+    let req = svd_scratch::<f64>(
+        m,
+        n,
+        cu,
+        ComputeSvdVectors::No,
+        Par::Seq,
+        Default::default(),
+    );
+    svd(
+        a,
+        s.as_mut(),
+        with_u.then_some(u.as_mut()),
+        None,
+        Par::Seq,
+        MemStack::new(&mut MemBuffer::new(req)),
+        Default::default(),
+    )
+    .map_err(|e| unavailable(format!("SVD of {what} failed: {e:?}")))?;
+    let sv = s.column_vector();
+    Ok(((0..k).map(|i| sv[i]).collect(), u))
 }
 
 /// `Vᵀ W` (D x K) of sparse columns `ws`.
@@ -213,9 +245,7 @@ pub fn check_span(
     let rank = if d == 0 || k + dc == 0 {
         0
     } else {
-        let sv = p
-            .singular_values()
-            .map_err(|e| unavailable(format!("SVD of the span check failed: {e:?}")))?;
+        let (sv, _) = svd_seq(p.as_ref(), false, "the span check")?;
         let smax = sv.iter().cloned().fold(0.0, f64::max);
         sv.iter().filter(|&&x| x > DEFAULT_RANK_RTOL * smax).count()
     };
