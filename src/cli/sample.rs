@@ -63,7 +63,8 @@ pub(crate) struct SampleArgs {
     #[arg(long, value_enum)]
     moves: Option<MoveKind>,
     /// Null-space route: dense (SVD), local (wheel basis of a triangulated packing), projected
-    /// (sparse Cholesky projector, any packing), or auto [default: auto].
+    /// (sparse Cholesky projector, any packing), mixed (the wheels that exist plus a dense
+    /// complement: diluted lattices), or auto [default: auto].
     #[arg(long, value_enum)]
     basis: Option<run::BasisKind>,
     /// Local route: levels of coarse (multigrid) hat directions added to the wheels; 0 = wheels

@@ -83,13 +83,14 @@ pub fn mixed_basis(
             net.n_forces()
         )));
     }
-    let (verified, rb, rs) = wheels::verified_wheels(net, settings)?;
-    if verified.is_empty() {
+    let verified = wheels::verified_wheels(net, settings)?;
+    let (rb, rs) = (verified.residual_balance, verified.residual_scale);
+    if verified.wheels.is_empty() {
         return Err(unavailable(
             "no particle has a complete wheel (all spokes and ring contacts present)",
         ));
     }
-    let (wheel_particles, ws): (Vec<usize>, Vec<Vec<(usize, f64)>>) = verified.into_iter().unzip();
+    let (wheel_particles, ws) = (verified.particles, verified.wheels);
     let c = coordinates(v, &ws);
     let (u_perp, wheel_rank) = if d == 0 {
         (Mat::<f64>::zeros(0, 0), 0)

@@ -146,6 +146,9 @@ pub fn endpoints(net: &ForceNetwork) -> Result<Vec<[usize; 2]>> {
         .collect()
 }
 
+/// A wheel: (force, +-1) entries sorted by force.
+pub type Wheel = Vec<(usize, f64)>;
+
 /// The contacts of every particle as (neighbour, force).
 fn adjacency(np: usize, ends: &[[usize; 2]]) -> Vec<Vec<(usize, usize)>> {
     let mut adj: Vec<Vec<(usize, usize)>> = vec![Vec::new(); np];
@@ -196,11 +199,8 @@ fn wheels(net: &ForceNetwork, ends: &[[usize; 2]]) -> Result<Vec<Vec<(usize, f64
 /// (in order) whose wheel can be formed, touches no pinned force and lies in null(A) of the
 /// balance and scale/stress rows to `settings.residual_tol` (as [`wheel_basis`] checks
 /// every wheel), the particle, the wheel as (force, +-1) sorted by force. The rest are
-/// dropped. Also returns the largest relative residuals kept (balance, scale).
-pub fn verified_wheels(
-    net: &ForceNetwork,
-    settings: &LocalSettings,
-) -> Result<(Vec<(usize, Vec<(usize, f64)>)>, f64, f64)> {
+/// dropped.
+pub fn verified_wheels(net: &ForceNetwork, settings: &LocalSettings) -> Result<VerifiedWheels> {
     settings.validate()?;
     let ends = endpoints(net)?;
     let adj = adjacency(net.n_particles, &ends);
@@ -208,23 +208,36 @@ pub fn verified_wheels(
     for &p in &net.pins {
         pinned[p] = true;
     }
-    let cands: Vec<(usize, Vec<(usize, f64)>)> = (0..net.n_particles)
+    let cands: Vec<(usize, Wheel)> = (0..net.n_particles)
         .filter_map(|p| wheel_of(p, &adj).ok().map(|w| (p, w)))
         .filter(|(_, w)| w.iter().all(|&(c, _)| !pinned[c]))
         .collect();
     let ws: Vec<Vec<(usize, f64)>> = cands.iter().map(|(_, w)| w.clone()).collect();
     let res = residuals_each(net, &ws);
     let tol = settings.residual_tol;
-    let (mut rb, mut rs) = (0.0f64, 0.0f64);
-    let mut out = Vec::new();
+    let mut out = VerifiedWheels::default();
     for ((p, w), (b, s)) in cands.into_iter().zip(res) {
         if b <= tol && s <= tol {
-            rb = rb.max(b);
-            rs = rs.max(s);
-            out.push((p, w));
+            out.residual_balance = out.residual_balance.max(b);
+            out.residual_scale = out.residual_scale.max(s);
+            out.particles.push(p);
+            out.wheels.push(w);
         }
     }
-    Ok((out, rb, rs))
+    Ok(out)
+}
+
+/// The wheels that exist in a packing ([`verified_wheels`]).
+#[derive(Debug, Clone, Default)]
+pub struct VerifiedWheels {
+    /// The particle of each wheel, increasing.
+    pub particles: Vec<usize>,
+    /// The wheels.
+    pub wheels: Vec<Wheel>,
+    /// Largest relative residual of a kept wheel on a balance row.
+    pub residual_balance: f64,
+    /// Largest relative residual of a kept wheel on a scale/stress row.
+    pub residual_scale: f64,
 }
 
 /// Build and verify the wheel basis of `net`. [`FneError::Unavailable`] says why it does

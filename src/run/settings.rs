@@ -33,8 +33,9 @@ pub enum BasisKind {
     Mixed,
     /// Dense (SVD) up to [`AUTO_DENSE_MAX_FORCES`] forces, else local where the wheels are
     /// verified, else the projector above [`AUTO_PROJECTED_MIN_FORCES`] forces (with the
-    /// dense basis built from it where it fits [`AUTO_DENSE_FROM_PROJECTOR_MAX_ENTRIES`]),
-    /// else dense (SVD).
+    /// dense basis built from it where it fits [`AUTO_DENSE_FROM_PROJECTOR_MAX_ENTRIES`],
+    /// and then the mixed basis where the verified wheels are at least
+    /// [`AUTO_MIXED_MIN_WHEEL_FRACTION`] of the dimension), else dense (SVD).
     Auto,
 }
 

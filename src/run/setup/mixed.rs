@@ -28,7 +28,7 @@ pub(super) fn prepare_mixed(
 pub(super) fn auto_mixed(parts: Parts, lsettings: &LocalSettings) -> Result<Parts> {
     let d = parts.nullspace.dimension;
     let k = match wheels::verified_wheels(&parts.net, lsettings) {
-        Ok((w, _, _)) => w.len(),
+        Ok(w) => w.wheels.len(),
         Err(FneError::Unavailable { .. }) => 0,
         Err(e) => return Err(e),
     };
