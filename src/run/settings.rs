@@ -66,7 +66,11 @@ pub const AUTO_DENSE_FROM_PROJECTOR_MAX_ENTRIES: usize = 125_000_000;
 /// `BasisKind::Auto`, on the dense basis from the projector (above
 /// [`AUTO_PROJECTED_MIN_FORCES`] forces, wheels that do not span), switches to the mixed
 /// basis ([`BasisKind::Mixed`]) when the verified wheels number at least this fraction of the
-/// dimension. Measured (docs/benchmarks.md, "Mixed basis on diluted lattices"): PLACEHOLDER
+/// dimension. Measured (docs/benchmarks.md, "Mixed basis on diluted lattices"): at 5 %
+/// dilution of a 32x32 lattice (527 wheels for D = 869) the mixed route burns in 4-8x sooner
+/// at a fraction of the CPU-s; on the shipped diluted-16x16 (53 wheels for D = 178) it does
+/// 6x more work than the dense basis over 12 seeds, and at 10 % of 32x32 (226 for D = 716) it
+/// was not shown better; the threshold sits between.
 pub const AUTO_MIXED_MIN_WHEEL_FRACTION: f64 = 0.5;
 
 /// Moves between resyncs on the projected route (each resync is one solve).
