@@ -62,8 +62,13 @@ fn info(path: &Path, json: bool) -> fne::Result<()> {
         run::BasisRoute::Projected | run::BasisRoute::DenseFromProjector => {
             "from the pivots of the sparse Cholesky factor of A Aᵀ, no SVD".to_string()
         }
-        run::BasisRoute::DenseSvd(f) if f.rank_tol > 0.0 => {
+        run::BasisRoute::DenseSvd(f) | run::BasisRoute::Mixed { from: Some(f), .. }
+            if f.rank_tol > 0.0 =>
+        {
             format!("SVD, tolerance {:.2e}", f.rank_tol)
+        }
+        run::BasisRoute::Mixed { from: None, .. } => {
+            "from the pivots of the sparse Cholesky factor of A Aᵀ, no SVD".to_string()
         }
         _ => "from the wheel-basis span check, no SVD".to_string(),
     };
