@@ -67,10 +67,10 @@ pub const AUTO_DENSE_FROM_PROJECTOR_MAX_ENTRIES: usize = 125_000_000;
 /// [`AUTO_PROJECTED_MIN_FORCES`] forces, wheels that do not span), switches to the mixed
 /// basis ([`BasisKind::Mixed`]) when the verified wheels number at least this fraction of the
 /// dimension. Measured (docs/benchmarks.md, "Mixed basis on diluted lattices"): at 5 %
-/// dilution of a 32x32 lattice (527 wheels for D = 869) the mixed route burns in 4-8x sooner
-/// at a fraction of the CPU-s; on the shipped diluted-16x16 (53 wheels for D = 178) it does
-/// 6x more work than the dense basis over 12 seeds, and at 10 % of 32x32 (226 for D = 716) it
-/// was not shown better; the threshold sits between.
+/// dilution of a 32x32 lattice (527 wheels for D = 869, fraction 0.61) the mixed route does
+/// 13x less work (4 seeds: 3.9x less CPU-s, shorter automatic burn-in); on the shipped
+/// diluted-16x16 (53 wheels for D = 178, 0.30) it does 6.3x more than the dense basis over 12
+/// seeds, and at 10 % of 32x32 (226 for D = 716, 0.32) it was not shown better.
 pub const AUTO_MIXED_MIN_WHEEL_FRACTION: f64 = 0.5;
 
 /// Moves between resyncs on the projected route (each resync is one solve).
