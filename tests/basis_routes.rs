@@ -305,8 +305,10 @@ fn projected_route_on_a_diluted_lattice_without_local_basis() {
 
 #[test]
 fn auto_avoids_the_svd_for_large_scenes_without_local_basis() {
-    // diluted 40x40 at dilution 0.05: 4560 forces, no wheels -> the projector, and as
-    // forces x D fits the budget, the dense orthonormal basis built from it (no SVD).
+    // diluted 40x40 at dilution 0.1: 4320 forces, wheels that do not span null(A) (fewer
+    // than half its dimension, so not the mixed basis) -> the projector, and as forces x D
+    // fits the budget, the dense orthonormal basis built from it (no SVD). At dilution 0.05
+    // most particles keep their wheel and auto takes the mixed basis (tests/mixed_basis.rs).
     let settings = SampleSettings {
         burn_in_rule: fne::run::BurnInRule::Fixed,
         samples_per_chain: 100,
@@ -314,7 +316,7 @@ fn auto_avoids_the_svd_for_large_scenes_without_local_basis() {
         ..Default::default()
     };
     let net = |l| {
-        let file = fne::geometry::generate::diluted::disordered(l, 1, 0.05).unwrap();
+        let file = fne::geometry::generate::diluted::disordered(l, 1, 0.1).unwrap();
         let p = Packing::from_file(file, Path::new("diluted")).unwrap();
         ForceNetwork::from_packing(&p).unwrap()
     };

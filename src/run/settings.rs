@@ -72,6 +72,11 @@ pub const AUTO_DENSE_FROM_PROJECTOR_MAX_ENTRIES: usize = 125_000_000;
 /// diluted-16x16 (53 wheels for D = 178, 0.30) it does 6.3x more than the dense basis over 12
 /// seeds, and at 10 % of 32x32 (226 for D = 716, 0.32) it was not shown better.
 pub const AUTO_MIXED_MIN_WHEEL_FRACTION: f64 = 0.5;
+/// `BasisKind::Auto` takes the mixed basis only up to this dimension: its two SVDs (the
+/// wheels' coordinates with all left vectors, the span check) are O(D³) and sequential;
+/// measured at D = 869 (1.8 s of setup, against 12.5 s for the dense route with its rounding),
+/// not above. `--basis mixed` has no limit.
+pub const AUTO_MIXED_MAX_DIMENSION: usize = 1024;
 
 /// Moves between resyncs on the projected route (each resync is one solve).
 pub const PROJECTED_RESYNC_EVERY: u64 = 1000;

@@ -7,7 +7,7 @@ use crate::nullspace::mixed;
 use crate::nullspace::wheels::{self, LocalSettings};
 use crate::run::setup::types::Parts;
 use crate::run::BasisRoute;
-use crate::run::AUTO_MIXED_MIN_WHEEL_FRACTION;
+use crate::run::{AUTO_MIXED_MAX_DIMENSION, AUTO_MIXED_MIN_WHEEL_FRACTION};
 use crate::sample::Polytope;
 
 /// Replace the dense orthonormal directions of `parts` by the mixed basis built from them;
@@ -23,8 +23,9 @@ pub(super) fn prepare_mixed(
 }
 
 /// `--basis auto` on the dense basis from the projector: the mixed basis where the verified
-/// wheels number at least [`AUTO_MIXED_MIN_WHEEL_FRACTION`] of the dimension (and it passes
-/// its span check), else `parts` unchanged.
+/// wheels number at least [`AUTO_MIXED_MIN_WHEEL_FRACTION`] of the dimension, the dimension
+/// is at most [`AUTO_MIXED_MAX_DIMENSION`] and it passes its span check, else `parts`
+/// unchanged.
 pub(super) fn auto_mixed(parts: Parts, lsettings: &LocalSettings) -> Result<Parts> {
     let d = parts.nullspace.dimension;
     let k = match wheels::verified_wheels(&parts.net, lsettings) {
@@ -32,7 +33,10 @@ pub(super) fn auto_mixed(parts: Parts, lsettings: &LocalSettings) -> Result<Part
         Err(FneError::Unavailable { .. }) => 0,
         Err(e) => return Err(e),
     };
-    if d == 0 || (k as f64) < AUTO_MIXED_MIN_WHEEL_FRACTION * d as f64 {
+    if d == 0
+        || d > AUTO_MIXED_MAX_DIMENSION
+        || (k as f64) < AUTO_MIXED_MIN_WHEEL_FRACTION * d as f64
+    {
         return Ok(parts);
     }
     match build(&parts, lsettings) {
