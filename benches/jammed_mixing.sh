@@ -14,6 +14,7 @@
 #   c  --reflect 0.9                  d  --rounding on
 #   e  --rounding on --reflect 0.9    f  --rounding auto
 #   g  --moves isotropic --rounding on
+#   h  --basis mixed (wheels + dense complement; diluted lattices, issue 13 item 5)
 #
 # Every run: `fne sample SCENE --chains 1 --samples S --seed K --quiet` (burn-in: the default,
 # auto), one at a time, timed by /usr/bin/time (user + sys of the whole process, setup
@@ -23,11 +24,12 @@
 # seeds; TABLE_ONLY=1 only prints the table of what is there.
 #
 # Environment: FNE (binary; default target/release/fne of this repository), OUT (scratch
-# directory; default /tmp/jammed_mixing/<scene name>).
+# directory; default /tmp/jammed_mixing/<scene name>), EXTRA (flags added to every run, e.g.
+# `--max-burn-in 12800`).
 set -euo pipefail
 
 if [ $# -lt 3 ]; then
-  sed -n '2,28p' "$0"; exit 2
+  sed -n '2,30p' "$0"; exit 2
 fi
 scene=$1; samples=$2; seeds_arg=$3; opts_arg=${4:-a,b,c,d,e,f,g}
 here=$(cd "$(dirname "$0")/.." && pwd)
@@ -51,6 +53,7 @@ flags_of() {
     e) echo "--rounding on --reflect 0.9" ;;
     f) echo "--rounding auto" ;;
     g) echo "--moves isotropic --rounding on" ;;
+    h) echo "--basis mixed" ;;
     *) echo "unknown option $1" >&2; exit 2 ;;
   esac
 }
@@ -75,7 +78,7 @@ for k in $seeds; do
     # shellcheck disable=SC2046
     if ! /usr/bin/time -f "%U %S %e" -o "$d.time" \
         "$FNE" sample "$scene" --chains 1 --samples "$s" --seed "$k" --quiet \
-        $(flags_of "$o") --out "$d" > "$d.log" 2>&1; then
+        $(flags_of "$o") ${EXTRA:-} --out "$d" > "$d.log" 2>&1; then
       echo "# option $o seed $k failed: $(tail -n 3 "$d.log" | tr '\n' ' ')"
     fi
   done
@@ -87,7 +90,7 @@ import json, math, os, sys
 out, opt_list, seeds = sys.argv[1], sys.argv[2].split(), [int(k) for k in sys.argv[3:]]
 flags = {"a": "defaults", "b": "--moves coordinate", "c": "--reflect 0.9",
          "d": "--rounding on", "e": "--rounding on --reflect 0.9", "f": "--rounding auto",
-         "g": "--moves isotropic --rounding on"}
+         "g": "--moves isotropic --rounding on", "h": "--basis mixed"}
 rows = []
 for spec in opt_list:
     o, s = spec.split(":")

@@ -26,10 +26,16 @@ pub enum BasisKind {
     /// No stored basis: isotropic directions projected onto null(A) with a sparse Cholesky
     /// factor of A Aᵀ ([`crate::nullspace::projector`]); any packing, O(n + nnz L) per move.
     Projected,
+    /// The verified wheels (particles whose spokes and ring are all present) plus a dense
+    /// orthonormal complement in null(A) ([`crate::nullspace::mixed`]), built from the dense
+    /// basis (SVD up to [`AUTO_DENSE_MAX_FORCES`] forces, else the projector's); coordinate
+    /// moves.
+    Mixed,
     /// Dense (SVD) up to [`AUTO_DENSE_MAX_FORCES`] forces, else local where the wheels are
     /// verified, else the projector above [`AUTO_PROJECTED_MIN_FORCES`] forces (with the
-    /// dense basis built from it where it fits [`AUTO_DENSE_FROM_PROJECTOR_MAX_ENTRIES`]),
-    /// else dense (SVD).
+    /// dense basis built from it where it fits [`AUTO_DENSE_FROM_PROJECTOR_MAX_ENTRIES`],
+    /// and then the mixed basis where the verified wheels are at least
+    /// [`AUTO_MIXED_MIN_WHEEL_FRACTION`] of the dimension), else dense (SVD).
     Auto,
 }
 
@@ -56,6 +62,21 @@ pub const AUTO_PROJECTED_MIN_FORCES: usize = AUTO_DENSE_MAX_FORCES;
 /// 88 us against 6.6 ms per move, for a setup of ~30-45 s (O(n D²), docs/benchmarks.md)
 /// instead of 1 s. The dense route's rounding applies.
 pub const AUTO_DENSE_FROM_PROJECTOR_MAX_ENTRIES: usize = 125_000_000;
+
+/// `BasisKind::Auto`, on the dense basis from the projector (above
+/// [`AUTO_PROJECTED_MIN_FORCES`] forces, wheels that do not span), switches to the mixed
+/// basis ([`BasisKind::Mixed`]) when the verified wheels number at least this fraction of the
+/// dimension. Measured (docs/benchmarks.md, "Mixed basis on diluted lattices"): at 5 %
+/// dilution of a 32x32 lattice (527 wheels for D = 869, fraction 0.61) the mixed route does
+/// 13x less work (4 seeds: 3.9x less CPU-s, shorter automatic burn-in); on the shipped
+/// diluted-16x16 (53 wheels for D = 178, 0.30) it does 6.3x more than the dense basis over 12
+/// seeds, and at 10 % of 32x32 (226 for D = 716, 0.32) it was not shown better.
+pub const AUTO_MIXED_MIN_WHEEL_FRACTION: f64 = 0.5;
+/// `BasisKind::Auto` takes the mixed basis only up to this dimension: its two SVDs (the
+/// wheels' coordinates with all left vectors, the span check) are O(D³) and sequential;
+/// measured at D = 869 (1.8 s of setup, against 12.5 s for the dense route with its rounding),
+/// not above. `--basis mixed` has no limit.
+pub const AUTO_MIXED_MAX_DIMENSION: usize = 1024;
 
 /// Moves between resyncs on the projected route (each resync is one solve).
 pub const PROJECTED_RESYNC_EVERY: u64 = 1000;
