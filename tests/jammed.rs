@@ -190,6 +190,23 @@ fn continuous_laws_have_the_requested_polydispersity() {
     }
 }
 
+/// The jamming search can end in a coarse minimum that is still relaxing: compressed by dphi
+/// and fully minimised it unjams. Those seeds (they failed with "is not jammed" before the
+/// search was repeated) now give jammed packings whose soft forces balance.
+#[test]
+fn a_search_that_ends_in_a_relaxing_state_is_repeated() {
+    for (law, seed) in [("lognormal:0.2", 13), ("uniform:0.3", 3)] {
+        let mut s = JammedSettings::new(256);
+        s.radii = RadiusLaw::parse(law).unwrap();
+        s.seed = seed;
+        let j = jammed::jammed(&s).unwrap_or_else(|e| panic!("{law} seed {seed}: {e}"));
+        let p = load(&j);
+        let net = ForceNetwork::from_packing(&p).unwrap();
+        assert!(balance_residual(&net, &j.forces) < 1e-9, "{law}");
+        assert!(j.forces.iter().all(|&f| f > 0.0));
+    }
+}
+
 #[test]
 fn fixed_phi_and_unjammed_phi() {
     let mut s = JammedSettings::new(64);

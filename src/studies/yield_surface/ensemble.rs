@@ -152,6 +152,16 @@ impl EnsembleSpec {
         self.len() == 0
     }
 
+    /// The label of packing `k` (the seed or the file name), without generating it.
+    pub fn label(&self, k: usize) -> String {
+        match self {
+            EnsembleSpec::Jammed { seeds, .. } | EnsembleSpec::Diluted { seeds, .. } => {
+                format!("seed {}", seeds[k])
+            }
+            EnsembleSpec::Files(f) => f[k].display().to_string(),
+        }
+    }
+
     /// Packing `k` and its label (the seed or the file name).
     pub fn packing(&self, k: usize) -> Result<(String, Packing)> {
         match self {
@@ -319,7 +329,7 @@ pub fn ensemble_yield(
             // A generated packing can fail for its seed (e.g. no contacts beyond the
             // isostatic count): that packing has no ensemble, the others do.
             Err(e) if !matches!(spec, EnsembleSpec::Files(_)) => {
-                excluded.push(format!("packing {k}: {e}"));
+                excluded.push(format!("{}: {e}", spec.label(k)));
                 continue;
             }
             Err(e) => return Err(e),

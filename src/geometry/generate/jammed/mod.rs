@@ -15,7 +15,9 @@
 //!   of the minimum lies in `[1e-16, 2e-16]` (the jamming point φ_J of this configuration),
 //!   then compress affinely by `dphi` and minimise again. The bisection's minimisations stop
 //!   at net forces ≤ 1e-3 × the mean contact force (enough to classify the energy), the final
-//!   one at [`JammedSettings::force_tol`].
+//!   one at [`JammedSettings::force_tol`]. Such a coarse minimum can still be relaxing: where
+//!   the compressed, fully minimised state has unjammed (seen with polydisperse radii), the
+//!   search is repeated from that state, at most three more times.
 //!
 //! 3D is the same protocol with spheres: sphere volumes for φ, the search starting at
 //! φ = 0.60 (bidisperse spheres jam near 0.64), rattlers below d + 1 = 4 contacts, the
@@ -82,6 +84,8 @@ const SEARCH_MIN_STEP: f64 = 1e-12;
 const SEARCH_MAX_MINIMISATIONS: usize = 400;
 /// No jamming point above this packing fraction is sought.
 const SEARCH_MAX_PHI: f64 = 0.95;
+/// Searches repeated after the first when the compressed minimum unjams.
+const JAMMING_RETRIES: usize = 3;
 /// Force tolerance of the search's minimisations (relative to the mean contact force).
 const SEARCH_FORCE_TOL: f64 = 1e-3;
 
@@ -135,17 +139,35 @@ fn jammed_in<const D: usize>(s: &JammedSettings) -> Result<JammedPacking> {
     let mut sys = initial_state::<D>(s)?;
     let mut work = Work::default();
     let mut phi_jamming = None;
-    if let Density::AboveJamming(dphi) = s.density {
-        find_jamming_point(&mut sys, s.max_steps, &mut work)?;
-        phi_jamming = Some(sys.phi());
-        sys.set_phi(sys.phi() + dphi);
-    }
     let fine = Stop {
         rel: s.force_tol,
         energy_floor: 0.1 * UNJAMMED_ENERGY,
         max_steps: s.max_steps,
     };
-    let ev = work.minimise(&mut sys, &fine)?;
+    let mut searches = 0;
+    let ev = loop {
+        if let Density::AboveJamming(dphi) = s.density {
+            // the first search starts at the start packing fraction, a repeated one where
+            // the last compressed minimum unjammed
+            let start = if searches == 0 {
+                search_start_phi::<D>()
+            } else {
+                sys.phi()
+            };
+            find_jamming_point(&mut sys, start, s.max_steps, &mut work)?;
+            searches += 1;
+            phi_jamming = Some(sys.phi());
+            sys.set_phi(sys.phi() + dphi);
+        }
+        let ev = work.minimise(&mut sys, &fine)?;
+        // The coarse search can accept a state in the jamming window that is still
+        // relaxing (seen with polydisperse radii); compressed by dphi and fully minimised it
+        // unjams. The search is then repeated from there, a few times at most.
+        let unjammed = ev.energy / (n as f64) < UNJAMMED_ENERGY;
+        if !(unjammed && searches > 0 && searches <= JAMMING_RETRIES) {
+            break ev;
+        }
+    };
     let energy_per_disk = ev.energy / n as f64;
     if energy_per_disk < UNJAMMED_ENERGY {
         return Err(FneError::setting(
@@ -195,21 +217,24 @@ fn initial_state<const D: usize>(s: &JammedSettings) -> Result<SoftDisks<D>> {
     Ok(sys)
 }
 
-/// Compress or decompress `sys` (from [`search_start_phi`], the step halved at every change
-/// of direction) until the energy per disk of the minimum lies in [`JAMMING_WINDOW`]; if the
+/// Compress or decompress `sys` (from `start_phi`: [`search_start_phi`] for the first search,
+/// the step halved at every change of direction; at most [`SEARCH_MAX_MINIMISATIONS`]
+/// minimisations per search) until the energy per disk of the minimum lies in [`JAMMING_WINDOW`]; if the
 /// window is stepped over (energy jumps between minima), keep the lowest jammed state seen.
 fn find_jamming_point<const D: usize>(
     sys: &mut SoftDisks<D>,
+    start_phi: f64,
     max_steps: usize,
     work: &mut Work,
 ) -> Result<()> {
+    let first = work.minimisations;
     let n = sys.n();
     let coarse = Stop {
         rel: SEARCH_FORCE_TOL,
         energy_floor: 0.1 * JAMMING_WINDOW.0,
         max_steps,
     };
-    let mut phi = search_start_phi::<D>();
+    let mut phi = start_phi;
     let mut step = SEARCH_FIRST_STEP;
     let mut last_jammed: Option<bool> = None;
     let mut best_jammed: Option<(f64, Vec<f64>)> = None;
@@ -227,7 +252,7 @@ fn find_jamming_point<const D: usize>(
             step *= 0.5;
         }
         last_jammed = Some(jammed);
-        if step < SEARCH_MIN_STEP || work.minimisations > SEARCH_MAX_MINIMISATIONS {
+        if step < SEARCH_MIN_STEP || work.minimisations - first > SEARCH_MAX_MINIMISATIONS {
             if let Some((p, xj)) = best_jammed.take() {
                 sys.restore(p, xj);
             }
