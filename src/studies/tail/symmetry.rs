@@ -43,7 +43,8 @@ fn z_of(series: &[Vec<f64>], n_batches: usize) -> f64 {
     }
     let mean = means.iter().sum::<f64>() / means.len() as f64;
     let v = batch_means_variance_flat(&means, n_batches).variance_of_mean();
-    if mean == 0.0 && !(v > 0.0) {
+    // v is NaN or not positive: no spread to measure against
+    if mean == 0.0 && v.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
         0.0
     } else {
         mean / v.sqrt()
