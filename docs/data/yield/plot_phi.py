@@ -40,14 +40,17 @@ xs, ss = [n for n, _ in bi], [s for _, s in bi]
 bar(ax, xs, ss, "phi_mean_deg", label="bidisperse 1.4: mean over θ")
 bar(ax, xs, ss, "phi_min_deg", label="weakest angle", linestyle="--")
 bar(ax, xs, ss, "phi_max_deg", label="strongest angle", linestyle=":")
-for k, s in load("summary-lognormal*-*.json") + load("summary-uniform*-*.json"):
-    n = int(k.split("-")[-1])
-    ax.errorbar([n * 1.06], [s["phi_mean_deg"]["mean"]], yerr=[s["phi_mean_deg"]["se"]],
-                capsize=3, marker="s", linestyle="none", label=k.split("-")[0] + ": mean over θ")
+for law in ("lognormal0.2", "uniform0.3"):
+    pts = sorted((int(k.split("-")[-1]), s) for k, s in load(f"summary-{law}-*.json"))
+    if pts:
+        ax.errorbar([n * 1.06 for n, _ in pts], [s["phi_mean_deg"]["mean"] for _, s in pts],
+                    yerr=[s["phi_mean_deg"]["se"] for _, s in pts], capsize=3, marker="s",
+                    linestyle="-" if len(pts) > 1 else "none", label=law + ": mean over θ")
 ax.set_xscale("log", base=2)
 ax.set_xlabel("N (disks)")
 ax.set_ylabel("friction angle φ (degrees)")
 ax.set_title("Jammed packings (φ_J + 0.01): Mohr–Coulomb φ")
+ax.text(0.02, 0.02, "N = 2048: K = 8, N = 4096: K = 2; else K = 10-20", transform=ax.transAxes, fontsize=7)
 ax.legend(fontsize=7)
 fig.tight_layout()
 fig.savefig(os.path.join(figures, "yield-phi-n.svg"))
