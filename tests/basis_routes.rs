@@ -12,7 +12,7 @@ use fne::analysis::observe::ClassResult;
 use fne::constraints::ForceNetwork;
 use fne::geometry::generate;
 use fne::geometry::Packing;
-use fne::run::{prepare, BasisKind, RunResults, RunState, SampleSettings, Setup};
+use fne::run::{prepare, BasisKind, RunResults, SampleSettings, Setup};
 use std::path::Path;
 
 fn hex(anisotropy: f64) -> ForceNetwork {
@@ -50,18 +50,11 @@ fn run_with(
         sweep_moves,
         ..Default::default()
     };
-    let setup = prepare(net, &settings).unwrap();
-    let mut state = RunState::new(&setup, &settings);
-    state.burn_in(&setup).unwrap();
-    let spec = state.spec.as_mut().unwrap();
-    spec.upper.iter_mut().for_each(|u| *u = upper);
-    state.advance(&setup, samples).unwrap();
-    let res = state.results(&setup).unwrap();
-    (setup, res)
+    common::sample_with_upper(net, &settings, upper)
 }
 
 fn all(res: &RunResults) -> &ClassResult {
-    res.classes.iter().find(|c| c.name == "all").unwrap()
+    common::class(&res.classes, "all")
 }
 
 #[test]

@@ -10,54 +10,19 @@ use fne::error::FneError;
 use fne::geometry::generate::jammed::{
     self, Density, JammedPacking, JammedSettings, RadiusLaw, StressChoice,
 };
-use fne::geometry::{ContactKind, Packing};
+use fne::geometry::ContactKind;
 use fne::run::{self, SampleSettings};
-use std::path::Path;
 use std::process::Command;
+
+use common::{
+    assert_soft_forces_balance, balance_residual, contact_counts, jammed_via_json as load,
+    stress_residual,
+};
 
 fn generate(n: usize, seed: u64) -> JammedPacking {
     let mut s = JammedSettings::new(n);
     s.seed = seed;
     jammed::jammed(&s).expect("jammed packing")
-}
-
-/// Through JSON text, as the CLI writes it.
-fn load(j: &JammedPacking) -> Packing {
-    let text = serde_json::to_string_pretty(&j.file).unwrap();
-    Packing::from_json_str(&text, Path::new("jammed.json")).expect("valid packing")
-}
-
-/// Largest |balance row · f| over the particles, relative to the mean force.
-fn balance_residual(net: &ForceNetwork, f: &[f64]) -> f64 {
-    let mean = f.iter().sum::<f64>() / f.len() as f64;
-    net.balance
-        .mul_vec(f)
-        .iter()
-        .fold(0.0f64, |m, x| m.max(x.abs()))
-        / mean
-}
-
-/// Largest |stress row · f − target|, relative to the pressure target.
-fn stress_residual(net: &ForceNetwork, f: &[f64]) -> f64 {
-    let p = net.scale_rhs[0];
-    net.scale
-        .mul_vec(f)
-        .iter()
-        .zip(&net.scale_rhs)
-        .fold(0.0f64, |m, (x, b)| m.max((x - b).abs()))
-        / p
-}
-
-/// Contacts per particle.
-fn contact_counts(p: &Packing) -> Vec<usize> {
-    let mut z = vec![0; p.n_particles()];
-    for c in &p.contacts {
-        if let ContactKind::Interparticle { i, j } = c.kind {
-            z[i] += 1;
-            z[j] += 1;
-        }
-    }
-    z
 }
 
 #[test]
@@ -94,18 +59,8 @@ fn soft_forces_are_a_balanced_member_and_the_ensemble_has_positive_dimension() {
 
         // (a) the soft forces balance every disk and meet the stress target.
         let net = ForceNetwork::from_packing(&p).unwrap();
-        assert!(j.forces.iter().all(|&f| f > 0.0));
-        let res = balance_residual(&net, &j.forces);
-        assert!(res < 1e-9, "n {n} seed {seed}: balance residual {res:e}");
-        let sres = stress_residual(&net, &j.forces);
-        assert!(sres < 1e-9, "n {n} seed {seed}: stress residual {sres:e}");
-        // A wrong variant is caught: drop the largest force.
-        let mut wrong = j.forces.clone();
-        let kmax = (0..wrong.len())
-            .max_by(|&a, &b| wrong[a].total_cmp(&wrong[b]))
-            .unwrap();
-        wrong[kmax] = 0.0;
-        assert!(balance_residual(&net, &wrong) > 1e-2);
+        // (a wrong variant is caught: the largest force dropped)
+        assert_soft_forces_balance(&net, &j.forces, &format!("n {n} seed {seed}"));
 
         // (b) the pipeline's dimension: n_forces − rank, rank of a rigid periodic network.
         let settings = SampleSettings {

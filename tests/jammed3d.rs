@@ -8,10 +8,13 @@ mod common;
 
 use fne::constraints::ForceNetwork;
 use fne::geometry::generate::jammed::{self, JammedPacking, JammedSettings, StressChoice};
-use fne::geometry::{ContactKind, Packing};
 use fne::run::{self, SampleSettings};
-use std::path::Path;
 use std::process::Command;
+
+use common::{
+    assert_soft_forces_balance, balance_residual, contact_counts, jammed_via_json as load,
+    stress_residual,
+};
 
 fn spheres(n: usize, seed: u64, stress: StressChoice) -> JammedPacking {
     let mut s = JammedSettings::new(n);
@@ -19,42 +22,6 @@ fn spheres(n: usize, seed: u64, stress: StressChoice) -> JammedPacking {
     s.seed = seed;
     s.stress = stress;
     jammed::jammed(&s).expect("3D jammed packing")
-}
-
-/// Through JSON text, as the CLI writes it.
-fn load(j: &JammedPacking) -> Packing {
-    let text = serde_json::to_string_pretty(&j.file).unwrap();
-    Packing::from_json_str(&text, Path::new("jammed3d.json")).expect("valid packing")
-}
-
-/// Largest |balance row · f| over the particles, relative to the mean force.
-fn balance_residual(net: &ForceNetwork, f: &[f64]) -> f64 {
-    let mean = f.iter().sum::<f64>() / f.len() as f64;
-    net.balance
-        .mul_vec(f)
-        .iter()
-        .fold(0.0f64, |m, x| m.max(x.abs()))
-        / mean
-}
-
-/// Largest |stress row · f − target| (the rows are in units of the pressure 1).
-fn stress_residual(net: &ForceNetwork, f: &[f64]) -> f64 {
-    net.scale
-        .mul_vec(f)
-        .iter()
-        .zip(&net.scale_rhs)
-        .fold(0.0f64, |m, (x, b)| m.max((x - b).abs()))
-}
-
-fn contact_counts(p: &Packing) -> Vec<usize> {
-    let mut z = vec![0; p.n_particles()];
-    for c in &p.contacts {
-        if let ContactKind::Interparticle { i, j } = c.kind {
-            z[i] += 1;
-            z[j] += 1;
-        }
-    }
-    z
 }
 
 #[test]
@@ -96,17 +63,7 @@ fn soft_spheres_balance_meet_six_stress_rows_and_sample() {
         assert!(net.scale_rhs[3..].iter().any(|&x| x != 0.0));
 
         // The soft forces balance every sphere and meet the stress rows.
-        assert!(j.forces.iter().all(|&f| f > 0.0));
-        let res = balance_residual(&net, &j.forces);
-        assert!(res < 1e-9, "seed {seed}: balance residual {res:e}");
-        let sres = stress_residual(&net, &j.forces);
-        assert!(sres < 1e-9, "seed {seed}: stress residual {sres:e}");
-        let mut wrong = j.forces.clone();
-        let kmax = (0..wrong.len())
-            .max_by(|&a, &b| wrong[a].total_cmp(&wrong[b]))
-            .unwrap();
-        wrong[kmax] = 0.0;
-        assert!(balance_residual(&net, &wrong) > 1e-2);
+        assert_soft_forces_balance(&net, &j.forces, &format!("seed {seed}"));
 
         // The pipeline: rank of a rigid periodic 3D network plus six stress rows.
         let settings = SampleSettings {

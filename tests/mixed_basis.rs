@@ -14,7 +14,7 @@ use fne::geometry::Packing;
 use fne::nullspace::basis::Column;
 use fne::nullspace::mixed::{check_span, mixed_basis};
 use fne::nullspace::wheels::LocalSettings;
-use fne::run::{prepare, BasisKind, BasisRoute, RunResults, RunState, SampleSettings, Setup};
+use fne::run::{prepare, BasisKind, BasisRoute, RunResults, SampleSettings, Setup};
 use std::path::Path;
 
 fn diluted(n: usize, seed: u64, dilution: f64) -> ForceNetwork {
@@ -138,18 +138,11 @@ fn run(
         exact_fmax_limit: 0,
         ..Default::default()
     };
-    let setup = prepare(net, &settings).unwrap();
-    let mut state = RunState::new(&setup, &settings);
-    state.burn_in(&setup).unwrap();
-    let spec = state.spec.as_mut().unwrap();
-    spec.upper.iter_mut().for_each(|u| *u = upper);
-    state.advance(&setup, samples).unwrap();
-    let res = state.results(&setup).unwrap();
-    (setup, res)
+    common::sample_with_upper(net, &settings, upper)
 }
 
 fn all(res: &RunResults) -> &ClassResult {
-    res.classes.iter().find(|c| c.name == "all").unwrap()
+    common::class(&res.classes, "all")
 }
 
 #[test]

@@ -204,45 +204,37 @@ fn generate(scene: Scene, quiet: bool) -> fne::Result<()> {
             .phi_jamming
             .map(|p| format!(" (phi_J {p:.5})"))
             .unwrap_or_default();
-        if r.dim == 3 {
+        // what differs by dimension: the label, the isostatic count, the stress shown
+        let (label, iso, stress) = if r.dim == 3 {
             let t: Vec<String> = r.stress_tensor.iter().map(|x| format!("{x:.3e}")).collect();
-            note!(
-                "jammed (3D): N {}, phi {:.5}{pj}, rattlers {}, contacts {}, z {:.4}, z - 6(1 - 1/N') {:.4}, E/N {:.3e}, p {:.3e}, stress/p [xx,yy,zz,xy,xz,yz] [{}], residual {:.1e}, max overlap {:.2e}, {} FIRE steps in {} minimisations, {:.2} s",
-                r.n,
-                r.phi,
-                r.rattlers,
-                r.contacts,
-                r.z,
-                r.excess_z,
-                r.energy_per_disk,
-                r.soft_pressure,
-                t.join(", "),
-                r.residual,
-                r.max_overlap,
-                r.fire_steps,
-                r.minimisations,
-                secs
-            );
+            (
+                "jammed (3D)",
+                6,
+                format!("stress/p [xx,yy,zz,xy,xz,yz] [{}]", t.join(", ")),
+            )
         } else {
-            note!(
-                "jammed: N {}, phi {:.5}{pj}, rattlers {}, contacts {}, z {:.4}, z - 4(1 - 1/N') {:.4}, E/N {:.3e}, p {:.3e}, anisotropy {:.2e}, shear/p {:.2e}, residual {:.1e}, max overlap {:.2e}, {} FIRE steps in {} minimisations, {:.2} s",
-                r.n,
-                r.phi,
-                r.rattlers,
-                r.contacts,
-                r.z,
-                r.excess_z,
-                r.energy_per_disk,
-                r.soft_pressure,
-                r.anisotropy,
-                r.shear,
-                r.residual,
-                r.max_overlap,
-                r.fire_steps,
-                r.minimisations,
-                secs
-            );
-        }
+            (
+                "jammed",
+                4,
+                format!("anisotropy {:.2e}, shear/p {:.2e}", r.anisotropy, r.shear),
+            )
+        };
+        note!(
+            "{label}: N {}, phi {:.5}{pj}, rattlers {}, contacts {}, z {:.4}, z - {iso}(1 - 1/N') {:.4}, E/N {:.3e}, p {:.3e}, {stress}, residual {:.1e}, max overlap {:.2e}, {} FIRE steps in {} minimisations, {:.2} s",
+            r.n,
+            r.phi,
+            r.rattlers,
+            r.contacts,
+            r.z,
+            r.excess_z,
+            r.energy_per_disk,
+            r.soft_pressure,
+            r.residual,
+            r.max_overlap,
+            r.fire_steps,
+            r.minimisations,
+            secs
+        );
     }
     note!(
         "wrote {} ({} particles)",

@@ -103,3 +103,89 @@ pub fn pooled_trace_stats(traces: &[&[f64]]) -> (f64, f64, f64, f64) {
     let rhat = diagnostics::rank_normalized_split_rhat(traces);
     (mean, (var / ess).sqrt(), ess, rhat)
 }
+
+/// A generated jammed packing read back through JSON text, as the CLI writes it.
+pub fn jammed_via_json(
+    j: &fne::geometry::generate::jammed::JammedPacking,
+) -> fne::geometry::Packing {
+    let text = serde_json::to_string_pretty(&j.file).expect("packing serialises");
+    fne::geometry::Packing::from_json_str(&text, std::path::Path::new("jammed.json"))
+        .expect("valid packing")
+}
+
+/// Largest |balance row · f| over the particles, relative to the mean force.
+pub fn balance_residual(net: &fne::constraints::ForceNetwork, f: &[f64]) -> f64 {
+    let mean = f.iter().sum::<f64>() / f.len() as f64;
+    net.balance
+        .mul_vec(f)
+        .iter()
+        .fold(0.0f64, |m, x| m.max(x.abs()))
+        / mean
+}
+
+/// Largest |stress row · f − target|, relative to the largest target component (the
+/// pressure in 2D, the largest normal stress in 3D).
+pub fn stress_residual(net: &fne::constraints::ForceNetwork, f: &[f64]) -> f64 {
+    let scale = net.scale_rhs.iter().fold(0.0f64, |m, b| m.max(b.abs()));
+    net.scale
+        .mul_vec(f)
+        .iter()
+        .zip(&net.scale_rhs)
+        .fold(0.0f64, |m, (x, b)| m.max((x - b).abs()))
+        / scale
+}
+
+/// Contacts per particle (interparticle contacts only).
+pub fn contact_counts(p: &fne::geometry::Packing) -> Vec<usize> {
+    let mut z = vec![0; p.n_particles()];
+    for c in &p.contacts {
+        if let fne::geometry::ContactKind::Interparticle { i, j } = c.kind {
+            z[i] += 1;
+            z[j] += 1;
+        }
+    }
+    z
+}
+
+/// The soft forces of a generated packing are a repulsive member of its ensemble: all
+/// positive, balancing every particle and meeting the stress rows to 1e-9; and the check can
+/// fail: dropping the largest force breaks the balance by more than 1e-2.
+pub fn assert_soft_forces_balance(net: &fne::constraints::ForceNetwork, f: &[f64], what: &str) {
+    assert!(
+        f.iter().all(|&x| x > 0.0),
+        "{what}: a soft force is not positive"
+    );
+    let res = balance_residual(net, f);
+    assert!(res < 1e-9, "{what}: balance residual {res:e}");
+    let sres = stress_residual(net, f);
+    assert!(sres < 1e-9, "{what}: stress residual {sres:e}");
+    let mut wrong = f.to_vec();
+    let kmax = (0..wrong.len())
+        .max_by(|&a, &b| wrong[a].total_cmp(&wrong[b]))
+        .expect("at least one force");
+    wrong[kmax] = 0.0;
+    assert!(
+        balance_residual(net, &wrong) > 1e-2,
+        "{what}: the check cannot fail"
+    );
+}
+
+/// Sample `net` with `settings` and histogram edges [0, `upper`) for every class, so that runs
+/// of different routes can be compared bin by bin: setup, burn-in, the edges set, then
+/// `samples_per_chain` samples.
+pub fn sample_with_upper(
+    net: fne::constraints::ForceNetwork,
+    settings: &fne::run::SampleSettings,
+    upper: f64,
+) -> (fne::run::Setup, fne::run::RunResults) {
+    let setup = fne::run::prepare(net, settings).expect("setup");
+    let mut state = fne::run::RunState::new(&setup, settings);
+    state.burn_in(&setup).expect("burn-in");
+    let spec = state.spec.as_mut().expect("histogram spec after burn-in");
+    spec.upper.iter_mut().for_each(|u| *u = upper);
+    state
+        .advance(&setup, settings.samples_per_chain)
+        .expect("sampling");
+    let res = state.results(&setup).expect("results");
+    (setup, res)
+}
