@@ -260,6 +260,57 @@ fn settings_that_cannot_work_are_setting_errors() {
     );
 }
 
+/// `--reflect auto` (the default) is 0.9 with coordinate moves and 0 with isotropic ones:
+/// the default run is byte for byte the run with that probability given, and summary.json
+/// states the probability used; a run with the other probability differs.
+#[test]
+fn default_reflect_is_point_nine_for_coordinate_moves_and_zero_for_isotropic() {
+    let dir = common::scratch_dir("reflect-auto");
+    let run = |geom: &str, tag: &str, extra: &[&str]| {
+        let out = dir.join(tag);
+        let o = p(&out);
+        let mut a = vec![
+            "sample",
+            geom,
+            "--samples",
+            "200",
+            "--chains",
+            "2",
+            "--burn-in",
+            "20",
+            "--quiet",
+            "--out",
+            &o,
+        ];
+        a.extend_from_slice(extra);
+        let r = fne(&a);
+        assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+        let summary: Value =
+            serde_json::from_slice(&std::fs::read(out.join("summary.json")).unwrap()).unwrap();
+        let hist = std::fs::read(out.join("histograms.csv")).unwrap();
+        (summary, hist)
+    };
+    // hexagonal 16x16: the local route, coordinate moves
+    let hex = "geometries/hexagonal-16x16.json";
+    let (s_auto, h_auto) = run(hex, "hex-auto", &[]);
+    let (s_09, h_09) = run(hex, "hex-0.9", &["--reflect", "0.9"]);
+    let (_, h_0) = run(hex, "hex-0", &["--reflect", "0"]);
+    assert_eq!(s_auto["moves"], "coordinate");
+    assert_eq!(s_auto["settings"]["reflect"], "auto");
+    assert_eq!(s_auto["reflect"], 0.9);
+    assert_eq!(s_09["reflect"], 0.9);
+    assert_eq!(h_auto, h_09, "auto is not 0.9 on coordinate moves");
+    assert_ne!(h_auto, h_0, "0 and 0.9 gave the same histograms");
+    // snooker-6: isotropic moves (D <= 16), where auto means none
+    let s6 = "geometries/snooker-6.json";
+    let (s_auto, h_auto) = run(s6, "s6-auto", &[]);
+    let (_, h_0) = run(s6, "s6-0", &["--reflect", "0"]);
+    assert_eq!(s_auto["moves"], "isotropic");
+    assert_eq!(s_auto["reflect"], 0.0);
+    assert_eq!(h_auto, h_0, "auto is not 0 on isotropic moves");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 #[test]
 fn bins_that_do_not_fit_are_refused_before_anything_is_written() {
     let dir = common::scratch_dir("bins-fast");

@@ -238,7 +238,7 @@ fn every_flag_that_changes_results_is_refused_unless_equal() {
         "--coarse-levels",
         "8",
         "--reflect",
-        "0",
+        "auto",
         "--rounding",
         "auto",
         "--shard",

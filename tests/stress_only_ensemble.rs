@@ -71,7 +71,7 @@ fn reflected_coordinate_moves_keep_the_finite_size_boltzmann_law() {
             SampleSettings {
                 burn_in_rule: fne::run::BurnInRule::Fixed,
                 moves: Some(MoveKind::Coordinate),
-                reflect: 0.9,
+                reflect: fne::run::Reflect::Probability(0.9),
                 ..Default::default()
             },
         );

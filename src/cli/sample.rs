@@ -4,7 +4,7 @@ use super::out::outln;
 use clap::Args;
 use fne::error::FneError;
 use fne::run::driver::{DriverSettings, RunDriver, RunObserver};
-use fne::run::{self, BurnInRule, SampleSettings};
+use fne::run::{self, BurnInRule, Reflect, SampleSettings};
 use fne::sample::MoveKind;
 use std::path::{Path, PathBuf};
 
@@ -73,9 +73,10 @@ pub(crate) struct SampleArgs {
     #[arg(long)]
     coarse_levels: Option<usize>,
     /// Coordinate moves: probability of an over-relaxed move that reflects the point through
-    /// the chord's midpoint instead of drawing on the chord (0 = plain hit-and-run) [default: 0].
+    /// the chord's midpoint instead of drawing on the chord (0 = plain hit-and-run); auto =
+    /// 0.9 with coordinate moves, 0 with isotropic moves [default: auto].
     #[arg(long)]
-    reflect: Option<f64>,
+    reflect: Option<Reflect>,
     /// Dense route: rounding of the directions (affine scaling at the interior point) for thin
     /// polytopes near a failure threshold: off, auto (when the Dikin ellipsoid's condition
     /// number exceeds 10: jammed packings, scenes near a threshold), on [default: auto].
@@ -304,8 +305,8 @@ fn check_resume_flags(args: &SampleArgs, dir: &Path, stored: &run::RunState) -> 
     );
     cmp(
         "reflect",
-        args.reflect.map(|x| format!("{:?}", x)),
-        format!("{:?}", s.reflect),
+        args.reflect.map(|x| x.to_string()),
+        s.reflect.to_string(),
     );
     cmp(
         "rounding",

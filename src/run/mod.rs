@@ -1,12 +1,13 @@
 //! A sampling run: [`settings`], the [`setup`] of the pipeline (route, null space, interior
 //! point, polytope), the run [`state`] of all chains and its [`control`] (stopping rule),
-//! [`results`], [`checkpoint`]s and [`report`]s; the [`driver`] runs a run directory from start
+//! [`results`], [`reflect`]ions of coordinate moves, [`checkpoint`]s and [`report`]s; the [`driver`] runs a run directory from start
 //! (or resume) to results, and merges shards.
 
 pub mod burn_in;
 pub mod checkpoint;
 pub mod control;
 pub mod driver;
+pub mod reflect;
 pub mod report;
 pub mod results;
 pub mod resume;
@@ -17,6 +18,7 @@ pub mod trace;
 
 pub use burn_in::{BurnInRecord, BurnInReport, BurnInRule, DEFAULT_MAX_BURN_IN_SWEEPS};
 pub use control::{EssCheck, EssReached, RunControl, StopReason, Stopping};
+pub use reflect::{Reflect, AUTO_REFLECT, DEFAULT_SAMPLE_REFLECT};
 pub use results::{sample, ChainReport, RunResults};
 pub use resume::Extension;
 pub use settings::*;

@@ -82,6 +82,9 @@ pub struct Summary<'a> {
     pub settings: &'a SampleSettings,
     /// Move kind of the chains.
     pub moves: crate::sample::MoveKind,
+    /// Probability of an over-relaxed coordinate move the chains use (the setting resolved
+    /// for the move kind).
+    pub reflect: f64,
     /// Moves per sweep.
     pub moves_per_sweep: usize,
     /// Moves between resyncs of the chain state onto A f = b.
@@ -171,6 +174,7 @@ pub fn summary<'a>(
         interior: &setup.interior,
         settings,
         moves: setup.chain.moves,
+        reflect: setup.chain.reflect,
         moves_per_sweep: settings.moves_per_sweep(setup) as usize,
         resync_every: setup.chain.resync_every,
         rounding: &setup.rounding,

@@ -8,6 +8,7 @@ use crate::nullspace::projector::ProjectorSettings;
 use crate::nullspace::wheels::LocalSettings;
 use crate::nullspace::NullSpaceSettings;
 use crate::run::burn_in::BurnInRule;
+use crate::run::reflect::{Reflect, DEFAULT_SAMPLE_REFLECT};
 use crate::run::Setup;
 use crate::sample::rounding::Rounding;
 use crate::sample::MoveKind;
@@ -148,10 +149,12 @@ pub struct SampleSettings {
     /// [`crate::nullspace::multiscale`]); 0 gives wheels only. Default [`DEFAULT_COARSE_LEVELS`] (as many as the packing fits).
     #[serde(default = "default_coarse_levels")]
     pub coarse_levels: usize,
-    /// Probability of an over-relaxed (reflected) coordinate move, in [0, 1)
-    /// ([`ChainSettings::reflect`]). Default 0.
+    /// Over-relaxed (reflected) coordinate moves ([`Reflect`], [`ChainSettings::reflect`]).
+    /// Default no reflections here and in the studies (scan, tail, random); `fne sample` and
+    /// Python's `fne.sample` default to [`DEFAULT_SAMPLE_REFLECT`] (auto). Checkpoints
+    /// written before the field existed read as none.
     #[serde(default)]
-    pub reflect: f64,
+    pub reflect: Reflect,
     /// Dense route: rounding of the directions for thin polytopes ([`crate::sample::rounding`]).
     /// Default off here and in the studies (scan, tail, random); `fne sample` and Python's
     /// `fne.sample` default to [`DEFAULT_SAMPLE_ROUNDING`]. Checkpoints written before the
@@ -250,7 +253,7 @@ impl Default for SampleSettings {
             histogram_upper: None,
             coarse_levels: default_coarse_levels(),
             rounding: Rounding::Off,
-            reflect: 0.0,
+            reflect: Reflect::Probability(0.0),
             target_ess: None,
             max_samples_per_chain: DEFAULT_MAX_SAMPLES,
             sweep_moves: None,
@@ -261,10 +264,12 @@ impl Default for SampleSettings {
 
 impl SampleSettings {
     /// The defaults of `fne sample` and Python's `fne.sample`: [`SampleSettings::default`]
-    /// with [`DEFAULT_SAMPLE_ROUNDING`] (the library and the studies keep rounding off).
+    /// with [`DEFAULT_SAMPLE_ROUNDING`] and [`DEFAULT_SAMPLE_REFLECT`] (the library and the
+    /// studies keep rounding off and no reflections).
     pub fn sample_defaults() -> SampleSettings {
         SampleSettings {
             rounding: DEFAULT_SAMPLE_ROUNDING,
+            reflect: DEFAULT_SAMPLE_REFLECT,
             ..SampleSettings::default()
         }
     }
@@ -306,7 +311,7 @@ impl SampleSettings {
                 format!("{} is more than the limit of {MAX_BATCHES}", self.n_batches),
             ));
         }
-        if self.reflect > 0.0 && self.moves == Some(MoveKind::Isotropic) {
+        if self.reflect.is_positive() && self.moves == Some(MoveKind::Isotropic) {
             return Err(FneError::setting(
                 "reflect",
                 "over-relaxed reflections apply to coordinate moves only: use --moves coordinate (or --reflect 0 with isotropic moves)",
@@ -334,12 +339,7 @@ impl SampleSettings {
         if self.thin_sweeps == 0 {
             return Err(FneError::setting("thin", "must be at least 1 sweep"));
         }
-        if !(0.0..1.0).contains(&self.reflect) {
-            return Err(FneError::setting(
-                "reflect",
-                format!("{} is not a probability in [0, 1)", self.reflect),
-            ));
-        }
+        self.reflect.validate()?;
         if self.sweep_moves == Some(0) {
             return Err(FneError::setting("sweep-moves", "must be at least 1 move"));
         }

@@ -165,12 +165,7 @@ fn finish(
         DirectionSource::Columns(_) => MoveKind::Coordinate,
     };
     let moves = settings.moves.unwrap_or(default_moves);
-    if moves == MoveKind::Isotropic && settings.reflect > 0.0 {
-        return Err(FneError::setting(
-            "reflect",
-            "over-relaxed reflections apply to coordinate moves only, and this run uses isotropic moves (the default here): add --moves coordinate, or drop --reflect",
-        ));
-    }
+    let reflect = settings.reflect.resolve(moves)?;
     if moves == MoveKind::Isotropic && !polytope.isotropic_available() {
         return Err(FneError::setting(
             "moves",
@@ -191,7 +186,7 @@ fn finish(
     let chain = ChainSettings {
         moves,
         resync_every,
-        reflect: settings.reflect,
+        reflect,
     };
     // Moves were chosen for the orthonormal basis; rounding keeps them (isotropic: W' g).
     let dense = nullspace.basis() == BasisKind::Dense;
