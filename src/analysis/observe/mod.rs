@@ -258,8 +258,9 @@ impl ChainObservations {
         self.samples += 1;
         // exact: a power of two (1 for forces of order 1)
         let inv_unit = 1.0 / spec.unit();
+        let nb_f = nb as f64;
         for c in 0..nc {
-            let scale = nb as f64 / spec.upper[c];
+            let scale = nb_f / spec.upper[c];
             let (mut s, mut s2) = (0.0, 0.0);
             let (mut mx, mut mn) = (self.max_seen[c], self.min_seen[c]);
             let counts = &mut self.counts[c * nb..(c + 1) * nb];
@@ -269,10 +270,19 @@ impl ChainObservations {
                 let xu = x * inv_unit;
                 s += xu;
                 s2 += xu * xu;
-                mx = mx.max(x);
-                mn = mn.min(x);
-                let b = (x.max(0.0) * scale) as usize;
-                if b < nb {
+                // max/min as one compare-select each (f64::max adds NaN handling; a NaN
+                // force leaves both unchanged either way)
+                mx = if x > mx { x } else { mx };
+                mn = if x < mn { x } else { mn };
+                // The bin is floor(y) for y < nb (NaN: max(NaN, 0) = 0, bin 0), else the force
+                // overflows: the same decision as `(y as usize) < nb`, whose saturating
+                // conversion was half of the instructions of this loop (callgrind, hex 32x32).
+                let y = x.max(0.0) * scale;
+                if y < nb_f {
+                    // SAFETY: 0 <= y < nb (max(x, 0) >= 0 and scale > 0; not NaN, or the
+                    // comparison fails), and nb, a Vec length, is below 2^63, so the
+                    // truncation fits an i64.
+                    let b = unsafe { y.to_int_unchecked::<i64>() } as usize;
                     counts[b] += 1;
                     bcounts[b] += 1;
                 } else {

@@ -101,3 +101,37 @@ fn growable_batches_and_traces_hold_exactly_the_recorded_samples() {
         assert!((ft[0] - exact).abs() < 1e-9 * exact.max(1.0));
     }
 }
+
+/// The binning rule at its edges (unchanged by the faster bin conversion): a force below 0
+/// (round-off) counts in bin 0, as does NaN (max(NaN, 0) = 0); a force at or above the upper
+/// edge, +inf included, overflows; the extremes seen ignore NaN.
+#[test]
+fn forces_at_the_edges_fall_in_the_first_bin_or_overflow() {
+    let spec = HistogramSpec {
+        class_names: vec!["all".into()],
+        members: vec![vec![0, 1, 2, 3, 4, 5, 6]],
+        upper: vec![2.0],
+        n_bins: 4,
+        n_batches: 3,
+        trace_cap: 8,
+        n_forces: 7,
+    };
+    let mut o = ChainObservations::new(&spec);
+    let below_edge = 2.0 - f64::EPSILON;
+    o.record(
+        &spec,
+        &[
+            -1e-12,
+            0.0,
+            0.49999,
+            below_edge,
+            2.0,
+            f64::INFINITY,
+            f64::NAN,
+        ],
+    );
+    assert_eq!(o.counts, vec![4, 0, 0, 1]);
+    assert_eq!(o.overflow, vec![2]);
+    assert_eq!(o.max_seen, vec![f64::INFINITY]);
+    assert_eq!(o.min_seen, vec![-1e-12]);
+}
