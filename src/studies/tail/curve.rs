@@ -1,5 +1,6 @@
 //! Stitching a ladder of windows into ln P(f/<f>) with standard errors.
 
+use super::errors::WindowTerms;
 use super::ladder::{Ladder, TailWindow};
 use super::{TailFit, TailSettings, MIN_BIN_COUNTS};
 use crate::error::{FneError, Result};
@@ -56,6 +57,10 @@ pub struct TailCurve {
     /// covariance of two bins is that of the lower one's window.
     #[serde(skip)]
     pub common_variance: Vec<f64>,
+    /// Per window, its histogram and the terms by which it enters the bins: the full
+    /// covariance of the bins ([`TailCurve::linear_se`]).
+    #[serde(skip)]
+    pub(super) window_terms: Vec<WindowTerms>,
 }
 
 /// A window's histogram on its elementary bins, with the ranges the stitching needs.
@@ -156,7 +161,9 @@ pub(super) fn stitch(l: &Ladder, mean_force: f64, s: &TailSettings) -> Result<Ta
     let mut bins = Vec::new();
     let mut common_variance = vec![0.0; nw];
     let mut below_var = 0.0; // sum of link variances of windows below
+    let mut window_terms = Vec::with_capacity(nw);
     for (w, e) in el.iter().enumerate() {
+        let mut own_terms = Vec::new();
         let own_stitch = match &e.below {
             Some(b) => combination_variance(&e.hist, &[(b.clone(), 1.0)]),
             None => 0.0,
@@ -172,6 +179,7 @@ pub(super) fn stitch(l: &Ladder, mean_force: f64, s: &TailSettings) -> Result<Ta
                 terms.push((b.clone(), -1.0));
             }
             let var = below_var + combination_variance(&e.hist, &terms);
+            own_terms.push((bins.len(), terms));
             bins.push(TailBin {
                 window: w,
                 f_lo: *lo,
@@ -183,6 +191,20 @@ pub(super) fn stitch(l: &Ladder, mean_force: f64, s: &TailSettings) -> Result<Ta
             });
         }
         below_var += link_var[w];
+        let mut link = Vec::new();
+        if let Some(a) = &e.above {
+            link.push((a.clone(), 1.0));
+        }
+        if let Some(b) = &e.below {
+            link.push((b.clone(), -1.0));
+        }
+        window_terms.push(WindowTerms {
+            counts: e.hist.counts.clone(),
+            batch_counts: e.hist.batch_counts.clone(),
+            batches_per_chain: s.sample.n_batches,
+            own: own_terms,
+            link,
+        });
     }
     let deepest = bins
         .iter()
@@ -201,10 +223,23 @@ pub(super) fn stitch(l: &Ladder, mean_force: f64, s: &TailSettings) -> Result<Ta
         depth_x,
         fit: None,
         common_variance,
+        window_terms,
     })
 }
 
 impl TailCurve {
+    /// Standard error of the linear function `sum_i g[i] ln P_i` of the bins (g: one weight
+    /// per bin of [`TailCurve::bins`]), with the full covariance of the bins propagated from
+    /// the windows' independent batch-means errors (module `errors`); None where the curve
+    /// carries no window histograms or `g` has the wrong length. For a unit vector it is
+    /// the bin's `ln_p_se`.
+    pub fn linear_se(&self, g: &[f64], by_chain: bool) -> Option<f64> {
+        if self.window_terms.is_empty() || g.len() != self.bins.len() {
+            return None;
+        }
+        Some(super::errors::linear_variance(&self.window_terms, g, by_chain).sqrt())
+    }
+
     /// Covariance of ln P of bins `i` and `j`: the squared error on the diagonal, else the
     /// variance shared by the lower bin's window ([`TailCurve::common_variance`]).
     pub fn bin_covariance(&self, i: usize, j: usize) -> f64 {

@@ -34,6 +34,16 @@ pub struct TailFit {
     pub c_se: f64,
     /// `c_se` scaled by sqrt(max(1, chi2_per_dof)).
     pub c_se_scaled: f64,
+    /// The standard error of alpha with the full covariance of the stitched bins (every
+    /// window's batch-means errors propagated through the fit's weights, the covariance of
+    /// bins of one window and of a bin with its window's stitching stretch kept:
+    /// [`TailCurve::linear_se`]); None where the curve carries no window histograms. The
+    /// estimate alpha is that of the fit above; only its error differs.
+    pub alpha_se_full_cov: Option<f64>,
+    /// The same for c.
+    pub c_se_full_cov: Option<f64>,
+    /// DIAG: chains as batches.
+    pub alpha_se_chains: Option<f64>,
     /// chi^2 of the fit per degree of freedom (bins - 2); well above 1 means the exponent
     /// drifts over the range (or the errors are too small).
     pub chi2_per_dof: f64,
@@ -43,7 +53,8 @@ pub struct TailFit {
 /// (`p_min` None: every deeper bin). Needs at least 3 bins ([`FneError::Setting`] naming the
 /// fit range otherwise). The covariance of two bins is their window's shared stitching
 /// variance ([`TailCurve::common_variance`]); where it is not positive definite the fit falls
-/// back to independent bins.
+/// back to independent bins. The fields `*_full_cov` give the errors of the same estimates
+/// with the full covariance of the bins ([`TailCurve::linear_se`]).
 pub fn fit_tail(curve: &TailCurve, p_max: f64, p_min: Option<f64>) -> Result<TailFit> {
     let (lmax, lmin) = (p_max.ln(), p_min.map_or(f64::NEG_INFINITY, f64::ln));
     let used: Vec<usize> = (0..curve.bins.len())
@@ -102,6 +113,15 @@ pub fn fit_tail(curve: &TailCurve, p_max: f64, p_min: Option<f64>) -> Result<Tai
     let chi2_per_dof = if n > 2 { chi2 / (n - 2) as f64 } else { 0.0 };
     let scale = chi2_per_dof.max(1.0).sqrt();
     let (alpha_se, c_se) = (inv[(1, 1)].sqrt(), c * inv[(0, 0)].sqrt());
+    // beta = W y with W = (X' C^-1 X)^-1 X' C^-1; d y_k / d ln P_k = 1 / ln P_k
+    let weights = &inv * cx.transpose();
+    let full = |row: usize, by_chain: bool| {
+        let mut g = vec![0.0; curve.bins.len()];
+        for (k, &i) in used.iter().enumerate() {
+            g[i] = weights[(row, k)] / curve.bins[i].ln_p;
+        }
+        curve.linear_se(&g, by_chain)
+    };
     Ok(TailFit {
         p_max,
         p_min: p_min.unwrap_or_else(|| (0..n).map(|k| b(k).ln_p).fold(0.0, f64::min).exp()),
@@ -114,6 +134,9 @@ pub fn fit_tail(curve: &TailCurve, p_max: f64, p_min: Option<f64>) -> Result<Tai
         c,
         c_se,
         c_se_scaled: c_se * scale,
+        alpha_se_full_cov: full(1, false),
+        c_se_full_cov: full(0, false).map(|se| c * se),
+        alpha_se_chains: full(1, true),
         chi2_per_dof,
     })
 }

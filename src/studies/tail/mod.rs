@@ -35,6 +35,7 @@
 #![warn(missing_docs)]
 
 mod curve;
+mod errors;
 mod fit;
 mod ladder;
 mod output;

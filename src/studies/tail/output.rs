@@ -95,6 +95,9 @@ pub struct TailSummary<'a> {
     pub alpha_se: Option<f64>,
     /// The same from the fits' scaled errors ([`TailFit::alpha_se_scaled`]).
     pub alpha_se_scaled: Option<f64>,
+    /// The same from the fits' errors with the full covariance of the bins
+    /// ([`TailFit::alpha_se_full_cov`]; null where a fit has none).
+    pub alpha_se_full_cov: Option<f64>,
     /// Mean c over the forces' fits.
     pub c: Option<f64>,
     /// The settings, seeds included.
@@ -111,12 +114,17 @@ pub fn summary<'a>(
 ) -> TailSummary<'a> {
     let fits: Vec<&TailFit> = r.curves.iter().filter_map(|c| c.fit.as_ref()).collect();
     let m = fits.len() as f64;
-    let (alpha, alpha_se, alpha_se_scaled, c) = if fits.is_empty() {
-        (None, None, None, None)
+    let (alpha, alpha_se, alpha_se_scaled, alpha_se_full_cov, c) = if fits.is_empty() {
+        (None, None, None, None, None)
     } else {
         let a = fits.iter().map(|f| f.alpha).sum::<f64>() / m;
         let stat = (fits.iter().map(|f| f.alpha_se.powi(2)).sum::<f64>()).sqrt() / m;
         let scaled = (fits.iter().map(|f| f.alpha_se_scaled.powi(2)).sum::<f64>()).sqrt() / m;
+        let full = fits
+            .iter()
+            .map(|f| f.alpha_se_full_cov.map(|e| e * e))
+            .sum::<Option<f64>>()
+            .map(|v| v.sqrt() / m);
         let spread = if fits.len() > 1 {
             (fits.iter().map(|f| (f.alpha - a).powi(2)).sum::<f64>() / (m - 1.0) / m).sqrt()
         } else {
@@ -127,6 +135,7 @@ pub fn summary<'a>(
             Some(a),
             Some(stat.max(spread)),
             Some(scaled.max(spread)),
+            full.map(|e| e.max(spread)),
             Some(c),
         )
     };
@@ -171,6 +180,7 @@ pub fn summary<'a>(
         alpha,
         alpha_se,
         alpha_se_scaled,
+        alpha_se_full_cov,
         c,
         settings: s,
         forces: r

@@ -101,3 +101,55 @@ fn an_unknown_class_is_a_setting_error() {
         other => panic!("{other:?}"),
     }
 }
+
+#[test]
+fn the_full_covariance_reproduces_each_bins_error_and_adds_correlations() {
+    let s = TailSettings {
+        down_to: 1e-12,
+        sample: crate::run::SampleSettings {
+            samples_per_chain: 400,
+            chains: 2,
+            seed: 7,
+            burn_in_sweeps: 20,
+            burn_in_rule: crate::run::BurnInRule::Fixed,
+            ..Default::default()
+        },
+        ..TailSettings::default()
+    };
+    let r = tail(ForceNetwork::stress_only(10, 2.5).unwrap(), &s).unwrap();
+    let c = &r.curves[0];
+    assert!(c.windows.len() > 3, "{} windows", c.windows.len());
+    // a unit weight on bin i: its ln_p_se (the same per-window pieces summed)
+    for i in 0..c.bins.len() {
+        let mut g = vec![0.0; c.bins.len()];
+        g[i] = 1.0;
+        let se = c.linear_se(&g, false).unwrap();
+        let want = c.bins[i].ln_p_se;
+        assert!((se - want).abs() <= 1e-9 * want, "bin {i}: {se} against {want}");
+    }
+    // the difference of two bins of one window carries no offset: its variance is that of
+    // the window's two ln fractions alone (the model of the fit gives the sum of both bins'
+    // variances less twice their shared one, which counts the window's stitch as shared)
+    let w = c.windows.len() / 2;
+    let own: Vec<usize> = (0..c.bins.len()).filter(|&i| c.bins[i].window == w).collect();
+    let (i, j) = (own[0], own[own.len() - 1]);
+    let t = &c.window_terms[w];
+    let range = |k: usize| t.own.iter().find(|(b, _)| *b == k).unwrap().1[0].0.clone();
+    let hist = crate::studies::scan::histogram::WindowHistogram {
+        first_bin: 0,
+        counts: t.counts.clone(),
+        batch_counts: t.batch_counts.clone(),
+    };
+    let want = crate::studies::scan::histogram::combination_variance(
+        &hist,
+        &[(range(i), 1.0), (range(j), -1.0)],
+    );
+    let mut g = vec![0.0; c.bins.len()];
+    g[i] = 1.0;
+    g[j] = -1.0;
+    let got = c.linear_se(&g, false).unwrap().powi(2);
+    assert!((got - want).abs() <= 1e-9 * want, "{got} against {want}");
+    let model = c.bin_covariance(i, i) + c.bin_covariance(j, j) - 2.0 * c.bin_covariance(i, j);
+    assert!((model - want).abs() > 1e-3 * want, "the model's {model} is {want}");
+    assert_eq!(c.linear_se(&g[1..], false), None, "a weight per bin");
+}
