@@ -51,6 +51,10 @@ pub(crate) struct TailArgs {
     /// Samples of a window above the next window's lower wall, as a fraction.
     #[arg(long, default_value_t = tl::DEFAULT_SHARED_FRACTION)]
     shared_fraction: f64,
+    /// Chain c of every window starts from chain c's states of the window below, so that the
+    /// chains form independent lineages through the ladder (summary: alpha_se_lineages).
+    #[arg(long)]
+    lineages: bool,
     /// Output bins per window.
     #[arg(long, default_value_t = tl::DEFAULT_BINS_PER_WINDOW)]
     bins_per_window: usize,
@@ -115,6 +119,7 @@ pub(crate) fn run(args: TailArgs) -> fne::Result<()> {
         max_windows: args.max_windows,
         fit_p_max: args.fit_p_max,
         fit_p_min: args.fit_p_min,
+        lineages: args.lineages,
         sample: SampleSettings {
             samples_per_chain: args.samples,
             chains: args.chains,

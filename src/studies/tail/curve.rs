@@ -162,6 +162,7 @@ pub(super) fn stitch(l: &Ladder, mean_force: f64, s: &TailSettings) -> Result<Ta
     let mut common_variance = vec![0.0; nw];
     let mut below_var = 0.0; // sum of link variances of windows below
     let mut window_terms = Vec::with_capacity(nw);
+    let mut roots: Vec<usize> = (0..s.sample.chains).collect();
     for (w, e) in el.iter().enumerate() {
         let mut own_terms = Vec::new();
         let own_stitch = match &e.below {
@@ -198,7 +199,11 @@ pub(super) fn stitch(l: &Ladder, mean_force: f64, s: &TailSettings) -> Result<Ta
         if let Some(b) = &e.below {
             link.push((b.clone(), -1.0));
         }
+        if w > 0 {
+            roots = l.parents[w].iter().map(|&p| roots[p]).collect();
+        }
         window_terms.push(WindowTerms {
+            roots: roots.clone(),
             counts: e.hist.counts.clone(),
             batch_counts: e.hist.batch_counts.clone(),
             batches_per_chain: s.sample.n_batches,
@@ -233,11 +238,30 @@ impl TailCurve {
     /// the windows' independent batch-means errors (module `errors`); None where the curve
     /// carries no window histograms or `g` has the wrong length. For a unit vector it is
     /// the bin's `ln_p_se`.
-    pub fn linear_se(&self, g: &[f64], by_chain: bool) -> Option<f64> {
+    pub fn linear_se(&self, g: &[f64]) -> Option<f64> {
         if self.window_terms.is_empty() || g.len() != self.bins.len() {
             return None;
         }
-        Some(super::errors::linear_variance(&self.window_terms, g, by_chain).sqrt())
+        Some(super::errors::linear_variance(&self.window_terms, g).sqrt())
+    }
+
+    /// Standard error of `sum_i g[i] ln P_i` from the spread of the chains' lineages
+    /// (module `errors`); None unless every window's chains descend from distinct chains of
+    /// window 0 (and there are at least 2), or where `g` has the wrong length.
+    pub fn lineage_se(&self, g: &[f64]) -> Option<f64> {
+        if self.window_terms.is_empty() || g.len() != self.bins.len() {
+            return None;
+        }
+        let apart = self.window_terms.iter().all(|w| {
+            let mut r = w.roots.clone();
+            r.sort_unstable();
+            r.dedup();
+            r.len() == w.roots.len() && r.len() >= 2
+        });
+        if !apart {
+            return None;
+        }
+        Some(super::errors::lineage_variance(&self.window_terms, g).sqrt())
     }
 
     /// Covariance of ln P of bins `i` and `j`: the squared error on the diagonal, else the

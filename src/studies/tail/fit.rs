@@ -42,8 +42,15 @@ pub struct TailFit {
     pub alpha_se_full_cov: Option<f64>,
     /// The same for c.
     pub c_se_full_cov: Option<f64>,
-    /// DIAG: chains as batches.
-    pub alpha_se_chains: Option<f64>,
+    /// The standard error of alpha from the spread of the chains' lineages (a chain of
+    /// window 0 and the chains started from its states above it, [`TailSettings::lineages`]):
+    /// correlations that states carry from one window into the next are kept. None unless
+    /// the lineages stayed apart in every window (`--lineages`).
+    ///
+    /// [`TailSettings::lineages`]: super::TailSettings::lineages
+    pub alpha_se_lineages: Option<f64>,
+    /// The same for c.
+    pub c_se_lineages: Option<f64>,
     /// chi^2 of the fit per degree of freedom (bins - 2); well above 1 means the exponent
     /// drifts over the range (or the errors are too small).
     pub chi2_per_dof: f64,
@@ -115,12 +122,19 @@ pub fn fit_tail(curve: &TailCurve, p_max: f64, p_min: Option<f64>) -> Result<Tai
     let (alpha_se, c_se) = (inv[(1, 1)].sqrt(), c * inv[(0, 0)].sqrt());
     // beta = W y with W = (X' C^-1 X)^-1 X' C^-1; d y_k / d ln P_k = 1 / ln P_k
     let weights = &inv * cx.transpose();
-    let full = |row: usize, by_chain: bool| {
+    let full = |row: usize| {
         let mut g = vec![0.0; curve.bins.len()];
         for (k, &i) in used.iter().enumerate() {
             g[i] = weights[(row, k)] / curve.bins[i].ln_p;
         }
-        curve.linear_se(&g, by_chain)
+        curve.linear_se(&g)
+    };
+    let lineage = |row: usize| {
+        let mut g = vec![0.0; curve.bins.len()];
+        for (k, &i) in used.iter().enumerate() {
+            g[i] = weights[(row, k)] / curve.bins[i].ln_p;
+        }
+        curve.lineage_se(&g)
     };
     Ok(TailFit {
         p_max,
@@ -134,9 +148,10 @@ pub fn fit_tail(curve: &TailCurve, p_max: f64, p_min: Option<f64>) -> Result<Tai
         c,
         c_se,
         c_se_scaled: c_se * scale,
-        alpha_se_full_cov: full(1, false),
-        c_se_full_cov: full(0, false).map(|se| c * se),
-        alpha_se_chains: full(1, true),
+        alpha_se_full_cov: full(1),
+        c_se_full_cov: full(0).map(|se| c * se),
+        alpha_se_lineages: lineage(1),
+        c_se_lineages: lineage(0).map(|se| c * se),
         chi2_per_dof,
     })
 }

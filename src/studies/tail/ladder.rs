@@ -61,6 +61,9 @@ pub(super) struct Ladder {
     pub symmetry: Option<SymmetryCheck>,
     /// Their chains' recorded values (observable 0: the force).
     pub chains: Vec<Vec<ChainValues>>,
+    /// Per window, per chain: the chain of the previous window whose state it started from
+    /// (window 0: itself).
+    pub parents: Vec<Vec<usize>>,
     /// The density fell below `down_to` in the last window.
     pub reached: bool,
     /// The ladder ended at the force's end point f_max.
@@ -212,32 +215,69 @@ const KEEP_STATES: usize = 32;
 /// whose force lies in the shared stretch (a, s_hi), spread evenly over them. Such a state is
 /// a draw of the next window conditioned on the stretch (both are uniform on the polytope's
 /// slices), so the next window starts near equilibrium. Where no kept state lies there, the
-/// previous window's highest sample.
+/// previous window's highest sample. With [`TailSettings::lineages`], chain c starts from a
+/// state of chain c where every chain has one in the stretch. Returns the starts and, per
+/// chain, the chain of the previous window its start came from.
 fn start_points(
     chains: &[ChainValues],
     a: f64,
     s_hi: f64,
     s: &TailSettings,
-) -> Result<Vec<ChainStart>> {
-    let inside: Vec<&ChainStart> = chains
+) -> Result<(Vec<ChainStart>, Vec<usize>)> {
+    let inside: Vec<(usize, &ChainStart)> = chains
         .iter()
-        .flat_map(|c| c.states.iter())
-        .filter(|(v, _)| *v > a && *v < s_hi)
-        .map(|(_, x)| x)
+        .enumerate()
+        .flat_map(|(c, ch)| ch.states.iter().map(move |st| (c, st)))
+        .filter(|(_, (v, _))| *v > a && *v < s_hi)
+        .map(|(c, (_, x))| (c, x))
         .collect();
-    if !inside.is_empty() {
-        let m = s.sample.chains;
-        return Ok((0..m)
-            .map(|c| inside[c * inside.len() / m].clone())
-            .collect());
+    let m = s.sample.chains;
+    if s.lineages {
+        // chain c from the middle one of chain c's kept states in the stretch, else from
+        // chain c's highest sample if that lies there, else (the lineage merges) as below
+        let pooled = (!inside.is_empty()).then(|| inside.clone());
+        let mut starts = Vec::with_capacity(m);
+        let mut parents = Vec::with_capacity(m);
+        for c in 0..m {
+            let mine: Vec<&ChainStart> = inside
+                .iter()
+                .filter(|(k, _)| *k == c)
+                .map(|(_, x)| *x)
+                .collect();
+            let top = chains
+                .get(c)
+                .and_then(|ch| ch.top.as_ref())
+                .filter(|(v, _)| *v > a && *v < s_hi)
+                .map(|t| &t.1);
+            let (x, p) = match (mine.get(mine.len() / 2), top, &pooled) {
+                (Some(x), _, _) => (*x, c),
+                (None, Some(x), _) => (x, c),
+                (None, None, Some(v)) => (v[c * v.len() / m].1, v[c * v.len() / m].0),
+                (None, None, None) => break,
+            };
+            starts.push(x.clone());
+            parents.push(p);
+        }
+        if starts.len() == m {
+            return Ok((starts, parents));
+        }
     }
-    let top = chains
+    if !inside.is_empty() {
+        let picked: Vec<&(usize, &ChainStart)> =
+            (0..m).map(|c| &inside[c * inside.len() / m]).collect();
+        return Ok((
+            picked.iter().map(|(_, x)| (*x).clone()).collect(),
+            picked.iter().map(|(c, _)| *c).collect(),
+        ));
+    }
+    let (parent, top) = chains
         .iter()
-        .filter_map(|c| c.top.as_ref())
-        .max_by(|x, y| x.0.total_cmp(&y.0))
-        .map(|t| t.1.clone())
+        .enumerate()
+        .filter_map(|(c, ch)| ch.top.as_ref().map(|t| (c, t)))
+        .max_by(|x, y| x.1 .0.total_cmp(&y.1 .0))
+        .map(|(c, t)| (c, t.1.clone()))
         .ok_or_else(|| FneError::State("a tail window recorded no samples".into()))?;
-    Ok(vec![top; s.sample.chains])
+    Ok((vec![top; m], vec![parent; m]))
 }
 
 /// Values of observable 0 of all chains, sorted.
@@ -305,6 +345,7 @@ fn ladder(
         slope: 0.0,
     }];
     let mut chains = vec![ch0];
+    let mut parents = vec![(0..s.sample.chains).collect::<Vec<usize>>()];
     let mut sorted = v0;
     let k = s.shared_samples() as usize;
     let ln_down = s.down_to.ln();
@@ -350,7 +391,7 @@ fn ladder(
         let hi = if wall { b } else { f_max };
         let prev_hi = if w.upper_wall { w.hi } else { f_max };
         let s_hi = prev_hi.min(hi);
-        let starts = start_points(chains.last().map_or(&[][..], |c| c), a, s_hi, s)?;
+        let (starts, parent) = start_points(chains.last().map_or(&[][..], |c| c), a, s_hi, s)?;
         let p = window_polytope(setup, force, a, wall.then_some(hi));
         let ch = sample_values(
             &p,
@@ -392,6 +433,7 @@ fn ladder(
             slope: if slope.is_finite() { slope } else { 0.0 },
         });
         chains.push(ch);
+        parents.push(parent);
         sorted = v;
     }
     Ok(Ladder {
@@ -401,6 +443,7 @@ fn ladder(
         windows,
         symmetry: sym_check,
         chains,
+        parents,
         reached,
         end_point,
     })

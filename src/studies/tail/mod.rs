@@ -110,6 +110,12 @@ pub struct TailSettings {
     /// The fit uses bins with P(f/<f>) at least this (None: every deeper bin), below
     /// `fit_p_max`.
     pub fit_p_min: Option<f64>,
+    /// Chain c of every window starts from a state of chain c of the window below (where it
+    /// has one in the shared stretch), so that the chains of window 0 and their descendants
+    /// form independent lineages through the ladder and the fit's errors from the spread of
+    /// the lineages ([`TailFit::alpha_se_lineages`]) hold. false (the default): the starts are
+    /// spread over all chains' states, as before; lineages merge.
+    pub lineages: bool,
     /// Chains, samples, burn-in, seed, basis route of every window (`exact_fmax_limit` is
     /// ignored: f_max of the sampled forces is always found by LP).
     pub sample: SampleSettings,
@@ -130,6 +136,7 @@ impl Default for TailSettings {
             max_windows: DEFAULT_MAX_WINDOWS,
             fit_p_max: DEFAULT_FIT_P_MAX,
             fit_p_min: None,
+            lineages: false,
             sample: SampleSettings {
                 samples_per_chain: DEFAULT_SAMPLES,
                 burn_in_sweeps: DEFAULT_BURN_IN,

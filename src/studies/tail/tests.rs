@@ -123,15 +123,20 @@ fn the_full_covariance_reproduces_each_bins_error_and_adds_correlations() {
     for i in 0..c.bins.len() {
         let mut g = vec![0.0; c.bins.len()];
         g[i] = 1.0;
-        let se = c.linear_se(&g, false).unwrap();
+        let se = c.linear_se(&g).unwrap();
         let want = c.bins[i].ln_p_se;
-        assert!((se - want).abs() <= 1e-9 * want, "bin {i}: {se} against {want}");
+        assert!(
+            (se - want).abs() <= 1e-9 * want,
+            "bin {i}: {se} against {want}"
+        );
     }
     // the difference of two bins of one window carries no offset: its variance is that of
     // the window's two ln fractions alone (the model of the fit gives the sum of both bins'
     // variances less twice their shared one, which counts the window's stitch as shared)
     let w = c.windows.len() / 2;
-    let own: Vec<usize> = (0..c.bins.len()).filter(|&i| c.bins[i].window == w).collect();
+    let own: Vec<usize> = (0..c.bins.len())
+        .filter(|&i| c.bins[i].window == w)
+        .collect();
     let (i, j) = (own[0], own[own.len() - 1]);
     let t = &c.window_terms[w];
     let range = |k: usize| t.own.iter().find(|(b, _)| *b == k).unwrap().1[0].0.clone();
@@ -147,9 +152,12 @@ fn the_full_covariance_reproduces_each_bins_error_and_adds_correlations() {
     let mut g = vec![0.0; c.bins.len()];
     g[i] = 1.0;
     g[j] = -1.0;
-    let got = c.linear_se(&g, false).unwrap().powi(2);
+    let got = c.linear_se(&g).unwrap().powi(2);
     assert!((got - want).abs() <= 1e-9 * want, "{got} against {want}");
     let model = c.bin_covariance(i, i) + c.bin_covariance(j, j) - 2.0 * c.bin_covariance(i, j);
-    assert!((model - want).abs() > 1e-3 * want, "the model's {model} is {want}");
-    assert_eq!(c.linear_se(&g[1..], false), None, "a weight per bin");
+    assert!(
+        (model - want).abs() > 1e-3 * want,
+        "the model's {model} is {want}"
+    );
+    assert_eq!(c.linear_se(&g[1..]), None, "a weight per bin");
 }
