@@ -11,8 +11,9 @@
 //!   direct one has counts; the direct histogram of another ensemble (n + 3) is rejected.
 //! - `#[ignore]` tier: over 10 seeds, the spread of ln P at P = 1e-20 and 1e-40 matches the
 //!   reported standard errors within a factor 1.5.
-//! - `#[ignore]` tier: over 12 seeds of hex 16x16 down to 1e-40, the spread of the fit's alpha
-//!   matches its error with the full covariance of the bins within a factor 1.5.
+//! - `#[ignore]` tier: over 12 seeds of hex 16x16 down to 1e-40 (`lineages`), the spread of
+//!   the fit's alpha matches its errors with the full covariance of the bins and from the
+//!   chains' lineages within a factor 1.5.
 //! - The CLI: bad input exits 2 with no output directory; one run writes tail.csv and
 //!   summary.json and `fne plot tail` draws them.
 
@@ -345,39 +346,48 @@ fn alpha_errors_match_the_spread_over_seeds() {
     let file = fne::geometry::generate::hexagonal(16, 16, 0.0, 1.0).unwrap();
     let p = fne::geometry::Packing::from_file(file, std::path::Path::new("hex16")).unwrap();
     let net = ForceNetwork::from_packing(&p).unwrap();
-    let (mut alpha, mut se_full, mut se_model) = (Vec::new(), Vec::new(), Vec::new());
+    let mut fits = Vec::new();
     for seed in 1..=12 {
         let s = TailSettings {
             class: "bond0".into(),
             down_to: 1e-40,
+            lineages: true,
             sample: SampleSettings {
                 seed,
-                burn_in_rule: fne::run::BurnInRule::Fixed,
                 ..TailSettings::default().sample
             },
             ..TailSettings::default()
         };
-        let r = tail(net.clone(), &s).unwrap();
-        let f = r.curves[0].fit.clone().unwrap();
-        alpha.push(f.alpha);
-        se_full.push(f.alpha_se_full_cov.unwrap());
-        se_model.push(f.alpha_se);
+        fits.push(
+            tail(net.clone(), &s).unwrap().curves[0]
+                .fit
+                .clone()
+                .unwrap(),
+        );
     }
-    let m = alpha.len() as f64;
-    let mean = alpha.iter().sum::<f64>() / m;
-    let spread = (alpha.iter().map(|a| (a - mean).powi(2)).sum::<f64>() / (m - 1.0)).sqrt();
-    let rms = |v: &[f64]| (v.iter().map(|e| e * e).sum::<f64>() / m).sqrt();
-    let (full, model) = (rms(&se_full), rms(&se_model));
+    let m = fits.len() as f64;
+    let mean = fits.iter().map(|f| f.alpha).sum::<f64>() / m;
+    let spread = (fits.iter().map(|f| (f.alpha - mean).powi(2)).sum::<f64>() / (m - 1.0)).sqrt();
+    let rms = |e: &dyn Fn(&fne::studies::tail::TailFit) -> f64| {
+        (fits.iter().map(|f| e(f).powi(2)).sum::<f64>() / m).sqrt()
+    };
+    let full = rms(&|f| f.alpha_se_full_cov.unwrap());
+    let lineages = rms(&|f| f.alpha_se_lineages.expect("the lineages stayed apart"));
+    let model = rms(&|f| f.alpha_se);
     println!(
         "hex 16x16, 12 seeds: alpha = {mean:.4}, spread {spread:.4}; rms alpha_se_full_cov \
-         {full:.4} (ratio {:.2}), rms alpha_se {model:.4} (ratio {:.2})",
+         {full:.4} (ratio {:.2}), alpha_se_lineages {lineages:.4} ({:.2}), alpha_se {model:.4} \
+         ({:.2})",
         spread / full,
+        spread / lineages,
         spread / model
     );
-    assert!(
-        spread / full < 1.5 && full / spread < 1.5,
-        "spread {spread:.4} against alpha_se_full_cov {full:.4}"
-    );
+    for (name, e) in [("alpha_se_full_cov", full), ("alpha_se_lineages", lineages)] {
+        assert!(
+            spread / e < 1.5 && e / spread < 1.5,
+            "spread {spread:.4} against {name} {e:.4}"
+        );
+    }
 }
 
 fn fne_cmd(args: &[&str]) -> std::process::Output {

@@ -98,6 +98,8 @@ pub struct TailSummary<'a> {
     /// The same from the fits' errors with the full covariance of the bins
     /// ([`TailFit::alpha_se_full_cov`]; null where a fit has none).
     pub alpha_se_full_cov: Option<f64>,
+    /// The same from the lineages ([`TailFit::alpha_se_lineages`]; null where a fit has none).
+    pub alpha_se_lineages: Option<f64>,
     /// Mean c over the forces' fits.
     pub c: Option<f64>,
     /// The settings, seeds included.
@@ -114,31 +116,36 @@ pub fn summary<'a>(
 ) -> TailSummary<'a> {
     let fits: Vec<&TailFit> = r.curves.iter().filter_map(|c| c.fit.as_ref()).collect();
     let m = fits.len() as f64;
-    let (alpha, alpha_se, alpha_se_scaled, alpha_se_full_cov, c) = if fits.is_empty() {
-        (None, None, None, None, None)
-    } else {
-        let a = fits.iter().map(|f| f.alpha).sum::<f64>() / m;
-        let stat = (fits.iter().map(|f| f.alpha_se.powi(2)).sum::<f64>()).sqrt() / m;
-        let scaled = (fits.iter().map(|f| f.alpha_se_scaled.powi(2)).sum::<f64>()).sqrt() / m;
-        let full = fits
-            .iter()
-            .map(|f| f.alpha_se_full_cov.map(|e| e * e))
-            .sum::<Option<f64>>()
-            .map(|v| v.sqrt() / m);
-        let spread = if fits.len() > 1 {
-            (fits.iter().map(|f| (f.alpha - a).powi(2)).sum::<f64>() / (m - 1.0) / m).sqrt()
+    let (alpha, alpha_se, alpha_se_scaled, alpha_se_full_cov, alpha_se_lineages, c) =
+        if fits.is_empty() {
+            (None, None, None, None, None, None)
         } else {
-            0.0
+            let a = fits.iter().map(|f| f.alpha).sum::<f64>() / m;
+            let stat = (fits.iter().map(|f| f.alpha_se.powi(2)).sum::<f64>()).sqrt() / m;
+            let scaled = (fits.iter().map(|f| f.alpha_se_scaled.powi(2)).sum::<f64>()).sqrt() / m;
+            let combined = |e: &dyn Fn(&TailFit) -> Option<f64>| {
+                fits.iter()
+                    .map(|f| e(f).map(|e| e * e))
+                    .sum::<Option<f64>>()
+                    .map(|v| v.sqrt() / m)
+            };
+            let full = combined(&|f| f.alpha_se_full_cov);
+            let lineages = combined(&|f| f.alpha_se_lineages);
+            let spread = if fits.len() > 1 {
+                (fits.iter().map(|f| (f.alpha - a).powi(2)).sum::<f64>() / (m - 1.0) / m).sqrt()
+            } else {
+                0.0
+            };
+            let c = fits.iter().map(|f| f.c).sum::<f64>() / m;
+            (
+                Some(a),
+                Some(stat.max(spread)),
+                Some(scaled.max(spread)),
+                full.map(|e| e.max(spread)),
+                lineages.map(|e| e.max(spread)),
+                Some(c),
+            )
         };
-        let c = fits.iter().map(|f| f.c).sum::<f64>() / m;
-        (
-            Some(a),
-            Some(stat.max(spread)),
-            Some(scaled.max(spread)),
-            full.map(|e| e.max(spread)),
-            Some(c),
-        )
-    };
     let note = if r.from_symmetry {
         let check = match &r.symmetry {
             Some(k) if k.passed => format!(
@@ -181,6 +188,7 @@ pub fn summary<'a>(
         alpha_se,
         alpha_se_scaled,
         alpha_se_full_cov,
+        alpha_se_lineages,
         c,
         settings: s,
         forces: r

@@ -161,3 +161,67 @@ fn the_full_covariance_reproduces_each_bins_error_and_adds_correlations() {
     );
     assert_eq!(c.linear_se(&g[1..]), None, "a weight per bin");
 }
+
+#[test]
+fn with_lineages_every_chain_descends_from_its_own_chain_of_window_0() {
+    let mut s = TailSettings {
+        down_to: 1e-12,
+        lineages: true,
+        sample: crate::run::SampleSettings {
+            samples_per_chain: 400,
+            chains: 3,
+            seed: 7,
+            burn_in_sweeps: 20,
+            burn_in_rule: crate::run::BurnInRule::Fixed,
+            ..Default::default()
+        },
+        ..TailSettings::default()
+    };
+    let r = tail(ForceNetwork::stress_only(10, 2.5).unwrap(), &s).unwrap();
+    let c = &r.curves[0];
+    assert!(c.windows.len() > 3, "{} windows", c.windows.len());
+    for t in &c.window_terms {
+        assert_eq!(t.roots, vec![0, 1, 2]);
+    }
+    assert!(c.fit.as_ref().unwrap().alpha_se_lineages.is_some());
+    // a bin of window 0: the spread of its ln fraction over the three chains, by hand
+    let t = &c.window_terms[0];
+    let (i, terms) = &t.own[3];
+    let r0 = terms[0].0.clone();
+    let n = t.counts.iter().sum::<u64>() as f64;
+    let p = t.counts[r0.clone()].iter().sum::<u64>() as f64 / n;
+    let dev: Vec<f64> = t
+        .batch_counts
+        .chunks(t.batches_per_chain)
+        .map(|ch| {
+            let (inside, all): (u64, u64) = ch.iter().fold((0, 0), |(a, b), bc| {
+                (
+                    a + bc[r0.clone()].iter().sum::<u64>(),
+                    b + bc.iter().sum::<u64>(),
+                )
+            });
+            all as f64 / n * (inside as f64 / all as f64 / p - 1.0)
+        })
+        .collect();
+    let want = (1.5 * dev.iter().map(|d| d * d).sum::<f64>()).sqrt();
+    let mut g = vec![0.0; c.bins.len()];
+    g[*i] = 1.0;
+    let got = c.lineage_se(&g).unwrap();
+    assert!((got - want).abs() <= 1e-9 * want, "{got} against {want}");
+    // without lineages the starts are pooled over chains and the lineages merge
+    s.lineages = false;
+    let r = tail(ForceNetwork::stress_only(10, 2.5).unwrap(), &s).unwrap();
+    let merged = r.curves[0]
+        .window_terms
+        .iter()
+        .any(|t| t.roots != vec![0, 1, 2]);
+    assert_eq!(
+        merged,
+        r.curves[0]
+            .fit
+            .as_ref()
+            .unwrap()
+            .alpha_se_lineages
+            .is_none()
+    );
+}
