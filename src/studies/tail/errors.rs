@@ -16,6 +16,9 @@
 
 use std::ops::Range;
 
+/// A linear combination `sum_j c_j ln F(r_j)` of a window's ln fractions: `(r_j, c_j)`.
+pub(super) type Terms = Vec<(Range<usize>, f64)>;
+
 /// One window's part of the stitched curve: its histogram on elementary bins and the ln
 /// fraction terms by which it enters the bins.
 #[derive(Debug, Clone)]
@@ -29,9 +32,9 @@ pub(super) struct WindowTerms {
     /// Per chain, the chain of window 0 its start descends from (window 0: itself).
     pub roots: Vec<usize>,
     /// Per curve bin the window owns: (index in the curve's bins, terms `(range, coefficient)`).
-    pub own: Vec<(usize, Vec<(Range<usize>, f64)>)>,
+    pub own: Vec<(usize, Terms)>,
     /// The terms by which it enters every bin of the windows above (ln F(above) - ln F(below)).
-    pub link: Vec<(Range<usize>, f64)>,
+    pub link: Terms,
 }
 
 /// Variance of `sum_i g[i] ln P_i` over the bins i of a curve whose windows are `windows`
