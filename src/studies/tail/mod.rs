@@ -30,7 +30,12 @@
 //!
 //! The fit ([`fit_tail`]): ln(-ln P) = ln c + alpha ln(f/<f>) by generalised least squares over
 //! the bins with `fit_p_min` <= P <= `fit_p_max`, with the covariance of the stitched bins
-//! (bins above a common offset share its variance), so P ~ exp(-c (f/<f>)^alpha).
+//! (bins above a common offset share its variance), so P ~ exp(-c (f/<f>)^alpha). Its errors
+//! come three ways: from that covariance model (`alpha_se`), from the full covariance of the
+//! bins propagated from every window's batch-means errors through the fit's weights
+//! (`alpha_se_full_cov`, module `errors`), and, with [`TailSettings::lineages`], from the
+//! spread of the chains' independent lineages through the ladder (`alpha_se_lineages`),
+//! which also keeps the correlation a chain's state carries from one window into the next.
 
 #![warn(missing_docs)]
 
