@@ -30,11 +30,17 @@
 //!
 //! The fit ([`fit_tail`]): ln(-ln P) = ln c + alpha ln(f/<f>) by generalised least squares over
 //! the bins with `fit_p_min` <= P <= `fit_p_max`, with the covariance of the stitched bins
-//! (bins above a common offset share its variance), so P ~ exp(-c (f/<f>)^alpha).
+//! (bins above a common offset share its variance), so P ~ exp(-c (f/<f>)^alpha). Its errors
+//! come three ways: from that covariance model (`alpha_se`), from the full covariance of the
+//! bins propagated from every window's batch-means errors through the fit's weights
+//! (`alpha_se_full_cov`, module `errors`), and, with [`TailSettings::lineages`], from the
+//! spread of the chains' independent lineages through the ladder (`alpha_se_lineages`),
+//! which also keeps the correlation a chain's state carries from one window into the next.
 
 #![warn(missing_docs)]
 
 mod curve;
+mod errors;
 mod fit;
 mod ladder;
 mod output;
@@ -109,6 +115,12 @@ pub struct TailSettings {
     /// The fit uses bins with P(f/<f>) at least this (None: every deeper bin), below
     /// `fit_p_max`.
     pub fit_p_min: Option<f64>,
+    /// Chain c of every window starts from a state of chain c of the window below (where it
+    /// has one in the shared stretch), so that the chains of window 0 and their descendants
+    /// form independent lineages through the ladder and the fit's errors from the spread of
+    /// the lineages ([`TailFit::alpha_se_lineages`]) hold. false (the default): the starts are
+    /// spread over all chains' states, as before; lineages merge.
+    pub lineages: bool,
     /// Chains, samples, burn-in, seed, basis route of every window (`exact_fmax_limit` is
     /// ignored: f_max of the sampled forces is always found by LP).
     pub sample: SampleSettings,
@@ -129,6 +141,7 @@ impl Default for TailSettings {
             max_windows: DEFAULT_MAX_WINDOWS,
             fit_p_max: DEFAULT_FIT_P_MAX,
             fit_p_min: None,
+            lineages: false,
             sample: SampleSettings {
                 samples_per_chain: DEFAULT_SAMPLES,
                 burn_in_sweeps: DEFAULT_BURN_IN,
