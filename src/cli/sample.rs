@@ -72,6 +72,11 @@ pub(crate) struct SampleArgs {
     /// [default: 8].
     #[arg(long)]
     coarse_levels: Option<usize>,
+    /// Local route: add row-difference directions (load moved between adjacent parallel rows
+    /// of bonds: the slow mode under anisotropic stress): off, on, or auto (on for anisotropic
+    /// or sheared stress targets) [default: off].
+    #[arg(long, value_enum)]
+    row_moves: Option<run::RowMoves>,
     /// Coordinate moves: probability of an over-relaxed move that reflects the point through
     /// the chord's midpoint instead of drawing on the chord (0 = plain hit-and-run) [default: 0].
     #[arg(long)]
@@ -196,6 +201,7 @@ fn settings_of(args: &SampleArgs) -> fne::Result<SampleSettings> {
         n_batches: args.batches.unwrap_or(d.n_batches),
         basis: args.basis.unwrap_or(d.basis),
         coarse_levels: args.coarse_levels.unwrap_or(d.coarse_levels),
+        row_moves: args.row_moves.unwrap_or(d.row_moves),
         reflect: args.reflect.unwrap_or(d.reflect),
         rounding: args.rounding.unwrap_or(d.rounding),
         sweep_moves: args.sweep_moves,
@@ -301,6 +307,11 @@ fn check_resume_flags(args: &SampleArgs, dir: &Path, stored: &run::RunState) -> 
         "coarse-levels",
         args.coarse_levels.map(|x| x.to_string()),
         s.coarse_levels.to_string(),
+    );
+    cmp(
+        "row-moves",
+        args.row_moves.as_ref().map(value_name),
+        value_name(&s.row_moves),
     );
     cmp(
         "reflect",

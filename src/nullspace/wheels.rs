@@ -288,7 +288,7 @@ fn wheel_residuals(net: &ForceNetwork, ws: &[Vec<(usize, f64)>], tol: f64) -> Re
 
 /// The relative residuals of each wheel: (largest on a balance row, largest on a
 /// scale/stress row), each relative to the row's largest entry.
-fn residuals_each(net: &ForceNetwork, ws: &[Vec<(usize, f64)>]) -> Vec<(f64, f64)> {
+pub(crate) fn residuals_each(net: &ForceNetwork, ws: &[Vec<(usize, f64)>]) -> Vec<(f64, f64)> {
     let n = net.n_forces();
     // Column access to the balance rows.
     let mb = net.balance.n_rows();

@@ -39,6 +39,34 @@ pub enum BasisKind {
     Auto,
 }
 
+/// Local route: whether to add the row-difference directions of
+/// [`crate::nullspace::rows`] (load moved between parallel straight rows of bonds) to the
+/// wheels and coarse hats.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
+#[serde(rename_all = "snake_case")]
+pub enum RowMoves {
+    /// Never (the default, and the serde default: checkpoints without the field mean this).
+    #[default]
+    Off,
+    /// On the local route when the packing has parallel rows ([`AUTO_ROW_MOVES_MIN_ANISOTROPY`]:
+    /// for anisotropic stress targets).
+    Auto,
+    /// Always on the local route (an error on the other routes, or without rows).
+    On,
+}
+
+impl RowMoves {
+    /// Whether this is [`RowMoves::Off`] (summaries omit the field then).
+    pub fn is_off(&self) -> bool {
+        *self == RowMoves::Off
+    }
+}
+
+/// `--row-moves auto` adds the rows when the stress target's |anisotropy| (the
+/// `anisotropy*pressure` row over the pressure row) is at least this.
+pub const AUTO_ROW_MOVES_MIN_ANISOTROPY: f64 = 1e-9;
+
 /// Largest polytope dimension for which moves default to isotropic directions.
 pub const ISOTROPIC_MAX_DIMENSION: usize = 16;
 /// `BasisKind::Auto` uses the dense basis up to this many forces.
@@ -148,6 +176,10 @@ pub struct SampleSettings {
     /// [`crate::nullspace::multiscale`]); 0 gives wheels only. Default [`DEFAULT_COARSE_LEVELS`] (as many as the packing fits).
     #[serde(default = "default_coarse_levels")]
     pub coarse_levels: usize,
+    /// Local route: row-difference directions ([`RowMoves`]). Default off; checkpoints
+    /// written before the field existed read as off.
+    #[serde(default, skip_serializing_if = "RowMoves::is_off")]
+    pub row_moves: RowMoves,
     /// Probability of an over-relaxed (reflected) coordinate move, in [0, 1)
     /// ([`ChainSettings::reflect`]). Default 0.
     #[serde(default)]
@@ -249,6 +281,7 @@ impl Default for SampleSettings {
             exact_fmax_limit: DEFAULT_EXACT_FMAX_LIMIT,
             histogram_upper: None,
             coarse_levels: default_coarse_levels(),
+            row_moves: RowMoves::Off,
             rounding: Rounding::Off,
             reflect: 0.0,
             target_ess: None,

@@ -15,6 +15,7 @@ use crate::run::setup::local::prepare_local;
 use crate::run::setup::mixed::{auto_mixed, prepare_mixed};
 use crate::run::setup::projected::prepare_projected;
 use crate::run::BasisKind;
+use crate::run::RowMoves;
 use crate::run::SampleSettings;
 use crate::run::AUTO_DENSE_FROM_PROJECTOR_MAX_ENTRIES;
 use crate::run::AUTO_DENSE_MAX_FORCES;
@@ -78,6 +79,12 @@ pub fn prepare(net: ForceNetwork, settings: &SampleSettings) -> Result<Setup> {
             )),
         },
     };
+    if settings.row_moves == RowMoves::On && !matches!(route, Route::Local(..)) {
+        return Err(FneError::setting(
+            "row-moves",
+            "row moves are directions of the local (wheel) route, and this run uses another route: use --basis local, or drop --row-moves on",
+        ));
+    }
     let requested = settings.basis != BasisKind::Auto;
     let parts = match route {
         Route::Mixed(via_svd, note) => {
@@ -101,7 +108,15 @@ pub fn prepare(net: ForceNetwork, settings: &SampleSettings) -> Result<Setup> {
         }
         Route::Local(b, note) => {
             interior::check_bounded(&net, &isettings)?;
-            prepare_local(net, b, note, &isettings, settings.coarse_levels)?
+            prepare_local(
+                net,
+                b,
+                note,
+                &isettings,
+                &lsettings,
+                settings.coarse_levels,
+                settings.row_moves,
+            )?
         }
         Route::Dense(note) => dense_parts(net, note, settings)?,
         Route::Projected(note) => {

@@ -3,6 +3,7 @@ use crate::constraints::ForceClasses;
 use crate::constraints::ForceNetwork;
 use crate::nullspace::mixed::MixedSpanCheck;
 use crate::nullspace::multiscale::LevelSummary;
+use crate::nullspace::rows::RowSummary;
 use crate::run::BasisKind;
 use crate::sample::rounding::RoundingSummary;
 use crate::sample::ChainSettings;
@@ -123,6 +124,9 @@ pub struct NullSpaceSummary {
     pub residual_basis: f64,
     /// |A f0 - b| / |b| of the start point.
     pub residual_particular: f64,
+    /// Local route with row moves: the row-difference columns appended
+    /// ([`crate::nullspace::rows`]); None otherwise (and then absent from summaries).
+    pub row_moves: Option<RowSummary>,
 }
 
 impl NullSpaceSummary {
@@ -147,6 +151,7 @@ impl NullSpaceSummary {
             dimension: net.n_forces() - rank,
             residual_basis: 0.0,
             residual_particular: 0.0,
+            row_moves: None,
         }
     }
 
@@ -187,6 +192,8 @@ impl Serialize for NullSpaceSummary {
             residual_basis: f64,
             residual_particular: f64,
             levels: &'a [LevelSummary],
+            #[serde(skip_serializing_if = "Option::is_none")]
+            row_moves: Option<&'a RowSummary>,
         }
         let svd = match &self.route {
             BasisRoute::DenseSvd(f) | BasisRoute::Mixed { from: Some(f), .. } => *f,
@@ -216,6 +223,7 @@ impl Serialize for NullSpaceSummary {
             residual_basis: self.residual_basis,
             residual_particular: self.residual_particular,
             levels,
+            row_moves: self.row_moves.as_ref(),
         }
         .serialize(s)
     }
