@@ -51,16 +51,19 @@ pub(super) fn prepare_local(
     let ends = wheels::endpoints(&net).map_err(|e| FneError::setting("basis", e.to_string()))?;
     let (directions, levels) =
         multiscale::add_coarse_levels(basis.directions, &ends, coarse_levels);
+    // `on` refuses a packing without rows; `auto` goes on without them.
     let rows = if use_rows(&net, row_moves) {
-        Some(
-            rows::row_differences(&net, &ends, lsettings).map_err(|e| match e {
-                FneError::Unavailable { reason, .. } => FneError::setting(
+        match rows::row_differences(&net, &ends, lsettings) {
+            Ok(r) => Some(r),
+            Err(FneError::Unavailable { .. }) if row_moves == RowMoves::Auto => None,
+            Err(FneError::Unavailable { reason, .. }) => {
+                return Err(FneError::setting(
                     "row-moves",
                     format!("the row directions are not available: {reason}"),
-                ),
-                e => e,
-            })?,
-        )
+                ))
+            }
+            Err(e) => return Err(e),
+        }
     } else {
         None
     };
