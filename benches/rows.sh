@@ -39,9 +39,10 @@ def run(L, A, rm, r, k):
     d = json.load(open(f"{out}/run-{L}-{A}-{rm}-{r}-{k}/summary.json"))
     u, s = map(float, open(f"{out}/run-{L}-{A}-{rm}-{r}-{k}.time").read().split()[-2:])
     c = [x for x in d["results"]["classes"] if x["name"] == "all"][0]
-    return c["second_moment_diag"]["ess_bulk"], c["second_moment_diag"]["rhat"], u + s, c["second_moment"]
-print("| L | anisotropy | rows | reflect | seeds | ESS <f²> per seed | R̂ max | CPU-s mean | ESS/CPU-s | vs isotropic (same variant) | <f²> mean ± SE |")
-print("|---|---|---|---|---|---|---|---|---|---|---|")
+    return (c["second_moment_diag"]["ess_bulk"], c["second_moment_diag"]["rhat"], u + s, c["second_moment"],
+            d["results"]["burn_in"]["sweeps"], d["moves_per_sweep"])
+print("| L | anisotropy | rows | reflect | moves/sweep | seeds | burn-in sweeps per seed | ESS <f²> per seed | R̂ max | CPU-s mean | ESS/CPU-s | vs isotropic, same variant | vs isotropic default (rows off) | <f²> mean ± SE over seeds |")
+print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
 iso = {}
 for L in Ls:
     for A in As:
@@ -54,6 +55,8 @@ for L in Ls:
                 se = math.sqrt(sum((v - mm) ** 2 for v in m) / (seeds - 1) / seeds) if seeds > 1 else float("nan")
                 if float(A) == 0: iso[(L, rm, r)] = rate
                 ratio = rate / iso[(L, rm, r)] if (L, rm, r) in iso else float("nan")
-                print(f"| {L}x{L} | {A} | {rm} | {r} | {seeds} | {', '.join(f'{e:.0f}' for e in ess)} | {max(x[1] for x in rs):.3f} "
-                      f"| {cpu:.2f} | {rate:.1f} | {ratio:.2f} | {mm:.5f} ± {se:.5f} |")
+                base = rate / iso[(L, "off", r)] if (L, "off", r) in iso else float("nan")
+                print(f"| {L}x{L} | {A} | {rm} | {r} | {rs[0][5]} | {seeds} | {', '.join(str(x[4]) for x in rs)} "
+                      f"| {', '.join(f'{e:.0f}' for e in ess)} | {max(x[1] for x in rs):.3f} "
+                      f"| {cpu:.2f} | {rate:.1f} | {ratio:.2f} | {base:.2f} | {mm:.5f} ± {se:.5f} |")
 P
