@@ -38,15 +38,16 @@ fn row_moves_sample_the_dense_routes_ensemble_on_an_anisotropic_lattice() {
     let s = settings(BasisKind::Local, RowMoves::On, 20000, 31);
     let (sr, rows) = common::sample_with_upper(hex(l, a), &s, upper);
     let summary = sr.nullspace.row_moves.as_ref().expect("row moves on");
-    // 8 rows of bond0, 4 of each diagonal family (their rows wrap twice): 8 + 4 + 4 pairs
+    // 8 rows of bond0, 4 of each diagonal family (their rows wrap twice): adjacent pairs
+    // 8 + 4 + 4, then rows 2 apart (8 + 2 + 2) and 4 apart (4 + 0 + 0)
     assert_eq!(
         (summary.rows, summary.families, summary.columns),
-        (16, 3, 16)
+        (16, 3, 32)
     );
     assert!(summary.residual_scale < 1e-13, "{summary:?}");
     // the rows are appended after the wheels and the coarse hats
     let hats: usize = sr.nullspace.levels().iter().map(|l| l.columns).sum();
-    assert_eq!(sr.polytope.n_directions(), hats + 16);
+    assert_eq!(sr.polytope.n_directions(), hats + 32);
     assert!(rows.final_residual < 1e-11, "{}", rows.final_residual);
     assert!(rows.min_force_seen_relative >= -1e-12);
     let d = settings(BasisKind::Dense, RowMoves::Off, 20000, 32);

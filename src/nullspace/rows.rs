@@ -17,7 +17,9 @@
 //! the group is not connected, one column joining each further component to the first. The
 //! pairs of a connected graph span every load transfer inside the group (the vectors with
 //! zero total), so the set spans the row modes; on a lattice each column is a transfer
-//! between two neighbouring rows (2 L entries of ±1).
+//! between two neighbouring rows (2 L entries of ±1). Where the adjacency is a cycle (the
+//! parallel rows of a periodic lattice) coarse levels follow: the pairs of rows 2, 4, 8, ...
+//! apart along it, up to half the cycle ([`distant_pairs`]; measured in docs/benchmarks.md).
 //!
 //! Every column is verified like a wheel ([`crate::nullspace::wheels`]): it balances every
 //! particle and leaves every scale/stress row unchanged to [`LocalSettings::residual_tol`].
@@ -244,6 +246,46 @@ fn adjacent_pairs(
     pairs
 }
 
+/// Coarse levels of transfers: when the adjacency of `group` is a cycle (every row has two
+/// neighbours: parallel rows of a periodic lattice), the pairs of rows `s` apart along it for
+/// s = 2, 4, 8, ... up to half the cycle; otherwise none. A transfer between adjacent rows
+/// moves the long-wavelength row profile only diffusively (its relaxation time grows as the
+/// square of the number of rows); these levels move it in a few steps, as the coarse hats do
+/// for the wheels.
+fn distant_pairs(group: &[usize], pairs: &[(usize, usize)]) -> Vec<(usize, usize)> {
+    let m = group.len();
+    let neighbours = |r: usize| {
+        pairs
+            .iter()
+            .filter_map(move |&(a, b)| match (a == r, b == r) {
+                (true, _) => Some(b),
+                (_, true) => Some(a),
+                _ => None,
+            })
+    };
+    if m < 4 || group.iter().any(|&r| neighbours(r).count() != 2) {
+        return Vec::new();
+    }
+    let mut order = vec![group[0]];
+    while order.len() < m {
+        let last = order[order.len() - 1];
+        match neighbours(last).find(|r| !order.contains(r)) {
+            Some(r) => order.push(r),
+            None => return Vec::new(),
+        }
+    }
+    let mut out = Vec::new();
+    let mut s = 2;
+    while 2 * s <= m {
+        for i in 0..m {
+            let (a, b) = (order[i], order[(i + s) % m]);
+            out.push((a.min(b), a.max(b)));
+        }
+        s *= 2;
+    }
+    out
+}
+
 /// The verified row-difference columns of `net` (module docs), or [`FneError::Unavailable`]
 /// when the packing has no two rows with the same stress change (no periodic rows, or a
 /// column fails the residual check).
@@ -261,7 +303,11 @@ pub fn row_differences(
         .collect();
     let mut columns: Vec<Wheel> = Vec::new();
     for g in &groups {
-        for (a, b) in adjacent_pairs(g, &rows, ends, net.n_particles) {
+        let mut pairs = adjacent_pairs(g, &rows, ends, net.n_particles);
+        pairs.extend(distant_pairs(g, &pairs));
+        pairs.sort_unstable();
+        pairs.dedup();
+        for (a, b) in pairs {
             let mut col: Wheel = rows[a].iter().map(|&c| (c, 1.0)).collect();
             col.extend(rows[b].iter().map(|&c| (c, -1.0)));
             col.sort_unstable_by_key(|e| e.0);
