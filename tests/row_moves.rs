@@ -195,3 +195,53 @@ fn row_moves_runs_are_reproducible_and_resume_with_the_stored_setting() {
     assert!(x != y, "row moves changed nothing");
     let _ = std::fs::remove_dir_all(&d);
 }
+
+/// `fne sample` defaults to `--row-moves auto`: the rows are added on an anisotropic lattice
+/// (the default run is byte for byte the `--row-moves on` run) and not on an isotropic one.
+#[test]
+fn fne_sample_adds_rows_by_default_only_under_anisotropic_stress() {
+    let d = common::scratch_dir("rows-default");
+    let run = |anisotropy: f64, tag: &str, extra: &[&str]| {
+        let geo = d.join(format!("hex-{tag}.json"));
+        let file = generate::hexagonal_with_anisotropy(8, 8, 0.0, 1.0, anisotropy).unwrap();
+        std::fs::write(&geo, serde_json::to_string(&file).unwrap()).unwrap();
+        let out = d.join(tag);
+        ok(fne()
+            .arg("sample")
+            .arg(&geo)
+            .arg("--out")
+            .arg(&out)
+            .args(extra)
+            .args([
+                "--basis",
+                "local",
+                "--chains",
+                "2",
+                "--burn-in",
+                "50",
+                "--samples",
+                "200",
+                "--quiet",
+            ]));
+        out
+    };
+    let auto = run(0.3, "aniso-auto", &[]);
+    let on = run(0.3, "aniso-on", &["--row-moves", "on"]);
+    let text = std::fs::read_to_string(auto.join("summary.json")).unwrap();
+    assert!(text.contains("\"row_moves\": \"auto\""), "{text}");
+    assert!(text.contains("\"families\": 3"), "no rows under anisotropy");
+    let h = |p: &Path| std::fs::read(p.join("histograms.csv")).unwrap();
+    assert!(h(&auto) == h(&on), "auto is not on under anisotropy");
+    let iso = run(0.0, "iso-auto", &[]);
+    let off = run(0.0, "iso-off", &["--row-moves", "off"]);
+    let text = std::fs::read_to_string(iso.join("summary.json")).unwrap();
+    assert!(
+        !text.contains("\"families\""),
+        "rows on an isotropic lattice"
+    );
+    assert!(
+        h(&iso) == h(&off),
+        "auto is not off on an isotropic lattice"
+    );
+    let _ = std::fs::remove_dir_all(&d);
+}

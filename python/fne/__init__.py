@@ -376,7 +376,7 @@ def sample(packing, samples=None, chains=None, seed=None, trace=None, out=None, 
     by their flag names with underscores: burn_in ("auto" or a number of sweeps), max_burn_in,
     thin, bins, batches, moves ("isotropic" or
     "coordinate"), basis ("auto", "dense", "local", "projected", "mixed"), reflect ("auto", the default as for `fne sample`, or a probability), rounding ("auto", the
-    default as for `fne sample`, "off", "on"), target_ess, max_samples, sweep_moves, coarse_levels, fmax. trace: "all",
+    default as for `fne sample`, "off", "on"), target_ess, max_samples, sweep_moves, coarse_levels, row_moves ("auto", the default, "on", "off"), fmax. trace: "all",
     a count of forces chosen evenly, or a list of force indices: records every draw of those
     forces and of the class moments (:meth:`Result.trace`). out: also write the run's files
     (histograms.csv, summary.json, last-sample.csv, trace.npy) into this directory, which is

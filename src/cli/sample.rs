@@ -74,7 +74,7 @@ pub(crate) struct SampleArgs {
     coarse_levels: Option<usize>,
     /// Local route: add row-difference directions (load moved between parallel rows of bonds,
     /// adjacent and 2, 4, 8, ... apart: the slow mode under anisotropic stress): off, on, or
-    /// auto (on for anisotropic or sheared stress targets) [default: off].
+    /// auto (on for anisotropic or sheared stress targets) [default: auto].
     #[arg(long, value_enum)]
     row_moves: Option<run::RowMoves>,
     /// Coordinate moves: probability of an over-relaxed move that reflects the point through

@@ -47,7 +47,8 @@ pub enum BasisKind {
 #[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 #[serde(rename_all = "snake_case")]
 pub enum RowMoves {
-    /// Never (the default, and the serde default: checkpoints without the field mean this).
+    /// Never (the library's default, and the serde default: checkpoints without the field
+    /// mean this; `fne sample` and `fne.sample` default to [`DEFAULT_SAMPLE_ROW_MOVES`]).
     #[default]
     Off,
     /// On the local route when the packing has parallel rows ([`AUTO_ROW_MOVES_MIN_ANISOTROPY`]:
@@ -63,6 +64,12 @@ impl RowMoves {
         *self == RowMoves::Off
     }
 }
+
+/// Default `--row-moves` of `fne sample` and Python's `fne.sample`: auto. Measured
+/// (docs/benchmarks.md, "Anisotropic stress on lattices: row moves"): at anisotropy 0.25 and
+/// 0.5 on hex 32x32 and 64x64 the ESS per CPU second of the pooled <f^2> goes from 0.003-0.15
+/// to 0.43-0.63 of the isotropic value; isotropic targets are unchanged (auto is off there).
+pub const DEFAULT_SAMPLE_ROW_MOVES: RowMoves = RowMoves::Auto;
 
 /// `--row-moves auto` adds the rows when the stress target's |anisotropy| (the
 /// `anisotropy*pressure` row over the pressure row) is at least this.
@@ -297,12 +304,14 @@ impl Default for SampleSettings {
 
 impl SampleSettings {
     /// The defaults of `fne sample` and Python's `fne.sample`: [`SampleSettings::default`]
-    /// with [`DEFAULT_SAMPLE_ROUNDING`] and [`DEFAULT_SAMPLE_REFLECT`] (the library and the
-    /// studies keep rounding off and no reflections).
+    /// with [`DEFAULT_SAMPLE_ROUNDING`], [`DEFAULT_SAMPLE_REFLECT`] and
+    /// [`DEFAULT_SAMPLE_ROW_MOVES`] (the library and the studies keep rounding off, no
+    /// reflections and no row moves).
     pub fn sample_defaults() -> SampleSettings {
         SampleSettings {
             rounding: DEFAULT_SAMPLE_ROUNDING,
             reflect: DEFAULT_SAMPLE_REFLECT,
+            row_moves: DEFAULT_SAMPLE_ROW_MOVES,
             ..SampleSettings::default()
         }
     }
