@@ -111,7 +111,7 @@ def main():
         "sweeps": blen * a.batches, "batches": a.batches, "cpu_s": cpu,
         "us_per_step": 1e6 * cpu / (blen * a.batches * d),
         "var_rel": float(obs), "var_rel_se": se, "batch_lag1_autocorr": rho1,
-        "work": se * se * cpu, "min_force_seen": fmin,
+        "work": se * se * cpu, "min_force_seen": fmin, "batch_values": obs_b.tolist(),
     }
     json.dump(r, open(a.out, "w"), indent=1)
     print(f"hopsy: {r['sweeps']} sweeps ({a.batches} batches) after {n_burn} burn-in, "

@@ -40,10 +40,10 @@ config() {
     j256) echo "200000 12 80 work" ;;
     j1024) echo "40000 12 100 work" ;;
     h16-*) echo "100000 12 80 work" ;;
-    h32-*) echo "50000 8 100 work" ;;
+    h32-*) echo "50000 8  40 work" ;;
     dil16) echo "20000 12 80 work" ;;
     h64-*) echo "20000 4 0 work" ;;
-    j4096) echo "1000 2 0 target" ;;
+    j4096) echo "1000 1 0 target" ;;
     j16384) echo "1000 1 0 target" ;;
     *) echo "unknown scene $1" >&2; exit 2 ;;
   esac

@@ -27,6 +27,10 @@ def fne_run(d):
     return j, r, c, a, cpu, wall
 
 
+def adv(x):
+    return f"{x:.0f}x" if x >= 10 else f"{x:.2g}x"
+
+
 def work_scene(out, s, samples, seeds):
     rows = []
     for k in range(1, seeds + 1):
@@ -128,7 +132,7 @@ def main():
             z = (m - h["var_rel"]) / math.hypot(se, h["var_rel_se"])
             hop = (f"{h['var_rel']:.5f} ± {h['var_rel_se']:.5f} | {h['sweeps']} sweeps, "
                    f"{h['cpu_s']:.1f} (SVD {h['svd_cpu_s']:.1f}) | {h['work']:.2e} | "
-                   f"**{h['work'] / fw:.3g}x** | {z:+.1f}")
+                   f"**{adv(h['work'] / fw)}** | {z:+.1f}")
         else:
             hop = "not run | | | | "
         work.append(
