@@ -68,6 +68,16 @@ impl<'a> Column<'a> {
 }
 
 impl Directions {
+    /// Append one column in the sparse layout from its (force index, value) entries.
+    pub fn push_sparse_column(&mut self, entries: &[(usize, f64)]) {
+        debug_assert!(!self.dense, "push_sparse_column on the dense layout");
+        for &(c, x) in entries {
+            self.rows.push(c as u32);
+            self.vals.push(x);
+        }
+        self.col_ptr.push(self.rows.len());
+    }
+
     /// Number of columns K.
     pub fn len(&self) -> usize {
         self.col_ptr.len() - 1

@@ -350,11 +350,7 @@ pub fn append_rows(mut dirs: Directions, rows: &RowColumns) -> Directions {
         "append_rows: the local route's columns are sparse"
     );
     for col in &rows.columns {
-        for &(c, x) in col {
-            dirs.rows.push(c as u32);
-            dirs.vals.push(x);
-        }
-        dirs.col_ptr.push(dirs.rows.len());
+        dirs.push_sparse_column(col);
     }
     dirs
 }

@@ -424,11 +424,7 @@ pub(crate) fn wheel_directions(n: usize, ws: &[Vec<(usize, f64)>]) -> Directions
     };
     dirs.col_ptr.push(0);
     for w in ws {
-        for &(c, x) in w {
-            dirs.rows.push(c as u32);
-            dirs.vals.push(x);
-        }
-        dirs.col_ptr.push(dirs.rows.len());
+        dirs.push_sparse_column(w);
     }
     dirs
 }

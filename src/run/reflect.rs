@@ -9,9 +9,10 @@ use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
 /// The probability `auto` takes for coordinate moves. Measured (docs/benchmarks.md,
 /// "Over-relaxed coordinate moves" and "Mixing options on jammed packings"): 1.2-2.3x the
-/// slowest force's ESS on hexagonal lattices at the same CPU time, and with rounding 1.7-2x
-/// less work than rounding alone on jammed-256 and jammed 1024, with a 2-3x shorter automatic
-/// burn-in; 0.5, 0.95 and 0.98 were no better than 0.9 on hex 64x64.
+/// slowest force's ESS on hexagonal lattices at the same CPU time, and with rounding 1.5-1.7x
+/// less work than rounding alone on jammed-256 and jammed 1024, with a 1.7-2.7x shorter
+/// automatic burn-in; one seed each of 0.5, 0.95 and 0.98 on hex 64x64 showed no consistent
+/// gain over 0.9.
 pub const AUTO_REFLECT: f64 = 0.9;
 
 /// Default `--reflect` of `fne sample` and Python's `fne.sample`: [`Reflect::Auto`]. The
