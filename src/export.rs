@@ -158,12 +158,12 @@ pub fn wheel_basis(net: &ForceNetwork) -> crate::Result<BasisExport> {
             for ((&r, &c), &v) in rows.iter().zip(&cols).zip(&vals) {
                 wm[(r, c)] = v;
             }
-            let sv = wm
-                .singular_values()
-                .map_err(|e| crate::error::FneError::Numerical {
+            let sv = crate::nullspace::svd::singular_values_seq(wm.as_ref()).map_err(|e| {
+                crate::error::FneError::Numerical {
                     stage: "rank of the exported wheel basis".into(),
                     detail: format!("{e:?}"),
-                })?;
+                }
+            })?;
             let smax = sv.iter().cloned().fold(0.0, f64::max);
             let rank = sv.iter().filter(|&&x| x > RANK_TOL * smax).count();
             if rank != lb.dimension {

@@ -125,14 +125,13 @@ fn null_basis(c: &Mat<f64>, rank_rtol: f64) -> Result<Mat<f64>> {
     if c.nrows() == 0 || k == 0 {
         return Ok(Mat::<f64>::identity(k, k));
     }
-    let svd = c
-        .svd()
+    let svd = nullspace::svd::svd_seq(c.as_ref(), false, true)
         .map_err(|e| num("vertex walk (SVD)", format!("{e:?}")))?;
-    let s = svd.S().column_vector();
+    let s = &svd.s;
     let ns = c.nrows().min(k);
     let smax = (0..ns).map(|i| s[i]).fold(0.0, f64::max);
     let rank = (0..ns).filter(|&i| s[i] > rank_rtol * smax).count();
-    let v = svd.V();
+    let v = svd.v.as_ref();
     Ok(Mat::from_fn(k, k - rank, |i, j| v[(i, rank + j)]))
 }
 
@@ -526,15 +525,14 @@ fn reduced_solve(
     let mut x = vec![0.0; s];
     let (mut rank, mut rcond) = (0, 0.0);
     if s > 0 && m > 0 {
-        let svd = a
-            .svd()
+        let svd = nullspace::svd::svd_seq(a.as_ref(), true, true)
             .map_err(|e| num("vertex purification (SVD)", format!("{e:?}")))?;
-        let sv = svd.S().column_vector();
+        let sv = &svd.s;
         let ns_ = m.min(s);
         let smax = (0..ns_).map(|i| sv[i]).fold(0.0, f64::max);
         rank = (0..ns_).filter(|&i| sv[i] > rank_rtol * smax).count();
-        let u = svd.U();
-        let v = svd.V();
+        let u = svd.u.as_ref();
+        let v = svd.v.as_ref();
         for kk in 0..rank {
             let ub: f64 = (0..m).map(|r| u[(r, kk)] * bvec[r]).sum();
             let cf = ub / sv[kk];

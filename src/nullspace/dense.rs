@@ -109,7 +109,7 @@ fn singular_values(a: &Mat<f64>, stage: &str) -> Result<Vec<f64>> {
     if a.nrows() == 0 || a.ncols() == 0 {
         return Ok(Vec::new());
     }
-    a.singular_values().map_err(|e| FneError::Numerical {
+    super::svd::singular_values_seq(a.as_ref()).map_err(|e| FneError::Numerical {
         stage: stage.into(),
         detail: format!("{e:?}"),
     })
@@ -139,14 +139,11 @@ pub fn dense(net: &ForceNetwork, settings: &NullSpaceSettings) -> Result<NullSpa
     let b = net.rhs();
     let m = rows.n_rows();
     let a = to_dense(&rows);
-    let svd = a.svd().map_err(|e| FneError::Numerical {
+    let svd = super::svd::svd_seq(a.as_ref(), true, true).map_err(|e| FneError::Numerical {
         stage: "null space (SVD)".into(),
         detail: format!("{e:?}"),
     })?;
-    let s: Vec<f64> = {
-        let sd = svd.S().column_vector();
-        (0..m.min(n)).map(|i| sd[i]).collect()
-    };
+    let s: Vec<f64> = svd.s.clone();
     let sigma_max = s.iter().cloned().fold(0.0, f64::max);
     let rank_tol = settings.rank_rtol * sigma_max;
     let rank = s.iter().filter(|&&x| x > rank_tol).count();
@@ -160,8 +157,8 @@ pub fn dense(net: &ForceNetwork, settings: &NullSpaceSettings) -> Result<NullSpa
         .cloned()
         .filter(|&x| x <= rank_tol)
         .fold(0.0, f64::max);
-    let u = svd.U();
-    let v = svd.V();
+    let u = svd.u.as_ref();
+    let v = svd.v.as_ref();
     let dim = n - rank;
     let mut basis = vec![0.0; n * dim];
     for k in 0..dim {

@@ -138,40 +138,11 @@ pub fn mixed_basis(
 }
 
 /// Singular values of `a` (non-increasing) and, with `with_u`, its full m x m left singular
-/// vectors; sequential (`Par::Seq`), so the same bits on any number of threads.
+/// vectors; sequential ([`crate::nullspace::svd`]), so the same bits on any number of threads.
 fn svd_seq(a: MatRef<'_, f64>, with_u: bool, what: &str) -> Result<(Vec<f64>, Mat<f64>)> {
-    use faer::dyn_stack::{MemBuffer, MemStack};
-    use faer::linalg::svd::{svd, svd_scratch, ComputeSvdVectors};
-    let (m, n) = a.shape();
-    let k = m.min(n);
-    let mut s = faer::diag::Diag::<f64>::zeros(k);
-    let um = if with_u { m } else { 0 };
-    let mut u = Mat::<f64>::zeros(um, um);
-    let cu = if with_u {
-        ComputeSvdVectors::Full
-    } else {
-        ComputeSvdVectors::No
-    };
-    let req = svd_scratch::<f64>(
-        m,
-        n,
-        cu,
-        ComputeSvdVectors::No,
-        Par::Seq,
-        Default::default(),
-    );
-    svd(
-        a,
-        s.as_mut(),
-        with_u.then_some(u.as_mut()),
-        None,
-        Par::Seq,
-        MemStack::new(&mut MemBuffer::new(req)),
-        Default::default(),
-    )
-    .map_err(|e| unavailable(format!("SVD of {what} failed: {e:?}")))?;
-    let sv = s.column_vector();
-    Ok(((0..k).map(|i| sv[i]).collect(), u))
+    let d = crate::nullspace::svd::svd_seq(a, with_u, false)
+        .map_err(|e| unavailable(format!("SVD of {what} failed: {e:?}")))?;
+    Ok((d.s, d.u))
 }
 
 /// `Vᵀ W` (D x K) of sparse columns `ws`.

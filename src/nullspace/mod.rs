@@ -14,4 +14,5 @@ pub mod mixed;
 pub mod multiscale;
 pub mod projector;
 pub mod rows;
+pub mod svd;
 pub mod wheels;

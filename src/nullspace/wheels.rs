@@ -352,8 +352,7 @@ fn dense_span_check(
             wm[(c, p)] = x;
         }
     }
-    let sv = wm
-        .singular_values()
+    let sv = nullspace::svd::singular_values_seq(wm.as_ref())
         .map_err(|e| unavailable(format!("SVD of the wheel matrix failed: {e:?}")))?;
     let smax = sv.iter().cloned().fold(0.0, f64::max);
     let wheel_rank = sv.iter().filter(|&&x| x > DEFAULT_RANK_RTOL * smax).count();
