@@ -101,3 +101,57 @@ fn same_seed_gives_identical_output_for_any_thread_count_and_another_seed_does_n
     run_seed(&other, &[], "2", "10");
     assert!(read(&one.join("histograms.csv")) != read(&other.join("histograms.csv")));
 }
+
+/// Run `fne ARGS --quiet --out OUT` with `threads` rayon threads.
+fn run_args(out: &Path, args: &[&str], threads: &str) {
+    let st = fne()
+        .args(args)
+        .args(["--quiet", "--out"])
+        .arg(out)
+        .env("RAYON_NUM_THREADS", threads)
+        .status()
+        .unwrap();
+    assert!(st.success(), "fne {args:?} failed");
+}
+
+#[test]
+fn dense_svd_basis_and_threshold_vertices_do_not_depend_on_the_thread_count() {
+    // 768 forces: large enough for faer to split a parallel SVD between threads (before the
+    // SVDs were made sequential these outputs differed between 1 and 2 threads).
+    let hex = common::shipped("hexagonal-16x16.json");
+    let hex = hex.to_str().unwrap();
+    let sample = [
+        "sample",
+        hex,
+        "--basis",
+        "dense",
+        "--samples",
+        "200",
+        "--chains",
+        "2",
+    ];
+    let threshold = ["threshold", hex];
+    for (what, args, files) in [
+        (
+            "sample",
+            &sample[..],
+            &["histograms.csv", "summary.json", "last-sample.csv"][..],
+        ),
+        (
+            "threshold",
+            &threshold[..],
+            &["threshold.json", "extremal-max.csv"][..],
+        ),
+    ] {
+        let one = common::scratch_path(&format!("{what}-t1"));
+        let two = common::scratch_path(&format!("{what}-t2"));
+        run_args(&one, args, "1");
+        run_args(&two, args, "2");
+        for f in files {
+            assert!(
+                read(&one.join(f)) == read(&two.join(f)),
+                "{what}: {f} depends on the thread count"
+            );
+        }
+    }
+}
