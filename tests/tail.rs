@@ -11,15 +11,15 @@
 //!   direct one has counts; the direct histogram of another ensemble (n + 3) is rejected.
 //! - `#[ignore]` tier: over 10 seeds, the spread of ln P at P = 1e-20 and 1e-40 matches the
 //!   reported standard errors within a factor 1.5.
-//! - `#[ignore]` tier: over 12 seeds of hex 16x16 down to 1e-40 (`lineages`), the spread of
-//!   the fit's alpha matches its errors with the full covariance of the bins and from the
-//!   chains' lineages within a factor 1.5.
+//! - `#[ignore]` tier: over 12 seeds of hex 16x16 down to 1e-40 (default settings: lineages
+//!   on), the spread of the fit's alpha matches its reported error (`alpha_se`, from the
+//!   chains' lineages) and its error with the full covariance of the bins within a factor 1.5.
 //! - The CLI: bad input exits 2 with no output directory; one run writes tail.csv and
 //!   summary.json and `fne plot tail` draws them.
 
 use fne::constraints::ForceNetwork;
 use fne::run::SampleSettings;
-use fne::studies::tail::{tail, TailCurve, TailSettings};
+use fne::studies::tail::{tail, TailCurve, TailErrors, TailSettings};
 
 /// ln of the exact density of x = f/<f> averaged over [lo, hi] (force units) for n forces
 /// summing to `total` (Sec. 6.3): CDF 1 - (1 - f/X)^(n-1), <f> = X/n.
@@ -351,7 +351,6 @@ fn alpha_errors_match_the_spread_over_seeds() {
         let s = TailSettings {
             class: "bond0".into(),
             down_to: 1e-40,
-            lineages: true,
             sample: SampleSettings {
                 seed,
                 ..TailSettings::default().sample
@@ -371,18 +370,29 @@ fn alpha_errors_match_the_spread_over_seeds() {
     let rms = |e: &dyn Fn(&fne::studies::tail::TailFit) -> f64| {
         (fits.iter().map(|f| e(f).powi(2)).sum::<f64>() / m).sqrt()
     };
+    // the default reports the lineage errors
+    for f in &fits {
+        assert_eq!(f.errors, TailErrors::Lineages, "a lineage broke");
+        assert_eq!(Some(f.alpha_se), f.alpha_se_lineages);
+        assert_eq!(Some(f.c_se), f.c_se_lineages);
+    }
+    let reported = rms(&|f| f.alpha_se);
     let full = rms(&|f| f.alpha_se_full_cov.unwrap());
-    let lineages = rms(&|f| f.alpha_se_lineages.expect("the lineages stayed apart"));
-    let model = rms(&|f| f.alpha_se);
+    let model = rms(&|f| f.alpha_se_model);
+    let c_mean = fits.iter().map(|f| f.c).sum::<f64>() / m;
+    let c_spread = (fits.iter().map(|f| (f.c - c_mean).powi(2)).sum::<f64>() / (m - 1.0)).sqrt();
+    let c_reported = rms(&|f| f.c_se);
     println!(
-        "hex 16x16, 12 seeds: alpha = {mean:.4}, spread {spread:.4}; rms alpha_se_full_cov \
-         {full:.4} (ratio {:.2}), alpha_se_lineages {lineages:.4} ({:.2}), alpha_se {model:.4} \
+        "hex 16x16, 12 seeds: alpha = {mean:.4}, spread {spread:.4}; rms alpha_se (lineages) \
+         {reported:.4} (ratio {:.2}), alpha_se_full_cov {full:.4} ({:.2}), alpha_se_model \
+         {model:.4} ({:.2}); c = {c_mean:.4}, spread {c_spread:.4}, rms c_se {c_reported:.4} \
          ({:.2})",
+        spread / reported,
         spread / full,
-        spread / lineages,
-        spread / model
+        spread / model,
+        c_spread / c_reported
     );
-    for (name, e) in [("alpha_se_full_cov", full), ("alpha_se_lineages", lineages)] {
+    for (name, e) in [("alpha_se", reported), ("alpha_se_full_cov", full)] {
         assert!(
             spread / e < 1.5 && e / spread < 1.5,
             "spread {spread:.4} against {name} {e:.4}"
@@ -435,6 +445,10 @@ fn bad_input_exits_2_without_output() {
         (vec!["geometries/snooker-6.json", "--class", ""], "class"),
         (vec!["geometries/snooker-6.json", "--class", "nope"], "nope"),
         (vec![&fcc, "--anisotropy", "0.25"], "anisotropy"),
+        (
+            vec!["geometries/snooker-6.json", "--lineages", "maybe"],
+            "lineages",
+        ),
     ];
     for (k, (args, word)) in cases.into_iter().enumerate() {
         let out = scratch(&format!("bad{k}"));
@@ -474,6 +488,10 @@ fn cli_writes_the_tail_and_plots_it() {
     let json: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
     assert_eq!(json["class"], "typeI");
+    assert_eq!(
+        json["settings"]["lineages"], true,
+        "lineages are the default"
+    );
     assert!(json["forces"][0]["depth_log10_p"].as_f64().unwrap() <= -8.0);
     let svg = out.join("tail.svg");
     let o = fne_cmd(&[
@@ -485,4 +503,66 @@ fn cli_writes_the_tail_and_plots_it() {
     ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(std::fs::read_to_string(&svg).unwrap().contains("<svg"));
+}
+
+#[test]
+fn lineages_can_be_switched_off_and_on_explicitly() {
+    for (flag, want) in [
+        (vec!["--lineages", "off"], false),
+        (vec!["--lineages"], true),
+        (vec!["--lineages", "on"], true),
+    ] {
+        let out = scratch(&format!("lineages-{}", flag.join("-")));
+        let mut a = vec![
+            "tail",
+            "geometries/snooker-6.json",
+            "--class",
+            "typeI",
+            "--down-to",
+            "1e-3",
+            "--samples",
+            "200",
+            "--quiet",
+        ];
+        a.extend(flag.iter().copied());
+        a.extend(["--out", out.to_str().unwrap()]);
+        let o = fne_cmd(&a);
+        assert!(
+            o.status.success(),
+            "{a:?}: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        let json: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap())
+                .unwrap();
+        assert_eq!(json["settings"]["lineages"], want, "{a:?}");
+    }
+}
+
+#[test]
+fn fits_of_summaries_without_the_errors_field_read_as_before() {
+    let dir = scratch("old-summary");
+    std::fs::create_dir_all(&dir).unwrap();
+    let fit = |extra: &str| {
+        format!(
+            r#"{{"forces": [{{"force": 0, "fit": {{"alpha": 2.02, "alpha_se": 0.0059, {extra}
+            "c": 0.45, "x_min": 5.0, "x_max": 14.8}}}}, {{"force": 1, "fit": null}}]}}"#
+        )
+    };
+    let old = dir.join("old.json");
+    std::fs::write(&old, fit("")).unwrap();
+    let new = dir.join("new.json");
+    std::fs::write(&new, fit(r#""errors": "lineages","#)).unwrap();
+    let o = fne::studies::tail::read_tail_fits(&old).unwrap();
+    let n = fne::studies::tail::read_tail_fits(&new).unwrap();
+    assert_eq!(o.len(), 1);
+    assert_eq!(
+        (o[0].alpha, o[0].alpha_se, o[0].errors.as_deref()),
+        (2.02, Some(0.0059), None)
+    );
+    assert_eq!(n[0].errors.as_deref(), Some("lineages"));
+    assert_eq!(
+        (n[0].alpha, n[0].c, n[0].x_max),
+        (o[0].alpha, o[0].c, o[0].x_max)
+    );
 }

@@ -1,12 +1,19 @@
 //! `fne tail`: the deep tail of P(f) of one force class by umbrella sampling on one force.
 
-use clap::Args;
+use clap::{Args, ValueEnum};
 use fne::constraints::ForceNetwork;
 use fne::error::FneError;
 use fne::geometry::Packing;
 use fne::run::{self, SampleSettings};
 use fne::studies::tail::{self as tl, TailSettings};
 use std::path::PathBuf;
+
+/// An on/off setting.
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub(crate) enum Switch {
+    On,
+    Off,
+}
 
 #[derive(Args)]
 pub(crate) struct TailArgs {
@@ -51,10 +58,13 @@ pub(crate) struct TailArgs {
     /// Samples of a window above the next window's lower wall, as a fraction.
     #[arg(long, default_value_t = tl::DEFAULT_SHARED_FRACTION)]
     shared_fraction: f64,
-    /// Chain c of every window starts from chain c's states of the window below, so that the
-    /// chains form independent lineages through the ladder (summary: alpha_se_lineages).
-    #[arg(long)]
-    lineages: bool,
+    /// on (the default; `--lineages` alone means on): chain c of every window starts from
+    /// chain c's states of the window below, so that the chains form independent lineages
+    /// through the ladder, and the reported errors of alpha and c are their spread. off: the
+    /// starts are pooled over all chains (before session 9) and the fit model's errors are
+    /// reported.
+    #[arg(long, value_enum, default_value = "on", num_args = 0..=1, default_missing_value = "on")]
+    lineages: Switch,
     /// Output bins per window.
     #[arg(long, default_value_t = tl::DEFAULT_BINS_PER_WINDOW)]
     bins_per_window: usize,
@@ -119,7 +129,7 @@ pub(crate) fn run(args: TailArgs) -> fne::Result<()> {
         max_windows: args.max_windows,
         fit_p_max: args.fit_p_max,
         fit_p_min: args.fit_p_min,
-        lineages: args.lineages,
+        lineages: args.lineages == Switch::On,
         sample: SampleSettings {
             samples_per_chain: args.samples,
             chains: args.chains,
@@ -198,16 +208,27 @@ pub(crate) fn run(args: TailArgs) -> fne::Result<()> {
             match &c.fit {
                 Some(f) => super::out::outln!(
                     "; fit P ~ exp(-c x^alpha) over P in [{:.1e}, {:.1e}]: alpha = {:.4} ± \
-                     {:.4}, c = {:.4} ± {:.4}, chi2/dof {:.2}{}",
+                     {:.4}, c = {:.4} ± {:.4} ({}), chi2/dof {:.2}; fit model: ± {:.4}, ± {:.4}{}",
                     f.p_min,
                     f.p_max,
                     f.alpha,
                     f.alpha_se,
                     f.c,
                     f.c_se,
+                    match f.errors {
+                        tl::TailErrors::Lineages => format!(
+                            "errors from the spread of {} lineages",
+                            settings.sample.chains
+                        ),
+                        tl::TailErrors::FitModel if settings.lineages =>
+                            "a lineage broke: errors of the fit model".to_string(),
+                        tl::TailErrors::FitModel => "errors of the fit model".to_string(),
+                    },
                     f.chi2_per_dof,
+                    f.alpha_se_model,
+                    f.c_se_model,
                     if f.chi2_per_dof > 1.0 {
-                        format!(" (errors scaled by it: ± {:.4})", f.alpha_se_scaled)
+                        format!(" (scaled by chi2/dof: ± {:.4})", f.alpha_se_scaled)
                     } else {
                         String::new()
                     }

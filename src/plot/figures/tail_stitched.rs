@@ -34,7 +34,17 @@ pub fn stitched_tail_figure(
             .collect();
         let ys: Vec<f64> = xs.iter().map(|&x| -l.c * x.powf(l.alpha) / ln10).collect();
         series.push(Series::dashed(
-            format!("force {}: exp(-{:.3} x^{:.3}) (fit)", l.force, l.c, l.alpha),
+            format!(
+                "force {}: exp(-{:.3} x^{:.3}) (fit{})",
+                l.force,
+                l.c,
+                l.alpha,
+                match (l.alpha_se, l.errors.as_deref()) {
+                    (Some(e), Some("lineages")) => format!(", alpha ± {e:.3} from the lineages"),
+                    (Some(e), _) => format!(", alpha ± {e:.3}"),
+                    (None, _) => String::new(),
+                }
+            ),
             xs,
             ys,
         ));

@@ -6,6 +6,18 @@ use crate::error::{FneError, Result};
 use nalgebra::{DMatrix, DVector};
 use serde::Serialize;
 
+/// Where the reported errors of a fit ([`TailFit::alpha_se`], [`TailFit::c_se`]) come from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TailErrors {
+    /// The spread of the chains' independent lineages ([`TailFit::alpha_se_lineages`]): the
+    /// default ([`TailSettings::lineages`](super::TailSettings::lineages)).
+    Lineages,
+    /// The fit's covariance model of the bins ([`TailFit::alpha_se_model`]): without lineages,
+    /// or where a lineage broke.
+    FitModel,
+}
+
 /// A fit of ln(-ln P(x)) = ln c + alpha ln x, x = f/<f>, over the bins with
 /// `p_min <= P <= p_max` (and at least [`MIN_BIN_COUNTS`] counts), by generalised least
 /// squares with the covariance of the stitched bins.
@@ -23,16 +35,24 @@ pub struct TailFit {
     pub bins: usize,
     /// The exponent alpha (dimensionless).
     pub alpha: f64,
-    /// Its standard error (from the bins' covariance; not scaled by the misfit).
+    /// Its reported standard error: [`TailFit::alpha_se_lineages`] where the lineages stayed
+    /// apart (the default), else [`TailFit::alpha_se_model`]; [`TailFit::errors`] says which.
     pub alpha_se: f64,
-    /// `alpha_se` scaled by sqrt(max(1, chi2_per_dof)) (the usual scale factor where the
-    /// model does not describe the bins within their errors, e.g. a drifting exponent).
-    pub alpha_se_scaled: f64,
     /// The prefactor c (dimensionless: x is f/<f>).
     pub c: f64,
-    /// Its standard error.
+    /// Its reported standard error (as for alpha: [`TailFit::errors`]).
     pub c_se: f64,
-    /// `c_se` scaled by sqrt(max(1, chi2_per_dof)).
+    /// Where `alpha_se` and `c_se` come from.
+    pub errors: TailErrors,
+    /// The standard error of alpha from the fit's covariance model of the bins (not scaled by
+    /// the misfit; the reported error of fits without lineages).
+    pub alpha_se_model: f64,
+    /// `alpha_se_model` scaled by sqrt(max(1, chi2_per_dof)) (the usual scale factor where
+    /// the model does not describe the bins within their errors, e.g. a drifting exponent).
+    pub alpha_se_scaled: f64,
+    /// The standard error of c from the fit's covariance model.
+    pub c_se_model: f64,
+    /// `c_se_model` scaled by sqrt(max(1, chi2_per_dof)).
     pub c_se_scaled: f64,
     /// The standard error of alpha with the full covariance of the stitched bins (every
     /// window's batch-means errors propagated through the fit's weights, the covariance of
@@ -45,7 +65,7 @@ pub struct TailFit {
     /// The standard error of alpha from the spread of the chains' lineages (a chain of
     /// window 0 and the chains started from its states above it, [`TailSettings::lineages`]):
     /// correlations that states carry from one window into the next are kept. None unless
-    /// the lineages stayed apart in every window (`--lineages`).
+    /// the lineages stayed apart in every window (`--lineages on`, the default).
     ///
     /// [`TailSettings::lineages`]: super::TailSettings::lineages
     pub alpha_se_lineages: Option<f64>,
@@ -61,7 +81,9 @@ pub struct TailFit {
 /// fit range otherwise). The covariance of two bins is their window's shared stitching
 /// variance ([`TailCurve::common_variance`]); where it is not positive definite the fit falls
 /// back to independent bins. The fields `*_full_cov` give the errors of the same estimates
-/// with the full covariance of the bins ([`TailCurve::linear_se`]).
+/// with the full covariance of the bins ([`TailCurve::linear_se`]), `*_lineages` those from
+/// the spread of the chains' lineages ([`TailCurve::lineage_se`]), which are reported as
+/// `alpha_se` and `c_se` where they exist.
 pub fn fit_tail(curve: &TailCurve, p_max: f64, p_min: Option<f64>) -> Result<TailFit> {
     let (lmax, lmin) = (p_max.ln(), p_min.map_or(f64::NEG_INFINITY, f64::ln));
     let used: Vec<usize> = (0..curve.bins.len())
@@ -119,7 +141,7 @@ pub fn fit_tail(curve: &TailCurve, p_max: f64, p_min: Option<f64>) -> Result<Tai
     let c = ln_c.exp();
     let chi2_per_dof = if n > 2 { chi2 / (n - 2) as f64 } else { 0.0 };
     let scale = chi2_per_dof.max(1.0).sqrt();
-    let (alpha_se, c_se) = (inv[(1, 1)].sqrt(), c * inv[(0, 0)].sqrt());
+    let (alpha_se_model, c_se_model) = (inv[(1, 1)].sqrt(), c * inv[(0, 0)].sqrt());
     // beta = W y with W = (X' C^-1 X)^-1 X' C^-1; d y_k / d ln P_k = 1 / ln P_k
     let weights = &inv * cx.transpose();
     let full = |row: usize| {
@@ -136,6 +158,11 @@ pub fn fit_tail(curve: &TailCurve, p_max: f64, p_min: Option<f64>) -> Result<Tai
         }
         curve.lineage_se(&g)
     };
+    let (alpha_se_lineages, c_se_lineages) = (lineage(1), lineage(0).map(|se| c * se));
+    let (alpha_se, c_se, errors) = match (alpha_se_lineages, c_se_lineages) {
+        (Some(a), Some(e)) => (a, e, TailErrors::Lineages),
+        _ => (alpha_se_model, c_se_model, TailErrors::FitModel),
+    };
     Ok(TailFit {
         p_max,
         p_min: p_min.unwrap_or_else(|| (0..n).map(|k| b(k).ln_p).fold(0.0, f64::min).exp()),
@@ -144,14 +171,17 @@ pub fn fit_tail(curve: &TailCurve, p_max: f64, p_min: Option<f64>) -> Result<Tai
         bins: n,
         alpha,
         alpha_se,
-        alpha_se_scaled: alpha_se * scale,
         c,
         c_se,
-        c_se_scaled: c_se * scale,
+        errors,
+        alpha_se_model,
+        alpha_se_scaled: alpha_se_model * scale,
+        c_se_model,
+        c_se_scaled: c_se_model * scale,
         alpha_se_full_cov: full(1),
         c_se_full_cov: full(0).map(|se| c * se),
-        alpha_se_lineages: lineage(1),
-        c_se_lineages: lineage(0).map(|se| c * se),
+        alpha_se_lineages,
+        c_se_lineages,
         chi2_per_dof,
     })
 }

@@ -31,11 +31,13 @@
 //! The fit ([`fit_tail`]): ln(-ln P) = ln c + alpha ln(f/<f>) by generalised least squares over
 //! the bins with `fit_p_min` <= P <= `fit_p_max`, with the covariance of the stitched bins
 //! (bins above a common offset share its variance), so P ~ exp(-c (f/<f>)^alpha). Its errors
-//! come three ways: from that covariance model (`alpha_se`), from the full covariance of the
-//! bins propagated from every window's batch-means errors through the fit's weights
-//! (`alpha_se_full_cov`, module `errors`), and, with [`TailSettings::lineages`], from the
-//! spread of the chains' independent lineages through the ladder (`alpha_se_lineages`),
-//! which also keeps the correlation a chain's state carries from one window into the next.
+//! come three ways: from that covariance model (`alpha_se_model`), from the full covariance of
+//! the bins propagated from every window's batch-means errors through the fit's weights
+//! (`alpha_se_full_cov`, module `errors`), and, with [`TailSettings::lineages`] (the
+//! default), from the spread of the chains' independent lineages through the ladder
+//! (`alpha_se_lineages`), which also keeps the correlation a chain's state carries from one
+//! window into the next. The reported `alpha_se` / `c_se` are the lineage errors where the
+//! lineages stayed apart, else the model's (`TailFit::errors` says which).
 
 #![warn(missing_docs)]
 
@@ -47,7 +49,7 @@ mod output;
 mod symmetry;
 
 pub use curve::{TailBin, TailCurve};
-pub use fit::{fit_tail, TailFit};
+pub use fit::{fit_tail, TailErrors, TailFit};
 pub use ladder::{direct_ln_p, tail, TailResult, TailWindow};
 pub use output::{
     read_tail_csv, read_tail_fits, summary, tail_csv, write_tail_outputs, TailFitLine, TailSummary,
@@ -118,8 +120,9 @@ pub struct TailSettings {
     /// Chain c of every window starts from a state of chain c of the window below (where it
     /// has one in the shared stretch), so that the chains of window 0 and their descendants
     /// form independent lineages through the ladder and the fit's errors from the spread of
-    /// the lineages ([`TailFit::alpha_se_lineages`]) hold. false (the default): the starts are
-    /// spread over all chains' states, as before; lineages merge.
+    /// the lineages ([`TailFit::alpha_se_lineages`], then the reported `alpha_se`) hold.
+    /// Default true (since session 9); false: the starts are spread over all chains' states
+    /// (the default before), lineages merge and the fit model's errors are reported.
     pub lineages: bool,
     /// Chains, samples, burn-in, seed, basis route of every window (`exact_fmax_limit` is
     /// ignored: f_max of the sampled forces is always found by LP).
@@ -141,7 +144,7 @@ impl Default for TailSettings {
             max_windows: DEFAULT_MAX_WINDOWS,
             fit_p_max: DEFAULT_FIT_P_MAX,
             fit_p_min: None,
-            lineages: false,
+            lineages: true,
             sample: SampleSettings {
                 samples_per_chain: DEFAULT_SAMPLES,
                 burn_in_sweeps: DEFAULT_BURN_IN,

@@ -1,7 +1,7 @@
 //! The files of `fne tail`: tail.csv (the stitched bins) and summary.json (depth, fits,
 //! windows, settings, seeds), and tail.csv read back (for `fne plot tail`).
 
-use super::{fit_tail, TailBin, TailFit, TailResult, TailSettings};
+use super::{fit_tail, TailBin, TailErrors, TailFit, TailResult, TailSettings};
 use crate::error::{FneError, Result};
 use crate::io::write_atomic;
 use serde::Serialize;
@@ -91,9 +91,16 @@ pub struct TailSummary<'a> {
     pub mean_force: f64,
     /// Mean alpha over the sampled forces' fits (null without a fit).
     pub alpha: Option<f64>,
-    /// Standard error of that mean (the fits' errors, or their spread over forces if larger).
+    /// Standard error of that mean (the fits' reported errors [`TailFit::alpha_se`], or their
+    /// spread over forces if larger).
     pub alpha_se: Option<f64>,
-    /// The same from the fits' scaled errors ([`TailFit::alpha_se_scaled`]).
+    /// Where the fits' reported errors come from: "lineages" (the default), "fit_model"
+    /// (without lineages, or where a lineage broke), or "mixed" over the forces (null without a
+    /// fit).
+    pub errors: Option<&'static str>,
+    /// The same as `alpha_se` from the fit model's errors ([`TailFit::alpha_se_model`]).
+    pub alpha_se_model: Option<f64>,
+    /// The same from the fit model's scaled errors ([`TailFit::alpha_se_scaled`]).
     pub alpha_se_scaled: Option<f64>,
     /// The same from the fits' errors with the full covariance of the bins
     /// ([`TailFit::alpha_se_full_cov`]; null where a fit has none).
@@ -102,9 +109,61 @@ pub struct TailSummary<'a> {
     pub alpha_se_lineages: Option<f64>,
     /// Mean c over the forces' fits.
     pub c: Option<f64>,
+    /// Standard error of that mean (the fits' reported errors [`TailFit::c_se`], or their
+    /// spread over forces if larger).
+    pub c_se: Option<f64>,
     /// The settings, seeds included.
     pub settings: &'a TailSettings,
     forces: Vec<ForceSummary<'a>>,
+}
+
+/// alpha and c of a summary: means over the forces' fits and their errors.
+#[derive(Default)]
+struct Combined {
+    alpha: Option<f64>,
+    alpha_se: Option<f64>,
+    alpha_se_model: Option<f64>,
+    alpha_se_scaled: Option<f64>,
+    alpha_se_full_cov: Option<f64>,
+    alpha_se_lineages: Option<f64>,
+    c: Option<f64>,
+    c_se: Option<f64>,
+}
+
+/// The mean alpha and c over `fits` and the standard errors of the means: each error kind
+/// combined over the fits (sqrt of the sum of squares / m; None where a fit has none), or the
+/// spread over the fits if larger.
+fn errors_over(fits: &[&TailFit]) -> Combined {
+    if fits.is_empty() {
+        return Combined::default();
+    }
+    let m = fits.len() as f64;
+    let mean = |v: &dyn Fn(&TailFit) -> f64| fits.iter().map(|f| v(f)).sum::<f64>() / m;
+    let spread = |v: &dyn Fn(&TailFit) -> f64, mu: f64| {
+        if fits.len() > 1 {
+            (fits.iter().map(|f| (v(f) - mu).powi(2)).sum::<f64>() / (m - 1.0) / m).sqrt()
+        } else {
+            0.0
+        }
+    };
+    let combined = |e: &dyn Fn(&TailFit) -> Option<f64>, floor: f64| {
+        fits.iter()
+            .map(|f| e(f).map(|e| e * e))
+            .sum::<Option<f64>>()
+            .map(|v| (v.sqrt() / m).max(floor))
+    };
+    let (a, c) = (mean(&|f| f.alpha), mean(&|f| f.c));
+    let (sa, sc) = (spread(&|f| f.alpha, a), spread(&|f| f.c, c));
+    Combined {
+        alpha: Some(a),
+        alpha_se: combined(&|f| Some(f.alpha_se), sa),
+        alpha_se_model: combined(&|f| Some(f.alpha_se_model), sa),
+        alpha_se_scaled: combined(&|f| Some(f.alpha_se_scaled), sa),
+        alpha_se_full_cov: combined(&|f| f.alpha_se_full_cov, sa),
+        alpha_se_lineages: combined(&|f| f.alpha_se_lineages, sa),
+        c: Some(c),
+        c_se: combined(&|f| Some(f.c_se), sc),
+    }
 }
 
 /// The summary of `r` run on the packing at `geometry` with settings `s`.
@@ -115,37 +174,16 @@ pub fn summary<'a>(
     r: &'a TailResult,
 ) -> TailSummary<'a> {
     let fits: Vec<&TailFit> = r.curves.iter().filter_map(|c| c.fit.as_ref()).collect();
-    let m = fits.len() as f64;
-    let (alpha, alpha_se, alpha_se_scaled, alpha_se_full_cov, alpha_se_lineages, c) =
-        if fits.is_empty() {
-            (None, None, None, None, None, None)
-        } else {
-            let a = fits.iter().map(|f| f.alpha).sum::<f64>() / m;
-            let stat = (fits.iter().map(|f| f.alpha_se.powi(2)).sum::<f64>()).sqrt() / m;
-            let scaled = (fits.iter().map(|f| f.alpha_se_scaled.powi(2)).sum::<f64>()).sqrt() / m;
-            let combined = |e: &dyn Fn(&TailFit) -> Option<f64>| {
-                fits.iter()
-                    .map(|f| e(f).map(|e| e * e))
-                    .sum::<Option<f64>>()
-                    .map(|v| v.sqrt() / m)
-            };
-            let full = combined(&|f| f.alpha_se_full_cov);
-            let lineages = combined(&|f| f.alpha_se_lineages);
-            let spread = if fits.len() > 1 {
-                (fits.iter().map(|f| (f.alpha - a).powi(2)).sum::<f64>() / (m - 1.0) / m).sqrt()
-            } else {
-                0.0
-            };
-            let c = fits.iter().map(|f| f.c).sum::<f64>() / m;
-            (
-                Some(a),
-                Some(stat.max(spread)),
-                Some(scaled.max(spread)),
-                full.map(|e| e.max(spread)),
-                lineages.map(|e| e.max(spread)),
-                Some(c),
-            )
-        };
+    let e = errors_over(&fits);
+    let errors = if fits.is_empty() {
+        None
+    } else if fits.iter().all(|f| f.errors == TailErrors::Lineages) {
+        Some("lineages")
+    } else if fits.iter().all(|f| f.errors == TailErrors::FitModel) {
+        Some("fit_model")
+    } else {
+        Some("mixed")
+    };
     let note = if r.from_symmetry {
         let check = match &r.symmetry {
             Some(k) if k.passed => format!(
@@ -184,12 +222,15 @@ pub fn summary<'a>(
         symmetry_check: r.symmetry.as_ref(),
         note,
         mean_force: r.mean_force,
-        alpha,
-        alpha_se,
-        alpha_se_scaled,
-        alpha_se_full_cov,
-        alpha_se_lineages,
-        c,
+        alpha: e.alpha,
+        alpha_se: e.alpha_se,
+        errors,
+        alpha_se_model: e.alpha_se_model,
+        alpha_se_scaled: e.alpha_se_scaled,
+        alpha_se_full_cov: e.alpha_se_full_cov,
+        alpha_se_lineages: e.alpha_se_lineages,
+        c: e.c,
+        c_se: e.c_se,
         settings: s,
         forces: r
             .curves
@@ -293,6 +334,11 @@ pub struct TailFitLine {
     pub force: usize,
     /// The exponent alpha.
     pub alpha: f64,
+    /// Its reported standard error (None where the file has none).
+    pub alpha_se: Option<f64>,
+    /// Where that error comes from ("lineages", "fit_model"; None in files written before
+    /// session 9, whose `alpha_se` is the fit model's).
+    pub errors: Option<String>,
     /// The prefactor c.
     pub c: f64,
     /// Smallest x = f/<f> of the fit range.
@@ -331,6 +377,8 @@ pub fn read_tail_fits(path: &Path) -> Result<Vec<TailFitLine>> {
         out.push(TailFitLine {
             force: num(f, "force")? as usize,
             alpha: num(fit, "alpha")?,
+            alpha_se: fit.get("alpha_se").and_then(|x| x.as_f64()),
+            errors: fit.get("errors").and_then(|x| x.as_str()).map(String::from),
             c: num(fit, "c")?,
             x_min: num(fit, "x_min")?,
             x_max: num(fit, "x_max")?,
