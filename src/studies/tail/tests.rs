@@ -183,7 +183,15 @@ fn with_lineages_every_chain_descends_from_its_own_chain_of_window_0() {
     for t in &c.window_terms {
         assert_eq!(t.roots, vec![0, 1, 2]);
     }
-    assert!(c.fit.as_ref().unwrap().alpha_se_lineages.is_some());
+    let f = c.fit.as_ref().unwrap();
+    assert!(f.alpha_se_lineages.is_some());
+    // the reported errors are the lineages'
+    assert_eq!(f.errors, super::TailErrors::Lineages);
+    assert_eq!(
+        (Some(f.alpha_se), Some(f.c_se)),
+        (f.alpha_se_lineages, f.c_se_lineages)
+    );
+    assert_ne!(f.alpha_se, f.alpha_se_model);
     // a bin of window 0: the spread of its ln fraction over the three chains, by hand
     let t = &c.window_terms[0];
     let (i, terms) = &t.own[3];
@@ -215,13 +223,13 @@ fn with_lineages_every_chain_descends_from_its_own_chain_of_window_0() {
         .window_terms
         .iter()
         .any(|t| t.roots != vec![0, 1, 2]);
-    assert_eq!(
+    let f = r.curves[0].fit.as_ref().unwrap();
+    assert!(
         merged,
-        r.curves[0]
-            .fit
-            .as_ref()
-            .unwrap()
-            .alpha_se_lineages
-            .is_none()
+        "the pooled starts kept the lineages apart at this seed"
     );
+    assert_eq!(f.alpha_se_lineages, None);
+    // and the fit model's errors are reported
+    assert_eq!(f.errors, super::TailErrors::FitModel);
+    assert_eq!((f.alpha_se, f.c_se), (f.alpha_se_model, f.c_se_model));
 }
