@@ -284,11 +284,19 @@ fn direct_histogram_and_stitched_curve_agree() {
 }
 
 /// ln P and its reported error at the x where the exact law has ln P = `target`, by linear
-/// interpolation between the bin centres around it.
-fn at_depth(c: &TailCurve, n: usize, total: f64, target: f64) -> Option<(f64, f64, f64)> {
-    let bins: Vec<_> = c.bins.iter().filter(|b| b.counts >= 20).collect();
+/// interpolation between the bin centres around it, and the error of that interpolation from
+/// the chains' lineages (None without them).
+fn at_depth(
+    c: &TailCurve,
+    n: usize,
+    total: f64,
+    target: f64,
+) -> Option<(f64, f64, f64, Option<f64>)> {
+    let bins: Vec<usize> = (0..c.bins.len())
+        .filter(|&i| c.bins[i].counts >= 20)
+        .collect();
     for w in bins.windows(2) {
-        let (a, b) = (w[0], w[1]);
+        let (a, b) = (&c.bins[w[0]], &c.bins[w[1]]);
         let (ea, eb) = (
             simplex_ln_p(n, total, a.f_lo, a.f_hi),
             simplex_ln_p(n, total, b.f_lo, b.f_hi),
@@ -297,7 +305,9 @@ fn at_depth(c: &TailCurve, n: usize, total: f64, target: f64) -> Option<(f64, f6
             let t = (ea - target) / (ea - eb);
             let dev = (a.ln_p - ea) * (1.0 - t) + (b.ln_p - eb) * t;
             let se = a.ln_p_se * (1.0 - t) + b.ln_p_se * t;
-            return Some((dev, se, a.x));
+            let mut g = vec![0.0; c.bins.len()];
+            (g[w[0]], g[w[1]]) = (1.0 - t, t);
+            return Some((dev, se, a.x, c.lineage_se(&g)));
         }
     }
     None
@@ -311,6 +321,7 @@ fn reported_errors_match_the_spread_over_seeds() {
     for (n, samples) in [(10, 2000), (100, 6000)] {
         let mut devs = vec![Vec::new(); targets.len()];
         let mut ses = vec![Vec::new(); targets.len()];
+        let mut lineage_ses = vec![Vec::new(); targets.len()];
         for seed in 0..10 {
             let r = tail(
                 ForceNetwork::stress_only(n, total).unwrap(),
@@ -318,19 +329,24 @@ fn reported_errors_match_the_spread_over_seeds() {
             )
             .unwrap();
             for (t, &target) in targets.iter().enumerate() {
-                let (d, e, _) = at_depth(&r.curves[0], n, total, target).unwrap();
+                let (d, e, _, l) = at_depth(&r.curves[0], n, total, target).unwrap();
                 devs[t].push(d);
                 ses[t].push(e);
+                lineage_ses[t].extend(l);
             }
         }
         for (t, &target) in targets.iter().enumerate() {
             let m = devs[t].len() as f64;
             let spread = (devs[t].iter().map(|d| d * d).sum::<f64>() / m).sqrt();
             let reported = (ses[t].iter().map(|e| e * e).sum::<f64>() / m).sqrt();
+            let k = lineage_ses[t].len();
+            let lineage = (lineage_ses[t].iter().map(|e| e * e).sum::<f64>() / k as f64).sqrt();
             println!(
                 "n = {n}, ln P = {target:.1}: rms deviation from the exact law {spread:.3}, rms \
-                 reported error {reported:.3}, ratio {:.2}",
-                spread / reported
+                 reported error {reported:.3}, ratio {:.2}; rms error from the lineages \
+                 {lineage:.3} ({:.2}, {k} seeds with lineages apart)",
+                spread / reported,
+                spread / lineage
             );
             assert!(
                 spread / reported < 1.5 && reported / spread < 1.5,
