@@ -206,33 +206,44 @@ pub(crate) fn run(args: TailArgs) -> fne::Result<()> {
                 }
             );
             match &c.fit {
-                Some(f) => super::out::outln!(
-                    "; fit P ~ exp(-c x^alpha) over P in [{:.1e}, {:.1e}]: alpha = {:.4} ± \
-                     {:.4}, c = {:.4} ± {:.4} ({}), chi2/dof {:.2}; fit model: ± {:.4}, ± {:.4}{}",
-                    f.p_min,
-                    f.p_max,
-                    f.alpha,
-                    f.alpha_se,
-                    f.c,
-                    f.c_se,
-                    match f.errors {
-                        tl::TailErrors::Lineages => format!(
-                            "errors from the spread of {} lineages",
-                            settings.sample.chains
-                        ),
-                        tl::TailErrors::FitModel if settings.lineages =>
-                            "a lineage broke: errors of the fit model".to_string(),
-                        tl::TailErrors::FitModel => "errors of the fit model".to_string(),
-                    },
-                    f.chi2_per_dof,
-                    f.alpha_se_model,
-                    f.c_se_model,
-                    if f.chi2_per_dof > 1.0 {
+                Some(f) => {
+                    let scaled = if f.chi2_per_dof > 1.0 {
                         format!(" (scaled by chi2/dof: ± {:.4})", f.alpha_se_scaled)
                     } else {
                         String::new()
-                    }
-                ),
+                    };
+                    let (source, model) = match f.errors {
+                        tl::TailErrors::Lineages => (
+                            format!(
+                                "errors from the spread of {} lineages",
+                                settings.sample.chains
+                            ),
+                            format!(
+                                "; fit model: ± {:.4}, ± {:.4}{scaled}",
+                                f.alpha_se_model, f.c_se_model
+                            ),
+                        ),
+                        tl::TailErrors::FitModel => (
+                            if settings.lineages {
+                                "a lineage broke: errors of the fit model".to_string()
+                            } else {
+                                "errors of the fit model".to_string()
+                            },
+                            scaled,
+                        ),
+                    };
+                    super::out::outln!(
+                        "; fit P ~ exp(-c x^alpha) over P in [{:.1e}, {:.1e}]: alpha = {:.4} ± \
+                         {:.4}, c = {:.4} ± {:.4} ({source}), chi2/dof {:.2}{model}",
+                        f.p_min,
+                        f.p_max,
+                        f.alpha,
+                        f.alpha_se,
+                        f.c,
+                        f.c_se,
+                        f.chi2_per_dof,
+                    )
+                }
                 None => super::out::outln!("; no fit (too few bins in the fit range)"),
             }
         }
