@@ -19,7 +19,15 @@
 //! zero total), so the set spans the row modes; on a lattice each column is a transfer
 //! between two neighbouring rows (2 L entries of ±1). Where the adjacency is a cycle (the
 //! parallel rows of a periodic lattice) coarse levels follow: the pairs of rows 2, 4, 8, ...
-//! apart along it, up to half the cycle ([`distant_pairs`]; measured in docs/benchmarks.md).
+//! apart along it, up to half the cycle ([`distant_pairs`]; measured in docs/benchmarks.md),
+//! but only for the *loaded* groups ([`loaded_groups`]): those whose mean force per contact
+//! at the start point is at least the packing's mean force. The others keep their adjacent
+//! transfers. On a lattice under anisotropic stress that is the family along the compressive
+//! axis, whose long-wavelength row profile is the slow mode; the levels of the less loaded
+//! families cost half the entries of a sweep at 64x64 and did not raise the ESS of the
+//! pooled ⟨f²⟩ (docs/benchmarks.md, session 9). The choice depends on the packing and the
+//! start point only, never on the chain's state: the moves stay a fixed uniform mixture of
+//! fixed directions, so the chain stays reversible with the uniform law on the polytope.
 //!
 //! Every column is verified like a wheel ([`crate::nullspace::wheels`]): it balances every
 //! particle and leaves every scale/stress row unchanged to [`LocalSettings::residual_tol`].
@@ -47,6 +55,8 @@ pub struct RowSummary {
     pub families: usize,
     /// Row-difference columns appended to the directions.
     pub columns: usize,
+    /// Families (groups) given the coarse levels of transfers ([`loaded_groups`]).
+    pub coarse_families: usize,
     /// Mean non-zeros per column.
     pub mean_nnz: f64,
     /// Largest relative residual of a column on a balance row.
@@ -286,25 +296,61 @@ fn distant_pairs(group: &[usize], pairs: &[(usize, usize)]) -> Vec<(usize, usize
     out
 }
 
-/// The verified row-difference columns of `net` (module docs), or [`FneError::Unavailable`]
-/// when the packing has no two rows with the same stress change (no periodic rows, or a
-/// column fails the residual check).
+/// Relative slack of the comparison in [`loaded_groups`], so that equally loaded groups
+/// (an isotropic target) all count as loaded despite round-off.
+pub const LOADED_RTOL: f64 = 1e-9;
+
+/// Which of `groups` (of `rows`) are loaded: the mean of `start` over the group's contacts is
+/// at least the mean over all forces (to [`LOADED_RTOL`]). `start` is a strictly feasible
+/// point fixed before sampling (the local route's offset), so the choice is state-independent.
+pub fn loaded_groups(groups: &[Vec<usize>], rows: &[Vec<usize>], start: &[f64]) -> Vec<bool> {
+    let mean = start.iter().sum::<f64>() / start.len().max(1) as f64;
+    groups
+        .iter()
+        .map(|g| {
+            let (sum, n) = g
+                .iter()
+                .flat_map(|&r| &rows[r])
+                .fold((0.0, 0usize), |(s, n), &c| (s + start[c], n + 1));
+            sum / n.max(1) as f64 >= mean * (1.0 - LOADED_RTOL)
+        })
+        .collect()
+}
+
+/// The verified row-difference columns of `net` (module docs), with the coarse levels for the
+/// groups loaded at the point `start` (a force vector, e.g. the local route's offset), or
+/// [`FneError::Unavailable`] when the packing has no two rows with the same stress change (no
+/// periodic rows, or a column fails the residual check).
 pub fn row_differences(
     net: &ForceNetwork,
     ends: &[[usize; 2]],
     settings: &LocalSettings,
+    start: &[f64],
 ) -> Result<RowColumns> {
     settings.validate()?;
+    if start.len() != net.n_forces() {
+        return Err(FneError::setting(
+            "row-moves",
+            format!(
+                "the start point has {} forces, the packing {}",
+                start.len(),
+                net.n_forces()
+            ),
+        ));
+    }
     let rows = straight_rows(net, ends);
     let s: Vec<Vec<f64>> = rows.iter().map(|r| stress_change(net, r)).collect();
     let groups: Vec<Vec<usize>> = group_equal(&s)
         .into_iter()
         .filter(|g| g.len() >= 2)
         .collect();
+    let loaded = loaded_groups(&groups, &rows, start);
     let mut columns: Vec<Wheel> = Vec::new();
-    for g in &groups {
+    for (g, &coarse) in groups.iter().zip(&loaded) {
         let mut pairs = adjacent_pairs(g, &rows, ends, net.n_particles);
-        pairs.extend(distant_pairs(g, &pairs));
+        if coarse {
+            pairs.extend(distant_pairs(g, &pairs));
+        }
         pairs.sort_unstable();
         pairs.dedup();
         for (a, b) in pairs {
@@ -336,6 +382,7 @@ pub fn row_differences(
         rows: rows.len(),
         families: groups.len(),
         columns: columns.len(),
+        coarse_families: loaded.iter().filter(|&&x| x).count(),
         mean_nnz: nnz as f64 / columns.len() as f64,
         residual_balance: res_b,
         residual_scale: res_s,
@@ -378,8 +425,11 @@ mod tests {
                 seen.iter().all(|&k| k == 1),
                 "{l}: a contact on 0 or 2 rows"
             );
-            let rc = row_differences(&net, &ends, &LocalSettings::default()).unwrap();
+            let start = vec![1.0; net.n_forces()];
+            let rc = row_differences(&net, &ends, &LocalSettings::default(), &start).unwrap();
             assert_eq!(rc.summary.families, 3, "{l}: {:?}", rc.summary);
+            // equal load everywhere: every family is loaded and gets its levels
+            assert_eq!(rc.summary.coarse_families, 3, "{l}: {:?}", rc.summary);
             assert!(rc.summary.residual_balance < 1e-14);
             assert!(rc.summary.residual_scale < 1e-13);
             let full = net.rows();
@@ -401,5 +451,46 @@ mod tests {
             }
             assert!(net.scale.mul_vec(&w).iter().any(|x| x.abs() > 1e-3));
         }
+    }
+
+    #[test]
+    fn coarse_levels_go_to_the_families_loaded_at_the_start_point() {
+        // compressive axis at 17 degrees: bond0 (along x) carries more than the mean
+        let net = hex(16, 16, 0.4);
+        let ends = endpoints(&net).unwrap();
+        let (start, _) = crate::lp::start::class_uniform_point(&net, 1e-10).unwrap();
+        let rows = straight_rows(&net, &ends);
+        let s: Vec<Vec<f64>> = rows.iter().map(|r| stress_change(&net, r)).collect();
+        let groups: Vec<Vec<usize>> = group_equal(&s);
+        assert_eq!(groups.len(), 3);
+        let loaded = loaded_groups(&groups, &rows, &start);
+        let bond0 = groups
+            .iter()
+            .position(|g| g.iter().any(|&r| rows[r].contains(&0)))
+            .unwrap();
+        assert!(loaded[bond0], "{loaded:?}");
+        let k = loaded.iter().filter(|&&x| x).count();
+        assert!(k == 1 || k == 2, "{loaded:?}");
+        let rc = row_differences(&net, &ends, &LocalSettings::default(), &start).unwrap();
+        assert_eq!(rc.summary.coarse_families, k);
+        // adjacent transfers for every family, levels s = 2, 4, 8 (16 rows: L, L, L/2
+        // pairs) only for the loaded ones
+        let count = |g: &Vec<usize>, coarse: bool| {
+            let m = g.len();
+            let mut c = m;
+            let mut step = 2;
+            while coarse && 2 * step <= m {
+                c += if 2 * step == m { m / 2 } else { m };
+                step *= 2;
+            }
+            c
+        };
+        let expect: usize = groups.iter().zip(&loaded).map(|(g, &c)| count(g, c)).sum();
+        assert_eq!(rc.summary.columns, expect, "{:?}", rc.summary);
+        // an isotropic target loads every family equally: all get their levels
+        let iso = hex(16, 16, 0.0);
+        let (start, _) = crate::lp::start::class_uniform_point(&iso, 1e-10).unwrap();
+        let rc = row_differences(&iso, &ends, &LocalSettings::default(), &start).unwrap();
+        assert_eq!(rc.summary.coarse_families, 3);
     }
 }

@@ -53,7 +53,7 @@ pub(super) fn prepare_local(
         multiscale::add_coarse_levels(basis.directions, &ends, coarse_levels);
     // `on` refuses a packing without rows; `auto` goes on without them.
     let rows = if use_rows(&net, row_moves) {
-        match rows::row_differences(&net, &ends, lsettings) {
+        match rows::row_differences(&net, &ends, lsettings, &offset) {
             Ok(r) => Some(r),
             Err(FneError::Unavailable { .. }) if row_moves == RowMoves::Auto => None,
             Err(FneError::Unavailable { reason, .. }) => {
