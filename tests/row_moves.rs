@@ -38,23 +38,23 @@ fn row_moves_sample_the_dense_routes_ensemble_on_an_anisotropic_lattice() {
     let s = settings(BasisKind::Local, RowMoves::On, 20000, 31);
     let (sr, rows) = common::sample_with_upper(hex(l, a), &s, upper);
     let summary = sr.nullspace.row_moves.as_ref().expect("row moves on");
-    // 8 rows of bond0, 4 of each diagonal family (their rows wrap twice): adjacent pairs
-    // 8 + 4 + 4; the coarse levels only for bond0, the family loaded above the mean force
-    // (compressive axis along x): rows 2 apart (8) and 4 apart (4). With every family
-    // given its levels (before session 9) it was 8 + 2 + 2 more, 32 columns.
+    // 8 rows of bond0, 4 of each diagonal family (their rows wrap twice); only bond0, the
+    // family loaded above the mean force (compressive axis along x), gets columns: adjacent
+    // pairs 8, rows 2 apart 8, 4 apart 4. With every family (before session 9) it was 32:
+    // adjacent 4 + 4 and rows 2 apart 2 + 2 more.
     assert_eq!(
         (
             summary.rows,
             summary.families,
-            summary.coarse_families,
+            summary.loaded_families,
             summary.columns
         ),
-        (16, 3, 1, 28)
+        (16, 3, 1, 20)
     );
     assert!(summary.residual_scale < 1e-13, "{summary:?}");
     // the rows are appended after the wheels and the coarse hats
     let hats: usize = sr.nullspace.levels().iter().map(|l| l.columns).sum();
-    assert_eq!(sr.polytope.n_directions(), hats + 28);
+    assert_eq!(sr.polytope.n_directions(), hats + 20);
     assert!(rows.final_residual < 1e-11, "{}", rows.final_residual);
     assert!(rows.min_force_seen_relative >= -1e-12);
     let d = settings(BasisKind::Dense, RowMoves::Off, 20000, 32);
@@ -173,7 +173,7 @@ fn row_moves_runs_are_reproducible_and_resume_with_the_stored_setting() {
     let text = std::fs::read_to_string(a.join("summary.json")).unwrap();
     assert!(text.contains("\"row_moves\": \"on\""), "setting in summary");
     assert!(
-        text.contains("\"families\": 3") && text.contains("\"coarse_families\": 1"),
+        text.contains("\"families\": 3") && text.contains("\"loaded_families\": 1"),
         "counts.row_moves in summary"
     );
     // 300 samples, then resumed to 600: the same bytes as the uninterrupted run

@@ -73,7 +73,8 @@ pub(crate) struct SampleArgs {
     #[arg(long)]
     coarse_levels: Option<usize>,
     /// Local route: add row-difference directions (load moved between parallel rows of bonds,
-    /// adjacent and 2, 4, 8, ... apart: the slow mode under anisotropic stress): off, on, or
+    /// adjacent and 2, 4, 8, ... apart, in the families loaded above the mean force: the slow
+    /// mode under anisotropic stress): off, on, or
     /// auto (on for anisotropic or sheared stress targets) [default: auto].
     #[arg(long, value_enum)]
     row_moves: Option<run::RowMoves>,

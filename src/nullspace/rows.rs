@@ -19,15 +19,18 @@
 //! zero total), so the set spans the row modes; on a lattice each column is a transfer
 //! between two neighbouring rows (2 L entries of ±1). Where the adjacency is a cycle (the
 //! parallel rows of a periodic lattice) coarse levels follow: the pairs of rows 2, 4, 8, ...
-//! apart along it, up to half the cycle ([`distant_pairs`]; measured in docs/benchmarks.md),
-//! but only for the *loaded* groups ([`loaded_groups`]): those whose mean force per contact
-//! at the start point is at least the packing's mean force. The others keep their adjacent
-//! transfers. On a lattice under anisotropic stress that is the family along the compressive
-//! axis, whose long-wavelength row profile is the slow mode; the levels of the less loaded
-//! families cost half the entries of a sweep at 64x64 and did not raise the ESS of the
-//! pooled ⟨f²⟩ (docs/benchmarks.md, session 9). The choice depends on the packing and the
-//! start point only, never on the chain's state: the moves stay a fixed uniform mixture of
-//! fixed directions, so the chain stays reversible with the uniform law on the polytope.
+//! apart along it, up to half the cycle ([`distant_pairs`]; measured in docs/benchmarks.md).
+//!
+//! Only the *loaded* groups get columns ([`loaded_groups`]): those whose mean force per
+//! contact at the start point is at least the packing's mean force (every group when none
+//! is). On a lattice under anisotropic stress that is the family along the compressive axis,
+//! whose row profile is the slow mode; the less loaded families do not slow down (session 8's
+//! diagnosis), and their columns, twice as long, held half the entries of a sweep at 64x64
+//! without raising the ESS of the pooled ⟨f²⟩ (docs/benchmarks.md, session 9). Under equal
+//! loads (an isotropic target with `--row-moves on`) every group is loaded. The choice
+//! depends on the packing and the start point only, never on the chain's state: the moves
+//! stay a fixed uniform mixture of fixed directions, so the chain keeps the uniform law on
+//! the polytope (the wheels span null(A) without the rows).
 //!
 //! Every column is verified like a wheel ([`crate::nullspace::wheels`]): it balances every
 //! particle and leaves every scale/stress row unchanged to [`LocalSettings::residual_tol`].
@@ -55,8 +58,9 @@ pub struct RowSummary {
     pub families: usize,
     /// Row-difference columns appended to the directions.
     pub columns: usize,
-    /// Families (groups) given the coarse levels of transfers ([`loaded_groups`]).
-    pub coarse_families: usize,
+    /// Families given transfer columns (adjacent and coarse levels): the loaded ones
+    /// ([`loaded_groups`]).
+    pub loaded_families: usize,
     /// Mean non-zeros per column.
     pub mean_nnz: f64,
     /// Largest relative residual of a column on a balance row.
@@ -301,11 +305,12 @@ fn distant_pairs(group: &[usize], pairs: &[(usize, usize)]) -> Vec<(usize, usize
 pub const LOADED_RTOL: f64 = 1e-9;
 
 /// Which of `groups` (of `rows`) are loaded: the mean of `start` over the group's contacts is
-/// at least the mean over all forces (to [`LOADED_RTOL`]). `start` is a strictly feasible
-/// point fixed before sampling (the local route's offset), so the choice is state-independent.
+/// at least the mean over all forces (to [`LOADED_RTOL`]); every group when none is. `start`
+/// is a strictly feasible point fixed before sampling (the local route's offset), so the
+/// choice is state-independent.
 pub fn loaded_groups(groups: &[Vec<usize>], rows: &[Vec<usize>], start: &[f64]) -> Vec<bool> {
     let mean = start.iter().sum::<f64>() / start.len().max(1) as f64;
-    groups
+    let loaded: Vec<bool> = groups
         .iter()
         .map(|g| {
             let (sum, n) = g
@@ -314,11 +319,16 @@ pub fn loaded_groups(groups: &[Vec<usize>], rows: &[Vec<usize>], start: &[f64]) 
                 .fold((0.0, 0usize), |(s, n), &c| (s + start[c], n + 1));
             sum / n.max(1) as f64 >= mean * (1.0 - LOADED_RTOL)
         })
-        .collect()
+        .collect();
+    if loaded.contains(&true) {
+        loaded
+    } else {
+        vec![true; groups.len()]
+    }
 }
 
-/// The verified row-difference columns of `net` (module docs), with the coarse levels for the
-/// groups loaded at the point `start` (a force vector, e.g. the local route's offset), or
+/// The verified row-difference columns of `net` (module docs) for the groups loaded at the
+/// point `start` (a force vector, e.g. the local route's offset), or
 /// [`FneError::Unavailable`] when the packing has no two rows with the same stress change (no
 /// periodic rows, or a column fails the residual check).
 pub fn row_differences(
@@ -346,11 +356,9 @@ pub fn row_differences(
         .collect();
     let loaded = loaded_groups(&groups, &rows, start);
     let mut columns: Vec<Wheel> = Vec::new();
-    for (g, &coarse) in groups.iter().zip(&loaded) {
+    for (g, _) in groups.iter().zip(&loaded).filter(|x| *x.1) {
         let mut pairs = adjacent_pairs(g, &rows, ends, net.n_particles);
-        if coarse {
-            pairs.extend(distant_pairs(g, &pairs));
-        }
+        pairs.extend(distant_pairs(g, &pairs));
         pairs.sort_unstable();
         pairs.dedup();
         for (a, b) in pairs {
@@ -382,7 +390,7 @@ pub fn row_differences(
         rows: rows.len(),
         families: groups.len(),
         columns: columns.len(),
-        coarse_families: loaded.iter().filter(|&&x| x).count(),
+        loaded_families: loaded.iter().filter(|&&x| x).count(),
         mean_nnz: nnz as f64 / columns.len() as f64,
         residual_balance: res_b,
         residual_scale: res_s,
@@ -428,8 +436,8 @@ mod tests {
             let start = vec![1.0; net.n_forces()];
             let rc = row_differences(&net, &ends, &LocalSettings::default(), &start).unwrap();
             assert_eq!(rc.summary.families, 3, "{l}: {:?}", rc.summary);
-            // equal load everywhere: every family is loaded and gets its levels
-            assert_eq!(rc.summary.coarse_families, 3, "{l}: {:?}", rc.summary);
+            // equal load everywhere: every family is loaded and gets its columns
+            assert_eq!(rc.summary.loaded_families, 3, "{l}: {:?}", rc.summary);
             assert!(rc.summary.residual_balance < 1e-14);
             assert!(rc.summary.residual_scale < 1e-13);
             let full = net.rows();
@@ -454,7 +462,7 @@ mod tests {
     }
 
     #[test]
-    fn coarse_levels_go_to_the_families_loaded_at_the_start_point() {
+    fn transfers_go_to_the_families_loaded_at_the_start_point() {
         // compressive axis at 17 degrees: bond0 (along x) carries more than the mean
         let net = hex(16, 16, 0.4);
         let ends = endpoints(&net).unwrap();
@@ -472,14 +480,14 @@ mod tests {
         let k = loaded.iter().filter(|&&x| x).count();
         assert!(k == 1 || k == 2, "{loaded:?}");
         let rc = row_differences(&net, &ends, &LocalSettings::default(), &start).unwrap();
-        assert_eq!(rc.summary.coarse_families, k);
-        // adjacent transfers for every family, levels s = 2, 4, 8 (16 rows: L, L, L/2
-        // pairs) only for the loaded ones
-        let count = |g: &Vec<usize>, coarse: bool| {
+        assert_eq!(rc.summary.loaded_families, k);
+        // adjacent transfers and the levels s = 2, 4, ... (m rows: m pairs each, m/2 at
+        // s = m/2) only for the loaded families
+        let count = |g: &Vec<usize>, loaded: bool| {
             let m = g.len();
-            let mut c = m;
+            let mut c = if loaded { m } else { 0 };
             let mut step = 2;
-            while coarse && 2 * step <= m {
+            while loaded && 2 * step <= m {
                 c += if 2 * step == m { m / 2 } else { m };
                 step *= 2;
             }
@@ -491,6 +499,14 @@ mod tests {
         let iso = hex(16, 16, 0.0);
         let (start, _) = crate::lp::start::class_uniform_point(&iso, 1e-10).unwrap();
         let rc = row_differences(&iso, &ends, &LocalSettings::default(), &start).unwrap();
-        assert_eq!(rc.summary.coarse_families, 3);
+        assert_eq!(rc.summary.loaded_families, 3);
+        // the choice follows the start point: all load on contact 0 loads its family only
+        let mut start = vec![0.0; iso.n_forces()];
+        start[0] = 1.0;
+        let lone = loaded_groups(&groups, &rows, &start);
+        assert_eq!(lone.iter().filter(|&&x| x).count(), 1, "{lone:?}");
+        assert!(lone[bond0]);
+        // no group at the mean (here: load only off the rows given) means every group
+        assert_eq!(loaded_groups(&groups[1..], &rows, &start), vec![true; 2]);
     }
 }
