@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Which row families get the coarse levels (issue 13 item 6, session 9): two fne binaries
+# Which row families get transfer columns (issue 13 item 6, session 9): two fne binaries
 # side by side on the periodic triangular lattice, `fne sample` defaults (--row-moves auto,
 # so rows only under anisotropy) with --reflect 0.9.
 # Usage: OLD=path NEW=path benches/rows-levels.sh "L1 L2" "A1 A2 ..." SEEDS [SAMPLES]
@@ -10,7 +10,7 @@
 # and the two binaries alternate, so both see the same machine load. Isotropic targets
 # (A = 0, no rows) run with NEW only. Runs stay in $OUT (default /tmp/fne-rows-levels);
 # TABLE_ONLY=1 prints the table from them without running.
-# Prints per (L, A, binary): moves per sweep, row columns, families with levels, burn-in,
+# Prints per (L, A, binary): moves per sweep, row columns, families given rows, burn-in,
 # ESS of the pooled <f^2> (class all, second_moment_diag.ess_bulk) per seed, R-hat max, mean
 # CPU-s, ESS/CPU-s = mean ESS / mean CPU-s, its ratio to the isotropic run at the same L,
 # and the pooled <f^2> as mean ± SE over seeds.
@@ -50,8 +50,8 @@ def run(v, L, A, k):
     c = [x for x in d["results"]["classes"] if x["name"] == "all"][0]
     rm = d.get("counts", {}).get("row_moves") or {}
     return (c["second_moment_diag"]["ess_bulk"], c["second_moment_diag"]["rhat"], u + s, c["second_moment"],
-            d["results"]["burn_in"]["sweeps"], d["moves_per_sweep"], rm.get("columns", 0), rm.get("coarse_families", "-"))
-print("| L | anisotropy | binary | moves/sweep | row columns | families with levels | burn-in sweeps per seed | ESS <f²> per seed | R̂ max | CPU-s mean | ESS/CPU-s | vs isotropic | <f²> mean ± SE over seeds |")
+            d["results"]["burn_in"]["sweeps"], d["moves_per_sweep"], rm.get("columns", 0), rm.get("loaded_families", rm.get("coarse_families", "-")))
+print("| L | anisotropy | binary | moves/sweep | row columns | families with rows | burn-in sweeps per seed | ESS <f²> per seed | R̂ max | CPU-s mean | ESS/CPU-s | vs isotropic | <f²> mean ± SE over seeds |")
 print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
 iso = {}
 for L in Ls:
