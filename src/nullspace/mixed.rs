@@ -76,32 +76,6 @@ pub fn mixed_basis(
     v: MatRef<'_, f64>,
     settings: &LocalSettings,
 ) -> Result<MixedBasis> {
-    let verified = wheels::verified_wheels(net, settings)?;
-    if verified.wheels.is_empty() {
-        return Err(unavailable(
-            "no particle has a complete wheel (all spokes and ring contacts present)",
-        ));
-    }
-    mixed_basis_from(
-        net,
-        v,
-        verified.particles,
-        verified.wheels,
-        verified.residual_balance.max(verified.residual_scale),
-    )
-}
-
-/// The mixed basis from verified local columns `ws` (each in null(A), e.g. wheels or patch
-/// self-stresses, [`crate::nullspace::patches`]) with the particle of each in `particles`
-/// and their largest relative residual `residual`, plus the orthonormal complement of their
-/// span in range(`v`); checked by [`check_span`].
-pub fn mixed_basis_from(
-    net: &ForceNetwork,
-    v: MatRef<'_, f64>,
-    wheel_particles: Vec<usize>,
-    ws: Vec<Vec<(usize, f64)>>,
-    residual: f64,
-) -> Result<MixedBasis> {
     let (n, d) = (v.nrows(), v.ncols());
     if n != net.n_forces() {
         return Err(FneError::State(format!(
@@ -109,6 +83,14 @@ pub fn mixed_basis_from(
             net.n_forces()
         )));
     }
+    let verified = wheels::verified_wheels(net, settings)?;
+    let (rb, rs) = (verified.residual_balance, verified.residual_scale);
+    if verified.wheels.is_empty() {
+        return Err(unavailable(
+            "no particle has a complete wheel (all spokes and ring contacts present)",
+        ));
+    }
+    let (wheel_particles, ws) = (verified.particles, verified.wheels);
     let c = coordinates(v, &ws);
     let (u_perp, wheel_rank) = if d == 0 {
         (Mat::<f64>::zeros(0, 0), 0)
@@ -150,7 +132,7 @@ pub fn mixed_basis_from(
         wheel_particles,
         wheel_rank,
         complement: dc,
-        residual_wheels: residual,
+        residual_wheels: rb.max(rs),
         span,
     })
 }

@@ -12,7 +12,6 @@ pub use dense::*;
 pub mod basis;
 pub mod mixed;
 pub mod multiscale;
-pub mod patches;
 pub mod projector;
 pub mod rows;
 pub mod svd;
