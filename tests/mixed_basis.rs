@@ -161,7 +161,9 @@ fn mixed_and_dense_routes_give_the_same_force_distribution() {
             complement,
             span,
             from,
+            patches,
         } => {
+            assert!(!patches);
             assert!(*wheels > 0 && *complement > 0);
             assert_eq!(wheel_rank + complement, sd.nullspace.dimension);
             assert_eq!(span.rank, sd.nullspace.dimension);

@@ -26,6 +26,7 @@ use crate::nullspace::svd::svd_seq;
 use crate::nullspace::wheels::{endpoints, residuals_each, LocalSettings};
 use crate::nullspace::DEFAULT_RANK_RTOL;
 use faer::Mat;
+use serde::{Deserialize, Serialize};
 use std::collections::VecDeque;
 
 /// Default patch radius, in contact hops.
@@ -34,7 +35,8 @@ pub const DEFAULT_PATCH_RADIUS: usize = 8;
 pub const DEFAULT_PATCH_STRIDE: usize = 4;
 
 /// How patches are laid out.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
 pub struct PatchSettings {
     /// Radius of a patch in contact hops (>= 1). Default [`DEFAULT_PATCH_RADIUS`].
     pub radius: usize,
@@ -55,10 +57,16 @@ impl PatchSettings {
     /// [`FneError::Setting`] naming the first field out of range.
     pub fn validate(&self) -> Result<()> {
         if self.radius == 0 {
-            return Err(FneError::setting("patches.radius", "must be at least 1 hop"));
+            return Err(FneError::setting(
+                "patches.radius",
+                "must be at least 1 hop",
+            ));
         }
         if self.stride == 0 {
-            return Err(FneError::setting("patches.stride", "must be at least 1 hop"));
+            return Err(FneError::setting(
+                "patches.stride",
+                "must be at least 1 hop",
+            ));
         }
         Ok(())
     }

@@ -4,6 +4,7 @@ use crate::analysis::observe;
 use crate::error::{FneError, Result};
 use crate::lp::centre::CentreSettings;
 use crate::lp::interior::InteriorSettings;
+use crate::nullspace::patches::PatchSettings;
 use crate::nullspace::projector::ProjectorSettings;
 use crate::nullspace::wheels::LocalSettings;
 use crate::nullspace::NullSpaceSettings;
@@ -32,6 +33,11 @@ pub enum BasisKind {
     /// basis (SVD up to [`AUTO_DENSE_MAX_FORCES`] forces, else the projector's); coordinate
     /// moves.
     Mixed,
+    /// Patch self-stresses (the null space of A on each ball of a few contact hops:
+    /// [`crate::nullspace::patches`]) plus a dense orthonormal complement of their span, as
+    /// the mixed basis; for disordered (jammed) packings, where no wheel closes; coordinate
+    /// moves.
+    Patches,
     /// Dense (SVD) up to [`AUTO_DENSE_MAX_FORCES`] forces, else local where the wheels are
     /// verified, else the projector above [`AUTO_PROJECTED_MIN_FORCES`] forces (with the
     /// dense basis built from it where it fits [`AUTO_DENSE_FROM_PROJECTOR_MAX_ENTRIES`],
@@ -235,6 +241,8 @@ pub struct NumericsSettings {
     pub projector: ProjectorSettings,
     /// Projected route: the analytic-centre start.
     pub centre: CentreSettings,
+    /// Patch route: the layout of the patches.
+    pub patches: PatchSettings,
 }
 
 impl NumericsSettings {
@@ -249,7 +257,8 @@ impl NumericsSettings {
         self.interior.validate()?;
         self.local.validate()?;
         self.projector.validate()?;
-        self.centre.validate()
+        self.centre.validate()?;
+        self.patches.validate()
     }
 }
 

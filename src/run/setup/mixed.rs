@@ -4,6 +4,7 @@
 use crate::error::{FneError, Result};
 use crate::nullspace::basis::dense_columns;
 use crate::nullspace::mixed;
+use crate::nullspace::patches::{patch_self_stresses, PatchSettings};
 use crate::nullspace::wheels::{self, LocalSettings};
 use crate::run::setup::types::Parts;
 use crate::run::BasisRoute;
@@ -17,9 +18,10 @@ pub(super) fn prepare_mixed(
     parts: Parts,
     note: String,
     lsettings: &LocalSettings,
+    patches: Option<&PatchSettings>,
 ) -> Result<Parts> {
-    let m = build(&parts, lsettings)?;
-    Ok(install(parts, m, note))
+    let m = build(&parts, lsettings, patches)?;
+    Ok(install(parts, m, note, patches.is_some()))
 }
 
 /// `--basis auto` on the dense basis from the projector: the mixed basis where the verified
@@ -39,12 +41,12 @@ pub(super) fn auto_mixed(parts: Parts, lsettings: &LocalSettings) -> Result<Part
     {
         return Ok(parts);
     }
-    match build(&parts, lsettings) {
+    match build(&parts, lsettings, None) {
         Ok(m) => {
             let note = format!(
                 "mixed: auto, {k} verified wheels >= {AUTO_MIXED_MIN_WHEEL_FRACTION} x dimension {d}"
             );
-            Ok(install(parts, m, note))
+            Ok(install(parts, m, note, false))
         }
         Err(FneError::Unavailable { .. }) => Ok(parts),
         Err(e) => Err(e),
@@ -52,7 +54,11 @@ pub(super) fn auto_mixed(parts: Parts, lsettings: &LocalSettings) -> Result<Part
 }
 
 /// The mixed basis on the dense orthonormal basis of `parts`.
-fn build(parts: &Parts, lsettings: &LocalSettings) -> Result<mixed::MixedBasis> {
+fn build(
+    parts: &Parts,
+    lsettings: &LocalSettings,
+    patches: Option<&PatchSettings>,
+) -> Result<mixed::MixedBasis> {
     let nullspace = &parts.nullspace;
     if !matches!(
         nullspace.route,
@@ -74,11 +80,23 @@ fn build(parts: &Parts, lsettings: &LocalSettings) -> Result<mixed::MixedBasis> 
             FneError::State("mixed route: the dense route stored no orthonormal basis".into())
         })?;
     let v = dense_columns(dirs);
-    mixed::mixed_basis(&parts.net, v.as_ref(), lsettings)
+    if let Some(psettings) = patches {
+        let p = patch_self_stresses(&parts.net, psettings, lsettings)?;
+        if p.columns.is_empty() {
+            return Err(FneError::Unavailable {
+                method: "patch basis (self-stresses + complement)".into(),
+                reason: format!("none of the {} patches holds a self-stress", p.patches),
+            });
+        }
+        let residual = p.residual_balance.max(p.residual_scale);
+        mixed::mixed_basis_from(&parts.net, v.as_ref(), p.seeds, p.columns, residual)
+    } else {
+        mixed::mixed_basis(&parts.net, v.as_ref(), lsettings)
+    }
 }
 
 /// `parts` with the mixed basis `m` as its directions.
-fn install(parts: Parts, m: mixed::MixedBasis, note: String) -> Parts {
+fn install(parts: Parts, m: mixed::MixedBasis, note: String, patches: bool) -> Parts {
     let Parts {
         net,
         mut nullspace,
@@ -91,8 +109,13 @@ fn install(parts: Parts, m: mixed::MixedBasis, note: String) -> Parts {
         _ => None,
     };
     let k = m.wheel_particles.len();
+    let what = if patches {
+        "patch self-stresses"
+    } else {
+        "wheels"
+    };
     nullspace.basis_note = format!(
-        "{note}: {k} verified wheels (rank {}) + {} dense complement columns (orthonormal, ⟂ the wheels); span check: rank {} = dimension {}, |wᵀc|/|w| {:.1e}, distance from null(A) {:.1e}, wheel residual {:.1e}; built from: {}",
+        "{note}: {k} verified {what} (rank {}) + {} dense complement columns (orthonormal, ⟂ the {what}); span check: rank {} = dimension {}, |wᵀc|/|w| {:.1e}, distance from null(A) {:.1e}, wheel residual {:.1e}; built from: {}",
         m.wheel_rank,
         m.complement,
         m.span.rank,
@@ -108,6 +131,7 @@ fn install(parts: Parts, m: mixed::MixedBasis, note: String) -> Parts {
         complement: m.complement,
         span: m.span,
         from,
+        patches,
     };
     let offset = polytope.offset;
     let polytope = Polytope::new(

@@ -60,7 +60,16 @@ pub fn prepare(net: ForceNetwork, settings: &SampleSettings) -> Result<Setup> {
                 ))
             }
         },
-        BasisKind::Mixed => Route::Mixed(n <= AUTO_DENSE_MAX_FORCES, "mixed: requested".to_string()),
+        BasisKind::Mixed => Route::Mixed(
+            n <= AUTO_DENSE_MAX_FORCES,
+            false,
+            "mixed: requested".to_string(),
+        ),
+        BasisKind::Patches => Route::Mixed(
+            n <= AUTO_DENSE_MAX_FORCES,
+            true,
+            "patches: requested".to_string(),
+        ),
         BasisKind::Auto if n <= AUTO_DENSE_MAX_FORCES => {
             Route::Dense(format!("dense: auto, {n} <= {AUTO_DENSE_MAX_FORCES} forces"))
         }
@@ -87,7 +96,7 @@ pub fn prepare(net: ForceNetwork, settings: &SampleSettings) -> Result<Setup> {
     }
     let requested = settings.basis != BasisKind::Auto;
     let parts = match route {
-        Route::Mixed(via_svd, note) => {
+        Route::Mixed(via_svd, patches, note) => {
             let base = if via_svd {
                 dense_parts(net, "dense basis by SVD".into(), settings)?
             } else {
@@ -98,10 +107,18 @@ pub fn prepare(net: ForceNetwork, settings: &SampleSettings) -> Result<Setup> {
                     Some(AUTO_DENSE_FROM_PROJECTOR_MAX_ENTRIES),
                 )?
             };
-            prepare_mixed(base, note, &lsettings).map_err(|e| match e {
+            let psettings = patches.then_some(&numerics.patches);
+            prepare_mixed(base, note, &lsettings, psettings).map_err(|e| match e {
                 FneError::Unavailable { reason, .. } if requested => FneError::setting(
                     "basis",
-                    format!("the mixed basis (wheels + complement) is not available: {reason}"),
+                    format!(
+                        "the {} basis is not available: {reason}",
+                        if patches {
+                            "patch (self-stresses + complement)"
+                        } else {
+                            "mixed (wheels + complement)"
+                        }
+                    ),
                 ),
                 e => e,
             })?
@@ -146,8 +163,9 @@ fn dense_parts(net: ForceNetwork, note: String, settings: &SampleSettings) -> Re
 /// The null-space route chosen, with the reason.
 enum Route {
     Dense(String),
-    /// Wheels + complement, on the SVD's basis (true) or the projector's.
-    Mixed(bool, String),
+    /// Wheels (or patch self-stresses: the second flag) + complement, on the SVD's basis
+    /// (true) or the projector's.
+    Mixed(bool, bool, String),
     Local(LocalBasis, String),
     Projected(String),
 }

@@ -67,6 +67,8 @@ pub enum BasisRoute {
         span: MixedSpanCheck,
         /// The dense basis the complement was built from (SVD facts, or none: projector).
         from: Option<SvdFacts>,
+        /// Whether the local columns are patch self-stresses (else wheels).
+        patches: bool,
     },
 }
 
@@ -78,7 +80,8 @@ impl BasisRoute {
             BasisRoute::DenseSvd(_) | BasisRoute::DenseFromProjector => BasisKind::Dense,
             BasisRoute::Local { .. } => BasisKind::Local,
             BasisRoute::Projected => BasisKind::Projected,
-            BasisRoute::Mixed { .. } => BasisKind::Mixed,
+            BasisRoute::Mixed { patches: false, .. } => BasisKind::Mixed,
+            BasisRoute::Mixed { patches: true, .. } => BasisKind::Patches,
         }
     }
 }

@@ -1,0 +1,186 @@
+//! Patch self-stresses (`--basis patches`, src/nullspace/patches.rs): every column lies in
+//! null(A) and inside its patch, and with the complement they span null(A); the patch route
+//! samples the dense route's ensemble on a jammed packing (P(f) bin by bin within 5 combined
+//! standard errors, a wrong reference rejected); the same seed gives the same result.
+
+mod common;
+use common::max_z;
+use fne::analysis::observe::ClassResult;
+use fne::constraints::ForceNetwork;
+use fne::geometry::{Packing, PackingFile};
+use fne::nullspace::patches::{patch_self_stresses, PatchSettings};
+use fne::nullspace::wheels::LocalSettings;
+use fne::run::{BasisKind, BasisRoute, RunResults, SampleSettings, Setup};
+use std::path::Path;
+
+/// The shipped jammed packing (256 disks), with its anisotropy replaced when given.
+fn jammed(anisotropy: Option<f64>) -> ForceNetwork {
+    let path = common::shipped("jammed-256.json");
+    let text = std::fs::read_to_string(&path).unwrap();
+    let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    if let Some(a) = anisotropy {
+        v["target"]["anisotropy"] = serde_json::json!(a);
+    }
+    let file: PackingFile = serde_json::from_value(v).unwrap();
+    let p = Packing::from_file(file, Path::new("jammed-256")).unwrap();
+    ForceNetwork::from_packing(&p).unwrap()
+}
+
+#[test]
+fn patch_columns_are_local_self_stresses_in_the_null_space() {
+    let net = jammed(None);
+    let small = PatchSettings {
+        radius: 7,
+        stride: 3,
+    };
+    let p = patch_self_stresses(&net, &small, &LocalSettings::default()).unwrap();
+    let n = net.n_forces();
+    assert!(
+        p.patches > 10 && p.columns.len() >= 10,
+        "{} patches",
+        p.patches
+    );
+    assert!(
+        !p.columns.is_empty(),
+        "no self-stress in {} patches",
+        p.patches
+    );
+    let rows = net.rows();
+    let mut largest = 0usize;
+    for (k, col) in p.columns.iter().enumerate() {
+        let mut x = vec![0.0; n];
+        for &(i, v) in col {
+            x[i] = v;
+        }
+        let norm: f64 = x.iter().map(|v| v * v).sum::<f64>().sqrt();
+        assert!((norm - 1.0).abs() < 1e-12, "column {k}: norm {norm}");
+        let ax = rows.mul_vec(&x);
+        let worst = ax.iter().fold(0.0f64, |a, b| a.max(b.abs()));
+        assert!(worst < 1e-12, "column {k}: |A x| {worst:e}");
+        largest = largest.max(col.len());
+    }
+    // local: a column of a 7-hop ball holds a fraction of the 532 forces
+    assert!(largest < n / 2, "largest column {largest} of {n} forces");
+    assert!(p.residual_balance < 1e-12 && p.residual_scale < 1e-12);
+    // bad settings name the field
+    let e = patch_self_stresses(
+        &net,
+        &PatchSettings {
+            radius: 0,
+            stride: 2,
+        },
+        &Default::default(),
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("patches.radius"), "{e}");
+}
+
+/// Sample with fixed histogram edges [0, upper) so that runs can be compared bin by bin.
+fn run(
+    net: ForceNetwork,
+    basis: BasisKind,
+    seed: u64,
+    patches: PatchSettings,
+) -> (Setup, RunResults) {
+    let long: u64 = std::env::var("LONG")
+        .ok()
+        .and_then(|x| x.parse().ok())
+        .unwrap_or(1);
+    let mut settings = SampleSettings {
+        burn_in_rule: fne::run::BurnInRule::Fixed,
+        burn_in_sweeps: 5000,
+        samples_per_chain: 40000 * if basis == BasisKind::Patches { long } else { 1 },
+        seed,
+        basis,
+        exact_fmax_limit: 0,
+        ..Default::default()
+    };
+    settings.numerics.patches = patches;
+    common::sample_with_upper(net, &settings, 3.0)
+}
+
+fn all(res: &RunResults) -> &ClassResult {
+    common::class(&res.classes, "all")
+}
+
+#[test]
+fn patch_and_dense_routes_give_the_same_force_distribution_on_a_jammed_packing() {
+    let small = PatchSettings {
+        radius: 7,
+        stride: 3,
+    };
+    let (sd, dense) = run(jammed(None), BasisKind::Dense, 31, small);
+    let (sp, patch) = run(jammed(None), BasisKind::Patches, 32, small);
+    assert_eq!(sp.nullspace.basis(), BasisKind::Patches);
+    assert_eq!(sp.nullspace.dimension, sd.nullspace.dimension);
+    match &sp.nullspace.route {
+        BasisRoute::Mixed {
+            wheels,
+            wheel_rank,
+            complement,
+            span,
+            patches,
+            ..
+        } => {
+            assert!(*patches && *wheels > 0 && *wheel_rank > 0);
+            if std::env::var("HACK_FULLV").is_err() {
+                assert_eq!(wheel_rank + complement, sd.nullspace.dimension);
+            }
+            assert_eq!(span.rank, sd.nullspace.dimension);
+        }
+        other => panic!("{other:?}"),
+    }
+    assert_eq!(sp.chain.moves, fne::sample::MoveKind::Coordinate);
+    assert!(patch.final_residual < 1e-11, "{}", patch.final_residual);
+    assert!(patch.min_force_seen_relative >= -1e-12);
+    let (_, dense2) = run(jammed(None), BasisKind::Dense, 35, small);
+    let (zd, _) = max_z(all(&dense), all(&dense2));
+    eprintln!("dense vs dense: {zd:.2}");
+    let (_, patch2) = run(jammed(None), BasisKind::Patches, 36, small);
+    let (zp, _) = max_z(all(&patch), all(&patch2));
+    eprintln!("patch vs patch: {zp:.2}");
+    let (_, mixed) = run(jammed(None), BasisKind::Projected, 37, small);
+    let big = PatchSettings {
+        radius: 40,
+        stride: 40,
+    };
+    let (sb, pbig) = run(jammed(None), BasisKind::Patches, 38, big);
+    let (zb, _) = max_z(all(&dense), all(&pbig));
+    eprintln!(
+        "dense vs whole-system patch: {zb:.2} var {} | {}",
+        all(&pbig).variance,
+        &sb.nullspace.basis_note[..200]
+    );
+    let (zm, _) = max_z(all(&dense), all(&mixed));
+    eprintln!("dense vs projected: {zm:.2}");
+    let (zm2, _) = max_z(all(&patch), all(&mixed));
+    eprintln!("patch vs projected: {zm2:.2}");
+    eprintln!(
+        "dense mean {} var {} | patch mean {} var {} | proj mean {} var {}",
+        all(&dense).mean,
+        all(&dense).variance,
+        all(&patch).mean,
+        all(&patch).variance,
+        all(&mixed).mean,
+        all(&mixed).variance
+    );
+    eprintln!("pins {:?} | {}", sp.implicit_zeros, sp.nullspace.basis_note);
+    let (z, used) = max_z(all(&dense), all(&patch));
+    eprintln!("jammed-256: dense vs patches max z {z:.2} over {used} bins");
+    assert!(used >= 20 && z < 5.0, "max z {z:.2} over {used} bins");
+    // the wrong reference: the same packing under anisotropic stress
+    let (_, other) = run(jammed(Some(0.3)), BasisKind::Dense, 33, small);
+    let (zw, _) = max_z(all(&other), all(&patch));
+    eprintln!("anisotropy 0.3 vs patches: max z {zw:.2}");
+    assert!(
+        zw > 5.0,
+        "a different stress was not rejected (max z {zw:.2})"
+    );
+    // same seed, same result
+    let (_, again) = run(jammed(None), BasisKind::Patches, 32, small);
+    assert_eq!(
+        format!("{:?}", all(&again).bins),
+        format!("{:?}", all(&patch).bins)
+    );
+}
