@@ -124,9 +124,7 @@ fn patch_and_dense_routes_give_the_same_force_distribution_on_a_jammed_packing()
             ..
         } => {
             assert!(*patches && *wheels > 0 && *wheel_rank > 0);
-            if std::env::var("HACK_FULLV").is_err() {
-                assert_eq!(wheel_rank + complement, sd.nullspace.dimension);
-            }
+            assert_eq!(wheel_rank + complement, sd.nullspace.dimension);
             assert_eq!(span.rank, sd.nullspace.dimension);
         }
         other => panic!("{other:?}"),
@@ -169,10 +167,11 @@ fn patch_and_dense_routes_give_the_same_force_distribution_on_a_jammed_packing()
     let (z, used) = max_z(all(&dense), all(&patch));
     eprintln!("jammed-256: dense vs patches max z {z:.2} over {used} bins");
     assert!(used >= 20 && z < 5.0, "max z {z:.2} over {used} bins");
-    // the wrong reference: the same packing under anisotropic stress
-    let (_, other) = run(jammed(Some(0.3)), BasisKind::Dense, 33, small);
+    // the wrong reference: the same packing under anisotropic stress (its own is -0.006;
+    // 0.1 and beyond need attractive forces)
+    let (_, other) = run(jammed(Some(0.05)), BasisKind::Dense, 33, small);
     let (zw, _) = max_z(all(&other), all(&patch));
-    eprintln!("anisotropy 0.3 vs patches: max z {zw:.2}");
+    eprintln!("anisotropy 0.05 vs patches: max z {zw:.2}");
     assert!(
         zw > 5.0,
         "a different stress was not rejected (max z {zw:.2})"
@@ -183,4 +182,75 @@ fn patch_and_dense_routes_give_the_same_force_distribution_on_a_jammed_packing()
         format!("{:?}", all(&again).bins),
         format!("{:?}", all(&patch).bins)
     );
+}
+
+/// Smallest singular value of `Vᵀ D` (V the dense orthonormal basis, D the directions scaled
+/// to unit length): how well the worst-covered direction of null(A) is reached by a move.
+fn worst_coverage(
+    v: &fne::nullspace::basis::Directions,
+    d: &fne::nullspace::basis::Directions,
+    n: usize,
+) -> f64 {
+    let dense = |dirs: &fne::nullspace::basis::Directions, k: usize| {
+        let mut x = vec![0.0; n];
+        for (i, w) in dirs.col(k).entries() {
+            x[i] = w;
+        }
+        let norm = x.iter().map(|y| y * y).sum::<f64>().sqrt();
+        x.iter().map(|y| y / norm).collect::<Vec<f64>>()
+    };
+    let vs: Vec<Vec<f64>> = (0..v.len()).map(|k| dense(v, k)).collect();
+    let ds: Vec<Vec<f64>> = (0..d.len()).map(|k| dense(d, k)).collect();
+    let c = faer::Mat::from_fn(vs.len(), ds.len(), |i, j| {
+        vs[i].iter().zip(&ds[j]).map(|(a, b)| a * b).sum::<f64>()
+    });
+    let s = fne::nullspace::svd::svd_seq(c.as_ref(), false, false)
+        .unwrap()
+        .s;
+    s.iter().cloned().fold(f64::INFINITY, f64::min)
+}
+
+/// On jammed-256 (radius 7, stride 3) the 12 patch columns span 10 dimensions, two of them
+/// only through near-cancelling combinations (singular values 1.5e-3 and 1.6e-5 of Vᵀ W):
+/// coordinate moves froze those directions (var(f/<f>) stayed at its start value for 20000
+/// sweeps, examples/patch_start.rs). Directions covered below PATCH_MIN_COVERAGE now join the
+/// complement, so every direction of null(A) is reached by some move.
+#[test]
+fn weakly_covered_patch_directions_join_the_complement() {
+    let small = PatchSettings {
+        radius: 7,
+        stride: 3,
+    };
+    let prep = |basis| {
+        let mut s = SampleSettings {
+            basis,
+            exact_fmax_limit: 0,
+            ..Default::default()
+        };
+        s.numerics.patches = small;
+        fne::run::prepare(jammed(None), &s).unwrap()
+    };
+    let (sd, sp) = (prep(BasisKind::Dense), prep(BasisKind::Patches));
+    let n = sd.network.n_forces();
+    let v = sd.polytope.columns().unwrap();
+    let d = sp.polytope.columns().unwrap();
+    let worst = worst_coverage(v, d, n);
+    eprintln!("worst-covered direction: singular value {worst:.3e}");
+    assert!(
+        worst > 0.05,
+        "a direction of null(A) is covered at {worst:e}"
+    );
+    match &sp.nullspace.route {
+        BasisRoute::Mixed {
+            wheels,
+            wheel_rank,
+            complement,
+            span,
+            ..
+        } => {
+            assert_eq!((*wheels, *wheel_rank, *complement), (12, 7, 24));
+            assert!(span.orthogonality <= fne::nullspace::patches::PATCH_MIN_COVERAGE);
+        }
+        other => panic!("{other:?}"),
+    }
 }

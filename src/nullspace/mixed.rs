@@ -88,6 +88,7 @@ pub fn mixed_basis(
         verified.particles,
         verified.wheels,
         verified.residual_balance.max(verified.residual_scale),
+        0.0,
     )
 }
 
@@ -95,12 +96,20 @@ pub fn mixed_basis(
 /// self-stresses, [`crate::nullspace::patches`]) with the particle of each in `particles`
 /// and their largest relative residual `residual`, plus the orthonormal complement of their
 /// span in range(`v`); checked by [`check_span`].
+///
+/// `min_coverage` (0 for the wheels): a direction of span(ws) whose singular value in
+/// `Vᵀ W` (unit columns) is below it is covered only by near-cancelling combinations of the
+/// columns, which coordinate moves relax at a rate ~ its square (a frozen mode: measured on
+/// jammed-256, singular values 1.5e-3 and 1.6e-5 among 12 patch columns pinned var(f/<f>)
+/// at its start value for 20000 sweeps); such directions join the complement, which is then
+/// orthogonal to the columns up to `min_coverage` instead of round-off.
 pub fn mixed_basis_from(
     net: &ForceNetwork,
     v: MatRef<'_, f64>,
     wheel_particles: Vec<usize>,
     ws: Vec<Vec<(usize, f64)>>,
     residual: f64,
+    min_coverage: f64,
 ) -> Result<MixedBasis> {
     let (n, d) = (v.nrows(), v.ncols());
     if n != net.n_forces() {
@@ -115,7 +124,10 @@ pub fn mixed_basis_from(
     } else {
         let (s, u) = svd_seq(c.as_ref(), true, "the wheels' coordinates")?;
         let smax = s.iter().cloned().fold(0.0, f64::max);
-        let r = s.iter().filter(|&&x| x > DEFAULT_RANK_RTOL * smax).count();
+        let r = s
+            .iter()
+            .filter(|&&x| x > DEFAULT_RANK_RTOL * smax && x >= min_coverage)
+            .count();
         (Mat::from_fn(d, d - r, |i, j| u[(i, r + j)]), r)
     };
     let dc = d - wheel_rank;
@@ -143,7 +155,7 @@ pub fn mixed_basis_from(
             }
         }
     }
-    let span = check_span(v, &ws, &dense)?;
+    let span = check_span_within(v, &ws, &dense, MAX_ORTHOGONALITY.max(min_coverage))?;
     let sparse = wheels::wheel_directions(n, &ws);
     Ok(MixedBasis {
         directions: Directions::sparse_then_dense(&sparse, &dense),
@@ -186,6 +198,17 @@ pub fn check_span(
     v: MatRef<'_, f64>,
     ws: &[Vec<(usize, f64)>],
     comp: &[f64],
+) -> Result<MixedSpanCheck> {
+    check_span_within(v, ws, comp, MAX_ORTHOGONALITY)
+}
+
+/// [`check_span`] with `max_orthogonality` in place of [`MAX_ORTHOGONALITY`] (a complement
+/// that also holds the weakly covered directions, [`mixed_basis_from`]).
+pub fn check_span_within(
+    v: MatRef<'_, f64>,
+    ws: &[Vec<(usize, f64)>],
+    comp: &[f64],
+    max_orthogonality: f64,
 ) -> Result<MixedSpanCheck> {
     let (n, d) = (v.nrows(), v.ncols());
     let dc = comp.len().checked_div(n).unwrap_or(0);
@@ -250,9 +273,9 @@ pub fn check_span(
             "a column lies outside null(A) (distance {outside:.2e} > {MAX_OUTSIDE:e})"
         )));
     }
-    if orthogonality.is_nan() || orthogonality > MAX_ORTHOGONALITY {
+    if orthogonality.is_nan() || orthogonality > max_orthogonality {
         return Err(unavailable(format!(
-            "the complement is not orthogonal to the wheels (|wᵀc|/|w| {orthogonality:.2e} > {MAX_ORTHOGONALITY:e})"
+            "the complement is not orthogonal to the wheels (|wᵀc|/|w| {orthogonality:.2e} > {max_orthogonality:e})"
         )));
     }
     if rank != d {

@@ -34,6 +34,11 @@ pub const DEFAULT_PATCH_RADIUS: usize = 8;
 /// Default least hop distance between seeds.
 pub const DEFAULT_PATCH_STRIDE: usize = 4;
 
+/// Least singular value of the patch columns' coordinates (unit columns) for a direction of
+/// their span to be left to them; the weaker ones join the complement
+/// ([`crate::nullspace::mixed::mixed_basis_from`]).
+pub const PATCH_MIN_COVERAGE: f64 = 0.1;
+
 /// How patches are laid out.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default)]

@@ -4,7 +4,7 @@
 use crate::error::{FneError, Result};
 use crate::nullspace::basis::dense_columns;
 use crate::nullspace::mixed;
-use crate::nullspace::patches::{patch_self_stresses, PatchSettings};
+use crate::nullspace::patches::{patch_self_stresses, PatchSettings, PATCH_MIN_COVERAGE};
 use crate::nullspace::wheels::{self, LocalSettings};
 use crate::run::setup::types::Parts;
 use crate::run::BasisRoute;
@@ -89,7 +89,14 @@ fn build(
             });
         }
         let residual = p.residual_balance.max(p.residual_scale);
-        mixed::mixed_basis_from(&parts.net, v.as_ref(), p.seeds, p.columns, residual)
+        mixed::mixed_basis_from(
+            &parts.net,
+            v.as_ref(),
+            p.seeds,
+            p.columns,
+            residual,
+            PATCH_MIN_COVERAGE,
+        )
     } else {
         mixed::mixed_basis(&parts.net, v.as_ref(), lsettings)
     }
@@ -114,8 +121,15 @@ fn install(parts: Parts, m: mixed::MixedBasis, note: String, patches: bool) -> P
     } else {
         "wheels"
     };
+    let perp = if patches {
+        format!(
+            "orthonormal, ⟂ the span the {what} cover with singular value >= {PATCH_MIN_COVERAGE}"
+        )
+    } else {
+        format!("orthonormal, ⟂ the {what}")
+    };
     nullspace.basis_note = format!(
-        "{note}: {k} verified {what} (rank {}) + {} dense complement columns (orthonormal, ⟂ the {what}); span check: rank {} = dimension {}, |wᵀc|/|w| {:.1e}, distance from null(A) {:.1e}, wheel residual {:.1e}; built from: {}",
+        "{note}: {k} verified {what} (rank {}) + {} dense complement columns ({perp}); span check: rank {} = dimension {}, |wᵀc|/|w| {:.1e}, distance from null(A) {:.1e}, wheel residual {:.1e}; built from: {}",
         m.wheel_rank,
         m.complement,
         m.span.rank,
