@@ -112,11 +112,11 @@ pub fn prepare(net: ForceNetwork, settings: &SampleSettings) -> Result<Setup> {
                 FneError::Unavailable { reason, .. } if requested => FneError::setting(
                     "basis",
                     format!(
-                        "the {} basis is not available: {reason}",
+                        "the {} is not available: {reason}",
                         if patches {
-                            "patch (self-stresses + complement)"
+                            "patch basis (self-stresses + complement)"
                         } else {
-                            "mixed (wheels + complement)"
+                            "mixed basis (wheels + complement)"
                         }
                     ),
                 ),
