@@ -36,8 +36,13 @@ pub const DEFAULT_PATCH_STRIDE: usize = 4;
 
 /// Least singular value of the patch columns' coordinates (unit columns) for a direction of
 /// their span to be left to them; the weaker ones join the complement
-/// ([`crate::nullspace::mixed::mixed_basis_from`]).
-pub const PATCH_MIN_COVERAGE: f64 = 0.1;
+/// ([`crate::nullspace::mixed::mixed_basis_from`]). Measured on jammed-256 at the defaults
+/// (radius 8, stride 4; `fne sample geometries/jammed-256.json --basis patches --reflect 0
+/// --rounding off --chains 2 --samples 40000`): threshold 0 / 0.1 / 0.3 / 0.5 leave 20 / 18 /
+/// 15 / 12 of the 27 columns' dimensions to them; slowest-force ESS 40 (at 0.1) / 238 / 539,
+/// ESS of <f^2> 480 / 863 / 1269 (dense: 680 and 988). A larger threshold moves more of the
+/// work to dense columns, which is what the patch route is meant to avoid on large packings.
+pub const PATCH_MIN_COVERAGE: f64 = 0.3;
 
 /// How patches are laid out.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
