@@ -321,12 +321,18 @@ fn sv_mode(sd: &Setup, sp: &Setup) {
     let dv = sd.polytope.columns().expect("dense columns");
     let dp = sp.polytope.columns().expect("patch columns");
     let k = dp.n_sparse;
+    let n = sd.polytope.n_forces();
+    let v: Vec<Vec<f64>> = (0..dv.len())
+        .map(|i| {
+            let mut x = vec![0.0; n];
+            for (r, w) in dv.col(i).entries() {
+                x[r] = w;
+            }
+            x
+        })
+        .collect();
     let c = Mat::from_fn(dv.len(), k, |i, j| {
-        let mut x = vec![0.0; sd.polytope.n_forces()];
-        for (r, w) in dv.col(i).entries() {
-            x[r] = w;
-        }
-        dp.col(j).entries().map(|(r, w)| x[r] * w).sum::<f64>()
+        dp.col(j).entries().map(|(r, w)| v[i][r] * w).sum::<f64>()
     });
     let e = fne::nullspace::svd::svd_seq(c.as_ref(), false, false).expect("svd");
     let sv: Vec<String> = e.s.iter().map(|x| format!("{x:.3e}")).collect();
