@@ -23,7 +23,7 @@
 use crate::constraints::ForceNetwork;
 use crate::error::{FneError, Result};
 use crate::nullspace::svd::svd_seq;
-use crate::nullspace::wheels::{endpoints, residuals_each, LocalSettings};
+use crate::nullspace::wheels::{endpoints, keep_verified, LocalSettings};
 use crate::nullspace::DEFAULT_RANK_RTOL;
 use faer::Mat;
 use serde::{Deserialize, Serialize};
@@ -226,16 +226,11 @@ pub fn patch_self_stresses(
             }
         }
     }
-    let ws: Vec<Vec<(usize, f64)>> = cands.iter().map(|(_, w)| w.clone()).collect();
-    let res = residuals_each(net, &ws);
-    let tol = local.residual_tol;
-    for ((seed, w), (b, s)) in cands.into_iter().zip(res) {
-        if b <= tol && s <= tol {
-            out.residual_balance = out.residual_balance.max(b);
-            out.residual_scale = out.residual_scale.max(s);
-            out.seeds.push(seed);
-            out.columns.push(w);
-        }
-    }
+    let (seeds, ws) = cands.into_iter().unzip();
+    let kept = keep_verified(net, seeds, ws, local.residual_tol);
+    out.residual_balance = kept.residual_balance;
+    out.residual_scale = kept.residual_scale;
+    out.seeds = kept.particles;
+    out.columns = kept.wheels;
     Ok(out)
 }

@@ -212,11 +212,22 @@ pub fn verified_wheels(net: &ForceNetwork, settings: &LocalSettings) -> Result<V
         .filter_map(|p| wheel_of(p, &adj).ok().map(|w| (p, w)))
         .filter(|(_, w)| w.iter().all(|&(c, _)| !pinned[c]))
         .collect();
-    let ws: Vec<Vec<(usize, f64)>> = cands.iter().map(|(_, w)| w.clone()).collect();
+    let (particles, ws) = cands.into_iter().unzip();
+    Ok(keep_verified(net, particles, ws, settings.residual_tol))
+}
+
+/// The columns `ws` (with their particles) whose relative residuals on the balance and on
+/// the stress/scale rows are both at most `tol` ([`residuals_each`]), with the largest
+/// residuals kept: the verification shared by wheels and patch self-stresses.
+pub(crate) fn keep_verified(
+    net: &ForceNetwork,
+    particles: Vec<usize>,
+    ws: Vec<Vec<(usize, f64)>>,
+    tol: f64,
+) -> VerifiedWheels {
     let res = residuals_each(net, &ws);
-    let tol = settings.residual_tol;
     let mut out = VerifiedWheels::default();
-    for ((p, w), (b, s)) in cands.into_iter().zip(res) {
+    for ((p, w), (b, s)) in particles.into_iter().zip(ws).zip(res) {
         if b <= tol && s <= tol {
             out.residual_balance = out.residual_balance.max(b);
             out.residual_scale = out.residual_scale.max(s);
@@ -224,7 +235,7 @@ pub fn verified_wheels(net: &ForceNetwork, settings: &LocalSettings) -> Result<V
             out.wheels.push(w);
         }
     }
-    Ok(out)
+    out
 }
 
 /// The wheels that exist in a packing ([`verified_wheels`]).
