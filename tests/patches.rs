@@ -83,14 +83,10 @@ fn run(
     seed: u64,
     patches: PatchSettings,
 ) -> (Setup, RunResults) {
-    let long: u64 = std::env::var("LONG")
-        .ok()
-        .and_then(|x| x.parse().ok())
-        .unwrap_or(1);
     let mut settings = SampleSettings {
         burn_in_rule: fne::run::BurnInRule::Fixed,
         burn_in_sweeps: 5000,
-        samples_per_chain: 40000 * if basis == BasisKind::Patches { long } else { 1 },
+        samples_per_chain: 40000,
         seed,
         basis,
         exact_fmax_limit: 0,
@@ -132,38 +128,11 @@ fn patch_and_dense_routes_give_the_same_force_distribution_on_a_jammed_packing()
     assert_eq!(sp.chain.moves, fne::sample::MoveKind::Coordinate);
     assert!(patch.final_residual < 1e-11, "{}", patch.final_residual);
     assert!(patch.min_force_seen_relative >= -1e-12);
-    let (_, dense2) = run(jammed(None), BasisKind::Dense, 35, small);
-    let (zd, _) = max_z(all(&dense), all(&dense2));
-    eprintln!("dense vs dense: {zd:.2}");
-    let (_, patch2) = run(jammed(None), BasisKind::Patches, 36, small);
-    let (zp, _) = max_z(all(&patch), all(&patch2));
-    eprintln!("patch vs patch: {zp:.2}");
-    let (_, mixed) = run(jammed(None), BasisKind::Projected, 37, small);
-    let big = PatchSettings {
-        radius: 40,
-        stride: 40,
-    };
-    let (sb, pbig) = run(jammed(None), BasisKind::Patches, 38, big);
-    let (zb, _) = max_z(all(&dense), all(&pbig));
-    eprintln!(
-        "dense vs whole-system patch: {zb:.2} var {} | {}",
-        all(&pbig).variance,
-        &sb.nullspace.basis_note[..200]
-    );
-    let (zm, _) = max_z(all(&dense), all(&mixed));
-    eprintln!("dense vs projected: {zm:.2}");
-    let (zm2, _) = max_z(all(&patch), all(&mixed));
-    eprintln!("patch vs projected: {zm2:.2}");
-    eprintln!(
-        "dense mean {} var {} | patch mean {} var {} | proj mean {} var {}",
-        all(&dense).mean,
-        all(&dense).variance,
-        all(&patch).mean,
-        all(&patch).variance,
-        all(&mixed).mean,
-        all(&mixed).variance
-    );
-    eprintln!("pins {:?} | {}", sp.implicit_zeros, sp.nullspace.basis_note);
+    // a second independent route, the projector's isotropic moves
+    let (_, projected) = run(jammed(None), BasisKind::Projected, 37, small);
+    let (zp, used_p) = max_z(all(&projected), all(&patch));
+    eprintln!("jammed-256: projected vs patches max z {zp:.2} over {used_p} bins");
+    assert!(used_p >= 20 && zp < 5.0, "max z {zp:.2} over {used_p} bins");
     let (z, used) = max_z(all(&dense), all(&patch));
     eprintln!("jammed-256: dense vs patches max z {z:.2} over {used} bins");
     assert!(used >= 20 && z < 5.0, "max z {z:.2} over {used} bins");
