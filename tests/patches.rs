@@ -32,6 +32,7 @@ fn patch_columns_are_local_self_stresses_in_the_null_space() {
     let small = PatchSettings {
         radius: 7,
         stride: 3,
+        ..Default::default()
     };
     let p = patch_self_stresses(&net, &small, &LocalSettings::default()).unwrap();
     let n = net.n_forces();
@@ -68,6 +69,7 @@ fn patch_columns_are_local_self_stresses_in_the_null_space() {
         &PatchSettings {
             radius: 0,
             stride: 2,
+            ..Default::default()
         },
         &Default::default(),
     )
@@ -105,6 +107,7 @@ fn patch_and_dense_routes_give_the_same_force_distribution_on_a_jammed_packing()
     let small = PatchSettings {
         radius: 7,
         stride: 3,
+        complement_radius: LOCAL_COMPLEMENT_RADIUS,
     };
     let (sd, dense) = run(jammed(None), BasisKind::Dense, 31, small);
     let (sp, patch) = run(jammed(None), BasisKind::Patches, 32, small);
@@ -189,6 +192,7 @@ fn weakly_covered_patch_directions_join_the_complement() {
     let small = PatchSettings {
         radius: 7,
         stride: 3,
+        complement_radius: 0,
     };
     let prep = |basis| {
         let mut s = SampleSettings {
@@ -222,4 +226,86 @@ fn weakly_covered_patch_directions_join_the_complement() {
         }
         other => panic!("{other:?}"),
     }
+}
+
+/// Regions of 8 hops on the 256-disk packing (the default, 12, is meant for thousands of
+/// particles; 5-hop regions of this packing hold no self-stress).
+const LOCAL_COMPLEMENT_RADIUS: usize = 8;
+
+/// The localised complement (src/nullspace/localize.rs): its columns are exact self-stresses
+/// of their regions (in null(A), unit norm, a fraction of the forces), they take over part
+/// of the dense complement, and every direction of null(A) is still reached by some move.
+#[test]
+fn localised_complement_columns_are_local_self_stresses_and_shrink_the_dense_complement() {
+    let prep = |complement_radius| {
+        let mut s = SampleSettings {
+            basis: BasisKind::Patches,
+            exact_fmax_limit: 0,
+            ..Default::default()
+        };
+        s.numerics.patches = PatchSettings {
+            radius: 7,
+            stride: 3,
+            complement_radius,
+        };
+        fne::run::prepare(jammed(None), &s).unwrap()
+    };
+    let counts = |s: &Setup| match &s.nullspace.route {
+        BasisRoute::Mixed {
+            wheels,
+            complement,
+            span,
+            ..
+        } => {
+            assert_eq!(span.rank, s.nullspace.dimension);
+            (*wheels, *complement)
+        }
+        other => panic!("{other:?}"),
+    };
+    let (s0, s1) = (prep(0), prep(LOCAL_COMPLEMENT_RADIUS));
+    let ((k0, c0), (k1, c1)) = (counts(&s0), counts(&s1));
+    eprintln!(
+        "patch columns {k0}, dense complement {c0}; localised: +{} columns, dense complement {c1}",
+        k1 - k0
+    );
+    assert!(c0 > 0 && c1 < c0 && k1 > k0, "{k0} {c0} -> {k1} {c1}");
+    assert!(s1
+        .nullspace
+        .basis_note
+        .contains("localising the complement"));
+    let net = &s1.network;
+    let (n, rows) = (net.n_forces(), net.rows());
+    let d = s1.polytope.columns().unwrap();
+    for k in k0..k1 {
+        let mut x = vec![0.0; n];
+        let mut nnz = 0;
+        for (i, v) in d.col(k).entries() {
+            x[i] = v;
+            nnz += 1;
+        }
+        let norm: f64 = x.iter().map(|v| v * v).sum::<f64>().sqrt();
+        assert!((norm - 1.0).abs() < 1e-12, "column {k}: norm {norm}");
+        let worst = rows.mul_vec(&x).iter().fold(0.0f64, |a, b| a.max(b.abs()));
+        assert!(worst < 1e-12, "column {k}: |A x| {worst:e}");
+        assert!(nnz < n / 2, "column {k}: {nnz} of {n} forces");
+    }
+    let mut dense = SampleSettings {
+        basis: BasisKind::Dense,
+        exact_fmax_limit: 0,
+        ..Default::default()
+    };
+    dense.numerics.patches = PatchSettings::default();
+    let sd = fne::run::prepare(jammed(None), &dense).unwrap();
+    let worst = worst_coverage(sd.polytope.columns().unwrap(), d, n);
+    assert!(
+        worst > 0.05,
+        "a direction of null(A) is covered at {worst:e}"
+    );
+    // settings stored before the field existed keep their dense complement
+    let old: PatchSettings = serde_json::from_str(r#"{"radius": 8, "stride": 4}"#).unwrap();
+    assert_eq!(old.complement_radius, 0);
+    assert_eq!(
+        PatchSettings::default().complement_radius,
+        fne::nullspace::localize::DEFAULT_LOCALIZE_RADIUS
+    );
 }

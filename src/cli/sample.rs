@@ -78,6 +78,10 @@ pub(crate) struct SampleArgs {
     /// auto (on for anisotropic or sheared stress targets) [default: auto].
     #[arg(long, value_enum)]
     row_moves: Option<run::RowMoves>,
+    /// Patch route: radius in contact hops of the regions whose self-stresses localise the
+    /// dense complement of the patch self-stresses; 0 keeps the complement dense [default: 12].
+    #[arg(long)]
+    complement_radius: Option<usize>,
     /// Coordinate moves: probability of an over-relaxed move that reflects the point through
     /// the chord's midpoint instead of drawing on the chord (0 = plain hit-and-run); auto =
     /// 0.9 with coordinate moves, 0 with isotropic moves [default: auto].
@@ -182,7 +186,12 @@ fn settings_of(args: &SampleArgs) -> fne::Result<SampleSettings> {
             "is the cap of a target-ESS run: give --target-ess too",
         ));
     }
+    let mut numerics = d.numerics;
+    if let Some(r) = args.complement_radius {
+        numerics.patches.complement_radius = r;
+    }
     Ok(SampleSettings {
+        numerics,
         samples_per_chain: args.samples.unwrap_or(if args.target_ess.is_some() {
             run::DEFAULT_SAMPLES_WITH_TARGET
         } else {
@@ -314,6 +323,11 @@ fn check_resume_flags(args: &SampleArgs, dir: &Path, stored: &run::RunState) -> 
         "row-moves",
         args.row_moves.as_ref().map(value_name),
         value_name(&s.row_moves),
+    );
+    cmp(
+        "complement-radius",
+        args.complement_radius.map(|x| x.to_string()),
+        s.numerics.patches.complement_radius.to_string(),
     );
     cmp(
         "reflect",

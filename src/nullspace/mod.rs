@@ -10,6 +10,7 @@ mod dense;
 pub use dense::*;
 
 pub mod basis;
+pub mod localize;
 pub mod mixed;
 pub mod multiscale;
 pub mod patches;

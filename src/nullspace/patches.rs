@@ -52,6 +52,12 @@ pub struct PatchSettings {
     pub radius: usize,
     /// Seeds are more than this many hops apart (>= 1). Default [`DEFAULT_PATCH_STRIDE`].
     pub stride: usize,
+    /// Radius in contact hops of the regions that localise the dense complement
+    /// ([`crate::nullspace::localize`]); 0 keeps it dense. Default
+    /// [`crate::nullspace::localize::DEFAULT_LOCALIZE_RADIUS`]; checkpoints without the
+    /// field read 0 (the complement they were sampled with).
+    #[serde(default)]
+    pub complement_radius: usize,
 }
 
 impl Default for PatchSettings {
@@ -59,6 +65,7 @@ impl Default for PatchSettings {
         PatchSettings {
             radius: DEFAULT_PATCH_RADIUS,
             stride: DEFAULT_PATCH_STRIDE,
+            complement_radius: crate::nullspace::localize::DEFAULT_LOCALIZE_RADIUS,
         }
     }
 }

@@ -3,9 +3,9 @@
 //! one the projector builds): same start point, pins and counts, other directions.
 use crate::error::{FneError, Result};
 use crate::nullspace::basis::dense_columns;
-use crate::nullspace::mixed;
 use crate::nullspace::patches::{patch_self_stresses, PatchSettings, PATCH_MIN_COVERAGE};
 use crate::nullspace::wheels::{self, LocalSettings};
+use crate::nullspace::{localize, mixed};
 use crate::run::setup::types::Parts;
 use crate::run::BasisRoute;
 use crate::run::{AUTO_MIXED_MAX_DIMENSION, AUTO_MIXED_MIN_WHEEL_FRACTION};
@@ -20,8 +20,15 @@ pub(super) fn prepare_mixed(
     lsettings: &LocalSettings,
     patches: Option<&PatchSettings>,
 ) -> Result<Parts> {
-    let m = build(&parts, lsettings, patches)?;
-    Ok(install(parts, m, note, patches.is_some()))
+    let (m, n_local) = build(&parts, lsettings, patches)?;
+    let what = match patches {
+        None => Columns::Wheels,
+        Some(p) => Columns::Patches {
+            local_complement: n_local,
+            radius: p.complement_radius,
+        },
+    };
+    Ok(install(parts, m, note, what))
 }
 
 /// `--basis auto` on the dense basis from the projector: the mixed basis where the verified
@@ -42,23 +49,24 @@ pub(super) fn auto_mixed(parts: Parts, lsettings: &LocalSettings) -> Result<Part
         return Ok(parts);
     }
     match build(&parts, lsettings, None) {
-        Ok(m) => {
+        Ok((m, _)) => {
             let note = format!(
                 "mixed: auto, {k} verified wheels >= {AUTO_MIXED_MIN_WHEEL_FRACTION} x dimension {d}"
             );
-            Ok(install(parts, m, note, false))
+            Ok(install(parts, m, note, Columns::Wheels))
         }
         Err(FneError::Unavailable { .. }) => Ok(parts),
         Err(e) => Err(e),
     }
 }
 
-/// The mixed basis on the dense orthonormal basis of `parts`.
+/// The mixed basis on the dense orthonormal basis of `parts`, and how many of its local
+/// columns localise the patch route's complement ([`localize`]).
 fn build(
     parts: &Parts,
     lsettings: &LocalSettings,
     patches: Option<&PatchSettings>,
-) -> Result<mixed::MixedBasis> {
+) -> Result<(mixed::MixedBasis, usize)> {
     let nullspace = &parts.nullspace;
     if !matches!(
         nullspace.route,
@@ -89,21 +97,70 @@ fn build(
             });
         }
         let residual = p.residual_balance.max(p.residual_scale);
-        mixed::mixed_basis_from(
+        if psettings.complement_radius == 0 {
+            let m = mixed::mixed_basis_from(
+                &parts.net,
+                v.as_ref(),
+                p.seeds,
+                p.columns,
+                residual,
+                PATCH_MIN_COVERAGE,
+            )?;
+            return Ok((m, 0));
+        }
+        let first = mixed::mixed_basis_from(
             &parts.net,
             v.as_ref(),
-            p.seeds,
-            p.columns,
+            p.seeds.clone(),
+            p.columns.clone(),
             residual,
             PATCH_MIN_COVERAGE,
-        )
+        )?;
+        if first.complement == 0 {
+            return Ok((first, 0));
+        }
+        // Localise the dense complement: local columns for it, then the (smaller) dense
+        // complement of what all local columns cover.
+        let dirs = &first.directions;
+        let comp = &dirs.vals[dirs.col_ptr[dirs.n_sparse]..];
+        let loc = localize::localized_complement(&parts.net, comp, psettings.complement_radius)?;
+        let (lp, lw): (Vec<usize>, Vec<_>) = loc.into_iter().unzip();
+        let kept = wheels::keep_verified(&parts.net, lp, lw, lsettings.residual_tol);
+        if kept.wheels.is_empty() {
+            return Ok((first, 0));
+        }
+        let n_local = kept.wheels.len();
+        let (mut seeds, mut cols) = (p.seeds, p.columns);
+        seeds.extend(kept.particles);
+        cols.extend(kept.wheels);
+        let basis = mixed::mixed_basis_from(
+            &parts.net,
+            v.as_ref(),
+            seeds,
+            cols,
+            residual.max(kept.residual_balance).max(kept.residual_scale),
+            PATCH_MIN_COVERAGE,
+        )?;
+        Ok((basis, n_local))
     } else {
-        mixed::mixed_basis(&parts.net, v.as_ref(), lsettings)
+        Ok((mixed::mixed_basis(&parts.net, v.as_ref(), lsettings)?, 0))
     }
 }
 
 /// `parts` with the mixed basis `m` as its directions.
-fn install(parts: Parts, m: mixed::MixedBasis, note: String, patches: bool) -> Parts {
+/// What the local columns of a mixed basis are.
+enum Columns {
+    Wheels,
+    /// Patch self-stresses, the last `local_complement` of them localising the complement
+    /// in regions of `radius` hops.
+    Patches {
+        local_complement: usize,
+        radius: usize,
+    },
+}
+
+fn install(parts: Parts, m: mixed::MixedBasis, note: String, what: Columns) -> Parts {
+    let patches = matches!(what, Columns::Patches { .. });
     let Parts {
         net,
         mut nullspace,
@@ -116,6 +173,15 @@ fn install(parts: Parts, m: mixed::MixedBasis, note: String, patches: bool) -> P
         _ => None,
     };
     let k = m.wheel_particles.len();
+    let local = match what {
+        Columns::Patches {
+            local_complement,
+            radius,
+        } if local_complement > 0 => format!(
+            ", of them {local_complement} localising the complement (regions of {radius} hops)"
+        ),
+        _ => String::new(),
+    };
     let what = if patches {
         "patch self-stresses"
     } else {
@@ -129,7 +195,7 @@ fn install(parts: Parts, m: mixed::MixedBasis, note: String, patches: bool) -> P
         format!("orthonormal, ⟂ the {what}")
     };
     nullspace.basis_note = format!(
-        "{note}: {k} verified {what} (rank {}) + {} dense complement columns ({perp}); span check: rank {} = dimension {}, |wᵀc|/|w| {:.1e}, distance from null(A) {:.1e}, wheel residual {:.1e}; built from: {}",
+        "{note}: {k} verified {what}{local} (rank {}) + {} dense complement columns ({perp}); span check: rank {} = dimension {}, |wᵀc|/|w| {:.1e}, distance from null(A) {:.1e}, wheel residual {:.1e}; built from: {}",
         m.wheel_rank,
         m.complement,
         m.span.rank,
