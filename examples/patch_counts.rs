@@ -18,6 +18,7 @@ fn main() {
         let settings = PatchSettings {
             radius: r.parse().expect("radius"),
             stride: s.parse().expect("stride"),
+            ..Default::default()
         };
         let t = std::time::Instant::now();
         let p = patch_self_stresses(&net, &settings, &Default::default()).expect("patches");

@@ -107,6 +107,7 @@ fn main() {
     let patches = PatchSettings {
         radius: a[2].parse().expect("radius"),
         stride: a[3].parse().expect("stride"),
+        ..Default::default()
     };
     let sweeps: u64 = a[4].parse().expect("sweeps");
     let blocks: usize = a[5].parse().expect("blocks");

@@ -32,6 +32,7 @@ fn patch_columns_are_local_self_stresses_in_the_null_space() {
     let small = PatchSettings {
         radius: 7,
         stride: 3,
+        ..Default::default()
     };
     let p = patch_self_stresses(&net, &small, &LocalSettings::default()).unwrap();
     let n = net.n_forces();
@@ -68,12 +69,30 @@ fn patch_columns_are_local_self_stresses_in_the_null_space() {
         &PatchSettings {
             radius: 0,
             stride: 2,
+            ..Default::default()
         },
         &Default::default(),
     )
     .unwrap_err()
     .to_string();
     assert!(e.contains("patches.radius"), "{e}");
+    for bad in [-0.1, f64::NAN, f64::INFINITY] {
+        let e = PatchSettings {
+            min_coverage: bad,
+            ..small
+        }
+        .validate()
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("patches.min_coverage"), "{bad}: {e}");
+    }
+    // settings written before the field existed mean the threshold 0.3
+    let old: PatchSettings = serde_json::from_str(r#"{"radius": 7, "stride": 3}"#).unwrap();
+    assert_eq!(
+        old.min_coverage,
+        fne::nullspace::patches::PATCH_MIN_COVERAGE
+    );
+    assert_eq!(old, small);
 }
 
 /// Sample with fixed histogram edges [0, upper) so that runs can be compared bin by bin.
@@ -105,6 +124,7 @@ fn patch_and_dense_routes_give_the_same_force_distribution_on_a_jammed_packing()
     let small = PatchSettings {
         radius: 7,
         stride: 3,
+        ..Default::default()
     };
     let (sd, dense) = run(jammed(None), BasisKind::Dense, 31, small);
     let (sp, patch) = run(jammed(None), BasisKind::Patches, 32, small);
@@ -189,6 +209,7 @@ fn weakly_covered_patch_directions_join_the_complement() {
     let small = PatchSettings {
         radius: 7,
         stride: 3,
+        ..Default::default()
     };
     let prep = |basis| {
         let mut s = SampleSettings {
@@ -222,4 +243,34 @@ fn weakly_covered_patch_directions_join_the_complement() {
         }
         other => panic!("{other:?}"),
     }
+    // `min_coverage` is the threshold the route uses: 0 leaves all 10 dimensions of the
+    // columns' span to them, the two near-frozen ones included (the basis before the fix).
+    let mut s = SampleSettings {
+        basis: BasisKind::Patches,
+        exact_fmax_limit: 0,
+        ..Default::default()
+    };
+    s.numerics.patches = PatchSettings {
+        min_coverage: 0.0,
+        ..small
+    };
+    let s0 = fne::run::prepare(jammed(None), &s).unwrap();
+    match &s0.nullspace.route {
+        BasisRoute::Mixed {
+            wheel_rank,
+            complement,
+            ..
+        } => assert_eq!((*wheel_rank, *complement), (10, 21)),
+        other => panic!("{other:?}"),
+    }
+    assert!(
+        s0.nullspace.basis_note.contains("singular value >= 0)"),
+        "{}",
+        s0.nullspace.basis_note
+    );
+    let worst0 = worst_coverage(v, s0.polytope.columns().unwrap(), n);
+    assert!(
+        worst0 < 1e-3,
+        "threshold 0: worst-covered direction {worst0:e}"
+    );
 }

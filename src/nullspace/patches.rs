@@ -52,6 +52,11 @@ pub struct PatchSettings {
     pub radius: usize,
     /// Seeds are more than this many hops apart (>= 1). Default [`DEFAULT_PATCH_STRIDE`].
     pub stride: usize,
+    /// Least singular value of the columns' coordinates (unit columns) for a direction of
+    /// their span to be left to them; the weaker directions join the dense complement
+    /// (finite, >= 0; 0 keeps every direction of rank). Default [`PATCH_MIN_COVERAGE`]
+    /// (also the serde default: settings without the field mean 0.3).
+    pub min_coverage: f64,
 }
 
 impl Default for PatchSettings {
@@ -59,6 +64,7 @@ impl Default for PatchSettings {
         PatchSettings {
             radius: DEFAULT_PATCH_RADIUS,
             stride: DEFAULT_PATCH_STRIDE,
+            min_coverage: PATCH_MIN_COVERAGE,
         }
     }
 }
@@ -76,6 +82,12 @@ impl PatchSettings {
             return Err(FneError::setting(
                 "patches.stride",
                 "must be at least 1 hop",
+            ));
+        }
+        if !(self.min_coverage.is_finite() && self.min_coverage >= 0.0) {
+            return Err(FneError::setting(
+                "patches.min_coverage",
+                format!("must be finite and >= 0, not {}", self.min_coverage),
             ));
         }
         Ok(())

@@ -4,7 +4,7 @@
 use crate::error::{FneError, Result};
 use crate::nullspace::basis::dense_columns;
 use crate::nullspace::mixed;
-use crate::nullspace::patches::{patch_self_stresses, PatchSettings, PATCH_MIN_COVERAGE};
+use crate::nullspace::patches::{patch_self_stresses, PatchSettings};
 use crate::nullspace::wheels::{self, LocalSettings};
 use crate::run::setup::types::Parts;
 use crate::run::BasisRoute;
@@ -21,7 +21,7 @@ pub(super) fn prepare_mixed(
     patches: Option<&PatchSettings>,
 ) -> Result<Parts> {
     let m = build(&parts, lsettings, patches)?;
-    Ok(install(parts, m, note, patches.is_some()))
+    Ok(install(parts, m, note, patches.map(|p| p.min_coverage)))
 }
 
 /// `--basis auto` on the dense basis from the projector: the mixed basis where the verified
@@ -46,7 +46,7 @@ pub(super) fn auto_mixed(parts: Parts, lsettings: &LocalSettings) -> Result<Part
             let note = format!(
                 "mixed: auto, {k} verified wheels >= {AUTO_MIXED_MIN_WHEEL_FRACTION} x dimension {d}"
             );
-            Ok(install(parts, m, note, false))
+            Ok(install(parts, m, note, None))
         }
         Err(FneError::Unavailable { .. }) => Ok(parts),
         Err(e) => Err(e),
@@ -95,15 +95,17 @@ fn build(
             p.seeds,
             p.columns,
             residual,
-            PATCH_MIN_COVERAGE,
+            psettings.min_coverage,
         )
     } else {
         mixed::mixed_basis(&parts.net, v.as_ref(), lsettings)
     }
 }
 
-/// `parts` with the mixed basis `m` as its directions.
-fn install(parts: Parts, m: mixed::MixedBasis, note: String, patches: bool) -> Parts {
+/// `parts` with the mixed basis `m` as its directions; `coverage`: the patch route's
+/// coverage threshold (None: wheels).
+fn install(parts: Parts, m: mixed::MixedBasis, note: String, coverage: Option<f64>) -> Parts {
+    let patches = coverage.is_some();
     let Parts {
         net,
         mut nullspace,
@@ -121,10 +123,8 @@ fn install(parts: Parts, m: mixed::MixedBasis, note: String, patches: bool) -> P
     } else {
         "wheels"
     };
-    let perp = if patches {
-        format!(
-            "orthonormal, ⟂ the span the {what} cover with singular value >= {PATCH_MIN_COVERAGE}"
-        )
+    let perp = if let Some(c) = coverage {
+        format!("orthonormal, ⟂ the span the {what} cover with singular value >= {c}")
     } else {
         format!("orthonormal, ⟂ the {what}")
     };
