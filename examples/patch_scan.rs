@@ -1,9 +1,10 @@
 //! One point of the patch-layout scan (docs/patches.md, "Jammed 4096: reference and scan"):
-//! `fne sample SCENE --basis patches --chains 1 --burn-in BURN --samples SAMPLES --seed SEED`
+//! `fne sample SCENE --basis patches --chains CHAINS --burn-in BURN --samples SAMPLES --seed SEED`
 //! with the patch radius, stride and coverage threshold set (no CLI flags for them), into
 //! OUT (summary.json, timing.json as `fne sample`; numerics.patches is in its settings).
-//! `cargo run --release --example patch_scan -- SCENE OUT RADIUS STRIDE COVERAGE BURN SAMPLES SEED`
-//! (BURN: a number of sweeps, or `auto`). Prints one JSON line: the layout, the basis
+//! `cargo run --release --example patch_scan -- SCENE OUT RADIUS STRIDE COVERAGE BURN SAMPLES SEED [CHAINS]`
+//! (BURN: a number of sweeps, or `auto`; CHAINS: default 1). With FNE_SCAN_TRACE=SPEC set,
+//! also trace.npy/trace.json as `fne sample --trace SPEC` (every draw's class moments). Prints one JSON line: the layout, the basis
 //! sizes, setup and chain CPU seconds of this process (user + system, /proc/self/stat:
 //! Linux; run it with RAYON_NUM_THREADS=1) and the run's ESS.
 use fne::nullspace::patches::PatchSettings;
@@ -28,8 +29,8 @@ fn cpu_s() -> f64 {
 
 fn main() -> fne::Result<()> {
     let a: Vec<String> = std::env::args().collect();
-    if a.len() != 9 {
-        eprintln!("usage: patch_scan SCENE OUT RADIUS STRIDE COVERAGE BURN SAMPLES SEED");
+    if a.len() != 9 && a.len() != 10 {
+        eprintln!("usage: patch_scan SCENE OUT RADIUS STRIDE COVERAGE BURN SAMPLES SEED [CHAINS]");
         std::process::exit(2);
     }
     let num = |i: usize, what: &str| -> fne::Result<f64> {
@@ -38,7 +39,11 @@ fn main() -> fne::Result<()> {
     };
     let mut s = SampleSettings::sample_defaults();
     s.basis = BasisKind::Patches;
-    s.chains = 1;
+    s.chains = if a.len() == 10 {
+        num(9, "chains")? as usize
+    } else {
+        1
+    };
     s.samples_per_chain = num(7, "samples")? as u64;
     s.seed = num(8, "seed")? as u64;
     if a[6] == "auto" {
@@ -67,12 +72,25 @@ fn main() -> fne::Result<()> {
         _ => (0, 0, 0),
     };
     let t = cpu_s();
-    let out = driver.run_to_completion(
+    let trace = match std::env::var("FNE_SCAN_TRACE") {
+        Ok(spec) => Some(fne::run::trace::TraceRecorder::new(
+            &driver.setup,
+            &fne::run::trace::TraceSpec::parse(&spec)?,
+            driver.run.first_chain,
+            driver.run.chains.len(),
+        )?),
+        Err(_) => None,
+    };
+    let out = driver.run_to_completion_traced(
         &DriverSettings {
             checkpoint_secs: 1e9,
         },
         &mut (),
+        trace.as_ref(),
     )?;
+    if let Some(t) = &trace {
+        t.write(&driver.dir)?;
+    }
     let chain_s = cpu_s() - t;
     let r = &out.results;
     let classes: Vec<String> = r
@@ -86,11 +104,13 @@ fn main() -> fne::Result<()> {
         })
         .collect();
     println!(
-        "{{\"radius\": {}, \"stride\": {}, \"min_coverage\": {}, \"columns\": {cols}, \"rank\": {rank}, \"complement\": {complement}, \"setup_s\": {setup_s:.2}, \"chain_s\": {chain_s:.2}, \"burn_in_sweeps\": {}, \"ess_bulk_mean_m2\": {{{}}}, \"slowest_force_ess\": {:.1}}}",
+        "{{\"radius\": {}, \"stride\": {}, \"min_coverage\": {}, \"columns\": {cols}, \"rank\": {rank}, \"complement\": {complement}, \"setup_s\": {setup_s:.2}, \"chain_s\": {chain_s:.2}, \"chains\": {}, \"burn_in_sweeps\": {}, \"burn_in_cap\": {}, \"ess_bulk_mean_m2\": {{{}}}, \"slowest_force_ess\": {:.1}}}",
         s.numerics.patches.radius,
         s.numerics.patches.stride,
         s.numerics.patches.min_coverage,
+        s.chains,
         r.burn_in.sweeps,
+        r.burn_in.reached_cap,
         classes.join(", "),
         r.slowest_force.as_ref().map_or(-1.0, |f| f.ess)
     );
