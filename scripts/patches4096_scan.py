@@ -1,7 +1,8 @@
-"""Table of the patch-layout scan: python3 scan_summary.py OUTJSON REFJSON scan-*.json
+"""Table of the patch-layout scan: python3 scan_summary.py OUTJSON REFJSON TRANSIENTJSON scan-*.json
 (each scan-TAG.json: the line of examples/patch_scan; scan-TAG/summary.json; scan-TAG.time)."""
 import json, sys, re, math
-out, refp, files = sys.argv[1], sys.argv[2], sys.argv[3:]
+out, refp, trp, files = sys.argv[1], sys.argv[2], sys.argv[3], sys.argv[4:]
+sd_draw = json.load(open(trp))["per_draw_sd_second_half"]
 ref = json.load(open(refp))
 pooled = ref["pooled_over_seeds"]
 nref = len(ref["runs"])
@@ -31,9 +32,8 @@ for f in files:
     # var(f/<f>) of `all`: run-to-run sd from the reference seeds, scaled by the ESS ratio
     va = r["classes"][0]["second_moment"] / r["classes"][0]["mean"] ** 2 - 1
     vm, vse = pooled["all"]["var_over_mean2"]
-    sd_ref = vse * math.sqrt(nref)
-    ess_ref = sum(x["classes"]["all"]["m2_ess_bulk"] for x in ref["runs"]) / nref
-    sd_run = sd_ref * math.sqrt(ess_ref / ess["m2[all]"])
+    # the run's error: the per-draw sd of var(f/<f>) (a transient run's second half) / sqrt(ESS <f^2>)
+    sd_run = sd_draw / math.sqrt(ess["m2[all]"])
     z["var_all"] = (va - vm) / math.hypot(sd_run, vse)
     sf = r["slowest_force"]["ess"] if r["slowest_force"] else None
     emin = min(ess.values())
@@ -48,9 +48,9 @@ for f in files:
                      var_all=va, z_vs_reference=z, cpu_s_to_ess400=t400,
                      rhat_max=max(max(c["mean_diag"]["rhat"], c["second_moment_diag"]["rhat"]) for c in r["classes"])))
 json.dump({"command": "RAYON_NUM_THREADS=1 nice -n 10 /usr/bin/time -v target/release/examples/patch_scan j4096.json scan-TAG RADIUS STRIDE COVERAGE 10000 20000 1",
-           "note": "ess: bulk ESS of 20000 samples, 1 chain; ess_per_sample_cpu_s: per CPU-s of the sampling phase; cpu_s_to_ess400: setup + burn-in + the sampling CPU-s that ESS 400 of the slowest class moment needs at this rate; z_vs_reference: class means against the pooled reference (SE over seeds and batch-means SE), var_all against it with the run's sd scaled from the seeds' scatter by the ESS ratio",
+           "note": "ess: bulk ESS of 20000 samples, 1 chain; ess_per_sample_cpu_s: per CPU-s of the sampling phase; cpu_s_to_ess400: setup + burn-in + the sampling CPU-s that ESS 400 of the slowest class moment needs at this rate; z_vs_reference: class means against the pooled reference (SE over seeds and batch-means SE), var_all against it with the run's error = per-draw sd of var(f/<f>) (0.0072, the default route's transient run, second half) / sqrt(bulk ESS of <f^2> all)",
            "rows": rows}, open(out, "w"), indent=1)
-print("| radius | stride | threshold | columns (rank) + complement | setup CPU-s | ms/sweep | ESS <f^2> | ESS class means (min) | ESS min / sample CPU-s | slowest force ESS (tau) | CPU-s to ESS 400 | var(f/<f>) all (z) | max z class means | max R-hat |")
+print("| radius | stride | threshold | columns (rank) + complement | setup CPU-s | ms/sweep | ESS <f^2> | ESS class means | ESS min / sample CPU-s | slowest force ESS (tau) | CPU-s to ESS 400 | var(f/<f>) all (z) | max z class means | max R-hat |")
 print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
 for x in rows:
     e = x["ess"]
