@@ -19,6 +19,7 @@ fn main() {
             radius: r.parse().expect("radius"),
             stride: s.parse().expect("stride"),
             complement_radius: 0,
+            ..Default::default()
         };
         let t = std::time::Instant::now();
         let p = patch_self_stresses(&net, &settings, &Default::default()).expect("patches");

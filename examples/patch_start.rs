@@ -108,6 +108,7 @@ fn main() {
         radius: a[2].parse().expect("radius"),
         stride: a[3].parse().expect("stride"),
         complement_radius: 0,
+        ..Default::default()
     };
     let sweeps: u64 = a[4].parse().expect("sweeps");
     let blocks: usize = a[5].parse().expect("blocks");

@@ -76,6 +76,29 @@ fn patch_columns_are_local_self_stresses_in_the_null_space() {
     .unwrap_err()
     .to_string();
     assert!(e.contains("patches.radius"), "{e}");
+    for bad in [-0.1, f64::NAN, f64::INFINITY] {
+        let e = PatchSettings {
+            min_coverage: bad,
+            ..small
+        }
+        .validate()
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("patches.min_coverage"), "{bad}: {e}");
+    }
+    // settings written before the field existed mean the threshold 0.3
+    let old: PatchSettings = serde_json::from_str(r#"{"radius": 7, "stride": 3}"#).unwrap();
+    assert_eq!(
+        old.min_coverage,
+        fne::nullspace::patches::PATCH_MIN_COVERAGE
+    );
+    assert_eq!(
+        old,
+        PatchSettings {
+            complement_radius: 0,
+            ..small
+        }
+    );
 }
 
 /// Sample with fixed histogram edges [0, upper) so that runs can be compared bin by bin.
@@ -108,6 +131,7 @@ fn patch_and_dense_routes_give_the_same_force_distribution_on_a_jammed_packing()
         radius: 7,
         stride: 3,
         complement_radius: LOCAL_COMPLEMENT_RADIUS,
+        ..Default::default()
     };
     let (sd, dense) = run(jammed(None), BasisKind::Dense, 31, small);
     let (sp, patch) = run(jammed(None), BasisKind::Patches, 32, small);
@@ -193,6 +217,7 @@ fn weakly_covered_patch_directions_join_the_complement() {
         radius: 7,
         stride: 3,
         complement_radius: 0,
+        ..Default::default()
     };
     let prep = |basis| {
         let mut s = SampleSettings {
@@ -226,6 +251,36 @@ fn weakly_covered_patch_directions_join_the_complement() {
         }
         other => panic!("{other:?}"),
     }
+    // `min_coverage` is the threshold the route uses: 0 leaves all 10 dimensions of the
+    // columns' span to them, the two near-frozen ones included (the basis before the fix).
+    let mut s = SampleSettings {
+        basis: BasisKind::Patches,
+        exact_fmax_limit: 0,
+        ..Default::default()
+    };
+    s.numerics.patches = PatchSettings {
+        min_coverage: 0.0,
+        ..small
+    };
+    let s0 = fne::run::prepare(jammed(None), &s).unwrap();
+    match &s0.nullspace.route {
+        BasisRoute::Mixed {
+            wheel_rank,
+            complement,
+            ..
+        } => assert_eq!((*wheel_rank, *complement), (10, 21)),
+        other => panic!("{other:?}"),
+    }
+    assert!(
+        s0.nullspace.basis_note.contains("singular value >= 0)"),
+        "{}",
+        s0.nullspace.basis_note
+    );
+    let worst0 = worst_coverage(v, s0.polytope.columns().unwrap(), n);
+    assert!(
+        worst0 < 1e-3,
+        "threshold 0: worst-covered direction {worst0:e}"
+    );
 }
 
 /// Regions of 8 hops on the 256-disk packing (the default, 12, is meant for thousands of
@@ -247,6 +302,7 @@ fn localised_complement_columns_are_local_self_stresses_and_shrink_the_dense_com
             radius: 7,
             stride: 3,
             complement_radius,
+            ..Default::default()
         };
         fne::run::prepare(jammed(None), &s).unwrap()
     };

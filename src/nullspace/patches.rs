@@ -58,6 +58,11 @@ pub struct PatchSettings {
     /// field read 0 (the complement they were sampled with).
     #[serde(default)]
     pub complement_radius: usize,
+    /// Least singular value of the columns' coordinates (unit columns) for a direction of
+    /// their span to be left to them; the weaker directions join the dense complement
+    /// (finite, >= 0; 0 keeps every direction of rank). Default [`PATCH_MIN_COVERAGE`]
+    /// (also the serde default: settings without the field mean 0.3).
+    pub min_coverage: f64,
 }
 
 impl Default for PatchSettings {
@@ -66,6 +71,7 @@ impl Default for PatchSettings {
             radius: DEFAULT_PATCH_RADIUS,
             stride: DEFAULT_PATCH_STRIDE,
             complement_radius: crate::nullspace::localize::DEFAULT_LOCALIZE_RADIUS,
+            min_coverage: PATCH_MIN_COVERAGE,
         }
     }
 }
@@ -83,6 +89,12 @@ impl PatchSettings {
             return Err(FneError::setting(
                 "patches.stride",
                 "must be at least 1 hop",
+            ));
+        }
+        if !(self.min_coverage.is_finite() && self.min_coverage >= 0.0) {
+            return Err(FneError::setting(
+                "patches.min_coverage",
+                format!("must be finite and >= 0, not {}", self.min_coverage),
             ));
         }
         Ok(())

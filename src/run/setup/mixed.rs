@@ -3,7 +3,7 @@
 //! one the projector builds): same start point, pins and counts, other directions.
 use crate::error::{FneError, Result};
 use crate::nullspace::basis::dense_columns;
-use crate::nullspace::patches::{patch_self_stresses, PatchSettings, PATCH_MIN_COVERAGE};
+use crate::nullspace::patches::{patch_self_stresses, PatchSettings};
 use crate::nullspace::wheels::{self, LocalSettings};
 use crate::nullspace::{localize, mixed};
 use crate::run::setup::types::Parts;
@@ -26,6 +26,7 @@ pub(super) fn prepare_mixed(
         Some(p) => Columns::Patches {
             local_complement: n_local,
             radius: p.complement_radius,
+            coverage: p.min_coverage,
         },
     };
     Ok(install(parts, m, note, what))
@@ -104,7 +105,7 @@ fn build(
                 p.seeds,
                 p.columns,
                 residual,
-                PATCH_MIN_COVERAGE,
+                psettings.min_coverage,
             )?;
             return Ok((m, 0));
         }
@@ -114,7 +115,7 @@ fn build(
             p.seeds.clone(),
             p.columns.clone(),
             residual,
-            PATCH_MIN_COVERAGE,
+            psettings.min_coverage,
         )?;
         if first.complement == 0 {
             return Ok((first, 0));
@@ -139,7 +140,7 @@ fn build(
             seeds,
             cols,
             residual.max(kept.residual_balance).max(kept.residual_scale),
-            PATCH_MIN_COVERAGE,
+            psettings.min_coverage,
         )?;
         Ok((basis, n_local))
     } else {
@@ -152,15 +153,17 @@ fn build(
 enum Columns {
     Wheels,
     /// Patch self-stresses, the last `local_complement` of them localising the complement
-    /// in regions of `radius` hops.
+    /// in regions of `radius` hops; `coverage`: the coverage threshold.
     Patches {
         local_complement: usize,
         radius: usize,
+        coverage: f64,
     },
 }
 
-fn install(parts: Parts, m: mixed::MixedBasis, note: String, what: Columns) -> Parts {
-    let patches = matches!(what, Columns::Patches { .. });
+/// `parts` with the mixed basis `m` as its directions.
+fn install(parts: Parts, m: mixed::MixedBasis, note: String, columns: Columns) -> Parts {
+    let patches = matches!(columns, Columns::Patches { .. });
     let Parts {
         net,
         mut nullspace,
@@ -173,10 +176,11 @@ fn install(parts: Parts, m: mixed::MixedBasis, note: String, what: Columns) -> P
         _ => None,
     };
     let k = m.wheel_particles.len();
-    let local = match what {
+    let local = match columns {
         Columns::Patches {
             local_complement,
             radius,
+            ..
         } if local_complement > 0 => format!(
             ", of them {local_complement} localising the complement (regions of {radius} hops)"
         ),
@@ -187,10 +191,8 @@ fn install(parts: Parts, m: mixed::MixedBasis, note: String, what: Columns) -> P
     } else {
         "wheels"
     };
-    let perp = if patches {
-        format!(
-            "orthonormal, ⟂ the span the {what} cover with singular value >= {PATCH_MIN_COVERAGE}"
-        )
+    let perp = if let Columns::Patches { coverage, .. } = columns {
+        format!("orthonormal, ⟂ the span the {what} cover with singular value >= {coverage}")
     } else {
         format!("orthonormal, ⟂ the {what}")
     };
