@@ -67,6 +67,12 @@ pub(crate) struct SampleArgs {
     /// complement: diluted lattices), or auto [default: auto].
     #[arg(long, value_enum)]
     basis: Option<run::BasisKind>,
+    /// Patch route (--basis patches): radius of a patch in contact hops [default: 8].
+    #[arg(long)]
+    patch_radius: Option<usize>,
+    /// Patch route (--basis patches): seeds more than this many hops apart [default: 4].
+    #[arg(long)]
+    patch_stride: Option<usize>,
     /// Local route: levels of coarse (multigrid) hat directions added to the wheels; 0 = wheels
     /// only. They relax the long-wavelength force fluctuations that wheels alone relax slowly
     /// [default: 8].
@@ -207,8 +213,43 @@ fn settings_of(args: &SampleArgs) -> fne::Result<SampleSettings> {
         reflect: args.reflect.unwrap_or(d.reflect),
         rounding: args.rounding.unwrap_or(d.rounding),
         sweep_moves: args.sweep_moves,
+        numerics: patch_numerics(
+            args.basis.unwrap_or(d.basis),
+            args.patch_radius,
+            args.patch_stride,
+            d.numerics,
+        )?,
         ..d
     })
+}
+
+/// `numerics` with the patch layout of --patch-radius and --patch-stride; refused unless the
+/// route is `patches` (no other route reads them).
+pub(crate) fn patch_numerics(
+    basis: run::BasisKind,
+    radius: Option<usize>,
+    stride: Option<usize>,
+    numerics: run::NumericsSettings,
+) -> fne::Result<run::NumericsSettings> {
+    if radius.is_none() && stride.is_none() {
+        return Ok(numerics);
+    }
+    if basis != run::BasisKind::Patches {
+        let flag = if radius.is_some() {
+            "patch-radius"
+        } else {
+            "patch-stride"
+        };
+        return Err(FneError::setting(
+            flag,
+            "only the patch route reads it: give --basis patches",
+        ));
+    }
+    let mut n = numerics;
+    n.patches.radius = radius.unwrap_or(n.patches.radius);
+    n.patches.stride = stride.unwrap_or(n.patches.stride);
+    n.patches.validate()?;
+    Ok(n)
 }
 
 /// The burn-in rule of --burn-in and --max-burn-in.
@@ -304,6 +345,16 @@ fn check_resume_flags(args: &SampleArgs, dir: &Path, stored: &run::RunState) -> 
         "basis",
         args.basis.as_ref().map(value_name),
         value_name(&s.basis),
+    );
+    cmp(
+        "patch-radius",
+        args.patch_radius.map(|x| x.to_string()),
+        s.numerics.patches.radius.to_string(),
+    );
+    cmp(
+        "patch-stride",
+        args.patch_stride.map(|x| x.to_string()),
+        s.numerics.patches.stride.to_string(),
     );
     cmp(
         "coarse-levels",

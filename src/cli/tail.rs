@@ -80,6 +80,12 @@ pub(crate) struct TailArgs {
     /// Null-space route (as for `fne sample`).
     #[arg(long, value_enum, default_value = "auto")]
     basis: run::BasisKind,
+    /// Patch route (--basis patches): radius of a patch in contact hops [default: 8].
+    #[arg(long)]
+    patch_radius: Option<usize>,
+    /// Patch route (--basis patches): seeds more than this many hops apart [default: 4].
+    #[arg(long)]
+    patch_stride: Option<usize>,
     #[arg(long)]
     quiet: bool,
 }
@@ -138,6 +144,12 @@ pub(crate) fn run(args: TailArgs) -> fne::Result<()> {
             burn_in_rule: fne::run::BurnInRule::Fixed,
             thin_sweeps: args.thin,
             basis: args.basis,
+            numerics: super::sample::patch_numerics(
+                args.basis,
+                args.patch_radius,
+                args.patch_stride,
+                Default::default(),
+            )?,
             ..Default::default()
         },
         ..TailSettings::default()
