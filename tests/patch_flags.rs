@@ -1,7 +1,7 @@
 //! `--patch-radius` / `--patch-stride` of `fne sample` and `fne tail`: the layout reaches the
 //! patch route (the basis note counts the columns the library finds for that layout, and a
-//! layout without self-stresses is refused by the route), and the flags are refused without
-//! `--basis patches` or out of range (exit 2, no output).
+//! layout without self-stresses is refused by the route), `--resume` refuses another layout,
+//! and the flags are refused without `--basis patches` or out of range (exit 2, no output).
 
 mod common;
 use fne::nullspace::patches::{patch_self_stresses, PatchSettings};
@@ -72,6 +72,30 @@ fn sample_uses_the_given_patch_layout() {
     );
     assert_eq!(s["settings"]["numerics"]["patches"]["radius"], 7);
     assert_eq!(s["settings"]["numerics"]["patches"]["stride"], 3);
+    // --resume compares the layout with the stored one
+    let dir = text(&out);
+    let other = fne(&["sample", "--resume", &dir, "--quiet", "--patch-radius", "8"]);
+    let err = String::from_utf8_lossy(&other.stderr);
+    assert_eq!(other.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("'patch-radius'") && err.contains(&dir),
+        "{err}"
+    );
+    let same = fne(&[
+        "sample",
+        "--resume",
+        &dir,
+        "--quiet",
+        "--patch-radius",
+        "7",
+        "--patch-stride",
+        "3",
+    ]);
+    assert!(
+        same.status.success(),
+        "{}",
+        String::from_utf8_lossy(&same.stderr)
+    );
     let _ = std::fs::remove_dir_all(&out);
 }
 
