@@ -1,4 +1,4 @@
-//! `--patch-radius` / `--patch-stride` of `fne sample` and `fne tail`: the layout reaches the
+//! `--patch-radius` / `--patch-stride` / `--complement-radius` of `fne sample` and `fne tail`: the layout reaches the
 //! patch route (the basis note counts the columns the library finds for that layout, and a
 //! layout without self-stresses is refused by the route), `--resume` refuses another layout,
 //! and the flags are refused without `--basis patches` or out of range (exit 2, no output).
@@ -35,6 +35,7 @@ fn sample_uses_the_given_patch_layout() {
     let small = PatchSettings {
         radius: 7,
         stride: 3,
+        ..Default::default()
     };
     let k = columns(small);
     assert_ne!(
@@ -52,6 +53,8 @@ fn sample_uses_the_given_patch_layout() {
         "7",
         "--patch-stride",
         "3",
+        "--complement-radius",
+        "0",
         "--chains",
         "1",
         "--samples",
@@ -72,6 +75,7 @@ fn sample_uses_the_given_patch_layout() {
     );
     assert_eq!(s["settings"]["numerics"]["patches"]["radius"], 7);
     assert_eq!(s["settings"]["numerics"]["patches"]["stride"], 3);
+    assert_eq!(s["settings"]["numerics"]["patches"]["complement_radius"], 0);
     // --resume compares the layout with the stored one
     let dir = text(&out);
     let other = fne(&["sample", "--resume", &dir, "--quiet", "--patch-radius", "8"]);
@@ -81,6 +85,17 @@ fn sample_uses_the_given_patch_layout() {
         err.contains("'patch-radius'") && err.contains(&dir),
         "{err}"
     );
+    let other = fne(&[
+        "sample",
+        "--resume",
+        &dir,
+        "--quiet",
+        "--complement-radius",
+        "12",
+    ]);
+    let err = String::from_utf8_lossy(&other.stderr);
+    assert_eq!(other.status.code(), Some(2), "{err}");
+    assert!(err.contains("'complement-radius'"), "{err}");
     let same = fne(&[
         "sample",
         "--resume",
@@ -90,6 +105,8 @@ fn sample_uses_the_given_patch_layout() {
         "7",
         "--patch-stride",
         "3",
+        "--complement-radius",
+        "0",
     ]);
     assert!(
         same.status.success(),
@@ -131,8 +148,9 @@ fn tail_uses_the_given_patch_layout() {
 #[test]
 fn patch_flags_need_the_patch_route_and_a_positive_value() {
     let geom = text(&common::shipped("jammed-256.json"));
-    let cases: [(&[&str], &str); 4] = [
+    let cases: [(&[&str], &str); 5] = [
         (&["sample", "--patch-radius", "3"], "patch-radius"),
+        (&["sample", "--complement-radius", "4"], "complement-radius"),
         (
             &["tail", "--basis", "dense", "--patch-stride", "2"],
             "patch-stride",

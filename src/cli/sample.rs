@@ -84,8 +84,9 @@ pub(crate) struct SampleArgs {
     /// auto (on for anisotropic or sheared stress targets) [default: auto].
     #[arg(long, value_enum)]
     row_moves: Option<run::RowMoves>,
-    /// Patch route: radius in contact hops of the regions whose self-stresses localise the
-    /// dense complement of the patch self-stresses; 0 keeps the complement dense [default: 12].
+    /// Patch route (--basis patches): radius in contact hops of the regions whose
+    /// self-stresses localise the dense complement of the patch self-stresses; 0 keeps the
+    /// complement dense [default: 12].
     #[arg(long)]
     complement_radius: Option<usize>,
     /// Coordinate moves: probability of an over-relaxed move that reflects the point through
@@ -192,12 +193,7 @@ fn settings_of(args: &SampleArgs) -> fne::Result<SampleSettings> {
             "is the cap of a target-ESS run: give --target-ess too",
         ));
     }
-    let mut numerics = d.numerics;
-    if let Some(r) = args.complement_radius {
-        numerics.patches.complement_radius = r;
-    }
     Ok(SampleSettings {
-        numerics,
         samples_per_chain: args.samples.unwrap_or(if args.target_ess.is_some() {
             run::DEFAULT_SAMPLES_WITH_TARGET
         } else {
@@ -224,39 +220,55 @@ fn settings_of(args: &SampleArgs) -> fne::Result<SampleSettings> {
         sweep_moves: args.sweep_moves,
         numerics: patch_numerics(
             args.basis.unwrap_or(d.basis),
-            args.patch_radius,
-            args.patch_stride,
+            PatchFlags {
+                radius: args.patch_radius,
+                stride: args.patch_stride,
+                complement_radius: args.complement_radius,
+            },
             d.numerics,
         )?,
         ..d
     })
 }
 
-/// `numerics` with the patch layout of --patch-radius and --patch-stride; refused unless the
-/// route is `patches` (no other route reads them).
+/// The patch-route flags of `fne sample` and `fne tail`.
+#[derive(Debug, Clone, Copy, Default)]
+pub(crate) struct PatchFlags {
+    /// --patch-radius
+    pub radius: Option<usize>,
+    /// --patch-stride
+    pub stride: Option<usize>,
+    /// --complement-radius
+    pub complement_radius: Option<usize>,
+}
+
+/// `numerics` with the patch layout of --patch-radius, --patch-stride and
+/// --complement-radius; refused unless the route is `patches` (no other route reads them).
 pub(crate) fn patch_numerics(
     basis: run::BasisKind,
-    radius: Option<usize>,
-    stride: Option<usize>,
+    flags: PatchFlags,
     numerics: run::NumericsSettings,
 ) -> fne::Result<run::NumericsSettings> {
-    if radius.is_none() && stride.is_none() {
+    let given = [
+        ("patch-radius", flags.radius),
+        ("patch-stride", flags.stride),
+        ("complement-radius", flags.complement_radius),
+    ];
+    let Some(&(flag, _)) = given.iter().find(|(_, v)| v.is_some()) else {
         return Ok(numerics);
-    }
+    };
     if basis != run::BasisKind::Patches {
-        let flag = if radius.is_some() {
-            "patch-radius"
-        } else {
-            "patch-stride"
-        };
         return Err(FneError::setting(
             flag,
             "only the patch route reads it: give --basis patches",
         ));
     }
     let mut n = numerics;
-    n.patches.radius = radius.unwrap_or(n.patches.radius);
-    n.patches.stride = stride.unwrap_or(n.patches.stride);
+    n.patches.radius = flags.radius.unwrap_or(n.patches.radius);
+    n.patches.stride = flags.stride.unwrap_or(n.patches.stride);
+    n.patches.complement_radius = flags
+        .complement_radius
+        .unwrap_or(n.patches.complement_radius);
     n.patches.validate()?;
     Ok(n)
 }

@@ -86,6 +86,10 @@ pub(crate) struct TailArgs {
     /// Patch route (--basis patches): seeds more than this many hops apart [default: 4].
     #[arg(long)]
     patch_stride: Option<usize>,
+    /// Patch route (--basis patches): radius in contact hops of the regions that localise
+    /// the dense complement; 0 keeps it dense [default: 12].
+    #[arg(long)]
+    complement_radius: Option<usize>,
     #[arg(long)]
     quiet: bool,
 }
@@ -146,8 +150,11 @@ pub(crate) fn run(args: TailArgs) -> fne::Result<()> {
             basis: args.basis,
             numerics: super::sample::patch_numerics(
                 args.basis,
-                args.patch_radius,
-                args.patch_stride,
+                super::sample::PatchFlags {
+                    radius: args.patch_radius,
+                    stride: args.patch_stride,
+                    complement_radius: args.complement_radius,
+                },
                 Default::default(),
             )?,
             ..Default::default()
