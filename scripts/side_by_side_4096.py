@@ -11,7 +11,10 @@ import sys
 for prefix in sys.argv[1:]:
     res = []
     for d in sorted(glob.glob(f"{prefix}-s*/")):
-        s = json.load(open(d + "summary.json"))
+        try:
+            s = json.load(open(d + "summary.json"))
+        except FileNotFoundError:  # a run still going, or killed
+            continue
         r = s["results"]
         u, y = open(d[:-1] + ".time").read().split()[:2]
         cl = {c["name"]: c for c in r["classes"]}
