@@ -115,7 +115,7 @@ fn run_args(out: &Path, args: &[&str], threads: &str) {
 }
 
 #[test]
-fn dense_svd_basis_and_threshold_vertices_do_not_depend_on_the_thread_count() {
+fn dense_svd_basis_patch_basis_and_threshold_vertices_do_not_depend_on_the_thread_count() {
     // 768 forces: large enough for faer to split a parallel SVD between threads (before the
     // SVDs were made sequential these outputs differed between 1 and 2 threads).
     let hex = common::shipped("hexagonal-16x16.json");
@@ -131,7 +131,27 @@ fn dense_svd_basis_and_threshold_vertices_do_not_depend_on_the_thread_count() {
         "2",
     ];
     let threshold = ["threshold", hex];
+    // the patch route with its localised complement (pivoted QR, region factorisations)
+    let jammed = common::shipped("jammed-256.json");
+    let jammed = jammed.to_str().unwrap();
+    let patches = [
+        "sample",
+        jammed,
+        "--basis",
+        "patches",
+        "--complement-radius",
+        "8",
+        "--samples",
+        "200",
+        "--chains",
+        "2",
+    ];
     for (what, args, files) in [
+        (
+            "patches",
+            &patches[..],
+            &["histograms.csv", "summary.json", "last-sample.csv"][..],
+        ),
         (
             "sample",
             &sample[..],

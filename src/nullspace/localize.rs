@@ -20,6 +20,7 @@
 use crate::constraints::{ForceNetwork, SparseRows};
 use crate::error::Result;
 use crate::nullspace::projector::{ProjectionWork, Projector, ProjectorSettings};
+use crate::nullspace::svd::col_pivots_seq;
 use crate::nullspace::wheels::endpoints;
 use faer::Mat;
 use std::collections::VecDeque;
@@ -46,8 +47,7 @@ pub fn localized_complement(
     }
     let ends = endpoints(net)?;
     let c = Mat::<f64>::from_fn(n, m, |i, j| comp[j * n + i]);
-    let qr = c.transpose().to_owned().col_piv_qr();
-    let pivots: Vec<usize> = qr.P().arrays().0[..m].to_vec();
+    let pivots: Vec<usize> = col_pivots_seq(c.transpose())[..m].to_vec();
     let np = net.n_particles;
     let mut adj: Vec<Vec<(usize, usize)>> = vec![Vec::new(); np];
     let mut pinned = vec![false; n];

@@ -1,4 +1,5 @@
-//! Sequential dense SVD (`Par::Seq`): the same bits on any number of threads.
+//! Sequential dense SVD (`Par::Seq`) and column-pivoted QR: the same bits on any number of
+//! threads.
 //!
 //! faer's `Mat::svd()` and `Mat::singular_values()` use its global parallelism, whose blocking
 //! depends on the thread count, so their round-off (and every output built on it: the dense
@@ -76,9 +77,61 @@ pub fn singular_values_seq(a: MatRef<'_, f64>) -> Result<Vec<f64>, SvdError> {
     Ok(svd_seq(a, false, false)?.s)
 }
 
+/// The column order of a column-pivoted QR of `a` (`order[j]` is the column of `a` chosen
+/// j-th: the first `min(m, n)` are the pivots), sequentially like [`svd_seq`]: faer's
+/// `Mat::col_piv_qr()` uses its global parallelism, and a pivot chosen among near ties could
+/// change with the thread count.
+pub fn col_pivots_seq(a: MatRef<'_, f64>) -> Vec<usize> {
+    use faer::linalg::qr::{col_pivoting, no_pivoting};
+    let (m, n) = a.shape();
+    let size = m.min(n);
+    let mut qr = a.to_owned();
+    let block = no_pivoting::factor::recommended_block_size::<f64>(m, n);
+    let mut coeff = Mat::<f64>::zeros(block, size);
+    let mut fwd = vec![0usize; n];
+    let mut bwd = vec![0usize; n];
+    let mut mem = MemBuffer::new(col_pivoting::factor::qr_in_place_scratch::<usize, f64>(
+        m,
+        n,
+        block,
+        Par::Seq,
+        Default::default(),
+    ));
+    col_pivoting::factor::qr_in_place(
+        qr.as_mut(),
+        coeff.as_mut(),
+        &mut fwd,
+        &mut bwd,
+        Par::Seq,
+        MemStack::new(&mut mem),
+        Default::default(),
+    );
+    fwd
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn column_pivoted_qr_picks_the_largest_column_first_and_permutes_all() {
+        // columns of norms 1, 5, 3, 4, 2 in three rows: the pivots are the three largest
+        // (5, 4, 3: columns 1, 3, 2, each independent of the earlier ones) and the order is
+        // a permutation of all five columns
+        let a = Mat::<f64>::from_fn(3, 5, |i, j| match (i, j) {
+            (0, 0) => 1.0,
+            (1, 1) => 5.0,
+            (2, 2) => 3.0,
+            (0, 3) => 4.0,
+            (1, 4) => 2.0,
+            _ => 0.0,
+        });
+        let order = col_pivots_seq(a.as_ref());
+        assert_eq!(&order[..3], &[1, 3, 2]);
+        let mut sorted = order.clone();
+        sorted.sort_unstable();
+        assert_eq!(sorted, (0..5).collect::<Vec<_>>());
+    }
 
     #[test]
     fn the_sequential_svd_reconstructs_the_matrix_and_agrees_with_faers() {
