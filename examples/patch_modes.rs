@@ -97,7 +97,6 @@ fn main() {
             }
         }
     }
-    feats.push(("anisotropy (0,0)".into(), wa.clone()));
     let classes = net.classes();
     let mut series: Vec<Vec<f64>> =
         vec![Vec::with_capacity(sweeps); feats.len() + classes.len() + 1];

@@ -101,6 +101,17 @@ fn patch_columns_are_local_self_stresses_in_the_null_space() {
     );
 }
 
+/// The setup of jammed-256 on `basis` with the patch settings `patches`.
+fn prepare(basis: BasisKind, patches: PatchSettings) -> Setup {
+    let mut s = SampleSettings {
+        basis,
+        exact_fmax_limit: 0,
+        ..Default::default()
+    };
+    s.numerics.patches = patches;
+    fne::run::prepare(jammed(None), &s).unwrap()
+}
+
 /// Sample with fixed histogram edges [0, upper) so that runs can be compared bin by bin.
 fn run(
     net: ForceNetwork,
@@ -219,16 +230,10 @@ fn weakly_covered_patch_directions_join_the_complement() {
         complement_radius: 0,
         ..Default::default()
     };
-    let prep = |basis| {
-        let mut s = SampleSettings {
-            basis,
-            exact_fmax_limit: 0,
-            ..Default::default()
-        };
-        s.numerics.patches = small;
-        fne::run::prepare(jammed(None), &s).unwrap()
-    };
-    let (sd, sp) = (prep(BasisKind::Dense), prep(BasisKind::Patches));
+    let (sd, sp) = (
+        prepare(BasisKind::Dense, small),
+        prepare(BasisKind::Patches, small),
+    );
     let n = sd.network.n_forces();
     let v = sd.polytope.columns().unwrap();
     let d = sp.polytope.columns().unwrap();
@@ -253,16 +258,13 @@ fn weakly_covered_patch_directions_join_the_complement() {
     }
     // `min_coverage` is the threshold the route uses: 0 leaves all 10 dimensions of the
     // columns' span to them, the two near-frozen ones included (the basis before the fix).
-    let mut s = SampleSettings {
-        basis: BasisKind::Patches,
-        exact_fmax_limit: 0,
-        ..Default::default()
-    };
-    s.numerics.patches = PatchSettings {
-        min_coverage: 0.0,
-        ..small
-    };
-    let s0 = fne::run::prepare(jammed(None), &s).unwrap();
+    let s0 = prepare(
+        BasisKind::Patches,
+        PatchSettings {
+            min_coverage: 0.0,
+            ..small
+        },
+    );
     match &s0.nullspace.route {
         BasisRoute::Mixed {
             wheel_rank,
@@ -293,18 +295,13 @@ const LOCAL_COMPLEMENT_RADIUS: usize = 8;
 #[test]
 fn localised_complement_columns_are_local_self_stresses_and_shrink_the_dense_complement() {
     let prep = |complement_radius| {
-        let mut s = SampleSettings {
-            basis: BasisKind::Patches,
-            exact_fmax_limit: 0,
-            ..Default::default()
-        };
-        s.numerics.patches = PatchSettings {
+        let patches = PatchSettings {
             radius: 7,
             stride: 3,
             complement_radius,
             ..Default::default()
         };
-        fne::run::prepare(jammed(None), &s).unwrap()
+        prepare(BasisKind::Patches, patches)
     };
     let counts = |s: &Setup| match &s.nullspace.route {
         BasisRoute::Mixed {
@@ -345,13 +342,7 @@ fn localised_complement_columns_are_local_self_stresses_and_shrink_the_dense_com
         assert!(worst < 1e-12, "column {k}: |A x| {worst:e}");
         assert!(nnz < n / 2, "column {k}: {nnz} of {n} forces");
     }
-    let mut dense = SampleSettings {
-        basis: BasisKind::Dense,
-        exact_fmax_limit: 0,
-        ..Default::default()
-    };
-    dense.numerics.patches = PatchSettings::default();
-    let sd = fne::run::prepare(jammed(None), &dense).unwrap();
+    let sd = prepare(BasisKind::Dense, PatchSettings::default());
     let worst = worst_coverage(sd.polytope.columns().unwrap(), d, n);
     assert!(
         worst > 0.05,
