@@ -577,10 +577,10 @@ fn print_summary(
     let b = &res.burn_in;
     match (b.rule, b.checks.last()) {
         ("auto", Some(c)) if !b.reached_cap => outln!(
-            "burn-in          {} sweeps (auto: split R-hat {:.3} < {}, trend |z| {:.2} < {:.2} in the last window)",
+            "burn-in          {} sweeps (auto: between-half F {:.2} < {:.2}, trend |z| {:.2} < {:.2} in the last window)",
             b.sweeps,
-            c.max_rhat.unwrap_or(f64::NAN),
-            fne::run::burn_in::BURN_IN_RHAT_MAX,
+            c.max_f.unwrap_or(f64::NAN),
+            c.f_crit.unwrap_or(f64::NAN),
             c.max_abs_z.unwrap_or(f64::NAN),
             c.z_crit.unwrap_or(f64::NAN)
         ),

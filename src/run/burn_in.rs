@@ -11,25 +11,30 @@
 //!   each sweep's state, in units of the force unit. A quantity whose within-window standard
 //!   deviation is below 1e-9 of its mean (fixed by the constraints, e.g. the class means of a
 //!   lattice under stress) is not tested.
-//! * A window passes when, for every tested quantity, (a) the split-R̂ of its 2C half-window
-//!   sequences (C chains) is below [`BURN_IN_RHAT_MAX`], and (b) its pooled window mean agrees
-//!   with the previous window's: |z| < z_crit, z the difference over the batch-means standard
-//!   error of both ([`WINDOW_BATCHES`] batches per chain and window), z_crit the two-sided
-//!   normal quantile at the family-wise level [`BURN_IN_FAMILY_ALPHA`] over the tested
-//!   quantities (Bonferroni). Window 0 has no predecessor and never passes, so the earliest
-//!   stop is at m sweeps.
+//! * A window passes when, for every tested quantity, (a) its 2C half-window means (C chains)
+//!   agree within their batch-means errors: the F ratio of their sample variance over the
+//!   pooled batch-means variance of a half-window mean (8 batches per half) is below the
+//!   F(2C − 1, 14C) quantile at the family-wise level [`BURN_IN_FAMILY_ALPHA`] over the tested
+//!   quantities (Bonferroni); and (b) its pooled window mean agrees with the previous window's:
+//!   |z| < z_crit, z the difference over the batch-means standard error of both
+//!   ([`WINDOW_BATCHES`] batches per chain and window), z_crit the two-sided normal quantile
+//!   at the same level. Window 0 has no predecessor and never passes, so the earliest stop is
+//!   at m sweeps.
 //! * Burn-in ends at the end of the first passing window; every burn-in sweep is discarded.
 //!   At the cap the run goes on with a warning in summary.json.
 //!
-//! Split-R̂ below 1.02 needs each half-window to be ≳ 50 integrated autocorrelation times of
-//! the slowest monitored quantity, so the burn-in is ≳ 200 τ by construction; the trend test
-//! catches a transient that is still larger than the noise of a window. The thresholds were
-//! chosen on the wheels-only 32x32 lattice, whose long wavelengths relax slowly from the
-//! uniform start (tests/burn_in.rs): R̂ < 1.05 with α = 0.01 or 0.2 stopped at 800–3200 sweeps
-//! with ⟨f²⟩ still 2–5 standard errors low. The decision uses
+//! Both tests compare a spread with the noise of the window itself, so they detect a
+//! transient (the chains, or the halves of a chain, disagree more than their noise allows;
+//! the window mean still moves), not a lack of precision: a scene that relaxes in a few
+//! autocorrelation times stops early. Batches shorter than τ make the batch-means errors too
+//! small and the tests fail, so a passing window is ≳ 16 τ long. The split-R̂ of the
+//! half-windows is reported, not tested: its earlier threshold 1.02 needed half-windows of
+//! ≳ 50 τ, a precision requirement (jammed 4096: 12800 sweeps for a transient of 100–200).
+//! On the wheels-only 32x32 lattice, whose long wavelengths relax slowly from the uniform
+//! start (tests/burn_in.rs), the F test with 8 chains runs to the cap. The decision uses
 //! every chain of the run, so a sharded run needs the fixed rule. The record of the checks
 //! is written to summary.json (`burn_in`).
-use crate::analysis::diagnostics::inv_normal_cdf;
+use crate::analysis::diagnostics::{f_quantile, inv_normal_cdf};
 use crate::constraints::ForceClasses;
 use crate::error::{FneError, Result};
 use crate::sample::ChainState;
@@ -40,8 +45,6 @@ pub const DEFAULT_MAX_BURN_IN_SWEEPS: u64 = 51_200;
 /// Smallest minimum (`burn_in_sweeps`) of the automatic rule: window 1 has at least
 /// [`WINDOW_BATCHES`] sweeps.
 pub const MIN_AUTO_BURN_IN_SWEEPS: u64 = 2 * WINDOW_BATCHES as u64;
-/// A window passes only if every tested quantity's split-R̂ is below this.
-pub const BURN_IN_RHAT_MAX: f64 = 1.02;
 /// Family-wise false-alarm level of the window-to-window trend test.
 pub const BURN_IN_FAMILY_ALPHA: f64 = 0.05;
 /// Batches per chain and window for the standard error of a window mean.
@@ -104,6 +107,15 @@ pub struct BurnInCheck {
     pub max_rhat: f64,
     /// The quantity with the largest split-R̂, e.g. `all: <f^2>`.
     pub worst_rhat: String,
+    /// Largest between-half-window F ratio over the tested quantities (NaN: none tested).
+    #[serde(with = "crate::io::bits::scalar", default = "nan")]
+    pub max_f: f64,
+    /// The quantity with the largest F ratio.
+    #[serde(default)]
+    pub worst_f: String,
+    /// The critical F ratio for the number of tested quantities and chains.
+    #[serde(with = "crate::io::bits::scalar", default = "nan")]
+    pub f_crit: f64,
     /// Largest |z| of the trend test against the previous window (NaN for window 0).
     #[serde(with = "crate::io::bits::scalar")]
     pub max_abs_z: f64,
@@ -123,6 +135,9 @@ impl PartialEq for BurnInCheck {
         self.end_sweep == o.end_sweep
             && self.max_rhat.to_bits() == o.max_rhat.to_bits()
             && self.worst_rhat == o.worst_rhat
+            && self.max_f.to_bits() == o.max_f.to_bits()
+            && self.worst_f == o.worst_f
+            && self.f_crit.to_bits() == o.f_crit.to_bits()
             && self.max_abs_z.to_bits() == o.max_abs_z.to_bits()
             && self.worst_z == o.worst_z
             && self.z_crit.to_bits() == o.z_crit.to_bits()
@@ -153,6 +168,12 @@ pub struct BurnInCheckReport {
     pub max_rhat: Option<f64>,
     /// The quantity with the largest split-R̂.
     pub worst_rhat: String,
+    /// Largest between-half-window F ratio.
+    pub max_f: Option<f64>,
+    /// The quantity with the largest F ratio.
+    pub worst_f: String,
+    /// The critical F ratio.
+    pub f_crit: Option<f64>,
     /// Largest |z| against the previous window (null for the first window).
     pub max_abs_z: Option<f64>,
     /// The quantity with the largest |z|.
@@ -206,6 +227,9 @@ impl BurnInRecord {
                     end_sweep: c.end_sweep,
                     max_rhat: finite(c.max_rhat),
                     worst_rhat: c.worst_rhat.clone(),
+                    max_f: finite(c.max_f),
+                    worst_f: c.worst_f.clone(),
+                    f_crit: finite(c.f_crit),
                     max_abs_z: finite(c.max_abs_z),
                     worst_z: c.worst_z.clone(),
                     z_crit: finite(c.z_crit),
@@ -323,6 +347,14 @@ pub fn window_range(j: u32, min: u64, max: u64) -> (u64, u64) {
     (start, end(j).min(max))
 }
 
+/// Degrees of freedom (numerator, denominator) of the between-half-window F ratio for
+/// `chains` chains: 2C half-window means, each with a batch-means variance from
+/// `WINDOW_BATCHES / 2` batches.
+pub fn between_half_dof(chains: usize) -> (f64, f64) {
+    let k = 2 * chains;
+    ((k - 1) as f64, (k * (WINDOW_BATCHES / 2 - 1)) as f64)
+}
+
 /// Names of the monitored quantities of `classes`.
 pub fn quantity_names(classes: &ForceClasses) -> Vec<String> {
     classes
@@ -400,107 +432,163 @@ impl BurnInProgress {
     /// Test the window that just ended (`len` sweeps), record the check and return whether
     /// it passed; then start the next window.
     pub fn close_window(&mut self, len: u64, names: &[String]) -> bool {
-        let nq = names.len();
-        let c = self.current.len();
-        let mut mean = vec![0.0; nq];
-        let mut var_of_mean = vec![0.0; nq];
-        let mut max_rhat = f64::NAN;
-        let mut worst_rhat = String::new();
-        let mut max_z = f64::NAN;
-        let mut worst_z = String::new();
-        let mut tested = 0;
-        let mut z_of = vec![f64::NAN; nq];
-        let mut rhat_of = vec![f64::NAN; nq];
-        let half_len = |h: usize| -> u64 {
-            (h * WINDOW_BATCHES / 2..(h + 1) * WINDOW_BATCHES / 2)
-                .map(|b| batch_size(b, len))
-                .sum()
-        };
-        for q in 0..nq {
-            // batch means, half means and half variances of every chain
-            let mut bm = Vec::with_capacity(c * WINDOW_BATCHES);
-            let mut hm = Vec::with_capacity(2 * c);
-            let mut hv = Vec::with_capacity(2 * c);
-            for w in &self.current {
-                let shift = w.shift.get(q).copied().unwrap_or(0.0);
-                for b in 0..WINDOW_BATCHES {
-                    let n = batch_size(b, len);
-                    if n > 0 {
-                        bm.push(shift + w.batch_sum[q * WINDOW_BATCHES + b] / n as f64);
-                    }
-                }
-                for h in 0..2 {
-                    let n = half_len(h) as f64;
-                    let bs = &w.batch_sum[q * WINDOW_BATCHES..(q + 1) * WINDOW_BATCHES];
-                    let s1: f64 = bs[h * WINDOW_BATCHES / 2..(h + 1) * WINDOW_BATCHES / 2]
-                        .iter()
-                        .sum();
-                    let d = s1 / n;
-                    hm.push(shift + d);
-                    let var = if n > 1.0 {
-                        ((w.half_sum2[2 * q + h] - n * d * d) / (n - 1.0)).max(0.0)
-                    } else {
-                        0.0
-                    };
-                    hv.push(var);
-                }
-            }
-            let m = hm.iter().sum::<f64>() / hm.len() as f64;
-            mean[q] = m;
-            var_of_mean[q] = sample_var(&bm) / bm.len() as f64;
-            let w_var = hv.iter().sum::<f64>() / hv.len() as f64;
-            let sd = w_var.sqrt();
-            if sd.is_nan() || sd <= FIXED_QUANTITY_RELATIVE_SD * m.abs().max(1.0) {
-                continue; // fixed by the constraints (or a constant): not tested
-            }
-            tested += 1;
-            let n = len as f64 / 2.0;
-            let rhat = ((n - 1.0) / n + sample_var(&hm) / w_var).sqrt();
-            rhat_of[q] = rhat;
-            if let Some(p) = &self.previous {
-                let se = (var_of_mean[q] + p.var_of_mean[q]).sqrt();
-                z_of[q] = (m - p.mean[q]) / se;
-            }
-        }
-        let z_crit = if tested > 0 {
-            inv_normal_cdf(1.0 - BURN_IN_FAMILY_ALPHA / (2.0 * tested as f64))
-        } else {
-            f64::NAN
-        };
-        // A window of fewer than 2 sweeps per batch (the last one, cut at the cap) tests
-        // nothing reliably (a 1-sweep half has no variance): it never passes.
-        let mut pass = self.previous.is_some() && len >= MIN_AUTO_BURN_IN_SWEEPS;
-        for q in 0..nq {
-            if rhat_of[q].is_nan() {
-                continue;
-            }
-            if max_rhat.is_nan() || rhat_of[q] > max_rhat {
-                max_rhat = rhat_of[q];
-                worst_rhat = names[q].clone();
-            }
-            // NaN (no previous window, or a zero standard error of a varying quantity)
-            // never passes
-            if !z_of[q].is_nan() && (max_z.is_nan() || z_of[q].abs() > max_z) {
-                max_z = z_of[q].abs();
-                worst_z = names[q].clone();
-            }
-            pass &= rhat_of[q] < BURN_IN_RHAT_MAX && z_of[q].abs() < z_crit;
-        }
-        self.checks.push(BurnInCheck {
-            end_sweep: self.sweeps_done,
-            max_rhat,
-            worst_rhat,
-            max_abs_z: max_z,
-            worst_z,
-            z_crit,
-            tested,
-            pass,
-        });
-        self.previous = Some(WindowMoments { mean, var_of_mean });
+        let (check, moments) = test_window(
+            &self.current,
+            self.previous.as_ref(),
+            len,
+            self.sweeps_done,
+            names,
+        );
+        let pass = check.pass;
+        self.checks.push(check);
+        self.previous = Some(moments);
         self.window += 1;
-        self.current = (0..c).map(|_| ChainWindow::new(nq)).collect();
+        self.current = (0..self.current.len())
+            .map(|_| ChainWindow::new(names.len()))
+            .collect();
         pass
     }
+}
+
+/// The tests of the module docs on one window of `len` sweeps ending at sweep `end_sweep`:
+/// the chains' sums `current`, the previous window's moments; its check and moments.
+fn test_window(
+    current: &[ChainWindow],
+    previous: Option<&WindowMoments>,
+    len: u64,
+    end_sweep: u64,
+    names: &[String],
+) -> (BurnInCheck, WindowMoments) {
+    let nq = names.len();
+    let c = current.len();
+    let mut mean = vec![0.0; nq];
+    let mut var_of_mean = vec![0.0; nq];
+    let mut max_rhat = f64::NAN;
+    let mut worst_rhat = String::new();
+    let mut max_z = f64::NAN;
+    let mut worst_z = String::new();
+    let mut max_f = f64::NAN;
+    let mut worst_f = String::new();
+    let mut tested = 0;
+    let mut z_of = vec![f64::NAN; nq];
+    let mut rhat_of = vec![f64::NAN; nq];
+    let mut f_of = vec![f64::NAN; nq];
+    let half_len = |h: usize| -> u64 {
+        (h * WINDOW_BATCHES / 2..(h + 1) * WINDOW_BATCHES / 2)
+            .map(|b| batch_size(b, len))
+            .sum()
+    };
+    for q in 0..nq {
+        // batch means, half means and half variances of every chain
+        let mut bm = Vec::with_capacity(c * WINDOW_BATCHES);
+        let mut hm = Vec::with_capacity(2 * c);
+        let mut hv = Vec::with_capacity(2 * c);
+        // batch-means variance of each half-window mean
+        let mut hvm = Vec::with_capacity(2 * c);
+        for w in current {
+            let shift = w.shift.get(q).copied().unwrap_or(0.0);
+            let first = bm.len();
+            for b in 0..WINDOW_BATCHES {
+                let n = batch_size(b, len);
+                if n > 0 {
+                    bm.push(shift + w.batch_sum[q * WINDOW_BATCHES + b] / n as f64);
+                }
+            }
+            if bm.len() - first == WINDOW_BATCHES {
+                for h in bm[first..].chunks(WINDOW_BATCHES / 2) {
+                    hvm.push(sample_var(h) / h.len() as f64);
+                }
+            }
+            for h in 0..2 {
+                let n = half_len(h) as f64;
+                let bs = &w.batch_sum[q * WINDOW_BATCHES..(q + 1) * WINDOW_BATCHES];
+                let s1: f64 = bs[h * WINDOW_BATCHES / 2..(h + 1) * WINDOW_BATCHES / 2]
+                    .iter()
+                    .sum();
+                let d = s1 / n;
+                hm.push(shift + d);
+                let var = if n > 1.0 {
+                    ((w.half_sum2[2 * q + h] - n * d * d) / (n - 1.0)).max(0.0)
+                } else {
+                    0.0
+                };
+                hv.push(var);
+            }
+        }
+        let m = hm.iter().sum::<f64>() / hm.len() as f64;
+        mean[q] = m;
+        var_of_mean[q] = sample_var(&bm) / bm.len() as f64;
+        let w_var = hv.iter().sum::<f64>() / hv.len() as f64;
+        let sd = w_var.sqrt();
+        if sd.is_nan() || sd <= FIXED_QUANTITY_RELATIVE_SD * m.abs().max(1.0) {
+            continue; // fixed by the constraints (or a constant): not tested
+        }
+        tested += 1;
+        let n = len as f64 / 2.0;
+        let rhat = ((n - 1.0) / n + sample_var(&hm) / w_var).sqrt();
+        rhat_of[q] = rhat;
+        if hvm.len() == hm.len() && hm.len() >= 2 {
+            // the spread of the half-window means against their batch-means errors
+            let v = hvm.iter().sum::<f64>() / hvm.len() as f64;
+            f_of[q] = sample_var(&hm) / v;
+        }
+        if let Some(p) = previous {
+            let se = (var_of_mean[q] + p.var_of_mean[q]).sqrt();
+            z_of[q] = (m - p.mean[q]) / se;
+        }
+    }
+    let z_crit = if tested > 0 {
+        inv_normal_cdf(1.0 - BURN_IN_FAMILY_ALPHA / (2.0 * tested as f64))
+    } else {
+        f64::NAN
+    };
+    let (d1, d2) = between_half_dof(c);
+    let f_crit = if tested > 0 {
+        f_quantile(1.0 - BURN_IN_FAMILY_ALPHA / tested as f64, d1, d2)
+    } else {
+        f64::NAN
+    };
+    // A window of fewer than 2 sweeps per batch (the last one, cut at the cap) tests
+    // nothing reliably (a 1-sweep half has no variance): it never passes.
+    let mut pass = previous.is_some() && len >= MIN_AUTO_BURN_IN_SWEEPS;
+    for q in 0..nq {
+        if rhat_of[q].is_nan() {
+            continue;
+        }
+        if max_rhat.is_nan() || rhat_of[q] > max_rhat {
+            max_rhat = rhat_of[q];
+            worst_rhat = names[q].clone();
+        }
+        if !f_of[q].is_nan() && (max_f.is_nan() || f_of[q] > max_f) {
+            max_f = f_of[q];
+            worst_f = names[q].clone();
+        }
+        // NaN (no previous window, or a zero standard error of a varying quantity)
+        // never passes
+        if !z_of[q].is_nan() && (max_z.is_nan() || z_of[q].abs() > max_z) {
+            max_z = z_of[q].abs();
+            worst_z = names[q].clone();
+        }
+        pass &= f_of[q] < f_crit && z_of[q].abs() < z_crit;
+    }
+    let check = BurnInCheck {
+        end_sweep,
+        max_rhat,
+        worst_rhat,
+        max_f,
+        worst_f,
+        f_crit,
+        max_abs_z: max_z,
+        worst_z,
+        z_crit,
+        tested,
+        pass,
+    };
+    (check, WindowMoments { mean, var_of_mean })
+}
+
+fn nan() -> f64 {
+    f64::NAN
 }
 
 fn sample_var(x: &[f64]) -> f64 {
@@ -522,6 +610,88 @@ mod tests {
         assert_eq!(window_range(2, 200, 51200), (200, 400));
         assert_eq!(window_range(9, 200, 51200), (25600, 51200));
         assert_eq!(window_range(3, 200, 700), (400, 700));
+    }
+
+    use rand::SeedableRng;
+    use rand_distr::{Distribution, StandardNormal};
+    use rand_xoshiro::Xoshiro256PlusPlus;
+
+    /// Two consecutive windows of `len` sweeps of `chains` AR(1) chains (coefficient `rho`,
+    /// unit variance) plus `shift(chain, sweep)`, sweeps counted from the first window's
+    /// start: whether the second window passes.
+    fn second_window_passes(
+        chains: usize,
+        len: u64,
+        rho: f64,
+        seed: u64,
+        shift: impl Fn(usize, u64) -> f64,
+    ) -> bool {
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
+        let names = vec!["q".to_string()];
+        let mut x: Vec<f64> = (0..chains)
+            .map(|_| StandardNormal.sample(&mut rng))
+            .collect();
+        let scale = (1.0 - rho * rho).sqrt();
+        let mut previous = None;
+        let mut pass = false;
+        for window in 0..2u64 {
+            let mut current: Vec<ChainWindow> = (0..chains).map(|_| ChainWindow::new(1)).collect();
+            for s in 0..len {
+                for (c, w) in current.iter_mut().enumerate() {
+                    let e: f64 = StandardNormal.sample(&mut rng);
+                    x[c] = rho * x[c] + scale * e;
+                    w.push(s, len, &[x[c] + shift(c, window * len + s)]);
+                }
+            }
+            let (check, m) =
+                test_window(&current, previous.as_ref(), len, (window + 1) * len, &names);
+            previous = Some(m);
+            pass = check.pass;
+        }
+        pass
+    }
+
+    /// Stationary chains pass at about the nominal level (two tests at 0.05 each); one chain
+    /// offset by 6 standard errors of a half-window mean, a transient that decays within the
+    /// window, and chains whose autocorrelation time exceeds the batches all fail.
+    #[test]
+    fn window_tests_pass_stationary_chains_and_fail_offsets_transients_and_slow_chains() {
+        let reps = 200;
+        let rate =
+            |f: &dyn Fn(u64) -> bool| (0..reps).filter(|&r| f(r)).count() as f64 / reps as f64;
+        // AR(1) with rho 0.9: tau = 19 sweeps; windows of 54 tau (batches of 64 sweeps), where
+        // the earlier split R-hat < 1.02 passed 60 % of them (R-hat - 1 ~ tau / 512)
+        let stationary = rate(&|r| second_window_passes(2, 1024, 0.9, r, |_, _| 0.0));
+        assert!(
+            stationary > 0.8,
+            "stationary chains pass at rate {stationary}"
+        );
+        // half-window mean sd: sqrt(tau / 1024) = 0.136
+        let offset = rate(&|r| {
+            second_window_passes(
+                2,
+                2048,
+                0.9,
+                1000 + r,
+                |c, _| if c == 0 { 0.82 } else { 0.0 },
+            )
+        });
+        assert!(offset < 0.05, "an offset chain passes at rate {offset}");
+        let transient = rate(&|r| {
+            second_window_passes(2, 2048, 0.9, 2000 + r, |_, s| {
+                -3.0 * (-(s as f64) / 1200.0).exp()
+            })
+        });
+        assert!(
+            transient < 0.05,
+            "a decaying transient passes at rate {transient}"
+        );
+        // rho 0.9995: tau = 4000 sweeps, twice the window
+        let slow = rate(&|r| second_window_passes(2, 2048, 0.9995, 3000 + r, |_, _| 0.0));
+        assert!(
+            slow < 0.2,
+            "chains slower than their batches pass at rate {slow}"
+        );
     }
 
     #[test]

@@ -110,13 +110,15 @@ pub fn warnings(res: &RunResults) -> Vec<String> {
     if bi.reached_cap {
         let last = bi.checks.last();
         w.push(format!(
-            "the automatic burn-in did not pass its stationarity test within --max-burn-in {} sweeps (last window: split R-hat {} of {}, trend |z| {} of {} against {}): the start may still bias the results; raise --max-burn-in, or check the mixing of this scene",
+            "the automatic burn-in did not pass its stationarity test within --max-burn-in {} sweeps (last window: between-half F {} of {} against {}, trend |z| {} of {} against {}; split R-hat {}): the start may still bias the results; raise --max-burn-in, or check the mixing of this scene",
             bi.sweeps,
-            last.and_then(|c| c.max_rhat).map_or("-".into(), |x| format!("{x:.4}")),
-            last.map_or("-", |c| c.worst_rhat.as_str()),
+            last.and_then(|c| c.max_f).map_or("-".into(), |x| format!("{x:.2}")),
+            last.map_or("-", |c| c.worst_f.as_str()),
+            last.and_then(|c| c.f_crit).map_or("-".into(), |x| format!("{x:.2}")),
             last.and_then(|c| c.max_abs_z).map_or("-".into(), |x| format!("{x:.2}")),
             last.map_or("-", |c| c.worst_z.as_str()),
             last.and_then(|c| c.z_crit).map_or("-".into(), |x| format!("{x:.2}")),
+            last.and_then(|c| c.max_rhat).map_or("-".into(), |x| format!("{x:.4}")),
         ));
     }
     let st = &res.stopping;

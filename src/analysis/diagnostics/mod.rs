@@ -11,7 +11,8 @@
 //!   the multi-chain autocorrelation estimate with Geyer's initial monotone sequence truncation;
 //! * [`batch_means_ess`] and the streaming [`BatchMeans`]: batch-means ESS and standard error
 //!   for one long series, in O(1) memory for the streaming version;
-//! * [`inv_normal_cdf`]: Φ⁻¹ by Wichura's algorithm AS241 (PPND16), ~1e-16 relative accuracy.
+//! * [`inv_normal_cdf`]: Φ⁻¹ by Wichura's algorithm AS241 (PPND16), ~1e-16 relative accuracy;
+//! * [`f_quantile`]: quantiles of Fisher's F distribution (the burn-in's between-chain test).
 //!
 //! # Input conventions
 //!
@@ -43,6 +44,7 @@
 mod batch;
 mod chains;
 mod ess;
+mod fdist;
 mod normal;
 mod rhat;
 
@@ -50,6 +52,7 @@ pub use batch::{
     batch_means_ess, batch_means_variance, batch_means_variance_flat, BatchMeans, BatchVariance,
 };
 pub use ess::{ess_basic, ess_bulk, ess_quantile, ess_tail};
+pub use fdist::f_quantile;
 pub use normal::inv_normal_cdf;
 pub use rhat::{rank_normalized_split_rhat, rhat_bulk, rhat_tail, split_rhat};
 
