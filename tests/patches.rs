@@ -356,3 +356,36 @@ fn localised_complement_columns_are_local_self_stresses_and_shrink_the_dense_com
         fne::nullspace::localize::DEFAULT_LOCALIZE_RADIUS
     );
 }
+
+/// `--basis auto` takes the patch route on a 2D jammed packing of at least
+/// `AUTO_PATCHES_MIN_FORCES` forces (jammed 2048: 4300 forces, where it does ~10x less work
+/// than the dense basis from the projector, docs/patches.md), and keeps that dense basis
+/// below (jammed 1024: 2141 forces, where the dense basis does 3.6x less work).
+#[test]
+fn auto_takes_the_patch_route_on_large_2d_jammed_packings_only() {
+    use fne::geometry::generate::jammed::{jammed, JammedSettings};
+    let settings = SampleSettings {
+        exact_fmax_limit: 0,
+        ..Default::default()
+    };
+    let net = |n: usize| {
+        let file = jammed(&JammedSettings::new(n)).expect("jammed").file;
+        ForceNetwork::from_packing(&Packing::from_file(file, Path::new("jammed")).unwrap()).unwrap()
+    };
+    let big = net(2048);
+    assert!(big.n_forces() >= fne::run::AUTO_PATCHES_MIN_FORCES);
+    let s = fne::run::prepare(big, &settings).unwrap();
+    let note = &s.nullspace.basis_note;
+    assert!(note.starts_with("patches: auto"), "{note}");
+    assert_eq!(s.nullspace.basis(), BasisKind::Patches, "{note}");
+    assert!(s.polytope.n_directions() >= s.nullspace.dimension);
+    let small = net(1024);
+    assert!(small.n_forces() < fne::run::AUTO_PATCHES_MIN_FORCES);
+    let s = fne::run::prepare(small, &settings).unwrap();
+    assert_eq!(
+        s.nullspace.route,
+        BasisRoute::DenseFromProjector,
+        "{}",
+        s.nullspace.basis_note
+    );
+}

@@ -8,7 +8,10 @@ use crate::nullspace::wheels::{self, LocalSettings};
 use crate::nullspace::{localize, mixed};
 use crate::run::setup::types::Parts;
 use crate::run::BasisRoute;
-use crate::run::{AUTO_MIXED_MAX_DIMENSION, AUTO_MIXED_MIN_WHEEL_FRACTION};
+use crate::run::{
+    AUTO_MIXED_MAX_DIMENSION, AUTO_MIXED_MIN_WHEEL_FRACTION, AUTO_PATCHES_MAX_WHEEL_FRACTION,
+    AUTO_PATCHES_MIN_FORCES,
+};
 use crate::sample::Polytope;
 
 /// Replace the dense orthonormal directions of `parts` by the mixed basis built from them;
@@ -36,7 +39,11 @@ pub(super) fn prepare_mixed(
 /// wheels number at least [`AUTO_MIXED_MIN_WHEEL_FRACTION`] of the dimension, the dimension
 /// is at most [`AUTO_MIXED_MAX_DIMENSION`] and it passes its span check, else `parts`
 /// unchanged.
-pub(super) fn auto_mixed(parts: Parts, lsettings: &LocalSettings) -> Result<Parts> {
+pub(super) fn auto_mixed(
+    parts: Parts,
+    lsettings: &LocalSettings,
+    patches: &PatchSettings,
+) -> Result<Parts> {
     let d = parts.nullspace.dimension;
     let k = match wheels::verified_wheels(&parts.net, lsettings) {
         Ok(w) => w.wheels.len(),
@@ -47,7 +54,7 @@ pub(super) fn auto_mixed(parts: Parts, lsettings: &LocalSettings) -> Result<Part
         || d > AUTO_MIXED_MAX_DIMENSION
         || (k as f64) < AUTO_MIXED_MIN_WHEEL_FRACTION * d as f64
     {
-        return Ok(parts);
+        return auto_patches(parts, k, lsettings, patches);
     }
     match build(&parts, lsettings, None) {
         Ok((m, _)) => {
@@ -55,6 +62,43 @@ pub(super) fn auto_mixed(parts: Parts, lsettings: &LocalSettings) -> Result<Part
                 "mixed: auto, {k} verified wheels >= {AUTO_MIXED_MIN_WHEEL_FRACTION} x dimension {d}"
             );
             Ok(install(parts, m, note, Columns::Wheels))
+        }
+        Err(FneError::Unavailable { .. }) => Ok(parts),
+        Err(e) => Err(e),
+    }
+}
+
+/// `--basis auto` where the wheels are too few for the mixed basis: the patch route on 2D
+/// packings of at least [`AUTO_PATCHES_MIN_FORCES`] forces with `wheels` below
+/// [`AUTO_PATCHES_MAX_WHEEL_FRACTION`] of the dimension (jammed packings, not diluted
+/// lattices), when it finds patch self-stresses and passes its span check; else `parts`
+/// unchanged.
+fn auto_patches(
+    parts: Parts,
+    wheels: usize,
+    lsettings: &LocalSettings,
+    patches: &PatchSettings,
+) -> Result<Parts> {
+    let n = parts.net.kinds.len();
+    let d = parts.nullspace.dimension;
+    if parts.net.dimension != 2
+        || n < AUTO_PATCHES_MIN_FORCES
+        || d == 0
+        || wheels as f64 >= AUTO_PATCHES_MAX_WHEEL_FRACTION * d as f64
+    {
+        return Ok(parts);
+    }
+    match build(&parts, lsettings, Some(patches)) {
+        Ok((m, n_local)) => {
+            let note = format!(
+                "patches: auto, a 2D packing of {n} >= {AUTO_PATCHES_MIN_FORCES} forces with {wheels} verified wheels < {AUTO_PATCHES_MAX_WHEEL_FRACTION} x dimension {d}"
+            );
+            let what = Columns::Patches {
+                local_complement: n_local,
+                radius: patches.complement_radius,
+                coverage: patches.min_coverage,
+            };
+            Ok(install(parts, m, note, what))
         }
         Err(FneError::Unavailable { .. }) => Ok(parts),
         Err(e) => Err(e),

@@ -141,7 +141,7 @@ pub fn prepare(net: ForceNetwork, settings: &SampleSettings) -> Result<Setup> {
             let budget = auto.then_some(AUTO_DENSE_FROM_PROJECTOR_MAX_ENTRIES);
             let parts = prepare_projected(net, note, numerics, budget)?;
             if auto && parts.nullspace.route == BasisRoute::DenseFromProjector {
-                auto_mixed(parts, &lsettings)?
+                auto_mixed(parts, &lsettings, &numerics.patches)?
             } else {
                 parts
             }
