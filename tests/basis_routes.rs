@@ -298,11 +298,10 @@ fn projected_route_on_a_diluted_lattice_without_local_basis() {
 
 #[test]
 fn auto_avoids_the_svd_for_large_scenes_without_local_basis() {
-    // diluted 30x30 at dilution 0.1: 2430 forces, wheels that do not span null(A) (fewer
+    // diluted 40x40 at dilution 0.1: 4320 forces, wheels that do not span null(A) (fewer
     // than half its dimension, so not the mixed basis) -> the projector, and as forces x D
     // fits the budget, the dense orthonormal basis built from it (no SVD). At dilution 0.05
-    // most particles keep their wheel and auto takes the mixed basis (tests/mixed_basis.rs);
-    // from AUTO_PATCHES_MIN_FORCES forces on (40x40: 4320) auto takes the patch route.
+    // most particles keep their wheel and auto takes the mixed basis (tests/mixed_basis.rs).
     let settings = SampleSettings {
         burn_in_rule: fne::run::BurnInRule::Fixed,
         samples_per_chain: 100,
@@ -314,18 +313,10 @@ fn auto_avoids_the_svd_for_large_scenes_without_local_basis() {
         let p = Packing::from_file(file, Path::new("diluted")).unwrap();
         ForceNetwork::from_packing(&p).unwrap()
     };
-    let big = net(30);
+    let big = net(40);
     assert!(big.n_forces() > fne::run::AUTO_PROJECTED_MIN_FORCES);
-    assert!(big.n_forces() < fne::run::AUTO_PATCHES_MIN_FORCES);
     let setup = prepare(big, &settings).unwrap();
     assert_eq!(setup.nullspace.basis(), BasisKind::Dense);
-    let larger = prepare(net(40), &settings).unwrap();
-    assert_eq!(
-        larger.nullspace.basis(),
-        BasisKind::Patches,
-        "{}",
-        larger.nullspace.basis_note
-    );
     let note = &setup.nullspace.basis_note;
     assert!(
         note.starts_with("dense: auto, an orthonormal basis of null(A) from the sparse projector")

@@ -90,13 +90,12 @@ fn projector_basis_is_orthonormal_and_spans_the_svd_null_space() {
 
 #[test]
 fn auto_stores_the_projector_basis_above_the_projected_threshold() {
-    // 30 x 30 at dilution 0.1: above AUTO_PROJECTED_MIN_FORCES and below
-    // AUTO_PATCHES_MIN_FORCES, wheels that do not span null(A) and are fewer than half its
-    // dimension (at 0.05 auto takes the mixed basis, tests/mixed_basis.rs)
-    let net = diluted(30, 1, 0.1);
+    // 40 x 40 at dilution 0.1: above AUTO_PROJECTED_MIN_FORCES, wheels that do not span
+    // null(A) and are fewer than half its dimension (at 0.05 auto takes the mixed basis,
+    // tests/mixed_basis.rs)
+    let net = diluted(40, 1, 0.1);
     let n = net.n_forces();
     assert!(n > fne::run::AUTO_PROJECTED_MIN_FORCES, "{n} forces");
-    assert!(n < fne::run::AUTO_PATCHES_MIN_FORCES, "{n} forces");
     let settings = SampleSettings {
         burn_in_rule: fne::run::BurnInRule::Fixed,
         samples_per_chain: 100,

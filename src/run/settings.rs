@@ -120,17 +120,20 @@ pub const AUTO_MIXED_MIN_WHEEL_FRACTION: f64 = 0.5;
 /// not above. `--basis mixed` has no limit.
 pub const AUTO_MIXED_MAX_DIMENSION: usize = 1024;
 
-/// `BasisKind::Auto`, on the dense basis from the projector of a 2D packing with too few
-/// wheels for the mixed basis, takes the patch route ([`BasisKind::Patches`], default
+/// `BasisKind::Auto`, on the dense basis from the projector of a 2D packing with fewer verified
+/// wheels than [`AUTO_PATCHES_MAX_WHEEL_FRACTION`] of the dimension (a jammed packing, not a
+/// diluted lattice), takes the patch route ([`BasisKind::Patches`], default
 /// [`crate::nullspace::patches::PatchSettings`]) from this many forces on, where it finds
 /// patch self-stresses. Measured (docs/patches.md, "Session 11"; 1 chain, 20000 samples,
-/// automatic burn-in): at jammed 1024 (2141 forces) the dense basis does 3.6x less work
-/// (SE² x CPU-s of var(f/⟨f⟩), 4 seeds each), at jammed 2048 (4300 forces) the patch route
-/// does 19x less (4 seeds each); at jammed 4096 (8698 forces) the patch route reaches a
-/// class-mean ESS of 7.3 per CPU-s, the dense default of session 8 0.003-0.03. On the diluted
-/// 40x40 lattice at 0.1 (4320 forces, one seed each) the patch route's ⟨f²⟩ ESS per CPU-s is
-/// 14x the dense basis's (708 in 305 CPU-s against 36 in 216).
+/// automatic burn-in, 4 seeds): at jammed 1024 (2141 forces) the dense basis does 3.6x less
+/// work (SE² x CPU-s of var(f/⟨f⟩)), at jammed 2048 (4300 forces) the patch route does ~10x
+/// less, at jammed 4096 (8698) ~100x.
 pub const AUTO_PATCHES_MIN_FORCES: usize = 3000;
+
+/// See [`AUTO_PATCHES_MIN_FORCES`]: jammed 2D packings have (almost) no wheels; bond-diluted
+/// lattices at 5-10 % dilution keep 0.3-0.6 x the dimension, where the patch route is not
+/// measured better.
+pub const AUTO_PATCHES_MAX_WHEEL_FRACTION: f64 = 0.1;
 
 /// Moves between resyncs on the projected route (each resync is one solve).
 pub const PROJECTED_RESYNC_EVERY: u64 = 1000;

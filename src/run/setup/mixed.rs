@@ -9,7 +9,8 @@ use crate::nullspace::{localize, mixed};
 use crate::run::setup::types::Parts;
 use crate::run::BasisRoute;
 use crate::run::{
-    AUTO_MIXED_MAX_DIMENSION, AUTO_MIXED_MIN_WHEEL_FRACTION, AUTO_PATCHES_MIN_FORCES,
+    AUTO_MIXED_MAX_DIMENSION, AUTO_MIXED_MIN_WHEEL_FRACTION, AUTO_PATCHES_MAX_WHEEL_FRACTION,
+    AUTO_PATCHES_MIN_FORCES,
 };
 use crate::sample::Polytope;
 
@@ -68,8 +69,9 @@ pub(super) fn auto_mixed(
 }
 
 /// `--basis auto` where the wheels are too few for the mixed basis: the patch route on 2D
-/// packings of at least [`AUTO_PATCHES_MIN_FORCES`] forces (`wheels` verified wheels, named
-/// in the note), when it finds patch self-stresses and passes its span check; else `parts`
+/// packings of at least [`AUTO_PATCHES_MIN_FORCES`] forces with `wheels` below
+/// [`AUTO_PATCHES_MAX_WHEEL_FRACTION`] of the dimension (jammed packings, not diluted
+/// lattices), when it finds patch self-stresses and passes its span check; else `parts`
 /// unchanged.
 fn auto_patches(
     parts: Parts,
@@ -79,13 +81,17 @@ fn auto_patches(
 ) -> Result<Parts> {
     let n = parts.net.kinds.len();
     let d = parts.nullspace.dimension;
-    if parts.net.dimension != 2 || n < AUTO_PATCHES_MIN_FORCES || d == 0 {
+    if parts.net.dimension != 2
+        || n < AUTO_PATCHES_MIN_FORCES
+        || d == 0
+        || wheels as f64 >= AUTO_PATCHES_MAX_WHEEL_FRACTION * d as f64
+    {
         return Ok(parts);
     }
     match build(&parts, lsettings, Some(patches)) {
         Ok((m, n_local)) => {
             let note = format!(
-                "patches: auto, a 2D packing of {n} >= {AUTO_PATCHES_MIN_FORCES} forces, {wheels} verified wheels for dimension {d}"
+                "patches: auto, a 2D packing of {n} >= {AUTO_PATCHES_MIN_FORCES} forces with {wheels} verified wheels < {AUTO_PATCHES_MAX_WHEEL_FRACTION} x dimension {d}"
             );
             let what = Columns::Patches {
                 local_complement: n_local,
