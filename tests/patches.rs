@@ -358,7 +358,7 @@ fn localised_complement_columns_are_local_self_stresses_and_shrink_the_dense_com
 }
 
 /// `--basis auto` takes the patch route on a 2D jammed packing of at least
-/// `AUTO_PATCHES_MIN_FORCES` forces (jammed 2048: 4300 forces, where it does ~10x less work
+/// `AUTO_PATCHES_MIN_FORCES` forces (jammed 2048: 4300 forces, where it does 19x less work
 /// than the dense basis from the projector, docs/patches.md), and keeps that dense basis
 /// below (jammed 1024: 2141 forces, where the dense basis does 3.6x less work).
 #[test]

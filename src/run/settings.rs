@@ -125,14 +125,19 @@ pub const AUTO_MIXED_MAX_DIMENSION: usize = 1024;
 /// diluted lattice), takes the patch route ([`BasisKind::Patches`], default
 /// [`crate::nullspace::patches::PatchSettings`]) from this many forces on, where it finds
 /// patch self-stresses. Measured (docs/patches.md, "Session 11"; 1 chain, 20000 samples,
-/// automatic burn-in, 4 seeds): at jammed 1024 (2141 forces) the dense basis does 3.6x less
-/// work (SE² x CPU-s of var(f/⟨f⟩)), at jammed 2048 (4300 forces) the patch route does ~10x
-/// less, at jammed 4096 (8698) ~100x.
+/// automatic burn-in, 4 seeds each): at jammed 1024 (2141 forces) the dense basis does 3.6x
+/// less work (SE² x CPU-s of var(f/⟨f⟩)) and has 1.4x the class-mean ESS per CPU-s; at jammed
+/// 2048 (4300 forces) the patch route does 19x less work, 4.7x the ESS per CPU-s; at jammed
+/// 4096 (8698 forces) it reaches a class-mean ESS of 7.3 per CPU-s, the dense default of
+/// session 8 0.003-0.03.
 pub const AUTO_PATCHES_MIN_FORCES: usize = 3000;
 
 /// See [`AUTO_PATCHES_MIN_FORCES`]: jammed 2D packings have (almost) no wheels; bond-diluted
-/// lattices at 5-10 % dilution keep 0.3-0.6 x the dimension, where the patch route is not
-/// measured better.
+/// lattices at 10 % dilution keep ~0.4 x the dimension. There the patch columns are very
+/// redundant (diluted 40x40 at 0.1: 7394 columns for dimension 1119, setup 31 s, 14.5 ms per
+/// sweep against the dense basis's 6.5) although they mix far better (⟨f²⟩ ESS 708 against 36
+/// in 20000 samples, one seed each); at 64x64 the setup would take minutes, so auto keeps the
+/// dense basis for them.
 pub const AUTO_PATCHES_MAX_WHEEL_FRACTION: f64 = 0.1;
 
 /// Moves between resyncs on the projected route (each resync is one solve).
