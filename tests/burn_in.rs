@@ -395,10 +395,10 @@ fn hex_second_moment(
 /// from the uniform start (docs/theory.md), where <f²> is lowest: a fixed 200-sweep burn-in
 /// leaves <f²> low, and must be rejected against a reference from the coarse-level route; the
 /// automatic rule must see the transient, run longer, and agree with the reference within 5σ
-/// (it reduces the bias; it does not remove it: its runs sit ~2σ low, see below).
+/// (it reduces the bias; it does not remove it: its runs sit ~1-3σ low, see below).
 /// Over seeds 23, 33, 43, 53 (reference 21, 31, 41, 51) the fixed burn-in gave z = −7.6, −5.5,
-/// −10.4, −3.6 and the automatic one z = −1.2, −2.9, −2.2, −2.9 after 25600, 6400, 51200 and
-/// 12800 sweeps (docs/formats.md, "Automatic burn-in").
+/// −10.4, −3.6 and the automatic one (its F test, session 11) z = +1.6, −1.6, −2.2, −3.0, each
+/// at the cap of 51200 sweeps (docs/formats.md, "Automatic burn-in").
 #[test]
 fn automatic_burn_in_reduces_the_start_bias_that_a_fixed_burn_in_leaves_to_within_5_sigma() {
     let z = |a: (f64, f64, f64, f64, u64), b: (f64, f64, f64, f64, u64)| {
