@@ -175,15 +175,19 @@ fn svd_seq(a: MatRef<'_, f64>, with_u: bool, what: &str) -> Result<(Vec<f64>, Ma
     Ok((d.s, d.u))
 }
 
-/// `Vᵀ W` (D x K) of sparse columns `ws`.
+/// `Vᵀ W` (D x K) of sparse columns `ws`. One column of V at a time (contiguous, in cache)
+/// against every sparse column; each entry sums its column's terms in their stored order.
 fn coordinates(v: MatRef<'_, f64>, ws: &[Vec<(usize, f64)>]) -> Mat<f64> {
     let d = v.ncols();
     let mut c = Mat::<f64>::zeros(d, ws.len());
-    for (k, w) in ws.iter().enumerate() {
-        for &(i, x) in w {
-            for j in 0..d {
-                c[(j, k)] += x * v[(i, j)];
+    for j in 0..d {
+        let col = v.col(j);
+        for (k, w) in ws.iter().enumerate() {
+            let mut s = 0.0;
+            for &(i, x) in w {
+                s += x * col[i];
             }
+            c[(j, k)] = s;
         }
     }
     c
