@@ -175,23 +175,40 @@ fn svd_seq(a: MatRef<'_, f64>, with_u: bool, what: &str) -> Result<(Vec<f64>, Ma
     Ok((d.s, d.u))
 }
 
-/// `Vᵀ W` (D x K) of sparse columns `ws`. One column of V at a time (contiguous, in cache)
-/// against every sparse column; each entry sums its column's terms in their stored order.
+/// `Vᵀ W` (D x K) of sparse columns `ws`. V is read [`COORD_BLOCK`] columns at a time, packed
+/// row by row, so that each stored entry of W costs one contiguous load of that many values;
+/// each result sums its column's terms in their stored order (the same bits as the plain
+/// loop).
 fn coordinates(v: MatRef<'_, f64>, ws: &[Vec<(usize, f64)>]) -> Mat<f64> {
-    let d = v.ncols();
+    let (n, d) = (v.nrows(), v.ncols());
     let mut c = Mat::<f64>::zeros(d, ws.len());
-    for j in 0..d {
-        let col = v.col(j);
-        for (k, w) in ws.iter().enumerate() {
-            let mut s = 0.0;
-            for &(i, x) in w {
-                s += x * col[i];
+    let mut pack = vec![0.0; n * COORD_BLOCK];
+    for j0 in (0..d).step_by(COORD_BLOCK) {
+        let b = COORD_BLOCK.min(d - j0);
+        for jj in 0..b {
+            let col = v.col(j0 + jj);
+            for i in 0..n {
+                pack[i * COORD_BLOCK + jj] = col[i];
             }
-            c[(j, k)] = s;
+        }
+        for (k, w) in ws.iter().enumerate() {
+            let mut acc = [0.0f64; COORD_BLOCK];
+            for &(i, x) in w {
+                let row = &pack[i * COORD_BLOCK..(i + 1) * COORD_BLOCK];
+                for (a, &r) in acc.iter_mut().zip(row) {
+                    *a += x * r;
+                }
+            }
+            for jj in 0..b {
+                c[(j0 + jj, k)] = acc[jj];
+            }
         }
     }
     c
 }
+
+/// Columns of V per block in [`coordinates`].
+const COORD_BLOCK: usize = 8;
 
 /// Check that the wheels `ws` and the complement `comp` (n x Dc column-major) span range(V)
 /// = null(A) (V orthonormal n x D): every column inside range(V) ([`MAX_OUTSIDE`]), the
