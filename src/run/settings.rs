@@ -135,7 +135,7 @@ pub const AUTO_PATCHES_MIN_FORCES: usize = 3000;
 /// See [`AUTO_PATCHES_MIN_FORCES`]: jammed 2D packings have (almost) no wheels; bond-diluted
 /// lattices at 10 % dilution keep ~0.4 x the dimension. There the patch columns are very
 /// redundant (diluted 40x40 at 0.1: 7394 columns for dimension 1119, setup 31 s, 14.5 ms per
-/// sweep against the dense basis's 6.5) although they mix far better (⟨f²⟩ ESS 708 against 36
+/// sweep against the dense basis's 6.6) although they mix far better (⟨f²⟩ ESS 708 against 36
 /// in 20000 samples, one seed each); at 64x64 the setup would take minutes, so auto keeps the
 /// dense basis for them.
 pub const AUTO_PATCHES_MAX_WHEEL_FRACTION: f64 = 0.1;

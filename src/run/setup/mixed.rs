@@ -26,11 +26,7 @@ pub(super) fn prepare_mixed(
     let (m, n_local) = build(&parts, lsettings, patches)?;
     let what = match patches {
         None => Columns::Wheels,
-        Some(p) => Columns::Patches {
-            local_complement: n_local,
-            radius: p.complement_radius,
-            coverage: p.min_coverage,
-        },
+        Some(p) => Columns::patches(p, n_local),
     };
     Ok(install(parts, m, note, what))
 }
@@ -79,7 +75,7 @@ fn auto_patches(
     lsettings: &LocalSettings,
     patches: &PatchSettings,
 ) -> Result<Parts> {
-    let n = parts.net.kinds.len();
+    let n = parts.net.n_forces();
     let d = parts.nullspace.dimension;
     if parts.net.dimension != 2
         || n < AUTO_PATCHES_MIN_FORCES
@@ -93,12 +89,7 @@ fn auto_patches(
             let note = format!(
                 "patches: auto, a 2D packing of {n} >= {AUTO_PATCHES_MIN_FORCES} forces with {wheels} verified wheels < {AUTO_PATCHES_MAX_WHEEL_FRACTION} x dimension {d}"
             );
-            let what = Columns::Patches {
-                local_complement: n_local,
-                radius: patches.complement_radius,
-                coverage: patches.min_coverage,
-            };
-            Ok(install(parts, m, note, what))
+            Ok(install(parts, m, note, Columns::patches(patches, n_local)))
         }
         Err(FneError::Unavailable { .. }) => Ok(parts),
         Err(e) => Err(e),
@@ -189,6 +180,18 @@ fn build(
         Ok((basis, n_local))
     } else {
         Ok((mixed::mixed_basis(&parts.net, v.as_ref(), lsettings)?, 0))
+    }
+}
+
+impl Columns {
+    /// The patch route's columns under `p`, `local_complement` of them localising the
+    /// complement.
+    fn patches(p: &PatchSettings, local_complement: usize) -> Columns {
+        Columns::Patches {
+            local_complement,
+            radius: p.complement_radius,
+            coverage: p.min_coverage,
+        }
     }
 }
 
