@@ -41,8 +41,10 @@ pub(crate) struct SampleArgs {
     #[arg(long)]
     seed: Option<u64>,
     /// Burn-in per chain (a sweep = one move per direction): `auto` runs doubling windows
-    /// (100, 200, 400, ... sweeps; the earliest stop at 200) until split R-hat < 1.02 and no trend between windows (the rule and
-    /// its checks are in summary.json, `burn_in`); a number N burns in exactly N sweeps
+    /// (100, 200, 400, ... sweeps; the earliest stop at 200) until the halves of a window agree
+    /// within their batch-means errors (an F test) and the window's mean agrees with the
+    /// previous window's (a trend test): docs/formats.md "Automatic burn-in"; the rule and
+    /// its checks are in summary.json, `burn_in`; a number N burns in exactly N sweeps
     /// (a shard burns in a fixed number: without --burn-in it is 200) [default: auto].
     #[arg(long, value_parser = parse_burn_in)]
     burn_in: Option<BurnInArg>,

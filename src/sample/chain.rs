@@ -25,7 +25,7 @@ use crate::constraints::Inequality;
 use crate::error::{FneError, Result};
 use crate::nullspace::basis::{Column, Directions};
 use crate::nullspace::projector::{ProjectionWork, Projector};
-use crate::sample::chord::{dense_chord, dense_update};
+use crate::sample::chord::{dense_chord, dense_update, sparse_chord};
 use rand::{RngExt, SeedableRng};
 use rand_distr::StandardNormal;
 use rand_xoshiro::Xoshiro256PlusPlus;
@@ -438,13 +438,7 @@ impl ChainState {
         let (mut lo, mut hi) = match column {
             // The same chord as the per-entry loop, bit for bit (crate::sample::chord).
             Column::Dense(w) => dense_chord(&self.f, w, inv),
-            Column::Sparse(rows, vals) => {
-                let (mut lo, mut hi) = (f64::NEG_INFINITY, f64::INFINITY);
-                for ((&i, &w), &iw) in rows.iter().zip(vals).zip(inv) {
-                    Self::chord_end(&mut lo, &mut hi, self.f[i as usize], w, iw);
-                }
-                (lo, hi)
-            }
+            Column::Sparse(rows, vals) => sparse_chord(&self.f, rows, vals, inv),
         };
         let m = p.inequalities.len();
         let gw = &p.ineq_dir[c * m..(c + 1) * m];

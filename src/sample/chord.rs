@@ -53,6 +53,44 @@ pub(crate) fn dense_update(f: &mut [f64], w: &[f64], lambda: f64) {
     update(f, w, lambda)
 }
 
+/// Chord `(lo, hi)` of `f + lambda w >= 0` for a sparse column (`rows`, `vals`) with
+/// reciprocals `inv`: the same value as [`dense_chord`] on the column's dense form, bit for
+/// bit (module docs), from [`SPARSE_LANES`] independent accumulators so that the gathers of
+/// consecutive entries overlap instead of waiting on one min/max chain. Panics if a row is
+/// out of range of `f`.
+#[inline]
+pub(crate) fn sparse_chord(f: &[f64], rows: &[u32], vals: &[f64], inv: &[f64]) -> (f64, f64) {
+    const L: usize = SPARSE_LANES;
+    let n = rows.len().min(vals.len()).min(inv.len());
+    let (rows, vals, inv) = (&rows[..n], &vals[..n], &inv[..n]);
+    let mut lo = [f64::NEG_INFINITY; L];
+    let mut hi = [f64::INFINITY; L];
+    let (rc, wc, ic) = (
+        rows.chunks_exact(L),
+        vals.chunks_exact(L),
+        inv.chunks_exact(L),
+    );
+    let (rr, wr, ir) = (rc.remainder(), wc.remainder(), ic.remainder());
+    for ((r, w), iv) in rc.zip(wc).zip(ic) {
+        for j in 0..L {
+            lane(&mut lo[j], &mut hi[j], f[r[j] as usize], w[j], iv[j]);
+        }
+    }
+    for j in 0..rr.len() {
+        lane(&mut lo[j], &mut hi[j], f[rr[j] as usize], wr[j], ir[j]);
+    }
+    let lo = lo
+        .iter()
+        .fold(f64::NEG_INFINITY, |a, &b| if b > a { b } else { a });
+    let hi = hi
+        .iter()
+        .fold(f64::INFINITY, |a, &b| if b < a { b } else { a });
+    (lo, hi)
+}
+
+/// Independent min/max accumulators of [`sparse_chord`].
+pub(crate) const SPARSE_LANES: usize = 4;
+
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f")]
 unsafe fn chord_avx512(f: &[f64], w: &[f64], inv: &[f64]) -> (f64, f64) {
@@ -170,6 +208,14 @@ mod tests {
             ] {
                 assert!(a == rlo && b == rhi, "n = {n}");
             }
+            // the sparse form of the same column (non-zeros only, shuffled order)
+            let mut nz: Vec<u32> = (0..n as u32).filter(|&i| w[i as usize] != 0.0).collect();
+            nz.reverse();
+            nz.rotate_left(nz.len() / 3);
+            let vals: Vec<f64> = nz.iter().map(|&i| w[i as usize]).collect();
+            let sinv: Vec<f64> = nz.iter().map(|&i| inv[i as usize]).collect();
+            let (slo, shi) = sparse_chord(&f, &nz, &vals, &sinv);
+            assert!(slo == rlo && shi == rhi, "n = {n}: sparse ({slo}, {shi})");
             let lambda = next() - 0.5;
             let mut g = f.clone();
             dense_update(&mut g, &w, lambda);
