@@ -211,7 +211,8 @@ mod tests {
             // the sparse form of the same column (non-zeros only, shuffled order)
             let mut nz: Vec<u32> = (0..n as u32).filter(|&i| w[i as usize] != 0.0).collect();
             nz.reverse();
-            nz.rotate_left(nz.len() / 3);
+            let third = nz.len() / 3;
+            nz.rotate_left(third);
             let vals: Vec<f64> = nz.iter().map(|&i| w[i as usize]).collect();
             let sinv: Vec<f64> = nz.iter().map(|&i| inv[i as usize]).collect();
             let (slo, shi) = sparse_chord(&f, &nz, &vals, &sinv);
