@@ -121,8 +121,6 @@ pub fn mixed_basis_from(
     let c = coordinates(v, &ws);
     let (u_perp, wheel_rank) = if d == 0 {
         (Mat::<f64>::zeros(0, 0), 0)
-    } else if let Some(split) = gram_split(c.as_ref(), min_coverage)? {
-        split
     } else {
         let (s, u) = svd_seq(c.as_ref(), true, "the wheels' coordinates")?;
         let smax = s.iter().cloned().fold(0.0, f64::max);
@@ -157,7 +155,7 @@ pub fn mixed_basis_from(
             }
         }
     }
-    let span = check_span_with(v, &ws, c, &dense, MAX_ORTHOGONALITY.max(min_coverage))?;
+    let span = check_span_within(v, &ws, &dense, MAX_ORTHOGONALITY.max(min_coverage))?;
     let sparse = wheels::wheel_directions(n, &ws);
     Ok(MixedBasis {
         directions: Directions::sparse_then_dense(&sparse, &dense),
@@ -167,80 +165,6 @@ pub fn mixed_basis_from(
         residual_wheels: residual,
         span,
     })
-}
-
-/// Smallest ratio of a threshold's square to the largest eigenvalue of a Gram matrix `G = C Cᵀ`
-/// at which the eigenvalues of G decide `σ >= threshold` as the singular values of C would:
-/// the eigenvalues of G carry errors of ~1e-16 · |G| · (columns of C), far below it.
-pub const GRAM_RESOLVED: f64 = 1e-8;
-// The span check's Gram route (singular values above sqrt(GRAM_RESOLVED) = 1e-4 of the
-// largest) must be stricter than the rank tolerance it stands in for.
-const _: () = assert!(DEFAULT_RANK_RTOL * DEFAULT_RANK_RTOL < GRAM_RESOLVED);
-
-/// `C Cᵀ` (d x d) and its eigenvalues (ascending) and, with `vectors`, its eigenvectors;
-/// sequential.
-fn gram_eigen(c: MatRef<'_, f64>, vectors: bool, what: &str) -> Result<(Vec<f64>, Mat<f64>)> {
-    use faer::dyn_stack::{MemBuffer, MemStack};
-    use faer::linalg::evd::{self_adjoint_evd, self_adjoint_evd_scratch, ComputeEigenvectors};
-    let d = c.nrows();
-    let mut g = Mat::<f64>::zeros(d, d);
-    matmul(g.as_mut(), Accum::Replace, c, c.transpose(), 1.0, Par::Seq);
-    let kind = if vectors {
-        ComputeEigenvectors::Yes
-    } else {
-        ComputeEigenvectors::No
-    };
-    let mut s = faer::diag::Diag::<f64>::zeros(d);
-    let mut u = Mat::<f64>::zeros(if vectors { d } else { 0 }, if vectors { d } else { 0 });
-    let req = self_adjoint_evd_scratch::<f64>(d, kind, Par::Seq, Default::default());
-    self_adjoint_evd(
-        g.as_ref(),
-        s.as_mut(),
-        vectors.then_some(u.as_mut()),
-        Par::Seq,
-        MemStack::new(&mut MemBuffer::new(req)),
-        Default::default(),
-    )
-    .map_err(|e| {
-        unavailable(format!(
-            "eigenvalues of the Gram matrix of {what} failed: {e:?}"
-        ))
-    })?;
-    let mut order: Vec<usize> = (0..d).collect();
-    order.sort_by(|&i, &j| s[i].total_cmp(&s[j]));
-    let lambda = order.iter().map(|&i| s[i]).collect();
-    let u = if vectors {
-        Mat::from_fn(d, d, |i, j| u[(i, order[j])])
-    } else {
-        u
-    };
-    Ok((lambda, u))
-}
-
-/// The split of [`mixed_basis_from`] from the Gram matrix `C Cᵀ` (D x D) instead of the SVD
-/// of C (D x K, K ≈ 2 D on the patch route): the singular values of C are the square roots
-/// of its eigenvalues and the left singular vectors its eigenvectors, and a coverage
-/// threshold far above round-off (`min_coverage² >= GRAM_RESOLVED · λ_max`, 0.3 on the patch
-/// route) is decided by them as by the SVD. `None` (use the SVD) when the threshold is the
-/// rank tolerance of round-off size (the wheels' `min_coverage` 0).
-fn gram_split(c: MatRef<'_, f64>, min_coverage: f64) -> Result<Option<(Mat<f64>, usize)>> {
-    let d = c.nrows();
-    if min_coverage <= 0.0 || c.ncols() == 0 {
-        return Ok(None);
-    }
-    let (lambda, u) = gram_eigen(c, true, "the columns' coordinates")?;
-    let lmax = lambda.last().copied().unwrap_or(0.0).max(0.0);
-    let threshold = min_coverage.max(DEFAULT_RANK_RTOL * lmax.sqrt());
-    let resolved = threshold * threshold >= GRAM_RESOLVED * lmax;
-    if !resolved {
-        return Ok(None);
-    }
-    // kept: σ >= threshold, i.e. λ >= threshold²; the rest (ascending, so first) is U_⊥
-    let perp = lambda
-        .iter()
-        .filter(|&&l| l < threshold * threshold)
-        .count();
-    Ok(Some((Mat::from_fn(d, perp, |i, j| u[(i, j)]), d - perp)))
 }
 
 /// Singular values of `a` (non-increasing) and, with `with_u`, its full m x m left singular
@@ -307,27 +231,13 @@ pub fn check_span_within(
     comp: &[f64],
     max_orthogonality: f64,
 ) -> Result<MixedSpanCheck> {
-    check_span_with(v, ws, coordinates(v, ws), comp, max_orthogonality)
-}
-
-/// [`check_span_within`] given the columns' coordinates `wc = Vᵀ W` (as [`coordinates`]
-/// computes them). The rank of P is the count of its singular values above
-/// [`DEFAULT_RANK_RTOL`] times the largest; when the eigenvalues of `P Pᵀ` show every
-/// singular value above `sqrt(GRAM_RESOLVED)` times the largest (far above that tolerance
-/// and above round-off), the rank is D without the SVD.
-fn check_span_with(
-    v: MatRef<'_, f64>,
-    ws: &[Vec<(usize, f64)>],
-    wc: Mat<f64>,
-    comp: &[f64],
-    max_orthogonality: f64,
-) -> Result<MixedSpanCheck> {
     let (n, d) = (v.nrows(), v.ncols());
     let dc = comp.len().checked_div(n).unwrap_or(0);
     let k = ws.len();
     let cmat = MatRef::from_column_major_slice(comp, n, dc);
     // P = Vᵀ [W, C], every column scaled to unit length.
     let mut p = Mat::<f64>::zeros(d, k + dc);
+    let wc = coordinates(v, ws);
     let mut outside = 0.0f64;
     let mut orthogonality = 0.0f64;
     for (j, w) in ws.iter().enumerate() {
@@ -366,15 +276,8 @@ fn check_span_with(
             outside = outside.max((1.0 - kept).max(0.0).sqrt());
         }
     }
-    let full_by_gram = || -> Result<bool> {
-        let (lambda, _) = gram_eigen(p.as_ref(), false, "the span check")?;
-        let (lmin, lmax) = (lambda[0], lambda[d - 1]);
-        Ok(lmax > 0.0 && lmin >= GRAM_RESOLVED * lmax)
-    };
     let rank = if d == 0 || k + dc == 0 {
         0
-    } else if full_by_gram()? {
-        d
     } else {
         let (sv, _) = svd_seq(p.as_ref(), false, "the span check")?;
         let smax = sv.iter().cloned().fold(0.0, f64::max);
@@ -402,54 +305,4 @@ fn check_span_with(
         )));
     }
     Ok(check)
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    /// C = H_1 [diag(σ) 0] H_2 (d x k), H_i Householder reflections, so the singular values
-    /// are σ and the left singular vectors the columns of H_1.
-    fn with_singular_values(sigma: &[f64], k: usize) -> Mat<f64> {
-        let d = sigma.len();
-        let reflect = |n: usize, seed: f64| {
-            let v: Vec<f64> = (0..n).map(|i| (seed * (i as f64 + 1.0)).sin()).collect();
-            let vv: f64 = v.iter().map(|x| x * x).sum();
-            Mat::from_fn(n, n, |i, j| {
-                f64::from(u8::from(i == j)) - 2.0 * v[i] * v[j] / vv
-            })
-        };
-        let (h1, h2) = (reflect(d, 0.7), reflect(k, 1.3));
-        let s = Mat::from_fn(d, k, |i, j| if i == j { sigma[i] } else { 0.0 });
-        &h1 * &s * &h2
-    }
-
-    /// The projector onto the span of the columns of `u`.
-    fn projector(u: &Mat<f64>) -> Mat<f64> {
-        u * u.transpose()
-    }
-
-    #[test]
-    fn the_gram_split_keeps_what_the_svd_keeps_and_leaves_round_off_thresholds_to_it() {
-        let sigma = [
-            3.0, 2.0, 1.5, 0.9, 0.5, 0.31, 0.29, 0.2, 0.05, 1e-3, 0.0, 0.0,
-        ];
-        let c = with_singular_values(&sigma, 20);
-        let (perp, rank) = gram_split(c.as_ref(), 0.3).unwrap().expect("resolved");
-        assert_eq!(rank, 6, "singular values >= 0.3");
-        // the SVD's split of the same matrix
-        let (s, u) = svd_seq(c.as_ref(), true, "test").unwrap();
-        let r = s.iter().filter(|&&x| x >= 0.3).count();
-        assert_eq!(r, rank);
-        let svd_perp = Mat::from_fn(12, 12 - r, |i, j| u[(i, r + j)]);
-        let diff = projector(&perp) - projector(&svd_perp);
-        assert!(
-            diff.norm_max() < 1e-10,
-            "the complements differ by {}",
-            diff.norm_max()
-        );
-        // a threshold of round-off size (the wheels' 0) is the SVD's to decide
-        assert!(gram_split(c.as_ref(), 0.0).unwrap().is_none());
-        assert!(gram_split(c.as_ref(), 1e-9).unwrap().is_none());
-    }
 }
