@@ -1,8 +1,9 @@
 //! Kernels of a move along a dense column `w` (n values, zeros included): the chord
-//! `[lo, hi]` of `f + lambda w >= 0` and the update `f += lambda w`.
+//! `[lo, hi]` of `f + lambda w >= 0` and the update `f += lambda w`; and the chord of a
+//! sparse column ([`sparse_chord`]).
 //!
-//! Both give bit for bit what the per-entry loop over the column's non-zeros gives
-//! ([`super::ChainState`]'s sparse path):
+//! All give bit for bit what the sequential per-entry loop over the column's non-zeros gives
+//! (`ChainState::chord_end` in order, the sparse path until session 12):
 //! - the chord end of one force is `t = -max(f, 0) / w` computed as `-max(f, 0) * (1 / w)`
 //!   with the stored reciprocal, the same product; a zero of `w` bounds neither end (like an
 //!   absent entry). `lo` is the maximum of the `t` with `w > 0`, `hi` the minimum of those
