@@ -80,13 +80,7 @@ pub(crate) fn sparse_chord(f: &[f64], rows: &[u32], vals: &[f64], inv: &[f64]) -
     for j in 0..rr.len() {
         lane(&mut lo[j], &mut hi[j], f[rr[j] as usize], wr[j], ir[j]);
     }
-    let lo = lo
-        .iter()
-        .fold(f64::NEG_INFINITY, |a, &b| if b > a { b } else { a });
-    let hi = hi
-        .iter()
-        .fold(f64::INFINITY, |a, &b| if b < a { b } else { a });
-    (lo, hi)
+    combine(&lo, &hi)
 }
 
 /// Independent min/max accumulators of [`sparse_chord`].
@@ -142,6 +136,12 @@ fn chord<const L: usize>(f: &[f64], w: &[f64], inv: &[f64]) -> (f64, f64) {
     for j in 0..fr.len() {
         lane(&mut lo[j], &mut hi[j], fr[j], wr[j], ir[j]);
     }
+    combine(&lo, &hi)
+}
+
+/// The chord from the lanes' accumulators: the largest lower and the smallest upper end.
+#[inline(always)]
+fn combine(lo: &[f64], hi: &[f64]) -> (f64, f64) {
     let lo = lo
         .iter()
         .fold(f64::NEG_INFINITY, |a, &b| if b > a { b } else { a });
